@@ -1,0 +1,41 @@
+"""Reduced-velocity dynamics: the constrained equations of motion without multipliers.
+
+Substituting q̇ = S v, q̈ = S v̇ + Ṡ v into eq. (9) and multiplying by Sᵀ removes Aᵀλ
+(Sᵀ Aᵀ = 0, eq. 3)::
+
+    Sᵀ M S v̇ + Sᵀ (M Ṡ v + C S v) + Sᵀ G = Sᵀ B τ
+
+The bracket plus gravity, h = M Ṡ v + C q̇ + G, is one RNEA call at q̈ = Ṡ v (Robot.terms); Sᵀ M S
+is symmetric positive definite, so v̇ is one Cholesky solve. This form never inverts J, so it
+holds through kinematic singularities, unlike the task-space form (10)–(12) (wmm.task_space).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+from .robot import Robot, Terms
+
+
+def solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x with matrix @ x = rhs, matrix symmetric positive definite (LAPACK dposv)."""
+    _, x, info = lapack.dposv(matrix, rhs)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix not positive definite (dposv info={info})")
+    return np.asarray(x)
+
+
+def reduced_force(robot: Robot, tau: np.ndarray) -> np.ndarray:
+    """Sᵀ B τ: the input's generalized force on v (Sᵀ B is constant, see wmm.base)."""
+    return robot.reduced_input_matrix() @ tau
+
+
+def reduced_acceleration(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndarray:
+    """v̇ from Sᵀ M S v̇ = Sᵀ B τ − Sᵀ h."""
+    return solve_spd(terms.reduced_mass, reduced_force(robot, tau) - terms.S.T @ terms.h)
+
+
+def configuration_acceleration(robot: Robot, terms: Terms, vdot: np.ndarray) -> np.ndarray:
+    """q̈ = S v̇ + Ṡ v."""
+    return terms.S @ vdot + robot.null_space_rate(terms.q, terms.v)

@@ -1,0 +1,343 @@
+"""A wheeled mobile manipulator: a URDF on a differential-drive base, dynamics from Pinocchio.
+
+Generalized coordinates q = [x, y, φ, arm joints] (n of them), one rolling constraint (m = 1)
+and reduced velocities v = [v1, v2, arm rates] (n − 1), q̇ = S(q) v (eq. 2–4; see
+:mod:`wmm.base`). The equations of motion (eq. 9)::
+
+    M(q) q̈ + C(q, q̇) q̇ + G(q) = B(q) τ − Aᵀ(q) λ
+
+with M from CRBA, C from Pinocchio's Coriolis matrix (Ṁ − 2C skew), G from RNEA. The task is
+X = [x_A, y_A, z_A, φ] (eq. 5), the end-effector position and the heading, with Ẋ = J(q) v
+(eq. 7), J = J_full(q) S(q) built from Pinocchio's frame Jacobian.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+
+from .base import AxleGeometry, DiffDriveBase
+from .errors import InputError
+from .inertia import check_urdf_inertias
+from .params import data_dir, load_parameters
+
+_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_YAW = 2
+"""Index of φ in q (and of φ̇ in q̇)."""
+
+
+@dataclass
+class Terms:
+    """Everything one closed-loop step needs at (q, v), computed once (see Robot.terms)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    S: np.ndarray
+    qdot: np.ndarray
+    M: np.ndarray
+    h: np.ndarray
+    """M Ṡ v + C q̇ + G: RNEA at q̈ = Ṡ v."""
+    G: np.ndarray
+    X: np.ndarray
+    J: np.ndarray
+    reduced_mass: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.reduced_mass = self.S.T @ self.M @ self.S
+
+
+class Robot:
+    """A wheeled mobile manipulator loaded from a URDF plus a description of its base."""
+
+    def __init__(self, model: pin.Model, base: DiffDriveBase, ee_frame: str,
+                 visual_model: pin.GeometryModel | None = None,
+                 collision_model: pin.GeometryModel | None = None,
+                 params: Mapping[str, float] | None = None, urdf_path: Path | None = None):
+        self.model = model
+        self.data = model.createData()
+        self.visual_model = visual_model
+        self.collision_model = collision_model
+        self.urdf_path = urdf_path
+        self.base = base
+        self._check_base_joints()
+        if not model.existFrame(ee_frame):
+            raise InputError(f"unknown end-effector frame '{ee_frame}'")
+        self.ee_frame = ee_frame
+        self.ee_id = model.getFrameId(ee_frame)
+        self.wheel_ids = tuple(self._frame_id(name, "wheel")
+                               for name in (base.right_wheel_frame, base.left_wheel_frame))
+        self.axle = self._axle_geometry()
+        self._reduced_input = self._reduced_input_matrix()
+        self._reduced_input_inverse = np.linalg.inv(self._reduced_input)
+        self._reduced_input_inverse.flags.writeable = False
+        derived = {"d": -self.axle.offset[0], "r": self.axle.wheel_radius,
+                   "R": 2 * self.axle.half_track, "g": float(np.linalg.norm(model.gravity.linear))}
+        self.params: Mapping[str, float] = MappingProxyType({**derived, **(params or {})})
+
+    # ---- construction ---------------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, base: DiffDriveBase, ee_frame: str,
+                  params: Mapping[str, float] | None = None) -> Robot:
+        """Load a URDF, check its inertias, and build the model and its geometries."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"{path}: no such URDF file")
+        try:
+            description = yourdfpy.URDF.load(str(path), build_scene_graph=False,
+                                             load_meshes=False)
+        except Exception as exc:  # yourdfpy raises lxml and ValueError types alike
+            raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
+        check_urdf_inertias(description)
+        model = pin.buildModelFromUrdf(str(path))
+        visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL)
+        collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION)
+        return cls(model, base, ee_frame, visual, collision, params, path)
+
+    def _frame_id(self, name: str, what: str) -> int:
+        if not self.model.existFrame(name):
+            raise InputError(f"unknown {what} frame '{name}'")
+        return self.model.getFrameId(name)
+
+    def _check_base_joints(self) -> None:
+        names = (self.base.x_joint, self.base.y_joint, self.base.yaw_joint)
+        expected = (("PX", (1, 0, 0)), ("PY", (0, 1, 0)), ("RZ", (0, 0, 1)))
+        for index, (name, (kind, _axis)) in enumerate(zip(names, expected, strict=True)):
+            if not self.model.existJointName(name):
+                raise InputError(f"unknown base joint '{name}'")
+            joint = self.model.joints[self.model.getJointId(name)]
+            if joint.idx_q != index or joint.idx_v != index or joint.nq != 1:
+                raise InputError(f"base joint '{name}' must be joint {index + 1} of the model")
+            short = joint.shortname()
+            if not short.endswith(kind) and not self._is_unaligned(joint, _axis):
+                raise InputError(f"base joint '{name}' must be {kind} (got {short})")
+
+    @staticmethod
+    def _is_unaligned(joint: pin.JointModel, axis: tuple[int, int, int]) -> bool:
+        """Pinocchio names a joint along an axis not X/Y/Z '...Unaligned'; accept our axis."""
+        return "Unaligned" in joint.shortname() and np.allclose(joint.extract().axis, axis)
+
+    def _axle_geometry(self) -> AxleGeometry:
+        """Wheel centres in the platform frame (C at the yaw joint) at the neutral pose."""
+        q = pin.neutral(self.model)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        yaw = self.data.oMi[self.model.getJointId(self.base.yaw_joint)]
+        right, left = ((yaw.actInv(self.data.oMf[i])).translation for i in self.wheel_ids)
+        axle = right - left
+        if abs(axle[0]) > 1e-9 * max(1.0, abs(axle[1])) or axle[1] >= 0:
+            raise InputError("the wheels must sit on a common axle along the platform's y axis, "
+                             "right wheel on the -y side")
+        radius = self.base.wheel_radius
+        if not (math.isfinite(radius) and radius > 0):
+            raise InputError(f"wheel radius must be positive, got {radius}")
+        middle = (right + left) / 2
+        return AxleGeometry((float(middle[0]), float(middle[1])), float(-axle[1] / 2), radius)
+
+    def _reduced_input_matrix(self) -> np.ndarray:
+        out = np.eye(self.nv - 1)
+        out[:2, :2] = self.axle.reduced_wheel_matrix()
+        return out
+
+    # ---- sizes and sampling ---------------------------------------------------------------
+
+    @property
+    def nq(self) -> int:
+        """Number of generalized coordinates n."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of generalized velocities (= n: every joint has one coordinate)."""
+        return int(self.model.nv)
+
+    @property
+    def n_reduced(self) -> int:
+        """n − m: the size of v, of the task X and of the input τ."""
+        return self.nv - 1
+
+    @property
+    def joint_names(self) -> list[str]:
+        """The names of the joints, in the order of q."""
+        return list(self.model.names)[1:]
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly within the joint limits."""
+        return rng.uniform(self.model.lowerPositionLimit, self.model.upperPositionLimit)
+
+    # ---- constraint ------------------------------------------------------------------------
+
+    def null_space(self, q: np.ndarray) -> np.ndarray:
+        """S(q), n × (n − 1), spanning the null space of A(q) (eq. 3)."""
+        S = np.zeros((self.nv, self.nv - 1))
+        S[3:, 2:] = np.eye(self.nv - 3)
+        return self.axle.null_space(q, S)
+
+    def null_space_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Ṡ(q, q̇) v, the drift of q̈ = S v̇ + Ṡ v."""
+        out = np.zeros(self.nv)
+        out[:2] = self.axle.null_space_derivative(q, v[1]) @ v[:2]
+        return out
+
+    def _wheel_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
+        """Linear Jacobians (world axes) of the right and left wheel centres, 3 × n each."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        return [pin.getFrameJacobian(self.model, self.data, i, _WORLD)[:3] for i in self.wheel_ids]
+
+    def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
+        """A(q), 1 × n: the lateral velocity of the axle midpoint P (eq. 1–2), from Pinocchio."""
+        right, left = self._wheel_jacobians(q)
+        lateral = np.array([-math.sin(q[_YAW]), math.cos(q[_YAW]), 0.0])
+        return (lateral @ (right + left) / 2)[None, :]
+
+    def constraint_matrix_rate(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Ȧ(q, q̇), 1 × n. A = [−sin φ, cos φ, p_x, 0, ...] varies only through φ."""
+        phi, phidot = q[_YAW], qdot[_YAW]
+        rate = np.zeros((1, self.nv))
+        rate[0, :2] = -math.cos(phi) * phidot, -math.sin(phi) * phidot
+        return rate
+
+    def input_matrix(self, q: np.ndarray) -> np.ndarray:
+        """B(q), n × (n − 1), for τ = [τ_r, τ_l, arm torques] (eq. 9; see wmm.base)."""
+        heading = np.array([math.cos(q[_YAW]), math.sin(q[_YAW]), 0.0])
+        B = np.zeros((self.nv, self.nv - 1))
+        for column, jacobian in enumerate(self._wheel_jacobians(q)):
+            B[:, column] = heading @ jacobian / self.axle.wheel_radius
+        B[3:, 2:] = np.eye(self.nv - 3)
+        return B
+
+    def reduced_input_matrix(self) -> np.ndarray:
+        """Sᵀ B: constant for a differential drive (proof in wmm.base)."""
+        return self._reduced_input.copy()
+
+    @property
+    def reduced_input_inverse(self) -> np.ndarray:
+        """(Sᵀ B)⁻¹, computed once (read-only)."""
+        return self._reduced_input_inverse
+
+    def wheel_speeds(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """ψ̇_r, ψ̇_l (rad/s) — what a real base is commanded with: (v1 ± b v2) / r."""
+        r, b = self.axle.wheel_radius, self.axle.half_track
+        return np.array([(v[0] + b * v[1]) / r, (v[0] - b * v[1]) / r])
+
+    # ---- dynamics (Pinocchio) ---------------------------------------------------------------
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q), symmetric positive definite (CRBA)."""
+        return pin.crba(self.model, self.data, q).copy()
+
+    def coriolis_matrix(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """C(q, q̇) with Ṁ − 2C skew-symmetric (Pinocchio's computeCoriolisMatrix)."""
+        return pin.computeCoriolisMatrix(self.model, self.data, q, qdot).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """G(q), the generalized gravity (RNEA at zero velocity and acceleration)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    # ---- task ------------------------------------------------------------------------------
+
+    def task(self, q: np.ndarray) -> np.ndarray:
+        """X = [x_A, y_A, z_A, φ] (eq. 5)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.append(self.data.oMf[self.ee_id].translation, q[_YAW])
+
+    def _task_jacobian_full(self, q: np.ndarray) -> np.ndarray:
+        """∂X/∂q, 4 × n: the end effector's linear Jacobian (world axes) and the φ row."""
+        J = np.zeros((4, self.nv))
+        J[:3] = pin.computeFrameJacobian(self.model, self.data, q, self.ee_id, _WORLD)[:3]
+        J[3, _YAW] = 1.0
+        return J
+
+    def task_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J(q) = ∂X/∂q · S(q), with Ẋ = J v (eq. 7)."""
+        return self._task_jacobian_full(q) @ self.null_space(q)
+
+    def task_jacobian_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """J̇(q, v) = J̇_full S + J_full Ṡ, J̇_full from Pinocchio's Jacobian time variation."""
+        S = self.null_space(q)
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, S @ v)
+        pin.updateFramePlacements(self.model, self.data)
+        Jdot_full = np.zeros((4, self.nv))
+        Jdot_full[:3] = pin.getFrameJacobianTimeVariation(self.model, self.data, self.ee_id,
+                                                          _WORLD)[:3]
+        return Jdot_full @ S + self._task_jacobian_full(q) @ self.null_space_derivative(q, v)
+
+    def null_space_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Ṡ(q, q̇) = ∂S/∂φ · φ̇ (φ̇ = v2): only the base block of S varies."""
+        Sdot = np.zeros((self.nv, self.nv - 1))
+        Sdot[:2, :2] = self.axle.null_space_derivative(q, v[1])
+        return Sdot
+
+    def task_drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """J̇ v, so that Ẍ = J v̇ + J̇ v: the end effector's classical acceleration at v̇ = 0."""
+        qdot = self.null_space(q) @ v
+        pin.forwardKinematics(self.model, self.data, q, qdot, self.null_space_rate(q, v))
+        accel = pin.getFrameClassicalAcceleration(self.model, self.data, self.ee_id, _WORLD)
+        return np.append(accel.linear, 0.0)
+
+    def inverse_task(self, X: np.ndarray, fixed: Mapping[str, float],
+                     guess: np.ndarray | None = None, tol: float = 1e-12) -> np.ndarray:
+        """A configuration q with task(q) = X, given the joints in ``fixed``.
+
+        X fixes φ and the end-effector position but not where the base stands: the paper's
+        robot has 5 coordinates for 4 task values, so one more choice is needed — the base
+        position (``fixed={"x": ..., "y": ...}``, then θ1 and θ2 follow) or θ1
+        (``fixed={"theta1": ...}``, then x, y and θ2 follow). The remaining joints are solved
+        by damped Gauss–Newton from ``guess`` (default: the neutral pose); an unreachable X
+        raises :class:`InputError`.
+        """
+        X = np.asarray(X, dtype=float)
+        if X.shape != (4,) or not np.all(np.isfinite(X)):
+            raise InputError(f"task position must be 4 finite numbers, got {X.tolist()}")
+        names = self.joint_names
+        unknown = sorted(set(fixed) - set(names))
+        if unknown:
+            raise InputError(f"unknown joint(s) {unknown}; joints are {names}")
+        q = pin.neutral(self.model) if guess is None else np.array(guess, dtype=float)
+        q[_YAW] = X[3]
+        for name, value in fixed.items():
+            q[names.index(name)] = value
+        free = [i for i, name in enumerate(names) if name not in fixed and i != _YAW]
+        for _ in range(100):
+            error = X[:3] - self.task(q)[:3]
+            if np.linalg.norm(error) < tol:
+                break
+            Jf = self._task_jacobian_full(q)[:3, free]
+            step = np.linalg.solve(Jf.T @ Jf + 1e-9 * np.eye(len(free)), Jf.T @ error)
+            q[free] += step
+        residual = float(np.linalg.norm(X[:3] - self.task(q)[:3]))
+        if residual > 1e-9:
+            raise InputError(f"task position {X[:3].tolist()} is unreachable with {dict(fixed)}"
+                             f" (residual {residual:.3g} m)")
+        return q
+
+    # ---- one pass for the simulator --------------------------------------------------------
+
+    def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:
+        """M, h = M Ṡ v + C q̇ + G, G, X and J at (q, v): four Pinocchio calls, no differencing."""
+        S = self.null_space(q)
+        qdot = S @ v
+        M = pin.crba(self.model, self.data, q)
+        h = pin.rnea(self.model, self.data, q, qdot, self.null_space_rate(q, v)).copy()
+        G = pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        J_full = self._task_jacobian_full(q)
+        X = np.append(self.data.oMf[self.ee_id].translation, q[_YAW])
+        return Terms(q, v, S, qdot, M, h, G, X, J_full @ S)
+
+
+def paper_base(params: Mapping[str, float]) -> DiffDriveBase:
+    """The base description of the paper's robot (joint and frame names of urdf/paper_wmm.urdf)."""
+    return DiffDriveBase(wheel_radius=params["r"])
+
+
+def load_paper_robot() -> Robot:
+    """The paper's robot, from ``urdf/paper_wmm.urdf`` and its parameters ``paper_wmm.toml``."""
+    params = load_parameters().values()
+    return Robot.from_urdf(data_dir() / "paper_wmm.urdf", paper_base(params), "ee", params)

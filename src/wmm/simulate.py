@@ -1,0 +1,220 @@
+"""Closed-loop simulation of the reduced-velocity dynamics.
+
+State y = [q, v]; the ODE is q̇ = S(q) v and Sᵀ M S v̇ = Sᵀ B τ − Sᵀ (M Ṡ v + C q̇ + G) with τ from
+the controller (wmm.dynamics, wmm.controller). Integrating q̇ = S v keeps the rolling
+constraint A q̇ = 0 exactly; the record ``residual`` = |A(q) q̇| (A from Pinocchio's wheel
+Jacobians) shows it.
+
+Integrators: scipy's adaptive DOP853 or RK45 (rtol, atol), or classical fixed-step RK4. The run
+stops, keeping every sample so far, on a non-finite or diverging state, on an integrator
+failure, or on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from scipy.integrate import DOP853, RK45
+
+from .dynamics import reduced_acceleration
+from .errors import InputError
+from .robot import Robot, Terms
+
+METHODS = ("DOP853", "RK45", "rk4")
+
+Recorder = Callable[[Robot, Terms, np.ndarray, float], np.ndarray | float]
+"""An extra per-sample record: f(robot, terms, tau, t)."""
+
+
+class Controller(Protocol):
+    """What the simulator needs of a controller."""
+
+    def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
+        """The input τ at the state described by ``terms``."""
+        ...
+
+    def lyapunov(self, terms: Terms) -> float:
+        """The monitored Lyapunov (energy) function at this state."""
+        ...
+
+    def error(self, X: np.ndarray) -> np.ndarray:
+        """The task error X_d − X."""
+        ...
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """How to integrate and what counts as reaching the goal."""
+
+    t_final: float = 300.0
+    method: str = "DOP853"
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    sample_dt: float = 0.05
+    rk4_step: float = 0.005
+    goal_tolerance: float = 0.01
+    singularity_threshold: float = 0.05
+    divergence_bound: float = 1e6
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError(f"unknown integration method '{self.method}'; use one of {METHODS}")
+        for name in ("t_final", "rtol", "atol", "sample_dt", "rk4_step", "goal_tolerance",
+                     "singularity_threshold", "divergence_bound"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+                raise InputError(f"simulation.{name} must be a positive number, got {value!r}")
+
+
+class ClosedLoop:
+    """The closed-loop right-hand side y ↦ ẏ, counting its evaluations."""
+
+    def __init__(self, robot: Robot, controller: Controller):
+        self.robot, self.controller = robot, controller
+        self.evaluations = 0
+        self._nq = robot.nq
+
+    def state_terms(self, y: np.ndarray) -> Terms:
+        """Pinocchio's terms at the state y = [q, v]."""
+        return self.robot.terms(y[: self._nq], y[self._nq:])
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.evaluations += 1
+        terms = self.state_terms(y)
+        tau = self.controller.torque(self.robot, terms)
+        return np.concatenate((terms.qdot, reduced_acceleration(self.robot, terms, tau)))
+
+
+@dataclass
+class SimulationResult:
+    """The sampled trajectory and how the run ended."""
+
+    arrays: dict[str, np.ndarray]
+    status: str
+    """'completed', 'diverged' or 'interrupted'."""
+    message: str
+    rhs_evaluations: int
+    wall_time: float
+    options: SimulationOptions = field(default_factory=SimulationOptions)
+
+
+class _Recorder:
+    """Evaluates the records at sample times."""
+
+    def __init__(self, loop: ClosedLoop, extra: Mapping[str, Recorder]):
+        self.loop, self.extra = loop, dict(extra)
+        self.rows: dict[str, list[np.ndarray | float]] = {}
+
+    def sample(self, t: float, y: np.ndarray) -> None:
+        robot, controller = self.loop.robot, self.loop.controller
+        terms = self.loop.state_terms(y)
+        tau = controller.torque(robot, terms)
+        row: dict[str, np.ndarray | float] = {
+            "t": t,
+            "q": terms.q,
+            "v": terms.v,
+            "X": terms.X,
+            "tau": tau,
+            "V": controller.lyapunov(terms),
+            "detJ": float(np.linalg.det(terms.J)),
+            "residual": float(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max()),
+            "wheel_speed": robot.wheel_speeds(terms.q, terms.v),
+        }
+        for name, record in self.extra.items():
+            row[name] = record(robot, terms, tau, t)
+        for name, value in row.items():
+            self.rows.setdefault(name, []).append(np.array(value, dtype=float, copy=True))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {name: np.array(values) for name, values in self.rows.items()}
+
+
+def _check_state(y: np.ndarray, bound: float) -> str | None:
+    if not np.all(np.isfinite(y)):
+        return "the state became NaN or infinite"
+    if np.abs(y).max() > bound:
+        return f"the state diverged (|y| > {bound:g})"
+    return None
+
+
+def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarray | None = None,
+             options: SimulationOptions | None = None,
+             progress: Callable[[float, float], None] | None = None,
+             recorders: Mapping[str, Recorder] | None = None) -> SimulationResult:
+    """Integrate the closed loop from (q0, v0) over [0, t_final], sampled every sample_dt."""
+    options = options or SimulationOptions()
+    q0 = np.asarray(q0, dtype=float)
+    v0 = np.zeros(robot.n_reduced) if v0 is None else np.asarray(v0, dtype=float)
+    if q0.shape != (robot.nq,) or v0.shape != (robot.n_reduced,):
+        raise InputError(f"start state must have {robot.nq} + {robot.n_reduced} values")
+    if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(v0))):
+        raise InputError("start state has NaN or infinite values")
+    loop = ClosedLoop(robot, controller)
+    recorder = _Recorder(loop, recorders or {})
+    samples = np.arange(0.0, options.t_final + 0.5 * options.sample_dt, options.sample_dt)
+    y0 = np.concatenate((q0, v0))
+    status, message = "completed", f"reached t = {options.t_final:g} s"
+    started = time.perf_counter()
+    try:
+        recorder.sample(0.0, y0)
+        stepper = _rk4_steps if options.method == "rk4" else _adaptive_steps
+        for t, dense, y in stepper(loop, y0, samples, options):
+            problem = _check_state(y, options.divergence_bound)
+            if problem:
+                status, message = "diverged", f"stopped at t = {t:.6g} s: {problem}"
+                break
+            for ts in dense:
+                recorder.sample(*ts)
+            if progress:
+                progress(t, options.t_final)
+    except _IntegratorFailure as failure:
+        status, message = "diverged", str(failure)
+    except np.linalg.LinAlgError as exc:
+        status, message = "diverged", f"stopped: {exc}"
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted by the user (Ctrl-C)"
+    return SimulationResult(recorder.arrays(), status, message, loop.evaluations,
+                            time.perf_counter() - started, options)
+
+
+class _IntegratorFailure(RuntimeError):
+    pass
+
+
+def _adaptive_steps(loop: ClosedLoop, y0: np.ndarray, samples: np.ndarray,
+                    options: SimulationOptions):
+    """Yield (t, [(t_sample, y_sample), ...], y) after each accepted adaptive step."""
+    solver_type = DOP853 if options.method == "DOP853" else RK45
+    solver = solver_type(loop, 0.0, y0, samples[-1], rtol=options.rtol, atol=options.atol)
+    next_sample = 1
+    while solver.status == "running":
+        message = solver.step()
+        if solver.status == "failed":
+            raise _IntegratorFailure(f"stopped at t = {solver.t:.6g} s: {message}")
+        dense = solver.dense_output()
+        stop = int(np.searchsorted(samples, solver.t, side="right"))
+        batch = [(float(ts), dense(ts)) for ts in samples[next_sample:stop]]
+        next_sample = stop
+        yield solver.t, batch, solver.y
+
+
+def _rk4_steps(loop: ClosedLoop, y0: np.ndarray, samples: np.ndarray,
+               options: SimulationOptions):
+    """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it)."""
+    per_sample = round(options.sample_dt / options.rk4_step)
+    if per_sample < 1 or abs(per_sample * options.rk4_step - options.sample_dt) > 1e-9:
+        raise InputError("simulation.sample_dt must be a whole multiple of simulation.rk4_step")
+    h, y = options.rk4_step, y0.copy()
+    for index in range(1, len(samples)):
+        for step in range(per_sample):
+            t = samples[index - 1] + step * h
+            k1 = loop(t, y)
+            k2 = loop(t + h / 2, y + h / 2 * k1)
+            k3 = loop(t + h / 2, y + h / 2 * k2)
+            k4 = loop(t + h, y + h * k3)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        yield samples[index], [(float(samples[index]), y)], y
