@@ -167,6 +167,11 @@ class Robot:
         """The names of the joints, in the order of q."""
         return list(self.model.names)[1:]
 
+    def is_revolute(self, joint: str) -> bool:
+        """Whether a joint's coordinate is an angle (its values in scenarios are in degrees)."""
+        short = self.model.joints[self.model.getJointId(joint)].shortname()
+        return "Revolute" in short or short[-2:] in ("RX", "RY", "RZ")
+
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """A configuration drawn uniformly within the joint limits."""
         return rng.uniform(self.model.lowerPositionLimit, self.model.upperPositionLimit)

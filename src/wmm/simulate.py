@@ -68,6 +68,9 @@ class SimulationOptions:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
                 raise InputError(f"simulation.{name} must be a positive number, got {value!r}")
+        per_sample = self.sample_dt / self.rk4_step
+        if self.method == "rk4" and abs(per_sample - round(per_sample)) > 1e-9 * per_sample:
+            raise InputError("simulation.sample_dt must be a whole multiple of simulation.rk4_step")
 
 
 class ClosedLoop:
@@ -105,8 +108,9 @@ class SimulationResult:
 class _Recorder:
     """Evaluates the records at sample times."""
 
-    def __init__(self, loop: ClosedLoop, extra: Mapping[str, Recorder]):
-        self.loop, self.extra = loop, dict(extra)
+    def __init__(self, loop: ClosedLoop, extra: Mapping[str, Recorder],
+                 on_sample: Callable[[float, np.ndarray], None] | None):
+        self.loop, self.extra, self.on_sample = loop, dict(extra), on_sample
         self.rows: dict[str, list[np.ndarray | float]] = {}
 
     def sample(self, t: float, y: np.ndarray) -> None:
@@ -128,6 +132,8 @@ class _Recorder:
             row[name] = record(robot, terms, tau, t)
         for name, value in row.items():
             self.rows.setdefault(name, []).append(np.array(value, dtype=float, copy=True))
+        if self.on_sample:
+            self.on_sample(t, terms.q)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {name: np.array(values) for name, values in self.rows.items()}
@@ -144,8 +150,13 @@ def _check_state(y: np.ndarray, bound: float) -> str | None:
 def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarray | None = None,
              options: SimulationOptions | None = None,
              progress: Callable[[float, float], None] | None = None,
-             recorders: Mapping[str, Recorder] | None = None) -> SimulationResult:
-    """Integrate the closed loop from (q0, v0) over [0, t_final], sampled every sample_dt."""
+             recorders: Mapping[str, Recorder] | None = None,
+             on_sample: Callable[[float, np.ndarray], None] | None = None) -> SimulationResult:
+    """Integrate the closed loop from (q0, v0) over [0, t_final], sampled every sample_dt.
+
+    ``progress(t, t_final)`` is called after each step, ``on_sample(t, q)`` after each sample
+    (the live viewer streams with it), ``recorders`` add per-sample arrays to the result.
+    """
     options = options or SimulationOptions()
     q0 = np.asarray(q0, dtype=float)
     v0 = np.zeros(robot.n_reduced) if v0 is None else np.asarray(v0, dtype=float)
@@ -154,7 +165,7 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(v0))):
         raise InputError("start state has NaN or infinite values")
     loop = ClosedLoop(robot, controller)
-    recorder = _Recorder(loop, recorders or {})
+    recorder = _Recorder(loop, recorders or {}, on_sample)
     samples = np.arange(0.0, options.t_final + 0.5 * options.sample_dt, options.sample_dt)
     y0 = np.concatenate((q0, v0))
     status, message = "completed", f"reached t = {options.t_final:g} s"
@@ -206,8 +217,6 @@ def _rk4_steps(loop: ClosedLoop, y0: np.ndarray, samples: np.ndarray,
                options: SimulationOptions):
     """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it)."""
     per_sample = round(options.sample_dt / options.rk4_step)
-    if per_sample < 1 or abs(per_sample * options.rk4_step - options.sample_dt) > 1e-9:
-        raise InputError("simulation.sample_dt must be a whole multiple of simulation.rk4_step")
     h, y = options.rk4_step, y0.copy()
     for index in range(1, len(samples)):
         for step in range(per_sample):

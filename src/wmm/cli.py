@@ -1,0 +1,137 @@
+"""The ``wmm`` command line.
+
+    wmm simulate [SCENARIO.toml] [--out DIR]     run a scenario (default: the paper's §5)
+    wmm urdf PARAMS.toml -o FILE.urdf            generate the paper robot's URDF
+
+Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, ...) prints
+one line ``wmm: error: ...`` and exits with code 2, before any work starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from .errors import InputError
+
+Register = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
+
+
+class _ProgressBar:
+    """A one-line progress bar on stderr, shown only on a terminal."""
+
+    def __init__(self, enabled: bool):
+        self.enabled, self._last = enabled, 0.0
+
+    def __call__(self, t: float, t_final: float) -> None:
+        now = time.monotonic()
+        if not self.enabled or (now - self._last < 0.1 and t < t_final):
+            return
+        self._last = now
+        done = int(30 * t / t_final)
+        sys.stderr.write(f"\r  [{'#' * done}{'.' * (30 - done)}] t = {t:8.2f} / {t_final:g} s")
+        if t >= t_final:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _paragraph(summary: dict, out: Path) -> str:
+    reached = summary["time_to_goal_s"]
+    tol_cm = 100 * summary["goal_tolerance_m"]
+    goal = (f"reached the goal within {tol_cm:g} cm at t = {reached:.1f} s" if reached is not None
+            else f"did not stay within {tol_cm:g} cm of the goal")
+    passages = summary["singularity_passages"]
+    crossed = sum(p["crossed"] for p in passages)
+    tau = ", ".join(f"{name} {value:.1f}" for name, value in summary["max_abs_tau"].items())
+    return (
+        f"{summary['message'].capitalize()} ({summary['status']}). The end effector {goal}; "
+        f"final position error {summary['final_position_error_m']:.2e} m. "
+        f"Peak |torque| (N m): {tau}. The Lyapunov function rose by at most "
+        f"{summary['max_lyapunov_increase']:.2e} between samples; the rolling-constraint "
+        f"residual stayed below {summary['max_constraint_residual']:.1e} m/s. "
+        f"{len(passages)} passage(s) near a singularity ({crossed} crossing det J = 0). "
+        f"{summary['rhs_evaluations']} right-hand-side evaluations in "
+        f"{summary['wall_time_s']:.1f} s. Results in {out}/."
+    )
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
+    from .plots import write_plots
+    from .results import write_results
+    from .robot import load_paper_robot
+    from .scenario import load_scenario
+    from .simulate import simulate
+
+    robot = load_paper_robot()
+    scenario = load_scenario(args.scenario, robot)
+    out = Path(args.out)
+    q0 = scenario.start_configuration(robot)
+    print(f"Simulating {scenario.source} for {scenario.options.t_final:g} s "
+          f"({scenario.options.method}) ...", flush=True)
+    result = simulate(robot, scenario.controller(), q0, options=scenario.options,
+                      progress=_ProgressBar(sys.stderr.isatty()))
+    summary = write_results(out, robot, result, scenario.goal_X)
+    write_plots(out, robot, result.arrays, scenario.goal_X)
+    print(_paragraph(summary, out))
+    for passage in summary["singularity_passages"]:
+        from .singularity import SingularityPassage
+
+        print("  " + SingularityPassage(**passage).describe(robot.joint_names))
+    return 0 if result.status != "interrupted" else 130
+
+
+def run_urdf(args: argparse.Namespace) -> int:
+    """``wmm urdf``: generate the paper robot's URDF from a parameter file."""
+    from .urdfgen import write_paper_urdf
+
+    print(f"wrote {write_paper_urdf(args.params, args.output)}")
+    return 0
+
+
+def _register_simulate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="simulate a scenario (default: the paper's)")
+    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's §5)")
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.set_defaults(run=run_simulate)
+
+
+def _register_urdf(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("urdf", help="generate the paper robot's URDF from a parameter file")
+    p.add_argument("params", help="parameter TOML file, e.g. urdf/paper_wmm.toml")
+    p.add_argument("-o", "--output", required=True, help="URDF file to write")
+    p.set_defaults(run=run_urdf)
+
+
+COMMANDS: list[Register] = [_register_simulate, _register_urdf]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise InputError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = _Parser(prog="wmm", description="Wheeled mobile manipulators on Pinocchio.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for register in COMMANDS:
+        register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: run a subcommand; bad input → one line on stderr and exit code 2."""
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.run(args))
+    except InputError as exc:
+        print(f"wmm: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Writing a run to disk: results.npz, results.csv and summary.json, each atomically.
+
+Array names (the contract of results.npz; CSV columns expand them, e.g. q_theta1):
+t, q, v, X, tau, V, detJ, residual, wheel_speed, plus any recorder's (lam, clearance, ...).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .atomic import write_atomic, write_text_atomic
+from .robot import Robot
+from .simulate import SimulationResult
+from .singularity import singularity_passages
+
+TASK_NAMES = ("x_A", "y_A", "z_A", "phi")
+
+
+def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
+    """CSV headers: one column per scalar, named after the array and its component."""
+    components = {
+        "q": robot.joint_names,
+        "v": ["v1", "v2", *robot.joint_names[3:]],
+        "X": list(TASK_NAMES),
+        "tau": ["r", "l", *robot.joint_names[3:]],
+        "wheel_speed": ["r", "l"],
+    }
+    names = []
+    for key, values in arrays.items():
+        if values.ndim == 1:
+            names.append(key)
+        else:
+            labels = components.get(key, [str(i) for i in range(values.shape[1])])
+            names.extend(f"{key}_{label}" for label in labels)
+    return names
+
+
+def time_to_goal(t: np.ndarray, X: np.ndarray, goal: np.ndarray, tolerance: float) -> float | None:
+    """The first time after which the end effector stays within ``tolerance`` of the goal."""
+    outside = np.flatnonzero(np.linalg.norm(X[:, :3] - goal[:3], axis=1) >= tolerance)
+    if len(outside) == 0:
+        return float(t[0])
+    if outside[-1] == len(t) - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[str, Any]:
+    """The summary.json content."""
+    a, options = result.arrays, result.options
+    error = goal - a["X"][-1]
+    passages = singularity_passages(a["t"], a["detJ"], a["q"], options.singularity_threshold)
+    tau_names = column_names(robot, {"tau": a["tau"]})
+    return {
+        "status": result.status,
+        "message": result.message,
+        "t_end": float(a["t"][-1]),
+        "final_task_error": dict(zip(TASK_NAMES, map(float, error), strict=True)),
+        "final_position_error_m": float(np.linalg.norm(error[:3])),
+        "final_q": dict(zip(robot.joint_names, map(float, a["q"][-1]), strict=True)),
+        "goal_tolerance_m": options.goal_tolerance,
+        "time_to_goal_s": time_to_goal(a["t"], a["X"], goal, options.goal_tolerance),
+        "max_abs_tau": dict(zip(tau_names, map(float, np.abs(a["tau"]).max(axis=0)), strict=True)),
+        "max_lyapunov_increase": float(np.diff(a["V"]).max(initial=0.0)),
+        "max_constraint_residual": float(a["residual"].max()),
+        "singularity_threshold": options.singularity_threshold,
+        "singularity_passages": [vars(p) for p in passages],
+        "rhs_evaluations": result.rhs_evaluations,
+        "wall_time_s": result.wall_time,
+    }
+
+
+def write_results(out: str | Path, robot: Robot, result: SimulationResult,
+                  goal: np.ndarray) -> dict[str, Any]:
+    """Write results.npz, results.csv and summary.json into ``out``; return the summary."""
+    out = Path(out)
+    arrays = result.arrays
+
+    def npz(f: io.BufferedIOBase) -> None:
+        np.savez(f, **arrays)
+
+    write_atomic(out / "results.npz", npz)
+    table = np.column_stack([values.reshape(len(arrays["t"]), -1) for values in arrays.values()])
+    text = io.StringIO()
+    np.savetxt(text, table, delimiter=",", header=",".join(column_names(robot, arrays)),
+               comments="", fmt="%.10g")
+    write_text_atomic(out / "results.csv", text.getvalue())
+    summary = summarize(robot, result, goal)
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary

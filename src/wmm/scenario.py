@@ -1,0 +1,185 @@
+"""Scenario files: start, goal, gains and integration settings, validated before any work.
+
+A scenario is TOML; every key is optional and defaults to the paper's §5 scenario::
+
+    [start]
+    X = [1.0, 0.0, 3.732, 0.0]     # x_A, y_A, z_A (m), φ (degrees)
+    fixed = { theta1 = 0.0 }       # degrees (revolute) or m: the extra choice that places
+                                   # the base, since X does not (Robot.inverse_task)
+    [goal]
+    X = [3.0, 3.463, 3.0, 30.0]
+    [controller]
+    K = [1.0, 1.0, 1.0, 1.0]       # diagonal of K (a 4x4 list also works)
+    KD = [2.0, 2.0, 2.0, 1.0]      # diagonal of K_D
+    [simulation]
+    t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
+
+Any unknown key, wrong shape, NaN, unreachable goal or singular start raises
+:class:`~wmm.errors.InputError` with one line naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controller import APFController
+from .errors import InputError
+from .robot import Robot
+from .simulate import SimulationOptions
+
+PAPER_START = (1.0, 0.0, 3.732, 0.0)
+PAPER_START_FIXED = {"theta1": 0.0}
+PAPER_GOAL = (3.0, 3.463, 3.0, 30.0)
+PAPER_K = (1.0, 1.0, 1.0, 1.0)
+"""The paper's 'K = K1' is not given; K1 = 1 is near the fastest (see README, 'The gain K')."""
+PAPER_KD = (2.0, 2.0, 2.0, 1.0)
+PAPER_T_FINAL = 700.0
+
+_SECTIONS: dict[str, set[str]] = {
+    "start": {"X", "fixed"},
+    "goal": {"X"},
+    "controller": {"K", "KD"},
+    "simulation": {f.name for f in fields(SimulationOptions)},
+}
+_SINGULAR_START = 1e-6
+"""Smallest singular value of J below which a start is singular."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: angles in radians from here on."""
+
+    start_X: np.ndarray
+    start_fixed: dict[str, float]
+    goal_X: np.ndarray
+    K: np.ndarray
+    KD: np.ndarray
+    options: SimulationOptions = field(default_factory=SimulationOptions)
+    source: str = "the paper's scenario (§5)"
+
+    def controller(self) -> APFController:
+        """The APF controller of this scenario."""
+        return APFController.create(self.goal_X, self.K, self.KD)
+
+    def start_configuration(self, robot: Robot) -> np.ndarray:
+        """q0 from the start task position and the fixed joints."""
+        return robot.inverse_task(self.start_X, self.start_fixed)
+
+
+def _numbers(where: str, value: Any, size: int | None = None) -> np.ndarray:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        value = [value]
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{where} must be numbers, got {value!r}") from None
+    if array.ndim == 0 or (size is not None and array.shape[0] != size):
+        raise InputError(f"{where} must have {size} numbers, got {value!r}")
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"{where} has NaN or infinite values: {value!r}")
+    return array
+
+
+def _task(where: str, value: Any) -> np.ndarray:
+    X = _numbers(where, value, 4)
+    if X.ndim != 1:
+        raise InputError(f"{where} must be a list of 4 numbers")
+    return np.append(X[:3], math.radians(X[3]))
+
+
+def _gain(where: str, value: Any) -> np.ndarray:
+    gain = _numbers(where, value, 4)
+    if gain.ndim == 2 and gain.shape != (4, 4):
+        raise InputError(f"{where} must be 4 numbers or a 4x4 matrix")
+    return gain
+
+
+def _check_keys(raw: dict[str, Any], origin: str) -> None:
+    for section, table in raw.items():
+        if section not in _SECTIONS:
+            raise InputError(f"{origin}: unknown section [{section}]; known: {sorted(_SECTIONS)}")
+        if not isinstance(table, dict):
+            raise InputError(f"{origin}: [{section}] must be a table")
+        unknown = set(table) - _SECTIONS[section]
+        if unknown:
+            raise InputError(f"{origin}: unknown key {section}.{sorted(unknown)[0]}; known: "
+                             f"{sorted(_SECTIONS[section])}")
+
+
+def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") -> Scenario:
+    """Validate a scenario table against a robot; defaults are the paper's."""
+    _check_keys(raw, origin)
+    start, goal = raw.get("start", {}), raw.get("goal", {})
+    control, sim = raw.get("controller", {}), raw.get("simulation", {})
+    fixed_raw = start.get("fixed", PAPER_START_FIXED if "X" not in start else {})
+    if not isinstance(fixed_raw, dict):
+        raise InputError(f"{origin}: start.fixed must be a table of joint = value")
+    revolute = {name for name in robot.joint_names if robot.is_revolute(name)}
+    fixed = {}
+    for name, value in fixed_raw.items():
+        if name not in robot.joint_names:
+            raise InputError(f"{origin}: start.fixed names unknown joint '{name}'; joints are "
+                             f"{robot.joint_names}")
+        number = float(_numbers(f"{origin}: start.fixed.{name}", value, 1)[0])
+        fixed[name] = math.radians(number) if name in revolute else number
+    try:
+        options = SimulationOptions(**sim)
+    except TypeError as exc:
+        raise InputError(f"{origin}: [simulation] {exc}") from None
+    scenario = Scenario(
+        start_X=_task(f"{origin}: start.X", start.get("X", PAPER_START)),
+        start_fixed=fixed,
+        goal_X=_task(f"{origin}: goal.X", goal.get("X", PAPER_GOAL)),
+        K=_gain(f"{origin}: controller.K", control.get("K", PAPER_K)),
+        KD=_gain(f"{origin}: controller.KD", control.get("KD", PAPER_KD)),
+        options=options if "t_final" in sim else _with_t_final(options, PAPER_T_FINAL),
+        source=origin,
+    )
+    scenario.controller()  # validates the gains
+    _check_goal(robot, scenario.goal_X, origin)
+    _check_start(robot, scenario, origin)
+    return scenario
+
+
+def _with_t_final(options: SimulationOptions, t_final: float) -> SimulationOptions:
+    values = {f.name: getattr(options, f.name) for f in fields(SimulationOptions)}
+    return SimulationOptions(**{**values, "t_final": t_final})
+
+
+def _check_goal(robot: Robot, goal: np.ndarray, origin: str) -> None:
+    """The goal must be reachable: for the paper's robot, z_A ∈ [l1 − l2, l1 + l2]."""
+    try:
+        robot.inverse_task(goal, {})
+    except InputError as exc:
+        raise InputError(f"{origin}: goal.X is outside the workspace: {exc}") from None
+
+
+def _check_start(robot: Robot, scenario: Scenario, origin: str) -> None:
+    try:
+        q0 = scenario.start_configuration(robot)
+    except InputError as exc:
+        raise InputError(f"{origin}: start: {exc}") from None
+    sigma_min = float(np.linalg.svd(robot.task_jacobian(q0), compute_uv=False)[-1])
+    if sigma_min < _SINGULAR_START:
+        raise InputError(f"{origin}: the start is singular (J(q0) has smallest singular value "
+                         f"{sigma_min:.2g}; q0 = {np.round(q0, 6).tolist()})")
+
+
+def load_scenario(path: str | Path | None, robot: Robot) -> Scenario:
+    """Read a scenario file (None: the paper's scenario)."""
+    if path is None:
+        return parse_scenario({}, robot, "the paper's scenario (§5)")
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such scenario file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    return parse_scenario(raw, robot, str(path))
