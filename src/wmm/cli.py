@@ -60,7 +60,8 @@ def _paragraph(summary: dict, out: Path) -> str:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
-    from .plots import write_plots
+    from .kkt import lateral_force
+    from .plots import write_lateral_force, write_plots
     from .results import write_results
     from .robot import load_paper_robot
     from .scenario import load_scenario
@@ -73,10 +74,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"Simulating {scenario.source} for {scenario.options.t_final:g} s "
           f"({scenario.options.method}) ...", flush=True)
     result = simulate(robot, scenario.controller(), q0, options=scenario.options,
-                      progress=_ProgressBar(sys.stderr.isatty()))
+                      progress=_ProgressBar(sys.stderr.isatty()),
+                      recorders={"lam": lateral_force})
     summary = write_results(out, robot, result, scenario.goal_X)
     write_plots(out, robot, result.arrays, scenario.goal_X)
+    write_lateral_force(out, result.arrays)
     print(_paragraph(summary, out))
+    print(f"Peak lateral wheel force |λ| = {summary['max_abs']['lam']:.1f} N (lateral_force.png).")
     for passage in summary["singularity_passages"]:
         from .singularity import SingularityPassage
 

@@ -1,7 +1,8 @@
 """The figures of a run (PNG, written atomically).
 
 wheel_torques.png (paper Fig. 2), link_torques.png (Fig. 3), task.png (X(t) against X_d),
-lyapunov.png (V(t)), top_view.png (base and end-effector paths seen from above).
+lyapunov.png (V(t)), top_view.png (base and end-effector paths seen from above);
+lateral_force.png (λ(t), the multiplier of eq. 9, see wmm.kkt) by write_lateral_force.
 """
 
 from __future__ import annotations
@@ -82,3 +83,13 @@ def write_plots(out: str | Path, robot: Robot, arrays: dict[str, np.ndarray],
     ax.legend(loc="best")
     written.append(_save(fig, out / "top_view.png"))
     return written
+
+
+def write_lateral_force(out: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """lateral_force.png: the recorded λ(t) (array ``lam``), the tyres' lateral force."""
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    ax.plot(arrays["t"], arrays["lam"])
+    ax.set(xlabel="t (s)", ylabel="lateral wheel force λ (N)",
+           title="Lateral wheel force (multiplier of eq. 9)")
+    ax.grid(alpha=0.3)
+    return _save(fig, Path(out) / "lateral_force.png")

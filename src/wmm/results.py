@@ -19,6 +19,8 @@ from .simulate import SimulationResult
 from .singularity import singularity_passages
 
 TASK_NAMES = ("x_A", "y_A", "z_A", "phi")
+CORE_ARRAYS = ("t", "q", "v", "X", "tau", "V", "detJ", "residual", "wheel_speed")
+"""The arrays every run has; the rest come from recorders (summarized by max |·|)."""
 
 
 def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
@@ -66,6 +68,8 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
         "goal_tolerance_m": options.goal_tolerance,
         "time_to_goal_s": time_to_goal(a["t"], a["X"], goal, options.goal_tolerance),
         "max_abs_tau": dict(zip(tau_names, map(float, np.abs(a["tau"]).max(axis=0)), strict=True)),
+        "max_abs": {name: float(np.abs(values).max()) for name, values in a.items()
+                    if name not in CORE_ARRAYS},
         "max_lyapunov_increase": float(np.diff(a["V"]).max(initial=0.0)),
         "max_constraint_residual": float(a["residual"].max()),
         "singularity_threshold": options.singularity_threshold,

@@ -1,0 +1,55 @@
+"""Constrained dynamics with the multiplier: eq. (9) solved as one KKT system.
+
+Eq. (9), M q̈ + C q̇ + G = B τ − Aᵀ λ, together with the rolling constraint differentiated once,
+A q̈ + Ȧ q̇ = 0 (eqs. 1–2), is linear in (q̈, λ)::
+
+    [ M  Aᵀ ] [ q̈ ]   [ B τ − (C q̇ + G) ]
+    [ A  0  ] [ λ  ] = [ −Ȧ q̇            ]
+
+M from CRBA, C q̇ + G from Pinocchio's nonLinearEffects (RNEA at q̈ = 0), A and Ȧ from the
+wheel Jacobians (wmm.robot). The matrix is invertible whenever M is positive definite and A has
+full row rank. The q̈ it gives equals the reduced form S v̇ + Ṡ v (wmm.dynamics), which never
+sees λ.
+
+Meaning of λ. A is the lateral velocity of the axle midpoint P along e_l = (−sin φ, cos φ)
+(A = e_lᵀ J_P), so a ground force F e_l at P has the generalized force J_Pᵀ e_l F = Aᵀ F. The
+constraint force in (9) is −Aᵀ λ: λ (N) is the lateral force the tyres take from the ground,
+counted along −e_l, i.e. the ground pushes the platform with −λ e_l. It is the force the tyres
+must transmit without slipping. By Newton's law for the whole robot (the wheel forces act along
+e_f only), −λ = m_total e_l · a_com.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import Robot, Terms
+
+
+@dataclass(frozen=True)
+class ConstrainedMotion:
+    """The solution of the KKT system: q̈ and the lateral wheel force λ (N)."""
+
+    qddot: np.ndarray
+    lam: float
+
+
+def constrained_dynamics(robot: Robot, q: np.ndarray, qdot: np.ndarray,
+                         tau: np.ndarray) -> ConstrainedMotion:
+    """Solve eq. (9) with A q̈ = −Ȧ q̇ for (q̈, λ) at (q, q̇) under the input τ."""
+    M = robot.mass_matrix(q)
+    bias = pin.nonLinearEffects(robot.model, robot.data, q, qdot)  # C q̇ + G
+    A = robot.constraint_matrix(q)
+    kkt = np.block([[M, A.T], [A, np.zeros((1, 1))]])
+    rhs = np.concatenate((robot.input_matrix(q) @ tau - bias,
+                          -robot.constraint_matrix_rate(q, qdot) @ qdot))
+    solution = np.linalg.solve(kkt, rhs)
+    return ConstrainedMotion(solution[:-1], float(solution[-1]))
+
+
+def lateral_force(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float:
+    """Recorder for wmm.simulate: λ at the sampled state (``recorders={"lam": lateral_force}``)."""
+    return constrained_dynamics(robot, terms.q, terms.qdot, tau).lam
