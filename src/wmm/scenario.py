@@ -13,6 +13,8 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     KD = [2.0, 2.0, 2.0, 1.0]      # diagonal of K_D
     [simulation]
     t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
+    [limits]                       # optional: torque, speed and joint limits held by a QP;
+    V_max = 0.25                   # missing keys take wmm.limits.PAPER_LIMITS (docs/limits.md)
 
 Any unknown key, wrong shape, NaN, unreachable goal or singular start raises
 :class:`~wmm.errors.InputError` with one line naming the key.
@@ -30,6 +32,7 @@ import numpy as np
 
 from .controller import APFController
 from .errors import InputError
+from .limits import LIMIT_KEYS, Limits, check_start, parse_limits
 from .robot import Robot
 from .simulate import SimulationOptions
 
@@ -46,6 +49,7 @@ _SECTIONS: dict[str, set[str]] = {
     "goal": {"X"},
     "controller": {"K", "KD"},
     "simulation": {f.name for f in fields(SimulationOptions)},
+    "limits": LIMIT_KEYS,
 }
 _SINGULAR_START = 1e-6
 """Smallest singular value of J below which a start is singular."""
@@ -62,6 +66,8 @@ class Scenario:
     KD: np.ndarray
     options: SimulationOptions = field(default_factory=SimulationOptions)
     source: str = "the paper's scenario (§5)"
+    limits: Limits | None = None
+    """None: no [limits] section, the nominal controller runs unconstrained."""
 
     def controller(self) -> APFController:
         """The APF controller of this scenario."""
@@ -140,10 +146,13 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
         KD=_gain(f"{origin}: controller.KD", control.get("KD", PAPER_KD)),
         options=options if "t_final" in sim else _with_t_final(options, PAPER_T_FINAL),
         source=origin,
+        limits=parse_limits(raw["limits"], robot, origin) if "limits" in raw else None,
     )
     scenario.controller()  # validates the gains
     _check_goal(robot, scenario.goal_X, origin)
     _check_start(robot, scenario, origin)
+    if scenario.limits is not None:
+        check_start(scenario.limits, scenario.start_configuration(robot), origin)
     return scenario
 
 

@@ -1,0 +1,372 @@
+"""Input limits: a QP that keeps any nominal controller within torque, speed and joint limits.
+
+The paper bounds the platform speeds, |v1| ≤ V_max and |v2| ≤ W_max (eq. 4), but its law
+(eq. 19) ignores them; motors also saturate and joints have ranges. Each control step solves,
+in τ and a slack δ ≥ 0 (one per barrier row)::
+
+    min  ½ (τ − τ_nom)ᵀ W (τ − τ_nom) + ρ 1ᵀδ + ½ ε δᵀδ
+    s.t. |τ_i| ≤ τ_max,i                                   (hard: what the motors can give)
+         â_k τ + δ_k ≥ b̂_k                                  (barrier rows, normalized ‖â_k‖ = 1)
+
+Metric. The reduced dynamics (wmm.dynamics) give v̇ = P τ + v̇₀ with P = (SᵀMS)⁻¹ SᵀB and
+v̇₀ = −(SᵀMS)⁻¹ Sᵀh. Measuring the change of acceleration in the kinetic-energy metric SᵀMS
+(Gauss' principle of least constraint) gives ‖v̇ − v̇_nom‖²_{SᵀMS} = ‖τ − τ_nom‖²_W with
+W = (SᵀB)ᵀ (SᵀMS)⁻¹ (SᵀB): symmetric positive definite (SᵀB is invertible, wmm.base), and
+unit-consistent across wheel and joint torques, unlike ‖τ − τ_nom‖².
+
+Barriers (control-barrier functions on the reduced dynamics), each row linear in v̇, hence in τ:
+
+- speed limits |v_k| ≤ c_k (eq. 4 for k = 1, 2; joint rates for k ≥ 3): h = c_k ∓ v_k has
+  relative degree 1, ḣ + α h ≥ 0 reads ∓ v̇_k + α (c_k ∓ v_k) ≥ 0;
+- position measures h(q) with ḣ = (∂h/∂q S) v and ḧ = (∂h/∂q S) v̇ + drift, of relative
+  degree 2 (joint ranges: h = q_j − lo, hi − q_j, drift = ±(Ṡv)_j; obstacle distances fit the
+  same form): the exponential / higher-order CBF ψ₁ = ḣ + α₁ h, ψ̇₁ + α₂ ψ₁ ≥ 0, i.e.
+  ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0, keeps {h ≥ 0, ψ₁ ≥ 0} forward invariant.
+
+Infeasibility. The barrier rows may conflict with the torque box (a bound that the motors
+cannot hold); the slack keeps the QP feasible. The penalty ρ 1ᵀδ is exact: δ = 0 whenever the
+hard problem is feasible with multipliers below ρ, so a nonzero slack flags a real conflict
+(counted in ``QPStatistics``); ε δᵀδ only makes the Hessian definite.
+
+If τ_nom already satisfies every row it is the unique optimum (cost 0) and is returned as is,
+without a solve: the limited loop equals the nominal one away from the constraints. Otherwise
+proxsuite's dense ProxQP solves it, initialized once and warm-started from the previous step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from proxsuite import proxqp
+
+from .dynamics import solve_spd
+from .errors import InputError
+from .robot import Robot, Terms
+from .simulate import Controller
+
+Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray]]
+"""A relative-degree-2 measure: (h, ∂h/∂q·S, drift), h ≥ 0 safe, ḧ = (∂h/∂q·S) v̇ + drift."""
+
+SLACK_TOLERANCE = 1e-7
+"""A slack above this (in N m, rows normalized) counts as a violated barrier."""
+QP_TOLERANCE = 1e-10
+"""proxsuite's absolute tolerance (eps_rel = 0)."""
+_EPSILON = 1e-6
+"""Quadratic weight on the slack, relative to ρ, making the Hessian definite."""
+
+
+class Barrier(Protocol):
+    """A fixed number of constraint rows a v̇ + b ≥ 0 at a state."""
+
+    size: int
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b): a is size × n_reduced, b has size entries."""
+        ...
+
+
+@dataclass(frozen=True)
+class SpeedBarrier:
+    """|v_k| ≤ bound_k for the reduced velocities with a finite bound (relative degree 1)."""
+
+    bounds: np.ndarray
+    alpha: float
+
+    @property
+    def size(self) -> int:
+        return 2 * int(np.isfinite(self.bounds).sum())
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+        index = np.flatnonzero(np.isfinite(self.bounds))
+        unit = np.eye(len(self.bounds))[index]
+        c, v = self.bounds[index], terms.v[index]
+        return (np.vstack((-unit, unit)),
+                self.alpha * np.concatenate((c - v, c + v)))
+
+
+@dataclass(frozen=True)
+class PositionBarrier:
+    """ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0 for the rows of a relative-degree-2 measure."""
+
+    measure: Measure
+    size: int
+    alpha: tuple[float, float]
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+        h, dh, drift = self.measure(robot, terms)
+        a1, a2 = self.alpha
+        return dh, drift + (a1 + a2) * (dh @ terms.v) + a1 * a2 * h
+
+
+def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
+    """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``."""
+
+    def measure(robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rows, drift = terms.S[index], robot.null_space_rate(terms.q, terms.v)[index]
+        q = terms.q[index]
+        return (np.concatenate((q - lower, upper - q)), np.vstack((rows, -rows)),
+                np.concatenate((drift, -drift)))
+
+    return measure
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Validated limits, SI units: |τ_i| ≤ torque_i, |v_k| ≤ speed_k, lo_j ≤ q_j ≤ hi_j."""
+
+    torque: np.ndarray
+    speed: np.ndarray
+    position: Mapping[int, tuple[float, float]]
+    alpha_speed: float
+    alpha_position: tuple[float, float]
+    slack_penalty: float
+
+    def barriers(self) -> list[Barrier]:
+        """The speed barrier and the joint-range barrier (those with any finite bound)."""
+        out: list[Barrier] = []
+        if np.isfinite(self.speed).any():
+            out.append(SpeedBarrier(self.speed, self.alpha_speed))
+        if self.position:
+            index = np.array(sorted(self.position))
+            lower, upper = (np.array([self.position[j][side] for j in index]) for side in (0, 1))
+            out.append(PositionBarrier(joint_range_measure(index, lower, upper),
+                                       2 * len(index), self.alpha_position))
+        return out
+
+
+@dataclass
+class QPStatistics:
+    """Counts over every torque evaluation (right-hand sides and samples alike)."""
+
+    evaluations: int = 0
+    solves: int = 0
+    """Evaluations where τ_nom broke a barrier or the torque box, so the QP ran."""
+    slack_evaluations: int = 0
+    """Evaluations where some slack exceeded SLACK_TOLERANCE: a barrier could not be held."""
+    max_slack: float = 0.0
+    failures: int = 0
+    """Solves proxsuite did not report as solved (the returned τ is still clipped to the box)."""
+
+    def as_dict(self) -> dict[str, float | int]:
+        """For summary.json."""
+        return dict(vars(self))
+
+
+@dataclass(frozen=True)
+class LimitQP:
+    """The QP at one state, in τ: min ½ (τ − τ_nom)ᵀ W (τ − τ_nom) s.t. A τ ≥ b, |τ| ≤ τ_max."""
+
+    W: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+
+    def violation(self, tau: np.ndarray) -> np.ndarray:
+        """max(b − A τ, 0) per barrier row."""
+        return np.maximum(self.b - self.A @ tau, 0.0)
+
+
+def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP:
+    """W = (SᵀB)ᵀ (SᵀMS)⁻¹ SᵀB and the barrier rows a v̇ + b ≥ 0 as â τ ≥ b̂, ‖â_k‖ = 1."""
+    reduced_input = robot.reduced_input_matrix()
+    P = solve_spd(terms.reduced_mass, reduced_input)
+    vdot0 = -solve_spd(terms.reduced_mass, terms.S.T @ terms.h)
+    W = reduced_input.T @ P
+    n = robot.n_reduced
+    rows = [barrier.rows(robot, terms) for barrier in barriers]
+    a = np.vstack([r[0] for r in rows]) if rows else np.zeros((0, n))
+    b = np.concatenate([r[1] for r in rows]) if rows else np.zeros(0)
+    A = a @ P
+    scale = np.linalg.norm(A, axis=1)
+    scale[scale == 0.0] = 1.0
+    return LimitQP(0.5 * (W + W.T), A / scale[:, None], -(b + a @ vdot0) / scale)
+
+
+@dataclass
+class Solution:
+    """One step's result: the torque, the slack per barrier row, and whether it solved."""
+
+    tau: np.ndarray
+    slack: np.ndarray
+    solved: bool
+    """False if proxsuite did not report success."""
+    active: bool
+    """Whether τ_nom was infeasible, so that the QP ran."""
+
+
+class LimitedController:
+    """Wraps a nominal controller (the simulate Controller protocol) with the limit QP."""
+
+    def __init__(self, nominal: Controller, robot: Robot, limits: Limits,
+                 barriers: Sequence[Barrier] = ()):
+        self.nominal, self.limits = nominal, limits
+        self.barriers = [*limits.barriers(), *barriers]
+        self.statistics = QPStatistics()
+        self.last: Solution | None = None
+        self._last_terms: Terms | None = None
+        n, p = robot.n_reduced, sum(b.size for b in self.barriers)
+        self._n, self._p = n, p
+        self._qp = proxqp.dense.QP(n + p, 0, p, True)
+        self._qp.settings.eps_abs, self._qp.settings.eps_rel = QP_TOLERANCE, 0.0
+        self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self._initialized = False
+        self._lower_box = np.concatenate((-limits.torque, np.zeros(p)))
+        self._upper_box = np.concatenate((limits.torque, np.full(p, np.inf)))
+        self._upper = np.full(p, np.inf)
+        self._H = np.zeros((n + p, n + p))
+        self._H[n:, n:] = _EPSILON * limits.slack_penalty * np.eye(p)
+        self._C = np.zeros((p, n + p))
+        self._C[:, n:] = np.eye(p)
+        self._g = np.zeros(n + p)
+        self._g[n:] = limits.slack_penalty
+
+    def error(self, X: np.ndarray) -> np.ndarray:
+        """The nominal controller's task error."""
+        return self.nominal.error(X)
+
+    def lyapunov(self, terms: Terms) -> float:
+        """The nominal controller's Lyapunov function (no longer guaranteed to decrease)."""
+        return self.nominal.lyapunov(terms)
+
+    def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
+        """τ from the QP (τ_nom itself where it is feasible)."""
+        return self.solve(robot, terms).tau
+
+    def solve(self, robot: Robot, terms: Terms) -> Solution:
+        """The QP at this state; asked again with the same ``terms`` object, the same answer."""
+        if self.last is not None and terms is self._last_terms:
+            return self.last
+        tau_nominal = self.nominal.torque(robot, terms)
+        problem = limit_qp(robot, terms, self.barriers)
+        if (np.all(np.abs(tau_nominal) <= self.limits.torque)
+                and np.all(problem.A @ tau_nominal >= problem.b)):
+            solution = Solution(tau_nominal, np.zeros(self._p), True, False)
+        else:
+            solution = self._solve_qp(problem, tau_nominal)
+        self._record(solution)
+        self.last, self._last_terms = solution, terms
+        return solution
+
+    def _solve_qp(self, problem: LimitQP, tau_nominal: np.ndarray) -> Solution:
+        n = self._n
+        self._H[:n, :n] = problem.W
+        self._g[:n] = -problem.W @ tau_nominal
+        self._C[:, :n] = problem.A
+        if self._initialized:
+            self._qp.update(H=self._H, g=self._g, C=self._C, l=problem.b, u=self._upper,
+                            l_box=self._lower_box, u_box=self._upper_box)
+        else:
+            self._qp.init(self._H, self._g, None, None, self._C, problem.b, self._upper,
+                          self._lower_box, self._upper_box)
+            self._initialized = True
+        self._qp.solve()
+        x = self._qp.results.x
+        solved = self._qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
+        tau = np.clip(x[:n], -self.limits.torque, self.limits.torque)
+        return Solution(tau, np.maximum(x[n:], 0.0), bool(solved), True)
+
+    def _record(self, solution: Solution) -> None:
+        stats = self.statistics
+        stats.evaluations += 1
+        stats.solves += solution.active
+        worst = float(solution.slack.max(initial=0.0))
+        stats.max_slack = max(stats.max_slack, worst)
+        stats.slack_evaluations += worst > SLACK_TOLERANCE
+        stats.failures += not solution.solved
+
+
+PAPER_LIMITS: dict[str, Any] = {
+    "torque": [2.0, 2.0, 3.0, 105.0],
+    "V_max": 0.25,
+    "W_max": 15.0,
+    "joint_rate": {"theta1": 20.0, "theta2": 20.0},
+    "position": {"theta2": [10.0, 90.0]},
+    "alpha_speed": 2.0,
+    "alpha_position": [1.0, 1.0],
+    "slack_penalty": 1000.0,
+}
+"""Defaults of a [limits] section (scenario units: N m, m/s, degrees): see docs/limits.md."""
+LIMIT_KEYS = set(PAPER_LIMITS)
+
+
+def _positive(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise InputError(f"{where} must be a positive number (inf: no limit), got {value!r}")
+    return float(value)
+
+
+def _joint_table(where: str, value: Any, names: Sequence[str]) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise InputError(f"{where} must be a table of joint = value")
+    unknown = sorted(set(value) - set(names))
+    if unknown:
+        raise InputError(f"{where} names unknown joint '{unknown[0]}'; allowed: {list(names)}")
+    return value
+
+
+def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario") -> Limits:
+    """A [limits] table (missing keys: PAPER_LIMITS) in SI units; angles given in degrees."""
+    unknown = sorted(set(raw) - LIMIT_KEYS)
+    if unknown:
+        raise InputError(f"{origin}: unknown key limits.{unknown[0]}; known: {sorted(LIMIT_KEYS)}")
+    table = {**PAPER_LIMITS, **raw}
+    names, n = robot.joint_names, robot.n_reduced
+    torque = table["torque"]
+    if not isinstance(torque, list) or len(torque) != n:
+        raise InputError(f"{origin}: limits.torque must be a list of {n} numbers (τ_r, τ_l, arm)")
+    torque = np.array([_positive(f"{origin}: limits.torque[{i}]", t)
+                       for i, t in enumerate(torque)])
+    arm = names[3:]
+    speed = np.full(n, np.inf)
+    speed[0] = _positive(f"{origin}: limits.V_max", table["V_max"])
+    speed[1] = math.radians(_positive(f"{origin}: limits.W_max", table["W_max"]))
+    rates = _joint_table(f"{origin}: limits.joint_rate", table["joint_rate"], arm)
+    for name, value in rates.items():
+        rate = _positive(f"{origin}: limits.joint_rate.{name}", value)
+        speed[2 + arm.index(name)] = math.radians(rate) if robot.is_revolute(name) else rate
+    position = {}
+    ranges = _joint_table(f"{origin}: limits.position", table["position"], names)
+    for name, value in ranges.items():
+        where = f"{origin}: limits.position.{name}"
+        if (not isinstance(value, list) or len(value) != 2
+                or not all(isinstance(x, int | float) and math.isfinite(x) for x in value)
+                or not value[0] < value[1]):
+            raise InputError(f"{where} must be [lower, upper] with lower < upper, got {value!r}")
+        lo, hi = (math.radians(x) if robot.is_revolute(name) else float(x) for x in value)
+        position[names.index(name)] = (lo, hi)
+    alpha = table["alpha_position"]
+    if not isinstance(alpha, list) or len(alpha) != 2:
+        raise InputError(f"{origin}: limits.alpha_position must be [α1, α2], got {alpha!r}")
+    return Limits(torque, speed, position,
+                  _positive(f"{origin}: limits.alpha_speed", table["alpha_speed"]),
+                  (_positive(f"{origin}: limits.alpha_position[0]", alpha[0]),
+                   _positive(f"{origin}: limits.alpha_position[1]", alpha[1])),
+                  _positive(f"{origin}: limits.slack_penalty", table["slack_penalty"]))
+
+
+def check_start(limits: Limits, q0: np.ndarray, origin: str = "scenario") -> None:
+    """The start must lie strictly inside every joint range (h > 0: the barrier holds)."""
+    for j, (lo, hi) in limits.position.items():
+        if not lo < q0[j] < hi:
+            raise InputError(f"{origin}: the start has q[{j}] = {q0[j]:.6g}, outside "
+                             f"limits.position ({lo:.6g}, {hi:.6g}) (radians or m)")
+
+
+def violations(robot: Robot, limits: Limits, arrays: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """The worst excess over each limit along a sampled run (0 where it held)."""
+    tau_names = ["tau_r", "tau_l", *(f"tau_{name}" for name in robot.joint_names[3:])]
+    speed_names = ["v1", "v2", *(f"rate_{name}" for name in robot.joint_names[3:])]
+    out = {}
+    excess = np.abs(arrays["tau"]) - limits.torque
+    out.update(zip(tau_names, map(float, np.maximum(excess.max(axis=0), 0.0)), strict=True))
+    excess = np.abs(arrays["v"]) - limits.speed
+    for name, value, bound in zip(speed_names, excess.max(axis=0), limits.speed, strict=True):
+        if np.isfinite(bound):
+            out[name] = max(float(value), 0.0)
+    for j, (lo, hi) in limits.position.items():
+        q = arrays["q"][:, j]
+        out[f"{robot.joint_names[j]}_range"] = max(float(lo - q.min()), float(q.max() - hi), 0.0)
+    return out
