@@ -30,6 +30,7 @@ so (Sᵀ B)⁻¹ exists for any r, b > 0. The paper's B(q) (appendix A) differs:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,7 +63,7 @@ class AxleGeometry:
     def null_space(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Fill the base block (rows 0–2, columns 0–1) of S(q) (eq. 3) into ``out``."""
         px, py = self.offset
-        c, s = np.cos(q[2]), np.sin(q[2])
+        c, s = math.cos(q[2]), math.sin(q[2])
         out[0, 0], out[1, 0] = c, s
         out[0, 1], out[1, 1], out[2, 1] = py * c + px * s, py * s - px * c, 1.0
         return out
@@ -70,8 +71,17 @@ class AxleGeometry:
     def null_space_derivative(self, q: np.ndarray, phidot: float) -> np.ndarray:
         """∂S/∂φ · φ̇ for the base block (rows x, y; columns v1, v2): the only part that varies."""
         px, py = self.offset
-        c, s = np.cos(q[2]), np.sin(q[2])
+        c, s = math.cos(q[2]), math.sin(q[2])
         return phidot * np.array([[-s, px * c - py * s], [c, px * s + py * c]])
+
+    def drift(self, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Fill Ṡ v (= null_space_derivative(q, v2) @ v[:2] in rows x, y) into ``out``."""
+        px, py = self.offset
+        c, s = math.cos(q[2]), math.sin(q[2])
+        v1, v2 = float(v[0]), float(v[1])
+        out[0] = v2 * (-s * v1 + (px * c - py * s) * v2)
+        out[1] = v2 * (c * v1 + (px * s + py * c) * v2)
+        return out
 
     def reduced_wheel_matrix(self) -> np.ndarray:
         """The constant 2×2 block of Sᵀ B acting on (v1, v2) from (τ_r, τ_l)."""

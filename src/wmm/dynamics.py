@@ -28,7 +28,7 @@ def solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 def reduced_force(robot: Robot, tau: np.ndarray) -> np.ndarray:
     """Sᵀ B τ: the input's generalized force on v (Sᵀ B is constant, see wmm.base)."""
-    return robot.reduced_input_matrix() @ tau
+    return robot.reduced_input @ tau
 
 
 def reduced_acceleration(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 import yourdfpy
+from lxml import etree
 
 from .base import AxleGeometry, DiffDriveBase
 from .errors import InputError
@@ -33,7 +34,7 @@ _YAW = 2
 """Index of φ in q (and of φ̇ in q̇)."""
 
 
-@dataclass
+@dataclass(slots=True)
 class Terms:
     """Everything one closed-loop step needs at (q, v), computed once (see Robot.terms)."""
 
@@ -74,9 +75,12 @@ class Robot:
         self.wheel_ids = tuple(self._frame_id(name, "wheel")
                                for name in (base.right_wheel_frame, base.left_wheel_frame))
         self.axle = self._axle_geometry()
+        self._null_space_template = np.zeros((self.nv, self.nv - 1))
+        self._null_space_template[3:, 2:] = np.eye(self.nv - 3)
         self._reduced_input = self._reduced_input_matrix()
         self._reduced_input_inverse = np.linalg.inv(self._reduced_input)
         self._reduced_input_inverse.flags.writeable = False
+        self._reduced_input.flags.writeable = False
         derived = {"d": -self.axle.offset[0], "r": self.axle.wheel_radius,
                    "R": 2 * self.axle.half_track, "g": float(np.linalg.norm(model.gravity.linear))}
         self.params: Mapping[str, float] = MappingProxyType({**derived, **(params or {})})
@@ -91,12 +95,15 @@ class Robot:
         if not path.is_file():
             raise InputError(f"{path}: no such URDF file")
         try:
+            etree.parse(str(path))
             description = yourdfpy.URDF.load(str(path), build_scene_graph=False,
                                              load_meshes=False)
-        except Exception as exc:  # yourdfpy raises lxml and ValueError types alike
+            check_urdf_inertias(description)
+            model = pin.buildModelFromUrdf(str(path))
+        except (etree.XMLSyntaxError, ValueError, KeyError, AttributeError) as exc:
+            if isinstance(exc, InputError):
+                raise
             raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
-        check_urdf_inertias(description)
-        model = pin.buildModelFromUrdf(str(path))
         visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL)
         collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION)
         return cls(model, base, ee_frame, visual, collision, params, path)
@@ -180,15 +187,11 @@ class Robot:
 
     def null_space(self, q: np.ndarray) -> np.ndarray:
         """S(q), n × (n − 1), spanning the null space of A(q) (eq. 3)."""
-        S = np.zeros((self.nv, self.nv - 1))
-        S[3:, 2:] = np.eye(self.nv - 3)
-        return self.axle.null_space(q, S)
+        return self.axle.null_space(q, self._null_space_template.copy())
 
     def null_space_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Ṡ(q, q̇) v, the drift of q̈ = S v̇ + Ṡ v."""
-        out = np.zeros(self.nv)
-        out[:2] = self.axle.null_space_derivative(q, v[1]) @ v[:2]
-        return out
+        return self.axle.drift(q, v, np.zeros(self.nv))
 
     def _wheel_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
         """Linear Jacobians (world axes) of the right and left wheel centres, 3 × n each."""
@@ -221,6 +224,11 @@ class Robot:
     def reduced_input_matrix(self) -> np.ndarray:
         """Sᵀ B: constant for a differential drive (proof in wmm.base)."""
         return self._reduced_input.copy()
+
+    @property
+    def reduced_input(self) -> np.ndarray:
+        """Sᵀ B, computed once (read-only)."""
+        return self._reduced_input
 
     @property
     def reduced_input_inverse(self) -> np.ndarray:
@@ -326,15 +334,23 @@ class Robot:
     # ---- one pass for the simulator --------------------------------------------------------
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:
-        """M, h = M Ṡ v + C q̇ + G, G, X and J at (q, v): four Pinocchio calls, no differencing."""
+        """M, h = M Ṡ v + C q̇ + G, G, X and J at (q, v): four Pinocchio calls, no differencing.
+
+        This is the simulator's hot path: S is filled in place from a template, and J is
+        J_lin S with the constant φ row S[2] (see task_jacobian).
+        """
+        model, data = self.model, self.data
         S = self.null_space(q)
         qdot = S @ v
-        M = pin.crba(self.model, self.data, q)
-        h = pin.rnea(self.model, self.data, q, qdot, self.null_space_rate(q, v)).copy()
-        G = pin.computeGeneralizedGravity(self.model, self.data, q).copy()
-        J_full = self._task_jacobian_full(q)
-        X = np.append(self.data.oMf[self.ee_id].translation, q[_YAW])
-        return Terms(q, v, S, qdot, M, h, G, X, J_full @ S)
+        M = pin.crba(model, data, q).copy()
+        h = pin.rnea(model, data, q, qdot, self.axle.drift(q, v, np.zeros(self.nv))).copy()
+        G = pin.computeGeneralizedGravity(model, data, q).copy()
+        J = np.empty((4, self.nv - 1))
+        J[:3] = pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD)[:3] @ S
+        J[3] = S[_YAW]
+        X = np.empty(4)
+        X[:3], X[3] = data.oMf[self.ee_id].translation, q[_YAW]
+        return Terms(q, v, S, qdot, M, h, G, X, J)
 
 
 def paper_base(params: Mapping[str, float]) -> DiffDriveBase:

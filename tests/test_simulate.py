@@ -1,0 +1,120 @@
+"""The simulator on the paper's scenario, its integrators, and how runs end.
+
+Tolerances: V may rise between samples only by integration error, bounded here by 1e-9 J
+(V starts at 16.8 J; DOP853 at rtol 1e-9); the constraint residual |A q̇| by 1e-13 m/s (it is
+round-off: q̇ = S v satisfies A q̇ = 0 identically).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import wmm
+from wmm.results import time_to_goal
+from wmm.scenario import load_scenario
+from wmm.simulate import SimulationOptions, simulate
+from wmm.singularity import singularity_passages
+
+ARRAYS = {"t", "q", "v", "X", "tau", "V", "detJ", "residual", "wheel_speed"}
+
+
+def test_paper_run_reaches_the_goal(paper_run) -> None:
+    a = paper_run.arrays
+    assert paper_run.status == "completed" and ARRAYS <= set(a)
+    goal = np.array([3.0, 3.463, 3.0, math.radians(30)])
+    reached = time_to_goal(a["t"], a["X"], goal, 0.01)
+    assert reached is not None and reached < 700
+    assert np.linalg.norm(a["X"][-1, :3] - goal[:3]) < 0.01
+
+
+def test_lyapunov_never_increases(paper_run) -> None:
+    V = paper_run.arrays["V"]
+    start_error = np.array([3 - 1, 3.463 - 0, 3 - 3.732, math.radians(30)])
+    assert V[0] == pytest.approx(0.5 * start_error @ start_error, rel=1e-12)  # ½ eᵀKe, K = I
+    assert np.diff(V).max() <= 1e-9
+    assert V[-1] < 1e-3 * V[0]
+
+
+def test_rolling_constraint_holds(paper_run) -> None:
+    assert paper_run.arrays["residual"].max() < 1e-13
+
+
+def test_wheel_speeds_command_the_base(robot: wmm.Robot, paper_run) -> None:
+    a = paper_run.arrays
+    r, b = robot.params["r"], robot.params["R"] / 2
+    # forward speed and yaw rate back from the two wheel rates
+    assert np.abs(r * a["wheel_speed"].mean(axis=1) - a["v"][:, 0]).max() < 1e-12
+    assert np.abs(r * np.diff(a["wheel_speed"][:, ::-1], axis=1)[:, 0] / (2 * b)
+                  - a["v"][:, 1]).max() < 1e-12
+
+
+def test_singularity_is_crossed_and_theta1_is_path_dependent(robot: wmm.Robot, paper_run) -> None:
+    """θ1 passes 90°, where det J = l2² cos²θ2 cos θ1 = 0, and ends far from the paper's 60°."""
+    a = paper_run.arrays
+    passages = singularity_passages(a["t"], a["detJ"], a["q"], 0.05)
+    crossed = [p for p in passages if p.crossed]
+    assert crossed
+    for p in crossed:
+        assert abs(abs(p.q_at_min[3]) - math.pi / 2) < 0.02
+    assert np.any(np.sign(a["detJ"]) < 0)
+    final_theta1 = math.degrees(a["q"][-1, 3])
+    assert abs(final_theta1 - 60.0) > 10.0  # goal reached with another θ1: path dependence
+
+
+def test_rk4_agrees_with_dop853(robot: wmm.Robot) -> None:
+    scenario = load_scenario(None, robot)
+    q0 = scenario.start_configuration(robot)
+    short = replace(scenario.options, t_final=20.0, sample_dt=0.5)
+    adaptive = simulate(robot, scenario.controller(), q0, options=short)
+    fixed = simulate(robot, scenario.controller(), q0,
+                     options=replace(short, method="rk4", rk4_step=0.01))
+    assert adaptive.status == fixed.status == "completed"
+    # RK4's global error ~ h⁴: at h = 0.01 s below 1e-7 on this smooth, slow motion
+    assert np.abs(adaptive.arrays["q"] - fixed.arrays["q"]).max() < 1e-7
+
+
+class _ExplodingController:
+    """Wraps a controller; returns NaN torques (or raises Ctrl-C) after ``calls`` calls."""
+
+    def __init__(self, inner, calls: int, failure: str):
+        self.inner, self.calls, self.failure = inner, calls, failure
+
+    def torque(self, robot, terms):
+        tau = self.inner.torque(robot, terms)
+        self.calls -= 1
+        if self.calls < 0:
+            if self.failure == "interrupt":
+                raise KeyboardInterrupt
+            return tau * np.nan
+        return tau
+
+    def lyapunov(self, terms):
+        return self.inner.lyapunov(terms)
+
+    def error(self, X):
+        return self.inner.error(X)
+
+
+@pytest.mark.parametrize(("failure", "status"), [("nan", "diverged"), ("interrupt", "interrupted")])
+def test_a_failing_run_keeps_its_samples(robot: wmm.Robot, failure: str, status: str) -> None:
+    scenario = load_scenario(None, robot)
+    controller = _ExplodingController(scenario.controller(), 300, failure)
+    result = simulate(robot, controller, scenario.start_configuration(robot),
+                      options=SimulationOptions(t_final=50.0, sample_dt=0.1))
+    assert result.status == status
+    a = result.arrays
+    assert 1 < len(a["t"]) < 501 and all(len(a[k]) == len(a["t"]) for k in ARRAYS)
+    assert np.all(np.isfinite(a["q"]))
+
+
+def test_bad_options_are_input_errors() -> None:
+    with pytest.raises(wmm.InputError, match="unknown integration method 'euler'"):
+        SimulationOptions(method="euler")
+    with pytest.raises(wmm.InputError, match="rtol must be a positive number"):
+        SimulationOptions(rtol=float("nan"))
+    with pytest.raises(wmm.InputError, match="whole multiple"):
+        SimulationOptions(method="rk4", sample_dt=0.05, rk4_step=0.03)
