@@ -73,14 +73,25 @@ def run_simulate(args: argparse.Namespace) -> int:
     q0 = scenario.start_configuration(robot)
     print(f"Simulating {scenario.source} for {scenario.options.t_final:g} s "
           f"({scenario.options.method}) ...", flush=True)
-    result = simulate(robot, scenario.controller(), q0, options=scenario.options,
+    controller, limited = scenario.controller(), None
+    if scenario.limits is not None:
+        from .limits import LimitedController
+
+        controller = limited = LimitedController(controller, robot, scenario.limits)
+    result = simulate(robot, controller, q0, options=scenario.options,
                       progress=_ProgressBar(sys.stderr.isatty()),
-                      recorders={"lam": lateral_force})
-    summary = write_results(out, robot, result, scenario.goal_X)
+                      recorders={"lam": lateral_force, **(limited.recorders() if limited else {})})
+    summary = write_results(out, robot, result, scenario.goal_X,
+                            limited.report(robot, result.arrays) if limited else None)
     write_plots(out, robot, result.arrays, scenario.goal_X)
     write_lateral_force(out, result.arrays)
     print(_paragraph(summary, out))
     print(f"Peak lateral wheel force |λ| = {summary['max_abs']['lam']:.1f} N (lateral_force.png).")
+    if limited:
+        report = summary["limits"]
+        print(f"Limits: worst excess {max(report['max_violation'].values()):.1e}; QP active in "
+              f"{report['qp']['solves']} of {report['qp']['evaluations']} evaluations, slack "
+              f"needed in {report['qp']['slack_evaluations']} (summary.json 'limits').")
     for passage in summary["singularity_passages"]:
         from .singularity import SingularityPassage
 

@@ -250,6 +250,24 @@ class LimitedController:
         self.last, self._last_terms = solution, terms
         return solution
 
+    def recorders(self) -> dict[str, Callable[[Robot, Terms, np.ndarray, float], float]]:
+        """Per-sample record ``qp_slack``: the largest slack at the sample (the cached solve)."""
+        return {"qp_slack": lambda robot, terms, tau, t: float(
+            self.solve(robot, terms).slack.max(initial=0.0))}
+
+    def report(self, robot: Robot, arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
+        """The ``limits`` entry of summary.json: the bounds (SI), worst excess, QP counts."""
+        limits = self.limits
+        slack = arrays.get("qp_slack", np.zeros(1))
+        return {"limits": {
+            "torque": limits.torque.tolist(),
+            "speed": [float(c) if np.isfinite(c) else None for c in limits.speed],
+            "position": {robot.joint_names[j]: list(r) for j, r in limits.position.items()},
+            "max_violation": violations(robot, limits, arrays),
+            "slack_samples": int((slack > SLACK_TOLERANCE).sum()),
+            "qp": self.statistics.as_dict(),
+        }}
+
     def _solve_qp(self, problem: LimitQP, tau_nominal: np.ndarray) -> Solution:
         n = self._n
         self._H[:n, :n] = problem.W

@@ -80,8 +80,11 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
 
 
 def write_results(out: str | Path, robot: Robot, result: SimulationResult,
-                  goal: np.ndarray) -> dict[str, Any]:
-    """Write results.npz, results.csv and summary.json into ``out``; return the summary."""
+                  goal: np.ndarray, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Write results.npz, results.csv and summary.json into ``out``; return the summary.
+
+    ``extra`` entries (e.g. the limit statistics of wmm.limits) are added to the summary.
+    """
     out = Path(out)
     arrays = result.arrays
 
@@ -94,6 +97,6 @@ def write_results(out: str | Path, robot: Robot, result: SimulationResult,
     np.savetxt(text, table, delimiter=",", header=",".join(column_names(robot, arrays)),
                comments="", fmt="%.10g")
     write_text_atomic(out / "results.csv", text.getvalue())
-    summary = summarize(robot, result, goal)
+    summary = {**summarize(robot, result, goal), **(extra or {})}
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
