@@ -92,7 +92,6 @@ class ClosedLoop:
         return np.concatenate((terms.qdot, reduced_acceleration(self.robot, terms, tau)))
 
 
-
 @dataclass
 class SimulationResult:
     """The sampled trajectory and how the run ended."""
