@@ -1,0 +1,186 @@
+"""The limit QP (wmm.limits): its rows, its optimum, its slack, and closed-loop runs with limits.
+
+Tolerances: 1e-10 for the affine rows against wmm.dynamics (same arithmetic, two routes);
+1e-7 between proxsuite (eps_abs 1e-10) and the exact active-set optimum (rows normalized, W
+of order 1, so primal errors are ~1e-9); 1e-8 on the closed-loop limits (rtol 1e-9 integration
+of a continuous-time barrier; the torque box is enforced exactly).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from wmm import InputError, load_paper_robot
+from wmm.cli import main
+from wmm.dynamics import reduced_acceleration
+from wmm.limits import (
+    PAPER_LIMITS,
+    SLACK_TOLERANCE,
+    LimitedController,
+    Limits,
+    limit_qp,
+    parse_limits,
+    violations,
+)
+from wmm.results import time_to_goal
+from wmm.scenario import parse_scenario
+from wmm.simulate import simulate
+
+ROBOT = load_paper_robot()
+ROW_TOL = 1e-10
+OPT_TOL = 1e-7
+LOOP_TOL = 1e-8
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return parse_scenario({"limits": {}}, ROBOT)
+
+
+def _states(count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = ROBOT.random_configuration(rng)
+        q[4] = rng.uniform(0.3, 1.3)
+        yield ROBOT.terms(q, rng.uniform(-0.3, 0.3, ROBOT.n_reduced))
+
+
+def _optimum(W, A, b, tau_nominal, box):
+    """Exact minimizer of ½‖τ − τ_nom‖²_W s.t. Aτ ≥ b, |τ| ≤ box, by enumerating active sets."""
+    n = len(tau_nominal)
+    G = np.vstack((A, np.eye(n), -np.eye(n)))
+    h = np.concatenate((b, -box, -box))
+    best = None
+    for k in range(n + 1):
+        for active in itertools.combinations(range(len(h)), k):
+            Ga = G[list(active)]
+            kkt = np.block([[W, -Ga.T], [Ga, np.zeros((k, k))]])
+            try:
+                sol = np.linalg.solve(kkt, np.concatenate((W @ tau_nominal, h[list(active)])))
+            except np.linalg.LinAlgError:
+                continue
+            tau, mult = sol[:n], sol[n:]
+            if np.all(G @ tau >= h - 1e-12) and np.all(mult >= -1e-12):
+                cost = 0.5 * (tau - tau_nominal) @ W @ (tau - tau_nominal)
+                if best is None or cost < best[0] - 1e-14:
+                    best = (cost, tau)
+    assert best is not None, "no KKT point: the hard problem is infeasible"
+    return best[1]
+
+
+def test_rows_are_the_barriers_through_the_reduced_dynamics(paper):
+    limits = paper.limits
+    controller = LimitedController(paper.controller(), ROBOT, limits)
+    rng = np.random.default_rng(3)
+    a1, a2 = limits.alpha_position
+    for terms in _states(5, 1):
+        problem = limit_qp(ROBOT, terms, controller.barriers)
+        tau = rng.uniform(-5, 5, ROBOT.n_reduced)
+        vdot = reduced_acceleration(ROBOT, terms, tau)
+        finite = np.flatnonzero(np.isfinite(limits.speed))
+        c, v = limits.speed[finite], terms.v[finite]
+        speed = np.concatenate((-vdot[finite] + limits.alpha_speed * (c - v),
+                                vdot[finite] + limits.alpha_speed * (c + v)))
+        lo, hi = limits.position[4]
+        theta, rate = terms.q[4], terms.v[3]
+        position = np.array([vdot[3] + (a1 + a2) * rate + a1 * a2 * (theta - lo),
+                             -vdot[3] - (a1 + a2) * rate + a1 * a2 * (hi - theta)])
+        expected = np.concatenate((speed, position))
+        # A τ − b is the barrier expression divided by its (positive) row norm
+        scale = expected / (problem.A @ tau - problem.b)
+        assert np.all(scale > 0)
+        assert np.allclose(scale * (problem.A @ tau - problem.b), expected, atol=ROW_TOL)
+        SB = ROBOT.reduced_input_matrix()
+        W = SB.T @ np.linalg.inv(terms.reduced_mass) @ SB
+        assert np.allclose(problem.W, W, atol=ROW_TOL) and np.linalg.eigvalsh(W).min() > 0
+
+
+def test_feasible_nominal_torque_is_returned_exactly(paper):
+    loose = Limits(np.full(4, 1e3), np.full(4, 10.0), {4: (-3.0, 3.0)}, 2.0, (1.0, 1.0), 1e3)
+    controller = LimitedController(paper.controller(), ROBOT, loose)
+    for terms in _states(5, 2):
+        nominal = paper.controller().torque(ROBOT, terms)
+        assert np.array_equal(controller.torque(ROBOT, terms), nominal)
+    assert controller.statistics.solves == 0 and controller.statistics.evaluations == 5
+
+
+def test_qp_matches_the_exact_active_set_optimum(paper):
+    limits = Limits(np.array([2.0, 2.0, 3.0, 105.0]), np.array([0.2, 0.2, 0.25, 0.25]),
+                    {4: (0.25, 1.4)}, 2.0, (1.0, 1.0), 1e4)
+    controller = LimitedController(paper.controller(), ROBOT, limits)
+    active_seen = 0
+    for terms in _states(6, 5):
+        terms.v[:] = np.clip(terms.v, -0.15, 0.15)  # inside the speed bounds: hard QP feasible
+        problem = limit_qp(ROBOT, terms, controller.barriers)
+        tau_nominal = paper.controller().torque(ROBOT, terms)
+        solution = controller.solve(ROBOT, terms)
+        exact = _optimum(problem.W, problem.A, problem.b, tau_nominal, limits.torque)
+        assert solution.solved and solution.slack.max() <= SLACK_TOLERANCE
+        assert np.allclose(solution.tau, exact, atol=OPT_TOL)
+        active_seen += solution.active
+    assert active_seen >= 3  # the check covers states where the QP changes the torque
+
+
+def test_infeasible_barrier_uses_slack_and_keeps_the_torque_box(paper):
+    limits = Limits(np.array([0.5, 0.5, 3.0, 105.0]), np.array([0.2, 0.3, 0.5, 0.5]), {}, 5.0,
+                    (1.0, 1.0), 1e3)
+    controller = LimitedController(paper.controller(), ROBOT, limits)
+    q = ROBOT.inverse_task(paper.start_X, paper.start_fixed)
+    terms = ROBOT.terms(q, np.array([0.6, 0.0, 0.0, 0.0]))  # v1 far above V_max
+    solution = controller.solve(ROBOT, terms)
+    assert np.all(np.abs(solution.tau) <= limits.torque)
+    assert controller.statistics.slack_evaluations == 1 and solution.slack.max() > 0.01
+    # the best it can do is brake with both wheels at the limit
+    assert np.allclose(solution.tau[:2], -limits.torque[:2], atol=OPT_TOL)
+
+
+def test_paper_scenario_with_default_limits(paper):
+    limited = LimitedController(paper.controller(), ROBOT, paper.limits)
+    q0 = paper.start_configuration(ROBOT)
+    plain = simulate(ROBOT, paper.controller(), q0, options=paper.options).arrays
+    run = simulate(ROBOT, limited, q0, options=paper.options, recorders=limited.recorders())
+    worst = violations(ROBOT, paper.limits, run.arrays)
+    assert max(worst.values()) <= LOOP_TOL, worst
+    unconstrained = violations(ROBOT, paper.limits, plain)
+    for name in ("tau_r", "tau_l", "tau_theta1", "v1", "theta2_range"):
+        assert unconstrained[name] > 1e-3, name  # the bound matters
+    assert np.abs(run.arrays["v"][:, 0]).max() >= paper.limits.speed[0] - 1e-6  # V_max reached
+    assert time_to_goal(run.arrays["t"], run.arrays["X"], paper.goal_X, 0.01) is not None
+    assert limited.statistics.slack_evaluations == 0 and limited.statistics.failures == 0
+    assert limited.statistics.solves > 0
+
+
+def test_cli_writes_limit_statistics(tmp_path):
+    scenario = tmp_path / "limits.toml"
+    scenario.write_text("[simulation]\nt_final = 30.0\n[limits]\nV_max = 0.2\n")
+    assert main(["simulate", str(scenario), "--out", str(tmp_path / "out")]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    report = summary["limits"]
+    assert report["speed"][0] == 0.2
+    assert report["qp"]["solves"] > 0 and report["slack_samples"] == 0
+    assert max(report["max_violation"].values()) <= LOOP_TOL
+    assert summary["max_abs_tau"]["tau_r"] <= PAPER_LIMITS["torque"][0]
+
+
+@pytest.mark.parametrize(("raw", "message"), [
+    ({"speed": 1.0}, "unknown key limits.speed"),
+    ({"torque": [1.0, 1.0, 1.0]}, "limits.torque must be a list of 4"),
+    ({"torque": [1.0, -1.0, 1.0, 1.0]}, "limits.torque[1] must be a positive"),
+    ({"V_max": math.nan}, "limits.V_max must be a positive"),
+    ({"joint_rate": {"x": 1.0}}, "unknown joint 'x'"),
+    ({"position": {"theta2": [80.0, 10.0]}}, "lower < upper"),
+    ({"alpha_position": [1.0]}, "alpha_position must be"),
+])
+def test_bad_limits_raise_one_line_input_errors(raw, message):
+    with pytest.raises(InputError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_limits(raw, ROBOT)
+
+
+def test_start_outside_a_joint_range_is_rejected():
+    with pytest.raises(InputError, match="outside limits.position"):
+        parse_scenario({"limits": {"position": {"theta2": [70.0, 90.0]}}}, ROBOT)
