@@ -58,7 +58,8 @@ def test_task_space_terms(robot: wmm.Robot, states) -> None:
         assert np.abs(m.M_bar - m.M_bar.T).max() < 1e-9 * np.abs(m.M_bar).max()
         assert np.linalg.eigvalsh(m.M_bar).min() > 0
         # V̄ Ẋ from one RNEA call equals the matrix product
-        assert np.abs(m.V_bar_Xdot - m.V_bar @ Xdot).max() < 1e-9 * max(1, np.abs(m.V_bar_Xdot).max())
+        scale = max(1.0, np.abs(m.V_bar_Xdot).max())
+        assert np.abs(m.V_bar_Xdot - m.V_bar @ Xdot).max() < 1e-9 * scale
 
 
 def test_task_space_skew_symmetry(robot: wmm.Robot, states) -> None:

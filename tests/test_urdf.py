@@ -35,7 +35,8 @@ def test_every_symbol_has_a_provenance() -> None:
 
 def test_urdf_reproduces_the_papers_masses_and_inertias(robot: wmm.Robot) -> None:
     p = robot.params
-    inertias = {robot.model.names[i]: robot.model.inertias[i] for i in range(1, robot.model.njoints)}
+    model = robot.model
+    inertias = {model.names[i]: model.inertias[i] for i in range(1, model.njoints)}
     assert inertias["phi"].mass == p["m0"]
     assert inertias["theta1"].mass == p["m1"] and inertias["theta2"].mass == p["m2"]
     assert inertias["phi"].inertia[2, 2] == pytest.approx(p["J0"], abs=1e-14)

@@ -26,7 +26,8 @@ def check_inertia(link: str, mass: float, inertia: np.ndarray) -> None:
     inertia = np.asarray(inertia, dtype=float)
     if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
         raise InputError(f"link '{link}': inertia must be a finite 3x3 tensor")
-    if not np.allclose(inertia, inertia.T, rtol=0, atol=_RELATIVE_TOLERANCE * np.abs(inertia).max()):
+    scale = np.abs(inertia).max()
+    if not np.allclose(inertia, inertia.T, rtol=0, atol=_RELATIVE_TOLERANCE * scale):
         raise InputError(f"link '{link}': inertia tensor is not symmetric")
     moments = np.linalg.eigvalsh(inertia)
     slack = _RELATIVE_TOLERANCE * max(moments.max(), 1e-300)

@@ -13,12 +13,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
-from .atomic import write_atomic  # noqa: E402
-from .robot import Robot  # noqa: E402
+from .atomic import write_atomic
+from .robot import Robot
 
 
 def _save(fig: Figure, path: Path) -> Path:

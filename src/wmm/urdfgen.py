@@ -46,7 +46,8 @@ _COLORS = {
 }
 
 
-def _pose(xyz: tuple[float, float, float], rpy: tuple[float, float, float] = (0, 0, 0)) -> np.ndarray:
+def _pose(xyz: tuple[float, float, float],
+          rpy: tuple[float, float, float] = (0, 0, 0)) -> np.ndarray:
     """Homogeneous transform from translation and roll-pitch-yaw (URDF convention)."""
     roll, pitch, yaw = rpy
     cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
@@ -63,6 +64,14 @@ def _pose(xyz: tuple[float, float, float], rpy: tuple[float, float, float] = (0,
 def _visual(name: str, geometry: U.Geometry, origin: np.ndarray, color: str) -> U.Visual:
     material = U.Material(name=color, color=U.Color(rgba=np.array(_COLORS[color])))
     return U.Visual(name=name, origin=origin, geometry=geometry, material=material)
+
+
+def _solid(name: str, shape: str, geometry: U.Geometry, origin: np.ndarray,
+           inertial: U.Inertial) -> U.Link:
+    """A link with one shape, used both as its visual (colour ``name``) and its collision."""
+    return U.Link(name=name, inertial=inertial,
+                  visuals=[_visual(shape, geometry, origin, name)],
+                  collisions=[U.Collision(name=shape, geometry=geometry, origin=origin)])
 
 
 def _joint(name: str, kind: str, parent: str, child: str, origin: np.ndarray,
@@ -87,40 +96,22 @@ def paper_robot_description(params: PaperParameters) -> yourdfpy.URDF:
     platform_inertia = np.diag([m0 * (width**2 + height**2) / 12,
                                 m0 * (length**2 + height**2) / 12, p["J0"]])
     link1_transverse = m1 * (3 * rho1**2 + p["l1"] ** 2) / 12
+    platform_box = U.Geometry(box=U.Box(size=np.array([length, width, height])))
+    rod1 = U.Geometry(cylinder=U.Cylinder(radius=rho1, length=p["l1"]))
+    rod2 = U.Geometry(cylinder=U.Cylinder(radius=rho2, length=p["l2"]))
     links = [
         U.Link(name="world"),
         U.Link(name="base_x"),
         U.Link(name="base_y"),
-        U.Link(
-            name="platform",
-            inertial=U.Inertial(origin=np.eye(4), mass=m0, inertia=platform_inertia),
-            visuals=[_visual("platform_box", U.Geometry(box=U.Box(size=np.array([length, width, height]))),
-                             _pose((0, 0, -height / 2)), "platform")],
-            collisions=[U.Collision(name="platform_box",
-                                    geometry=U.Geometry(box=U.Box(size=np.array([length, width, height]))),
-                                    origin=_pose((0, 0, -height / 2)))],
-        ),
-        U.Link(
-            name="link1",
-            inertial=U.Inertial(origin=_pose((0, 0, p["r1"])), mass=m1,
-                                inertia=np.diag([link1_transverse, link1_transverse, p["J1"]])),
-            visuals=[_visual("link1_rod", U.Geometry(cylinder=U.Cylinder(radius=rho1, length=p["l1"])),
-                             _pose((0, 0, p["l1"] / 2)), "link1")],
-            collisions=[U.Collision(name="link1_rod",
-                                    geometry=U.Geometry(cylinder=U.Cylinder(radius=rho1, length=p["l1"])),
-                                    origin=_pose((0, 0, p["l1"] / 2)))],
-        ),
-        U.Link(
-            name="link2",
-            inertial=U.Inertial(origin=_pose((p["r2"], 0, 0)), mass=m2, inertia=p["J2"] * np.eye(3)),
-            visuals=[_visual("link2_rod", U.Geometry(cylinder=U.Cylinder(radius=rho2, length=p["l2"])),
-                             _pose((p["l2"] / 2, 0, 0), (0, math.pi / 2, 0)), "link2")],
-            collisions=[U.Collision(name="link2_rod",
-                                    geometry=U.Geometry(cylinder=U.Cylinder(radius=rho2, length=p["l2"])),
-                                    origin=_pose((p["l2"] / 2, 0, 0), (0, math.pi / 2, 0)))],
-        ),
-        U.Link(name="ee", visuals=[_visual("ee_ball", U.Geometry(sphere=U.Sphere(radius=1.5 * rho2)),
-                                           np.eye(4), "ee")]),
+        _solid("platform", "platform_box", platform_box, _pose((0, 0, -height / 2)),
+               U.Inertial(origin=np.eye(4), mass=m0, inertia=platform_inertia)),
+        _solid("link1", "link1_rod", rod1, _pose((0, 0, p["l1"] / 2)),
+               U.Inertial(origin=_pose((0, 0, p["r1"])), mass=m1,
+                          inertia=np.diag([link1_transverse, link1_transverse, p["J1"]]))),
+        _solid("link2", "link2_rod", rod2, _pose((p["l2"] / 2, 0, 0), (0, math.pi / 2, 0)),
+               U.Inertial(origin=_pose((p["r2"], 0, 0)), mass=m2, inertia=p["J2"] * np.eye(3))),
+        U.Link(name="ee", visuals=[
+            _visual("ee_ball", U.Geometry(sphere=U.Sphere(radius=1.5 * rho2)), np.eye(4), "ee")]),
     ]
     joints = [
         _joint("x", "prismatic", "world", "base_x", np.eye(4), (1, 0, 0), params.limits["x"]),
@@ -140,7 +131,8 @@ def paper_robot_description(params: PaperParameters) -> yourdfpy.URDF:
                              _pose((-p["d"], sign * half_track, wheel_z))))
     caster_radius = p["r"] / 2
     links.append(U.Link(name="caster", visuals=[
-        _visual("caster_ball", U.Geometry(sphere=U.Sphere(radius=caster_radius)), np.eye(4), "wheel")]))
+        _visual("caster_ball", U.Geometry(sphere=U.Sphere(radius=caster_radius)), np.eye(4),
+                "wheel")]))
     joints.append(_joint("caster_fixed", "fixed", "platform", "caster",
                          _pose((length / 2 - caster_radius, 0, wheel_z - p["r"] + caster_radius))))
     robot = yourdfpy.URDF(robot=U.Robot(name="paper_wmm", links=links, joints=joints),
