@@ -2,6 +2,7 @@
 
     wmm simulate [SCENARIO.toml] [--out DIR]     run a scenario (default: the paper's §5)
     wmm urdf PARAMS.toml -o FILE.urdf            generate the paper robot's URDF
+    wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy (wmm.check)
 
 Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, ...) prints
 one line ``wmm: error: ...`` and exits with code 2, before any work starts.
@@ -121,7 +122,13 @@ def _register_urdf(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run_urdf)
 
 
-COMMANDS: list[Register] = [_register_simulate, _register_urdf]
+def _register_check(sub: argparse._SubParsersAction) -> None:
+    from .check import register
+
+    register(sub)
+
+
+COMMANDS: list[Register] = [_register_simulate, _register_urdf, _register_check]
 
 
 class _Parser(argparse.ArgumentParser):

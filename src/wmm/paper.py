@@ -103,6 +103,15 @@ def _dtype(*arrays: np.ndarray) -> np.dtype:
     return np.result_type(*arrays, float)
 
 
+def constraint_matrix(q: np.ndarray, p: Params, printed: bool = False) -> np.ndarray:
+    """A(q) of eqs. (1)-(2), 1 x 5: A qd = 0 is the rolling constraint. Printed = corrected."""
+    q = np.asarray(q)
+    phi = q[2]
+    A = np.zeros((1, 5), dtype=_dtype(q))
+    A[0, 0], A[0, 1], A[0, 2] = -np.sin(phi), np.cos(phi), -p["d"]
+    return A
+
+
 def selection_matrix(q: np.ndarray, p: Params, printed: bool = False) -> np.ndarray:
     """S(q) of eq. (3): columns span the null space of A(q). Printed = corrected."""
     q = np.asarray(q)
