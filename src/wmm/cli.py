@@ -75,19 +75,30 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"Simulating {scenario.source} for {scenario.options.t_final:g} s "
           f"({scenario.options.method}) ...", flush=True)
     controller, limited = scenario.controller(), None
+    recorders, progress = {}, _ProgressBar(sys.stderr.isatty())
+    if scenario.world.obstacles:
+        from .obstacle_apf import ObstacleAPFController
+
+        controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
+                                                  controller)
+        recorders, progress = controller.recorders(), controller.perceiving(progress)
     if scenario.limits is not None:
         from .limits import LimitedController
 
         controller = limited = LimitedController(controller, robot, scenario.limits)
     result = simulate(robot, controller, q0, options=scenario.options,
-                      progress=_ProgressBar(sys.stderr.isatty()),
-                      recorders={"lam": lateral_force, **(limited.recorders() if limited else {})})
+                      progress=progress,
+                      recorders={"lam": lateral_force, **recorders,
+                                 **(limited.recorders() if limited else {})})
     summary = write_results(out, robot, result, scenario.goal_X,
                             limited.report(robot, result.arrays) if limited else None)
     write_plots(out, robot, result.arrays, scenario.goal_X)
     write_lateral_force(out, result.arrays)
     print(_paragraph(summary, out))
     print(f"Peak lateral wheel force |λ| = {summary['max_abs']['lam']:.1f} N (lateral_force.png).")
+    if scenario.world.obstacles:
+        print(f"Obstacles ({scenario.planner.method}): outcome {summary['outcome']}, minimum "
+              f"clearance {summary['min_clearance_m']:.3f} m.")
     if limited:
         report = summary["limits"]
         print(f"Limits: worst excess {max(report['max_violation'].values()):.1e}; QP active in "

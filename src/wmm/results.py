@@ -15,6 +15,7 @@ import numpy as np
 
 from .atomic import write_atomic, write_text_atomic
 from .robot import Robot
+from .safety import outcome, stagnation_time
 from .simulate import SimulationResult
 from .singularity import singularity_passages
 
@@ -76,6 +77,10 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
         "singularity_passages": [vars(p) for p in passages],
         "rhs_evaluations": result.rhs_evaluations,
         "wall_time_s": result.wall_time,
+        "outcome": outcome(result.status, a, goal, options.goal_tolerance,
+                           time_to_goal(a["t"], a["X"], goal, options.goal_tolerance) is not None),
+        "stagnation_time_s": stagnation_time(a, goal, options.goal_tolerance),
+        "min_clearance_m": float(a["clearance"].min()) if "clearance" in a else None,
     }
 
 

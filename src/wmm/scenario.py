@@ -15,6 +15,12 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
     [limits]                       # optional: torque, speed and joint limits held by a QP;
     V_max = 0.25                   # missing keys take wmm.limits.PAPER_LIMITS (docs/limits.md)
+    [[obstacles]]                  # optional, repeatable: see wmm.obstacles (docs/obstacles.md)
+    shape = "sphere"
+    size = 0.3
+    position = [2.0, 1.5, 3.0]
+    [planner]                      # method = "apf" | "vortex", eta, rho0, vortex
+    method = "vortex"              # (wmm.obstacle_apf)
 
 Any unknown key, wrong shape, NaN, unreachable goal or singular start raises
 :class:`~wmm.errors.InputError` with one line naming the key.
@@ -33,6 +39,8 @@ import numpy as np
 from .controller import APFController
 from .errors import InputError
 from .limits import LIMIT_KEYS, Limits, check_start, parse_limits
+from .obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
+from .obstacles import OBSTACLE_KEYS, World, parse_world
 from .robot import Robot
 from .simulate import SimulationOptions
 
@@ -50,7 +58,11 @@ _SECTIONS: dict[str, set[str]] = {
     "controller": {"K", "KD"},
     "simulation": {f.name for f in fields(SimulationOptions)},
     "limits": LIMIT_KEYS,
+    "obstacles": OBSTACLE_KEYS,
+    "planner": PLANNER_KEYS,
 }
+_ARRAY_SECTIONS = {"obstacles"}
+"""Sections written as arrays of tables ([[obstacles]])."""
 _SINGULAR_START = 1e-6
 """Smallest singular value of J below which a start is singular."""
 
@@ -68,6 +80,8 @@ class Scenario:
     source: str = "the paper's scenario (§5)"
     limits: Limits | None = None
     """None: no [limits] section, the nominal controller runs unconstrained."""
+    world: World = field(default_factory=World)
+    planner: Planner = field(default_factory=Planner)
 
     def controller(self) -> APFController:
         """The APF controller of this scenario."""
@@ -110,12 +124,14 @@ def _check_keys(raw: dict[str, Any], origin: str) -> None:
     for section, table in raw.items():
         if section not in _SECTIONS:
             raise InputError(f"{origin}: unknown section [{section}]; known: {sorted(_SECTIONS)}")
-        if not isinstance(table, dict):
-            raise InputError(f"{origin}: [{section}] must be a table")
-        unknown = set(table) - _SECTIONS[section]
-        if unknown:
-            raise InputError(f"{origin}: unknown key {section}.{sorted(unknown)[0]}; known: "
-                             f"{sorted(_SECTIONS[section])}")
+        entries = table if section in _ARRAY_SECTIONS and isinstance(table, list) else [table]
+        for entry in entries:
+            if not isinstance(entry, dict):
+                raise InputError(f"{origin}: [{section}] must be a table")
+            unknown = set(entry) - _SECTIONS[section]
+            if unknown:
+                raise InputError(f"{origin}: unknown key {section}.{sorted(unknown)[0]}; "
+                                 f"known: {sorted(_SECTIONS[section])}")
 
 
 def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") -> Scenario:
@@ -147,12 +163,16 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
         options=options if "t_final" in sim else _with_t_final(options, PAPER_T_FINAL),
         source=origin,
         limits=parse_limits(raw["limits"], robot, origin) if "limits" in raw else None,
+        world=parse_world(raw.get("obstacles", []), origin),
+        planner=parse_planner(raw.get("planner", {}), origin),
     )
     scenario.controller()  # validates the gains
     _check_goal(robot, scenario.goal_X, origin)
     _check_start(robot, scenario, origin)
     if scenario.limits is not None:
         check_start(scenario.limits, scenario.start_configuration(robot), origin)
+    check_world(robot, scenario.world, scenario.start_configuration(robot), scenario.goal_X,
+                scenario.options, origin)
     return scenario
 
 

@@ -1,0 +1,152 @@
+"""The APF law with whole-body obstacle repulsion, and the ``[planner]`` scenario section.
+
+In reduced velocities (wmm.controller for the attractive part, eq. 19 without J⁻¹)::
+
+    u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep [+ u_vortex],     τ = (Sᵀ B)⁻¹ u
+
+u_rep is the FIRAS force of every (control body, obstacle) pair within ρ0 (wmm.repulsive);
+u_vortex the tangential escape field (wmm.escape), only for ``method = "vortex"``. The
+monitored function is V = φ_art + Σ φ_rep + ½ vᵀ Sᵀ M S v (non-increasing for "apf" with
+static obstacles).
+
+    [planner]
+    method = "apf"        # "apf" (attractive + repulsive) | "vortex" (plus the vortex field)
+    eta = 1.0             # FIRAS gain η (N m²... so that f = η (1/ρ − 1/ρ0)/ρ² is in N)
+    rho0 = 0.5            # influence distance ρ0 (m)
+    vortex = 1.0          # κ: vortex strength relative to f; sign = circulation sense
+
+Moving obstacles: the Controller protocol has no time argument, so the controller perceives
+obstacles at the time set by ``perceive(t)``; ``perceiving(progress)`` calls it after every
+integrator step. With ``simulation.method = "rk4"`` that is every sample_dt (a sensor
+update at 1/sample_dt Hz, held in between); adaptive steps can be seconds long, so moving
+obstacles require rk4. The clearance record always uses the true time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from .controller import APFController
+from .errors import InputError
+from .escape import vortex_force
+from .obstacles import World
+from .proximity import ObstacleDistances, Proximity
+from .repulsive import FIRAS
+from .robot import Robot, Terms
+from .simulate import Recorder, SimulationOptions
+
+METHODS = ("apf", "vortex")
+
+
+@dataclass(frozen=True)
+class Planner:
+    """The ``[planner]`` section: which method, and the repulsion and vortex gains."""
+
+    method: str = "apf"
+    eta: float = 1.0
+    rho0: float = 0.5
+    vortex: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError(f"planner.method: unknown method {self.method!r}; use one of "
+                             f"{list(METHODS)}")
+        if not (isinstance(self.vortex, int | float) and np.isfinite(self.vortex)):
+            raise InputError(f"planner.vortex must be a finite number, got {self.vortex!r}")
+        FIRAS(self.eta, self.rho0)  # validates eta and rho0
+
+
+PLANNER_KEYS = {f.name for f in fields(Planner)}
+
+
+def parse_planner(raw: dict[str, Any], origin: str) -> Planner:
+    """Validate the ``[planner]`` table (keys checked by wmm.scenario)."""
+    try:
+        return Planner(**raw)
+    except InputError as exc:
+        raise InputError(f"{origin}: {exc}") from None
+
+
+def check_world(robot: Robot, world: World, q0: np.ndarray, goal: np.ndarray,
+                options: SimulationOptions, origin: str) -> None:
+    """Start and goal outside every obstacle; moving obstacles only with rk4."""
+    if not world.obstacles:
+        return
+    inside = world.obstacle_containing(goal[:3])
+    if inside is not None:
+        raise InputError(f"{origin}: goal.X {np.round(goal[:3], 6).tolist()} is inside "
+                         f"obstacles[{inside}]")
+    distances = ObstacleDistances(robot, world)
+    rho = distances.distances(q0, 0.0)
+    worst = int(np.argmin(rho))
+    if rho[worst] <= 0:
+        body, k = distances.pairs[worst]
+        raise InputError(f"{origin}: the start is inside obstacles[{k}] (robot body "
+                         f"'{distances.body_names[body]}', distance {rho[worst]:.3g} m)")
+    if world.moving and options.method != "rk4":
+        raise InputError(f"{origin}: moving obstacles need simulation.method = 'rk4' (the "
+                         "controller perceives them once per sample_dt)")
+
+
+@dataclass
+class ObstacleAPFController:
+    """APF + FIRAS repulsion on the control bodies (+ vortex field): a simulate Controller."""
+
+    apf: APFController
+    distances: ObstacleDistances
+    firas: FIRAS
+    vortex_gain: float
+    time: float = 0.0
+    """The time at which the controller sees the obstacles (see ``perceive``)."""
+
+    @classmethod
+    def create(cls, robot: Robot, world: World, planner: Planner,
+               apf: APFController) -> ObstacleAPFController:
+        """Wrap an APF controller with the world's repulsion, as the planner asks."""
+        gain = planner.vortex if planner.method == "vortex" else 0.0
+        return cls(apf, ObstacleDistances(robot, world), FIRAS(planner.eta, planner.rho0), gain)
+
+    def error(self, X: np.ndarray) -> np.ndarray:
+        """e = X_d − X."""
+        return self.apf.error(X)
+
+    def proximities(self, terms: Terms) -> list[Proximity]:
+        """The pairs within the influence distance ρ0, at the perceived time."""
+        return self.distances.proximities(terms.q, self.time, within=self.firas.rho0)
+
+    def reduced_force(self, terms: Terms) -> np.ndarray:
+        """u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep + u_vortex."""
+        near, size = self.proximities(terms), len(terms.v)
+        force = self.apf.reduced_force(terms) + self.firas.reduced_force(near, size)
+        if self.vortex_gain:
+            force += vortex_force(self.firas, self.vortex_gain, near, size)
+        return force
+
+    def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
+        """τ = (Sᵀ B)⁻¹ u."""
+        return robot.reduced_input_inverse @ self.reduced_force(terms)
+
+    def lyapunov(self, terms: Terms) -> float:
+        """V = φ_art + Σ φ_rep + ½ vᵀ Sᵀ M S v."""
+        return self.apf.lyapunov(terms) + self.firas.total_potential(self.proximities(terms))
+
+    def perceive(self, t: float) -> None:
+        """See the obstacles where they are at time t (held until the next call)."""
+        self.time = t
+
+    def perceiving(self, progress: Callable[[float, float], None] | None
+                   ) -> Callable[[float, float], None]:
+        """A simulate ``progress`` callback: perceive at every step, then call ``progress``."""
+        def step(t: float, t_final: float) -> None:
+            self.perceive(t)
+            if progress:
+                progress(t, t_final)
+        return step
+
+    def recorders(self) -> dict[str, Recorder]:
+        """``clearance``: the minimum signed distance to any obstacle at the true sample time."""
+        return {"clearance": lambda robot, terms, tau, t: self.distances.clearance(terms.q, t)}

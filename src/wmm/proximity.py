@@ -1,0 +1,135 @@
+"""Distances from the robot's control bodies to the obstacles, with witness points and Jacobians.
+
+Control bodies: the robot's collision shapes (platform box = footprint, link 1 and link 2
+cylinders, from the URDF) plus a sphere at the end effector A. One pin.GeometryModel holds
+them and the obstacles (attached to the universe, moved to their pose at time t); coal
+computes, for each pair (body b, obstacle o), the signed distance ρ (negative when
+penetrating), the witness points p_b, p_o and the unit normal n (from the obstacle to the
+body, i.e. minus coal's normal).
+
+Derivative. For convex shapes with a unique witness pair, the envelope theorem gives
+dρ = nᵀ (dp_b − dp_o) with p_b the body-fixed point at the witness location, so with
+J_p = J_lin − [p_b − o_j]× J_ang the world-aligned linear Jacobian of that point (joint j
+carries body b) and q̇ = S v::
+
+    ρ̇ = (nᵀ J_p S) v − nᵀ ṗ_obstacle(t)        (gradient · v + rate)
+
+This is smooth where the witness points are unique and move continuously: sphere–anything
+and cylinder side–cylinder side. Box–box and cylinder–box pairs (platform or links against
+boxes) have kinks where the nearest feature changes (edges, parallel faces): ρ stays
+Lipschitz, its gradient jumps there.
+
+``ObstacleDistances.proximities(q, t)`` is the interface for constraint-based controllers
+(e.g. a CBF ρ̇ + α ρ ≥ 0 is linear in v through ``gradient``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .obstacles import World
+from .robot import Robot
+
+_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+EE_RADIUS = 0.06
+"""Radius of the end-effector control sphere (the URDF's visual ball)."""
+GJK_TOLERANCE = 1e-10
+"""coal's default 1e-6 leaves errors ~1e-7 m on cylinder pairs; 1e-10 costs nothing measurable."""
+
+
+@dataclass(frozen=True)
+class Proximity:
+    """One (control body, obstacle) pair at (q, t)."""
+
+    body: str
+    obstacle: int
+    distance: float
+    """Signed distance ρ (m); negative when penetrating."""
+    normal: np.ndarray
+    """Unit n, world frame, pointing from the obstacle to the body."""
+    body_point: np.ndarray
+    obstacle_point: np.ndarray
+    point_jacobian: np.ndarray
+    """J_p S, 3 × (n−1): velocity of the body point at the witness, ṗ_b = J_p S v."""
+    gradient: np.ndarray
+    """nᵀ J_p S = ∂ρ/∂q · S, (n−1,)."""
+    rate: float
+    """∂ρ/∂t = −nᵀ ṗ_obstacle, so ρ̇ = gradient · v + rate."""
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+class ObstacleDistances:
+    """Robot control bodies × obstacles, evaluated with Pinocchio and coal."""
+
+    def __init__(self, robot: Robot, world: World):
+        self.robot, self.world = robot, world
+        self.model, self.data = robot.model, robot.model.createData()
+        geometry = robot.collision_model.copy()
+        ee_frame = robot.model.frames[robot.ee_id]
+        geometry.addGeometryObject(pin.GeometryObject(
+            "ee", ee_frame.parentJoint, robot.ee_id, ee_frame.placement, coal.Sphere(EE_RADIUS)))
+        bodies = list(range(geometry.ngeoms))
+        self.obstacle_ids = [
+            geometry.addGeometryObject(pin.GeometryObject(
+                f"obstacle{i}", 0, 0, obstacle.placement(0.0), obstacle.geometry()))
+            for i, obstacle in enumerate(world.obstacles)]
+        self.pairs = [(b, k) for k in range(len(self.obstacle_ids)) for b in bodies]
+        for body, k in self.pairs:
+            geometry.addCollisionPair(pin.CollisionPair(body, self.obstacle_ids[k]))
+        self.geometry = geometry
+        self.body_names = [geometry.geometryObjects[b].name for b in bodies]
+        self.geometry_data = pin.GeometryData(geometry)
+        for request in self.geometry_data.distanceRequests:
+            request.gjk_tolerance = GJK_TOLERANCE
+        self._time: float | None = None
+
+    def _place_obstacles(self, t: float) -> None:
+        if self._time == t:
+            return
+        for k, obstacle in enumerate(self.world.obstacles):
+            if obstacle.moving or self._time is None:
+                self.geometry.geometryObjects[self.obstacle_ids[k]].placement = \
+                    obstacle.placement(t)
+        self._time = t
+
+    def distances(self, q: np.ndarray, t: float) -> np.ndarray:
+        """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
+        self._place_obstacles(t)
+        pin.computeDistances(self.model, self.data, self.geometry, self.geometry_data, q)
+        return np.array([result.min_distance for result in self.geometry_data.distanceResults])
+
+    def clearance(self, q: np.ndarray, t: float) -> float:
+        """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
+        return float(self.distances(q, t).min(initial=np.inf))
+
+    def proximities(self, q: np.ndarray, t: float, within: float = np.inf) -> list[Proximity]:
+        """Every pair with ρ < ``within``, with witness points, normal, Jacobians and rate."""
+        self._place_obstacles(t)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        pin.computeDistances(self.geometry, self.geometry_data)
+        S = self.robot.null_space(q)
+        out = []
+        for (body, k), result in zip(self.pairs, self.geometry_data.distanceResults,
+                                     strict=True):
+            if result.min_distance >= within:
+                continue
+            normal = -np.asarray(result.normal)
+            point = np.asarray(result.getNearestPoint1())
+            joint = self.geometry.geometryObjects[body].parentJoint
+            jacobian = pin.getJointJacobian(self.model, self.data, joint, _WORLD)
+            lever = point - self.data.oMi[joint].translation
+            point_jacobian = (jacobian[:3] - _skew(lever) @ jacobian[3:]) @ S
+            obstacle = self.world.obstacles[k]
+            out.append(Proximity(self.body_names[body], k, float(result.min_distance), normal,
+                                 point, np.asarray(result.getNearestPoint2()), point_jacobian,
+                                 normal @ point_jacobian,
+                                 float(-normal @ obstacle.velocity(t))))
+        return out

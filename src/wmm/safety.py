@@ -1,0 +1,58 @@
+"""Safety accounting of a run: clearance, stagnation and the outcome in summary.json.
+
+- clearance(t_k) = min over (body, obstacle) pairs of the signed distance ρ at each sample
+  (recorded by the obstacle controller, wmm.obstacle_apf); ρ ≤ 0 at any sample is a collision.
+  It is sampled every simulation.sample_dt: a contact shorter than that can go unseen.
+- Stagnation (a local minimum of the potential): the reduced speed ‖v‖ stays below
+  STAGNATION_SPEED for STAGNATION_WINDOW seconds while the end effector is farther than the
+  goal tolerance from the goal.
+- outcome, in this order: "collided" (any ρ ≤ 0, never reported as success), then the
+  simulator's "diverged"/"interrupted", "succeeded" (within tolerance to the end), "stagnated"
+  (stagnant over the last window), else "unfinished" (still moving at t_final).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+STAGNATION_SPEED = 1e-3
+"""‖v‖ (m/s and rad/s mixed, as in v = [v1, v2, θ̇1, θ̇2]) below which the robot counts as stopped."""
+STAGNATION_WINDOW = 5.0
+"""s the robot must stay stopped away from the goal to count as stagnated."""
+
+
+def _stuck(arrays: dict[str, np.ndarray], goal: np.ndarray, tolerance: float) -> np.ndarray:
+    """Per sample: stopped (‖v‖ < STAGNATION_SPEED) and away from the goal."""
+    return ((np.linalg.norm(arrays["v"], axis=1) < STAGNATION_SPEED)
+            & (np.linalg.norm(arrays["X"][:, :3] - goal[:3], axis=1) >= tolerance))
+
+
+def stagnation_time(arrays: dict[str, np.ndarray], goal: np.ndarray,
+                    tolerance: float) -> float | None:
+    """The first t_s such that every sample in [t_s, t_s + window] is stuck (None: never)."""
+    t, stuck = arrays["t"], _stuck(arrays, goal, tolerance)
+    start = None
+    for k in range(len(t)):
+        if not stuck[k]:
+            start = None
+            continue
+        start = k if start is None else start
+        if t[k] - t[start] >= STAGNATION_WINDOW:
+            return float(t[start])
+    return None
+
+
+def outcome(status: str, arrays: dict[str, np.ndarray], goal: np.ndarray, tolerance: float,
+            reached: bool) -> str:
+    """'collided', 'diverged', 'interrupted', 'succeeded', 'stagnated' or 'unfinished'."""
+    if "clearance" in arrays and arrays["clearance"].min() <= 0:
+        return "collided"
+    if status != "completed":
+        return status
+    if reached:
+        return "succeeded"
+    t = arrays["t"]
+    tail = t >= t[-1] - STAGNATION_WINDOW * (1 - 1e-9)
+    if t[-1] - t[0] >= STAGNATION_WINDOW and _stuck(arrays, goal, tolerance)[tail].all():
+        return "stagnated"
+    return "unfinished"
