@@ -30,7 +30,8 @@ hard problem is feasible with multipliers below ρ, so a nonzero slack flags a r
 
 If τ_nom already satisfies every row it is the unique optimum (cost 0) and is returned as is,
 without a solve: the limited loop equals the nominal one away from the constraints. Otherwise
-proxsuite's dense ProxQP solves it, initialized once and warm-started from the previous step.
+proxsuite's dense ProxQP solves it, initialized once, then updated and warm-started from
+the previous solution.
 """
 
 from __future__ import annotations
@@ -55,6 +56,10 @@ SLACK_TOLERANCE = 1e-7
 """A slack above this (in N m, rows normalized) counts as a violated barrier."""
 QP_TOLERANCE = 1e-10
 """proxsuite's absolute tolerance (eps_rel = 0)."""
+_ACTIVE = 1e-9
+"""A constraint whose proxsuite multiplier exceeds this is taken as active when polishing."""
+_FEASIBLE = 1e-12
+"""Relative round-off allowed when verifying a polished solution."""
 _EPSILON = 1e-6
 """Quadratic weight on the slack, relative to ρ, making the Hessian definite."""
 
@@ -211,7 +216,10 @@ class LimitedController:
         self._n, self._p = n, p
         self._qp = proxqp.dense.QP(n + p, 0, p, True)
         self._qp.settings.eps_abs, self._qp.settings.eps_rel = QP_TOLERANCE, 0.0
-        self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        # warm start: the previous primal-dual solution with the proximal parameters reset
+        # (keeping them too, WARM_START_WITH_PREVIOUS_RESULT, took ~20x more iterations
+        # on the paper's run; benchmarks/bench_qp.py)
+        self._qp.settings.initial_guess = proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
         self._initialized = False
         self._lower_box = np.concatenate((-limits.torque, np.zeros(p)))
         self._upper_box = np.concatenate((limits.torque, np.full(p, np.inf)))
@@ -281,10 +289,44 @@ class LimitedController:
                           self._lower_box, self._upper_box)
             self._initialized = True
         self._qp.solve()
-        x = self._qp.results.x
         solved = self._qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
+        x = self._polish(problem.b) if solved else None
+        if x is None:
+            x = self._qp.results.x
         tau = np.clip(x[:n], -self.limits.torque, self.limits.torque)
         return Solution(tau, np.maximum(x[n:], 0.0), bool(solved), True)
+
+    def _polish(self, lower: np.ndarray) -> np.ndarray | None:
+        """The exact optimum on proxsuite's active set, if it verifies (else None).
+
+        Rows with a nonzero multiplier z are held as equalities and the KKT system
+        H x + g + G_aᵀ μ = 0, G_a x = bound is solved directly; the answer is kept only if it
+        is primal feasible and μ has the signs of an optimum. This removes proxsuite's
+        ~eps_abs noise, so that within one active set the RHS is smooth to round-off.
+        """
+        n_var = self._n + self._p
+        G = np.vstack((self._C, np.eye(n_var)))
+        low = np.concatenate((lower, self._lower_box))
+        high = np.concatenate((self._upper, self._upper_box))
+        z = self._qp.results.z
+        upper_active = z > _ACTIVE
+        active = upper_active | (z < -_ACTIVE)
+        k = int(active.sum())
+        kkt = np.zeros((n_var + k, n_var + k))
+        kkt[:n_var, :n_var] = self._H
+        kkt[:n_var, n_var:] = G[active].T
+        kkt[n_var:, :n_var] = G[active]
+        rhs = np.concatenate((-self._g, np.where(upper_active, high, low)[active]))
+        try:
+            solution = np.linalg.solve(kkt, rhs)
+        except np.linalg.LinAlgError:
+            return None
+        x, mu = solution[:n_var], solution[n_var:]
+        Gx = G @ x
+        slack_ok = np.all(Gx >= low - _FEASIBLE * (1 + np.abs(low)))
+        upper_ok = np.all(Gx <= high + _FEASIBLE * (1 + np.abs(high)))
+        signs_ok = np.all(np.where(upper_active[active], mu, -mu) >= -_FEASIBLE)
+        return x if slack_ok and upper_ok and signs_ok else None
 
     def _record(self, solution: Solution) -> None:
         stats = self.statistics

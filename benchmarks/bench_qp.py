@@ -1,0 +1,102 @@
+"""Cost of the limit QP (wmm.limits), as ratios to one closed-loop RHS evaluation in this run.
+
+The states are those of the paper's scenario with the default [limits] where the nominal APF
+torque is infeasible (so the QP runs), in trajectory order, so each solve is warm-started from
+the previous one as in a simulation. Prints ``name=value`` lines:
+
+* ``rhs_us``: one closed-loop right-hand side, APF only (wmm.simulate.ClosedLoop; baseline);
+* ``limited_rhs_over_rhs``: one RHS with the LimitedController at those states;
+* ``qp_over_rhs``: the QP step's extra cost (limited RHS − APF RHS) in APF RHS evaluations;
+* ``proxsuite_over_rhs``: proxsuite's update + solve alone, warm-started as wmm.limits does
+  (COLD_START_WITH_PREVIOUS_RESULT: previous primal-dual point, proximal parameters reset), in
+  RHS evaluations; ``proxsuite_cold_over_rhs`` without a guess (NO_INITIAL_GUESS) and
+  ``proxsuite_keep_mu_over_rhs`` keeping the proximal parameters too
+  (WARM_START_WITH_PREVIOUS_RESULT);
+* ``inactive_overhead_over_rhs``: the extra cost where τ_nom is feasible (build rows + check);
+* ``rhs_evals_<method>_<rtol>_{plain,limited}`` and ``wall_s_...``: full 700 s runs, showing
+  what the piecewise-smooth QP solution does to the adaptive integrator.
+
+Usage: python benchmarks/bench_qp.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import timeit
+from dataclasses import replace
+
+import numpy as np
+from proxsuite import proxqp
+
+import wmm
+from wmm.limits import LimitedController, limit_qp
+from wmm.scenario import parse_scenario
+from wmm.simulate import ClosedLoop, simulate
+
+
+def best_of(stmt, number: int, repeat: int = 5) -> float:
+    """Best time per call (seconds) over ``repeat`` batches of ``number`` calls."""
+    return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
+
+
+def per_state(function, states: list[np.ndarray], repeat: int = 5) -> float:
+    """Best time per state of calling ``function`` on every state in order."""
+    def sweep() -> None:
+        for y in states:
+            function(y)
+    return best_of(sweep, 1, repeat) / len(states)
+
+
+def main() -> None:
+    argparse.ArgumentParser(description=__doc__).parse_args()
+    robot = wmm.load_paper_robot()
+    scenario = parse_scenario({"limits": {}}, robot)
+    nominal, limits = scenario.controller(), scenario.limits
+    q0 = scenario.start_configuration(robot)
+    limited = LimitedController(nominal, robot, limits)
+    probe = simulate(robot, limited, q0, options=replace(scenario.options, t_final=200.0),
+                     recorders={"active": lambda r, terms, tau, t: float(
+                         limited.solve(r, terms).active)})
+    y_all = np.hstack((probe.arrays["q"], probe.arrays["v"]))
+    mask = probe.arrays["active"] > 0
+    active, inactive = list(y_all[mask]), list(y_all[~mask])
+
+    plain_loop = ClosedLoop(robot, nominal)
+    limited_loop = ClosedLoop(robot, LimitedController(nominal, robot, limits))
+    rhs = per_state(lambda y: plain_loop(0.0, y), active)
+    limited_rhs = per_state(lambda y: limited_loop(0.0, y), active)
+    inactive_plain = per_state(lambda y: plain_loop(0.0, y), inactive)
+    inactive_limited = per_state(lambda y: limited_loop(0.0, y), inactive)
+
+    solver = LimitedController(nominal, robot, limits)
+    problems = []
+    for y in active:
+        terms = plain_loop.state_terms(y)
+        problems.append((limit_qp(robot, terms, solver.barriers), nominal.torque(robot, terms)))
+    warm = per_state(lambda pair: solver._solve_qp(*pair), problems)
+    timings = {}
+    for guess in ("NO_INITIAL_GUESS", "WARM_START_WITH_PREVIOUS_RESULT"):
+        solver._qp.settings.initial_guess = getattr(proxqp.InitialGuess, guess)
+        timings[guess] = per_state(lambda pair: solver._solve_qp(*pair), problems)
+
+    print(f"active_states={len(active)}")
+    print(f"inactive_states={len(inactive)}")
+    print(f"rhs_us={rhs * 1e6:.2f}")
+    print(f"limited_rhs_over_rhs={limited_rhs / rhs:.3f}")
+    print(f"qp_over_rhs={(limited_rhs - rhs) / rhs:.3f}")
+    print(f"proxsuite_over_rhs={warm / rhs:.3f}")
+    print(f"proxsuite_cold_over_rhs={timings['NO_INITIAL_GUESS'] / rhs:.3f}")
+    print(f"proxsuite_keep_mu_over_rhs={timings['WARM_START_WITH_PREVIOUS_RESULT'] / rhs:.3f}")
+    print(f"inactive_overhead_over_rhs={(inactive_limited - inactive_plain) / inactive_plain:.3f}")
+
+    for method, rtol in (("DOP853", 1e-9), ("RK45", 1e-6)):
+        options = replace(scenario.options, method=method, rtol=rtol, atol=rtol * 1e-2)
+        for name, controller in (("plain", nominal),
+                                 ("limited", LimitedController(nominal, robot, limits))):
+            run = simulate(robot, controller, q0, options=options)
+            print(f"rhs_evals_{method}_{rtol:g}_{name}={run.rhs_evaluations}")
+            print(f"wall_s_{method}_{rtol:g}_{name}={run.wall_time:.2f}")
+
+
+if __name__ == "__main__":
+    main()
