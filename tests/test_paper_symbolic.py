@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from wmm import paper
+from wmm import load_paper_robot, paper
+from wmm.controller import APFController
+from wmm.dynamics import reduced_acceleration
 from wmm.symbolic import symbolic_model
+from wmm.task_space import task_space_model
 
-P = dict(m0=50.0, m1=20.0, m2=10.0, l1=2.0, l2=2.0, r1=1.0, r2=1.0,
-         J0=2.1666666666666665, J1=0.025, J2=3.3333333333333335,
-         d=0.2, r=0.15, R=0.3, g=9.81)
+P = dict(load_paper_robot().params)  # the parameters of urdf/paper_wmm.toml
 N_STATES = 128
 TOL = 1e-10     # identity of two closed forms
 DIFF = 1e-12    # threshold for "printed entry differs"
@@ -136,7 +137,7 @@ def test_printed_deviations_are_exactly_the_errata() -> None:
 
 
 def test_non_numeric_errata_are_blank_entries_read_as_corrected() -> None:
-    blank = [e for e in paper.ERRATA if not e.numeric]
+    blank = [e for e in paper.ERRATA if not e.numeric and e.matrix in paper.MATRICES]
     assert blank, "J31 is expected to be listed"
     for e in blank:
         for q, qd in STATES:
@@ -262,3 +263,32 @@ def test_reduced_mdot_minus_2v_skew_eq12(printed: bool) -> None:
         assert worst > 1e-3  # relative asymmetry far above round-off
     else:
         assert worst <= 1e-10  # relative to max(1, max abs N); St = S J^-1 amplifies round-off
+
+
+def test_eq18_printed_sign_injects_energy() -> None:
+    """eq18: with +K_D Xd (and Bhat, Ghat read as Bbar, Gbar) dV/dt = +Xd^T K_D Xd, with the
+    -K_D Xd of eq. (19) dV/dt = -Xd^T K_D Xd. dV/dt along the closed loop of the URDF model
+    by a central difference (step 1e-6, tolerance 1e-6 relative to max(1, |Xd^T K_D Xd|))."""
+    robot = load_paper_robot()
+    ctrl = APFController.create(np.array([3.0, 3.463, 3.0, np.pi / 6]), np.ones(4),
+                                np.array([2.0, 2.0, 2.0, 1.0]))
+    rng = np.random.default_rng(5)
+    h = 1e-6
+    checked = 0
+    for _ in range(20):
+        q, v = robot.random_configuration(rng), rng.uniform(-1.0, 1.0, 4)
+        if abs(np.cos(q[3])) < 0.2 or abs(np.cos(q[4])) < 0.2:
+            continue  # eq. (18)/(19) need J^-1
+        Xdot = robot.task_jacobian(q) @ v
+        model = task_space_model(robot, q, Xdot)
+        base = model.G_bar + ctrl.K @ ctrl.error(robot.task(q))
+        power = float(Xdot @ ctrl.KD @ Xdot)
+        for sign in (+1.0, -1.0):
+            tau = np.linalg.solve(model.B_bar, base + sign * ctrl.KD @ Xdot)
+            terms = robot.terms(q, v)
+            dq, dv = h * terms.qdot, h * reduced_acceleration(robot, terms, tau)
+            rate = (ctrl.lyapunov(robot.terms(q + dq, v + dv))
+                    - ctrl.lyapunov(robot.terms(q - dq, v - dv))) / (2 * h)
+            assert abs(rate - sign * power) <= 1e-6 * max(1.0, power)
+        checked += 1
+    assert checked >= 5

@@ -8,7 +8,8 @@ Every matrix comes in two versions selected by ``printed``:
   derivation in :mod:`wmm.symbolic` (checked by ``tests/test_paper_symbolic.py``).
 
 The discrepancies are listed in :data:`ERRATA` (also rendered in
-``docs/errata.md``). Entry names are 1-based, ``M34`` = row 3, column 4.
+``docs/errata.md``). Entry names are 1-based, ``M34`` = row 3, column 4; one
+erratum is an equation of the controller, ``eq18`` (the sign of K_D Xd in eq. 18).
 
 Notation: ``q = [x, y, phi, theta1, theta2]``, ``(x, y)`` is C, the platform
 centre of mass on the arm's vertical axis; ``a = phi + theta1``;
@@ -48,6 +49,7 @@ class Erratum:
     """
 
     matrix: str
+    """One of :data:`MATRICES`, or ``"eq"`` for an equation of the controller (entry ``eq18``)."""
     entry: str
     printed: str
     corrected: str
@@ -56,8 +58,14 @@ class Erratum:
 
     @property
     def index(self) -> tuple[int, int]:
-        """0-based (row, column) of ``entry``."""
+        """0-based (row, column) of a matrix ``entry``."""
+        if self.matrix not in MATRICES:
+            raise ValueError(f"{self.entry} is an equation, not a matrix entry")
         return int(self.entry[-2]) - 1, int(self.entry[-1]) - 1
+
+
+MATRICES: tuple[str, ...] = ("S", "J", "M", "V", "G", "B")
+"""The matrices of this module, by the letter used in entry names."""
 
 
 ERRATA: tuple[Erratum, ...] = (
@@ -96,6 +104,12 @@ ERRATA: tuple[Erratum, ...] = (
             "the common factor 1/r is also applied to the joint rows; tau_1 acts directly "
             "on th1 (virtual work tau_1 dth1)."),
     Erratum("B", "B54", "1/r", "1", "as B43 (tau_2 on th2)."),
+    Erratum("eq", "eq18", "tau = Bhat^-1 [Ghat + F_art + K_D Xd]",
+            "tau = Bbar^-1 [Gbar + F_art - K_D Xd]",
+            "eq. (17) has K_D ed = -K_D Xd (ed = -Xd for a fixed X_d) and eq. (19) -K_D Xd; "
+            "with +K_D Xd, dV/dt = +Xd^T K_D Xd >= 0 instead of -Xd^T K_D Xd. The hatted "
+            "Bhat, Ghat are never defined; (17) and (19) use Bbar, Gbar of eq. (12).",
+            numeric=False),
 )
 
 
