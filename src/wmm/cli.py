@@ -3,6 +3,7 @@
     wmm simulate [SCENARIO.toml] [--out DIR]     run a scenario (default: the paper's §5)
     wmm urdf PARAMS.toml -o FILE.urdf            generate the paper robot's URDF
     wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy (wmm.check)
+    wmm view [RESULTS_DIR | --urdf FILE]         replay a run / show a URDF in the browser
 
 Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, ...) prints
 one line ``wmm: error: ...`` and exits with code 2, before any work starts.
@@ -86,14 +87,19 @@ def run_simulate(args: argparse.Namespace) -> int:
         from .limits import LimitedController
 
         controller = limited = LimitedController(controller, robot, scenario.limits)
+    from .viewer import after_simulate, live_from_args
+
+    viewer = live_from_args(args, robot, q0, scenario.goal_X)
     result = simulate(robot, controller, q0, options=scenario.options,
-                      progress=progress,
+                      progress=progress, on_sample=viewer,
                       recorders={"lam": lateral_force, **recorders,
                                  **(limited.recorders() if limited else {})})
     summary = write_results(out, robot, result, scenario.goal_X,
                             limited.report(robot, result.arrays) if limited else None)
     write_plots(out, robot, result.arrays, scenario.goal_X)
     write_lateral_force(out, result.arrays)
+    after_simulate(args, out, robot, result.arrays, scenario.goal_X, viewer,
+                   result.status == "interrupted")
     print(_paragraph(summary, out))
     print(f"Peak lateral wheel force |λ| = {summary['max_abs']['lam']:.1f} N (lateral_force.png).")
     if scenario.world.obstacles:
@@ -123,6 +129,10 @@ def _register_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="simulate a scenario (default: the paper's)")
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's §5)")
     p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--view", action="store_true", help="watch the run live in the browser")
+    p.add_argument("--port", type=int, help="viewer web port on 127.0.0.1 (default 7000 or free)")
+    p.add_argument("--speed", type=float, help="live playback speed-up (default 1: real time)")
+    p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.set_defaults(run=run_simulate)
 
 
@@ -139,7 +149,13 @@ def _register_check(sub: argparse._SubParsersAction) -> None:
     register(sub)
 
 
-COMMANDS: list[Register] = [_register_simulate, _register_urdf, _register_check]
+def _register_view(sub: argparse._SubParsersAction) -> None:
+    from .viewer import register
+
+    register(sub)
+
+
+COMMANDS: list[Register] = [_register_simulate, _register_urdf, _register_check, _register_view]
 
 
 class _Parser(argparse.ArgumentParser):
