@@ -21,12 +21,9 @@ from types import MappingProxyType
 
 import numpy as np
 import pinocchio as pin
-import yourdfpy
-from lxml import etree
 
 from .base import AxleGeometry, DiffDriveBase
 from .errors import InputError
-from .inertia import check_urdf_inertias
 from .params import data_dir, load_parameters
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -66,6 +63,8 @@ class Robot:
         self.visual_model = visual_model
         self.collision_model = collision_model
         self.urdf_path = urdf_path
+        self.notes: tuple[str, ...] = ()
+        """What loading found (wheel radius, locked joints, missing meshes, ...)."""
         self.base = base
         self._check_base_joints()
         if not model.existFrame(ee_frame):
@@ -91,22 +90,25 @@ class Robot:
     def from_urdf(cls, path: str | Path, base: DiffDriveBase, ee_frame: str,
                   params: Mapping[str, float] | None = None) -> Robot:
         """Load a URDF, check its inertias, and build the model and its geometries."""
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(f"{path}: no such URDF file")
-        try:
-            etree.parse(str(path))
-            description = yourdfpy.URDF.load(str(path), build_scene_graph=False,
-                                             load_meshes=False)
-            check_urdf_inertias(description)
-            model = pin.buildModelFromUrdf(str(path))
-        except (etree.XMLSyntaxError, ValueError, KeyError, AttributeError) as exc:
-            if isinstance(exc, InputError):
-                raise
-            raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
-        visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL)
-        collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION)
-        return cls(model, base, ee_frame, visual, collision, params, path)
+        from .config import load_urdf
+
+        urdf = load_urdf(Path(path))
+        robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
+        robot.notes = tuple(urdf.notes)
+        return robot
+
+    @classmethod
+    def from_config(cls, path: str | Path) -> Robot:
+        """A robot from its description TOML (see wmm.config); ``notes`` says what was found."""
+        from .config import build_model, description_path, log_notes, read_description
+
+        built = build_model(read_description(description_path(path)))
+        robot = cls(built.model, built.base, built.ee_frame, built.visual, built.collision,
+                    urdf_path=built.urdf_path)
+        robot.notes = (*built.notes, f"track {robot.params['R']:g} m, axle offset "
+                       f"{robot.axle.offset} m from C (wheel frames)")
+        log_notes(Path(path), list(robot.notes))
+        return robot
 
     def _frame_id(self, name: str, what: str) -> int:
         if not self.model.existFrame(name):

@@ -1,0 +1,394 @@
+"""Robot description files: any differential-drive mobile manipulator from its URDF and a TOML.
+
+A description (``robots/tiago.toml``, ``robots/paper.toml``)::
+
+    [robot]
+    urdf = "package://example-robot-data/robots/tiago_description/robots/tiago.urdf"
+                                    # or a path relative to the description file
+    ee_frame = "arm_tool_link"      # the end effector A of eq. (5)
+    [base]
+    wheel_joints = ["wheel_right_joint", "wheel_left_joint"]   # right, left; default: the two
+                                    # joints whose name contains "wheel"
+    planar_joints = ["x", "y", "phi"]   # only if the URDF has them; default: added (below)
+    wheel_radius = 0.0985           # optional override (default: the wheel link's cylinder)
+    track = 0.4044                  # optional override (default: the wheel joint origins)
+    [lock]                          # joints frozen by pin.buildReducedModel
+    prefixes = ["hand_", "head_"]   # locked at their neutral value
+    values = { head_2_joint = -30.0 }   # degrees (revolute) or m (prismatic)
+    [inertia]
+    accept = ["base_antenna_left_link"]  # links whose unphysical inertia is kept (noted)
+
+The planar base (eq. 1–4) needs q = [x, y, φ, ...] with x, y prismatic along world X, Y and φ
+revolute about Z, joints 1–3 of the model (:mod:`wmm.base`). A URDF with a fixed root (TIAGo's
+``base_footprint``) gets them ahead of its root: a three-joint model PX → PY → RZ with massless
+bodies, onto whose φ frame the locked URDF model is appended (pin.appendModel), so the URDF's
+root sits at C = (x, y) with heading φ.
+
+The wheel joints are locked (fixed): the wheels are massless rollers in the sense of the paper,
+their links' inertia part of the platform. The wheel frames are the wheel joints' child links;
+the track follows from their origins, the radius from the wheel link's collision (else visual)
+cylinder. Every value found is returned as a note (``Robot.notes``) and logged.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import logging
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+from lxml import etree
+
+from .base import DiffDriveBase
+from .errors import InputError
+from .inertia import check_inertia
+
+_LOG = logging.getLogger(__name__)
+_PACKAGE = "package://"
+_SECTIONS = {"robot": {"urdf", "ee_frame"},
+             "base": {"wheel_joints", "planar_joints", "wheel_radius", "track"},
+             "lock": {"prefixes", "values"}, "inertia": {"accept"}}
+_PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
+           ("phi", pin.JointModelRZ, math.pi))
+"""The added base joints: name, type, symmetric position limit (the paper URDF's limits)."""
+
+
+def share_dirs() -> list[Path]:
+    """Folders that resolve ``package://NAME/...`` (example-robot-data's share folder)."""
+    try:
+        share = importlib.metadata.distribution("example-robot-data").locate_file(
+            "cmeel.prefix/share")
+    except importlib.metadata.PackageNotFoundError:
+        return []
+    return [Path(str(share))]
+
+
+def robots_dir() -> Path:
+    """The bundled descriptions: ``wmm/_data/robots`` in a wheel, ``robots/`` in a checkout."""
+    bundled = Path(__file__).resolve().parent / "_data" / "robots"
+    return bundled if bundled.is_dir() else Path(__file__).resolve().parents[2] / "robots"
+
+
+def description_path(name_or_path: str | Path) -> Path:
+    """A bundled robot's description (``tiago``, ``paper``) or a TOML file's path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml":
+        return path
+    bundled = robots_dir() / f"{name_or_path}.toml"
+    if not bundled.is_file():
+        known = sorted(p.stem for p in robots_dir().glob("*.toml"))
+        raise InputError(f"unknown robot '{name_or_path}'; bundled: {known} (or a .toml path)")
+    return bundled
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """A validated description file."""
+
+    source: Path
+    urdf: Path
+    ee_frame: str
+    wheel_joints: tuple[str, str] | None
+    planar_joints: tuple[str, str, str] | None
+    wheel_radius: float | None
+    track: float | None
+    lock_prefixes: tuple[str, ...] = ()
+    lock_values: dict[str, float] = field(default_factory=dict)
+    accept_inertia: frozenset[str] = frozenset()
+
+
+def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
+    if not (isinstance(value, list) and all(isinstance(v, str) for v in value)) or (
+            size is not None and len(value) != size):
+        count = f"{size} " if size else ""
+        raise InputError(f"{where} must be a list of {count}names, got {value!r}")
+    return tuple(value)
+
+
+def _positive(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            math.isfinite(value) and value > 0):
+        raise InputError(f"{where} must be a positive number, got {value!r}")
+    return float(value)
+
+
+def resolve_urdf(reference: str, relative_to: Path) -> Path:
+    """``package://NAME/...`` in the share folders, else a path relative to the description."""
+    if reference.startswith(_PACKAGE):
+        rest = reference[len(_PACKAGE):]
+        for share in share_dirs():
+            if (share / rest).is_file():
+                return share / rest
+        raise InputError(f"{reference}: not found in {[str(d) for d in share_dirs()]}")
+    path = Path(reference)
+    return path if path.is_absolute() else relative_to / path
+
+
+def read_description(path: str | Path) -> RobotDescription:
+    """Read and validate a description TOML (unknown keys and wrong types are InputErrors)."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such robot description") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    for section, table in raw.items():
+        if section not in _SECTIONS or not isinstance(table, dict):
+            raise InputError(f"{path}: unknown section [{section}]; known: {sorted(_SECTIONS)}")
+        unknown = set(table) - _SECTIONS[section]
+        if unknown:
+            raise InputError(f"{path}: unknown key {section}.{sorted(unknown)[0]}; known: "
+                             f"{sorted(_SECTIONS[section])}")
+    robot, base = raw.get("robot", {}), raw.get("base", {})
+    lock, inertia = raw.get("lock", {}), raw.get("inertia", {})
+    for key in ("urdf", "ee_frame"):
+        if not isinstance(robot.get(key), str):
+            raise InputError(f"{path}: robot.{key} must be given as a string")
+    values = lock.get("values", {})
+    if not isinstance(values, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in values.values()):
+        raise InputError(f"{path}: lock.values must be a table of joint = finite number")
+    return RobotDescription(
+        source=path,
+        urdf=resolve_urdf(robot["urdf"], path.parent),
+        ee_frame=robot["ee_frame"],
+        wheel_joints=(_names(f"{path}: base.wheel_joints", base["wheel_joints"], 2)  # type: ignore[arg-type]
+                      if "wheel_joints" in base else None),
+        planar_joints=(_names(f"{path}: base.planar_joints", base["planar_joints"], 3)  # type: ignore[arg-type]
+                       if "planar_joints" in base else None),
+        wheel_radius=(_positive(f"{path}: base.wheel_radius", base["wheel_radius"])
+                      if "wheel_radius" in base else None),
+        track=_positive(f"{path}: base.track", base["track"]) if "track" in base else None,
+        lock_prefixes=_names(f"{path}: lock.prefixes", lock.get("prefixes", [])),
+        lock_values={k: float(v) for k, v in values.items()},
+        accept_inertia=frozenset(_names(f"{path}: inertia.accept", inertia.get("accept", []))),
+    )
+
+
+@dataclass
+class LoadedURDF:
+    """A parsed URDF: its Pinocchio model and geometries, the XML tree, and notes."""
+
+    path: Path
+    model: pin.Model
+    visual: pin.GeometryModel | None
+    collision: pin.GeometryModel | None
+    xml: Any
+    notes: list[str]
+
+
+def _check_inertias(description: yourdfpy.URDF, accept: frozenset[str],
+                    notes: list[str]) -> None:
+    """wmm.inertia's check, except massless links (mass 0, inertia 0) and accepted links."""
+    for link in description.robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        mass = np.nan if inertial.mass is None else float(inertial.mass)
+        inertia = np.zeros((3, 3)) if inertial.inertia is None else inertial.inertia
+        if mass == 0 and not np.any(inertia):
+            continue
+        try:
+            check_inertia(link.name, mass, inertia)
+        except InputError as exc:
+            if link.name not in accept:
+                raise InputError(f"{exc} (list it in [inertia] accept to keep it)") from None
+            notes.append(f"kept, as accepted: {exc}")
+
+
+def load_urdf(path: Path, package_dirs: list[Path] | None = None,
+              accept_inertia: frozenset[str] = frozenset()) -> LoadedURDF:
+    """Parse a URDF, check its inertias, build its model and geometries.
+
+    A mesh that cannot be found does not stop the load: the robot comes without visuals (or
+    collisions), and a note says so.
+    """
+    if not path.is_file():
+        raise InputError(f"{path}: no such URDF file")
+    notes: list[str] = []
+    try:
+        xml = etree.parse(str(path))
+        description = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+        _check_inertias(description, accept_inertia, notes)
+        model = pin.buildModelFromUrdf(str(path))
+    except (etree.XMLSyntaxError, ValueError, KeyError, AttributeError, RuntimeError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
+    dirs = [str(d) for d in (package_dirs or [])]
+    geometries = []
+    for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
+        try:
+            geometries.append(pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=dirs))
+        except ValueError as exc:
+            geometries.append(None)
+            notes.append(f"no {str(kind).split('.')[-1].lower()} geometry: "
+                         f"{str(exc).splitlines()[0]}")
+    return LoadedURDF(path, model, geometries[0], geometries[1], xml, notes)
+
+
+def _wheel_joints(urdf: LoadedURDF, named: tuple[str, str] | None) -> tuple[str, ...]:
+    if named is not None:
+        for name in named:
+            if not urdf.xml.xpath(f"/robot/joint[@name='{name}']"):
+                raise InputError(f"{urdf.path}: no wheel joint '{name}' in the URDF")
+        return named
+    found = tuple(j.get("name") for j in urdf.xml.xpath("/robot/joint")
+                  if "wheel" in j.get("name") and j.get("type") in ("continuous", "revolute"))
+    if len(found) != 2:
+        raise InputError(f"{urdf.path}: name the two wheel joints in [base] wheel_joints "
+                         f"(found {len(found)} continuous joints named '*wheel*': {list(found)})")
+    return found
+
+
+def _child_link(urdf: LoadedURDF, joint: str) -> str:
+    return str(urdf.xml.xpath(f"/robot/joint[@name='{joint}']/child/@link")[0])
+
+
+def _cylinder_radius(urdf: LoadedURDF, link: str) -> float | None:
+    for kind in ("collision", "visual"):
+        radii = urdf.xml.xpath(f"/robot/link[@name='{link}']/{kind}/geometry/cylinder/@radius")
+        if radii:
+            return float(radii[0])
+    return None
+
+
+def _lock_list(model: pin.Model, description: RobotDescription,
+               wheels: tuple[str, ...]) -> tuple[list[int], np.ndarray]:
+    """Joint ids to lock and the configuration they are locked at."""
+    names = list(model.names)
+    unknown = sorted(set(description.lock_values) - set(names))
+    if unknown:
+        raise InputError(f"{description.source}: lock.values names unknown joint(s) {unknown}")
+    q = pin.neutral(model)
+    locked = []
+    for index, name in enumerate(names[1:], start=1):
+        joint = model.joints[index]
+        if name in wheels or name in description.lock_values or name.startswith(
+                description.lock_prefixes):
+            locked.append(index)
+            value = description.lock_values.get(name, 0.0)
+            if joint.nq == 2:  # continuous: (cos, sin)
+                angle = math.radians(value)
+                q[joint.idx_q:joint.idx_q + 2] = math.cos(angle), math.sin(angle)
+            elif name in description.lock_values:
+                revolute = "Revolute" in joint.shortname() or joint.shortname()[-2] == "R"
+                q[joint.idx_q] = math.radians(value) if revolute else value
+        elif joint.nq != 1 or joint.nv != 1:
+            raise InputError(f"{description.source}: joint '{name}' has {joint.nq} coordinates; "
+                             "lock it ([lock]) — every kept joint needs one")
+    return locked, q
+
+
+def _planar_base() -> tuple[pin.Model, int]:
+    """x, y, φ (PX, PY, RZ), massless, the paper URDF's limits; returns the φ frame id."""
+    base = pin.Model()
+    parent = 0
+    for name, joint_type, limit in _PLANAR:
+        parent = base.addJoint(parent, joint_type(), pin.SE3.Identity(), name,
+                               np.array([1e4]), np.array([1e2]), np.array([-limit]),
+                               np.array([limit]))
+        base.addJointFrame(parent)
+    return base, base.getFrameId("phi")
+
+
+def _append_geometry(base: pin.Model, model: pin.Model, geometry: pin.GeometryModel | None,
+                     frame: int) -> pin.GeometryModel | None:
+    """The geometry of ``model`` once appended to ``base`` at ``frame`` (pin.appendModel)."""
+    if geometry is None:
+        return None
+    return pin.appendModel(base, model, pin.GeometryModel(), geometry, frame,
+                           pin.SE3.Identity())[1]
+
+
+def _set_track(model: pin.Model, frames: tuple[str, str], track: float, where: Path) -> None:
+    """Move the wheel frames symmetrically about their midpoint to half-track track/2."""
+    right, left = (model.frames[model.getFrameId(name)] for name in frames)
+    if right.parentJoint != left.parentJoint:
+        raise InputError(f"{where}: base.track needs both wheels on the same body")
+    middle = (right.placement.translation + left.placement.translation) / 2
+    axle = right.placement.translation - left.placement.translation
+    for frame, sign in ((right, 1.0), (left, -1.0)):
+        frame.placement.translation = middle + sign * track / 2 * axle / np.linalg.norm(axle)
+    for name, frame in zip(frames, (right, left), strict=True):
+        model.frames[model.getFrameId(name)] = frame
+
+
+@dataclass
+class BuiltModel:
+    """What Robot's constructor needs, and what was found on the way."""
+
+    model: pin.Model
+    base: DiffDriveBase
+    ee_frame: str
+    visual: pin.GeometryModel | None
+    collision: pin.GeometryModel | None
+    urdf_path: Path
+    notes: list[str]
+
+
+def build_model(description: RobotDescription) -> BuiltModel:
+    """The locked model with its planar base, its base description, and the notes."""
+    urdf = load_urdf(description.urdf, share_dirs(), description.accept_inertia)
+    notes = urdf.notes
+    wheels = _wheel_joints(urdf, description.wheel_joints)
+    wheel_links = tuple(_child_link(urdf, joint) for joint in wheels)
+    locked, q_lock = _lock_list(urdf.model, description, wheels)
+    geometries = [g for g in (urdf.visual, urdf.collision) if g is not None]
+    model, reduced = pin.buildReducedModel(urdf.model, geometries, locked, q_lock)
+    reduced_geometries = list(reduced)
+    visual = reduced_geometries.pop(0) if urdf.visual is not None else None
+    collision = reduced_geometries.pop(0) if urdf.collision is not None else None
+    if description.planar_joints is None:
+        base_model, phi_frame = _planar_base()
+        visual = _append_geometry(base_model, model, visual, phi_frame)
+        collision = _append_geometry(base_model, model, collision, phi_frame)
+        model = pin.appendModel(base_model, model, phi_frame, pin.SE3.Identity())
+        planar: tuple[str, ...] = tuple(name for name, _, _ in _PLANAR)
+        notes.append("planar base x, y, phi added ahead of the URDF's root")
+    else:
+        planar = description.planar_joints
+    if not model.existFrame(description.ee_frame):
+        raise InputError(f"{description.source}: unknown end-effector frame "
+                         f"'{description.ee_frame}'")
+    wheel_links = _right_then_left(model, planar[2], wheel_links)
+    if description.track is not None:
+        _set_track(model, wheel_links, description.track, description.source)
+        notes.append(f"track {description.track:g} m (override)")
+    radius = description.wheel_radius
+    if radius is None:
+        radius = _cylinder_radius(urdf, wheel_links[0])
+        if radius is None:
+            raise InputError(f"{description.source}: wheel link '{wheel_links[0]}' has no "
+                             "cylinder; give base.wheel_radius")
+        notes.append(f"wheel radius {radius:g} m (cylinder of {wheel_links[0]})")
+    else:
+        notes.append(f"wheel radius {radius:g} m (override)")
+    notes.append(f"locked {len(locked)} joints: {[urdf.model.names[i] for i in locked]}")
+    base = DiffDriveBase(radius, *planar, right_wheel_frame=wheel_links[0],
+                         left_wheel_frame=wheel_links[1])
+    return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)
+
+
+def _right_then_left(model: pin.Model, yaw_joint: str, links: tuple[str, ...]) -> tuple[str, str]:
+    """Order the wheel frames by their side in the platform frame (right: −y)."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    yaw = data.oMi[model.getJointId(yaw_joint)]
+    lateral = [yaw.actInv(data.oMf[model.getFrameId(link)]).translation[1] for link in links]
+    ordered = sorted(zip(lateral, links, strict=True))
+    return ordered[0][1], ordered[1][1]
+
+
+def log_notes(source: Path, notes: list[str]) -> None:
+    """Log what the description found (the CLI prints the same notes)."""
+    for note in notes:
+        _LOG.info("%s: %s", source, note)

@@ -1,0 +1,182 @@
+"""TIAGo from its description file: loading, errors, and the paper robot's property tests.
+
+Truth from outside the code under test: finite differences (step 1e-6, central; truncation
+~1e-12·|f'''|, round-off ~1e-16·|f|/1e-6 ≤ 1e-8 for TIAGo's O(50) entries, hence 1e-6), the
+algebraic identities A S = 0 and Sᵀ B = the closed form of wmm.base (1e-12), and the paper's
+robot loaded the old way (from_urdf) against the same robot from ``robots/paper.toml``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wmm
+from wmm.config import robots_dir
+
+FD_STEP, FD_TOL, TOL = 1e-6, 1e-6, 1e-12
+TIAGO_TOML = (robots_dir() / "tiago.toml").read_text()
+
+
+@pytest.fixture(scope="module")
+def tiago() -> wmm.Robot:
+    return wmm.Robot.from_config("tiago")
+
+
+@pytest.fixture(scope="module")
+def tiago_states(tiago: wmm.Robot) -> list[tuple[np.ndarray, np.ndarray]]:
+    rng = np.random.default_rng(7)
+    return [(tiago.random_configuration(rng), rng.normal(size=tiago.n_reduced))
+            for _ in range(20)]
+
+
+def _central(f, q: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    return (f(q + FD_STEP * direction) - f(q - FD_STEP * direction)) / (2 * FD_STEP)
+
+
+def test_tiago_sizes_and_what_was_found(tiago: wmm.Robot) -> None:
+    assert (tiago.nq, tiago.nv, tiago.n_reduced) == (11, 11, 10)
+    assert tiago.joint_names == ["x", "y", "phi", "torso_lift_joint",
+                                 *(f"arm_{i}_joint" for i in range(1, 8))]
+    assert tiago.params["r"] == 0.0985  # the wheel links' collision cylinders
+    assert tiago.params["R"] == pytest.approx(2 * 0.2022, abs=1e-15)  # wheel joint origins
+    assert tiago.axle.offset == pytest.approx((0.0, 0.0), abs=1e-15)
+    assert any("wheel radius 0.0985 m" in note for note in tiago.notes)
+    assert tiago.visual_model.ngeoms > 50 and tiago.collision_model.ngeoms > 50
+
+
+def test_tiago_mass_matrix_spd_and_coriolis_skew(tiago: wmm.Robot, tiago_states) -> None:
+    for q, v in tiago_states:
+        M = tiago.mass_matrix(q)
+        assert np.array_equal(M, M.T)
+        assert np.linalg.eigvalsh(M).min() > 0
+        qdot = tiago.null_space(q) @ v
+        Mdot = _central(tiago.mass_matrix, q, qdot)
+        N = Mdot - 2 * tiago.coriolis_matrix(q, qdot)
+        assert np.abs(N + N.T).max() < FD_TOL
+
+
+def test_tiago_constraint_null_space_and_input(tiago: wmm.Robot, tiago_states) -> None:
+    r, b = tiago.params["r"], tiago.params["R"] / 2
+    expected = np.eye(tiago.n_reduced)
+    expected[:2, :2] = [[1 / r, 1 / r], [b / r, -b / r]]
+    for q, _ in tiago_states:
+        S = tiago.null_space(q)
+        assert np.abs(tiago.constraint_matrix(q) @ S).max() < TOL
+        assert np.linalg.matrix_rank(S) == tiago.n_reduced
+        assert np.abs(S.T @ tiago.input_matrix(q) - expected).max() < TOL
+    assert np.abs(tiago.reduced_input_matrix() - expected).max() < TOL
+
+
+def test_tiago_task_jacobian_and_drift_against_finite_differences(tiago: wmm.Robot,
+                                                                    tiago_states) -> None:
+    for q, v in tiago_states:
+        qdot = tiago.null_space(q) @ v
+        J = tiago.task_jacobian(q)
+        assert J.shape == (4, 10)
+        assert np.abs(_central(tiago.task, q, qdot) - J @ v).max() < FD_TOL
+        terms = tiago.terms(q, v)
+        assert np.abs(terms.J - J).max() < TOL
+        # J̇ v: d/dt (J v) at fixed v along q̇ = S v
+        Jv_rate = _central(lambda x, v=v: tiago.task_jacobian(x) @ v, q, qdot)
+        assert np.abs(tiago.task_jacobian_rate(q, v) @ v - Jv_rate).max() < FD_TOL
+        assert np.abs(tiago.task_drift(q, v) - Jv_rate).max() < FD_TOL
+
+
+def test_paper_robot_from_its_description_is_the_paper_robot(robot: wmm.Robot, states) -> None:
+    config = wmm.Robot.from_config("paper")
+    assert config.joint_names == robot.joint_names
+    assert config.axle == robot.axle
+    for q, v in states[:20]:
+        qdot = robot.null_space(q) @ v
+        for f in ("mass_matrix", "gravity", "constraint_matrix", "null_space", "input_matrix",
+                  "task_jacobian"):
+            assert np.array_equal(getattr(config, f)(q), getattr(robot, f)(q)), f
+        assert np.array_equal(config.coriolis_matrix(q, qdot), robot.coriolis_matrix(q, qdot))
+
+
+def _description(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "robot.toml"
+    path.write_text(text)
+    return path
+
+
+def test_overrides_of_radius_and_track(tmp_path: Path) -> None:
+    text = TIAGO_TOML.replace('[base]\n', '[base]\nwheel_radius = 0.1\ntrack = 0.5\n')
+    robot = wmm.Robot.from_config(_description(tmp_path, text))
+    assert robot.params["r"] == 0.1
+    assert robot.params["R"] == pytest.approx(0.5, abs=1e-15)
+    assert robot.reduced_input_matrix()[1, 0] == pytest.approx(0.25 / 0.1, rel=1e-14)
+
+
+def test_lock_values_in_degrees(tmp_path: Path) -> None:
+    text = TIAGO_TOML.replace('prefixes = ["hand_", "head_"]',
+                              'prefixes = ["hand_", "head_"]\nvalues = { arm_1_joint = 30.0 }')
+    robot = wmm.Robot.from_config(_description(tmp_path, text))
+    full = wmm.Robot.from_config("tiago")
+    assert "arm_1_joint" not in robot.joint_names and robot.n_reduced == 9
+    q_full = np.zeros(11)
+    q_full[4] = math.radians(30.0)
+    q = np.delete(q_full, 4)
+    assert np.abs(robot.task(q) - full.task(q_full)).max() < TOL
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (('ee_frame = "arm_tool_link"', 'ee_frame = "nose"'), "unknown end-effector frame 'nose'"),
+    (('wheel_joints = ["wheel_right_joint", "wheel_left_joint"]', 'wheel_joints = ["a", "b"]'),
+     "no wheel joint 'a'"),
+    (('wheel_joints = ["wheel_right_joint", "wheel_left_joint"]', ''),
+     None),  # found by name: still loads
+    (('[base]', '[base]\nspeed = 1'), "unknown key base.speed"),
+    (('accept = ["base_antenna_left_link", "base_antenna_right_link"]', ''),
+     "base_antenna_left_link': negative principal moment"),
+    (('tiago.urdf', 'nothere.urdf'), "not found in"),
+])
+def test_description_errors(tmp_path: Path, edit: tuple[str, str], message: str | None) -> None:
+    path = _description(tmp_path, TIAGO_TOML.replace(*edit))
+    if message is None:
+        assert wmm.Robot.from_config(path).base.right_wheel_frame == "wheel_right_link"
+        return
+    with pytest.raises(wmm.InputError, match=message.replace("(", r"\(")):
+        wmm.Robot.from_config(path)
+
+
+def test_no_wheel_joints_found(tmp_path: Path) -> None:
+    paper = (robots_dir() / "paper.toml").read_text()
+    text = paper.replace('wheel_joints = ["right_wheel_fixed", "left_wheel_fixed"]', "")
+    text = text.replace("../urdf/", f"{robots_dir().parent / 'urdf'}/")
+    with pytest.raises(wmm.InputError, match="name the two wheel joints"):
+        wmm.Robot.from_config(_description(tmp_path, text))
+
+
+def test_urdf_that_does_not_parse_and_missing_mesh(tmp_path: Path, robot: wmm.Robot) -> None:
+    source = robot.urdf_path.read_text()
+    broken = tmp_path / "broken.urdf"
+    broken.write_text(source[: len(source) // 2])
+    paper = (robots_dir() / "paper.toml").read_text()
+    with pytest.raises(wmm.InputError, match="malformed URDF"):
+        wmm.Robot.from_config(_description(tmp_path, paper.replace("../urdf/paper_wmm.urdf",
+                                                                   str(broken))))
+    meshless = tmp_path / "meshless.urdf"
+    meshless.write_text(source.replace('<sphere radius="0.075"/>',
+                                       '<mesh filename="package://nothere/caster.stl"/>'))
+    loaded = wmm.Robot.from_config(_description(tmp_path, paper.replace(
+        "../urdf/paper_wmm.urdf", str(meshless))))
+    assert loaded.visual_model is None
+    assert any(note.startswith("no visual geometry: Mesh package://nothere/caster.stl")
+               for note in loaded.notes)
+    assert loaded.n_reduced == 4
+    continuous = tmp_path / "continuous.urdf"
+    continuous.write_text(source.replace('<joint name="theta1" type="revolute">',
+                                         '<joint name="theta1" type="continuous">'))
+    with pytest.raises(wmm.InputError, match="joint 'theta1' has 2 coordinates; lock it"):
+        wmm.Robot.from_config(_description(tmp_path, paper.replace(
+            "../urdf/paper_wmm.urdf", str(continuous))))
+
+
+def test_unknown_bundled_robot() -> None:
+    with pytest.raises(wmm.InputError, match="unknown robot 'r2d2'"):
+        wmm.Robot.from_config("r2d2")
