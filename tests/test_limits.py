@@ -17,6 +17,7 @@ import pytest
 
 from wmm import InputError, load_paper_robot
 from wmm.cli import main
+from wmm.distance_cbf import DistanceMeasure, distance_barrier
 from wmm.dynamics import reduced_acceleration
 from wmm.limits import (
     PAPER_LIMITS,
@@ -27,6 +28,7 @@ from wmm.limits import (
     parse_limits,
     violations,
 )
+from wmm.proximity import EE_RADIUS, ObstacleDistances
 from wmm.results import time_to_goal
 from wmm.scenario import parse_scenario
 from wmm.simulate import simulate
@@ -184,3 +186,46 @@ def test_bad_limits_raise_one_line_input_errors(raw, message):
 def test_start_outside_a_joint_range_is_rejected():
     with pytest.raises(InputError, match="outside limits.position"):
         parse_scenario({"limits": {"position": {"theta2": [70.0, 90.0]}}}, ROBOT)
+
+
+OBSTACLE = [{"shape": "sphere", "size": [0.25], "position": [1.75, 2.2, 2.4]}]
+"""A ball on the paper's end-effector path (the plain APF drives link 2 and A into it)."""
+
+
+def test_distance_rows_of_the_end_effector_sphere_are_exact():
+    """For A's sphere (centre c = X[:3]) and a ball: ρ = ‖c − o‖ − R − r_A, ∂ρ/∂q·S = nᵀ J,
+    drift = nᵀ J̇v (Pinocchio's classical acceleration of the ee frame: a second route)."""
+    scenario = parse_scenario({"limits": {}, "obstacles": OBSTACLE}, ROBOT)
+    distances = ObstacleDistances(ROBOT, scenario.world)
+    measure = DistanceMeasure(distances, 0.05)
+    ee = next(k for k, (body, _) in enumerate(distances.pairs)
+          if distances.body_names[body] == "ee")
+    centre = np.array(OBSTACLE[0]["position"])
+    for terms in _states(4, 11):
+        h, dh, drift, rate = measure(ROBOT, terms)
+        offset = terms.X[:3] - centre
+        n = offset / np.linalg.norm(offset)
+        rho = np.linalg.norm(offset) - OBSTACLE[0]["size"][0] - EE_RADIUS
+        assert abs(h[ee] - (rho - 0.05)) <= ROW_TOL
+        assert np.allclose(dh[ee], n @ terms.J[:3], atol=ROW_TOL)
+        assert abs(drift[ee] - n @ ROBOT.task_drift(terms.q, terms.v)[:3]) <= ROW_TOL
+        assert rate[ee] == 0.0
+
+
+def test_distance_barrier_keeps_the_margin_where_the_plain_apf_collides():
+    scenario = parse_scenario({"limits": {}, "obstacles": OBSTACLE,
+                               "simulation": {"t_final": 40.0}}, ROBOT)
+    q0 = scenario.start_configuration(ROBOT)
+    distances = ObstacleDistances(ROBOT, scenario.world)
+    plain = simulate(ROBOT, scenario.controller(), q0, options=scenario.options).arrays
+    assert min(distances.clearance(q, 0.0) for q in plain["q"]) < 0  # it collides
+    limited = LimitedController(scenario.controller(), ROBOT, scenario.limits,
+                                [distance_barrier(ObstacleDistances(ROBOT, scenario.world),
+                                                  scenario.limits)])
+    run = simulate(ROBOT, limited, q0, options=scenario.options,
+                   recorders={"clearance": lambda r, terms, tau, t: distances.clearance(
+                       terms.q, t)}).arrays
+    worst = violations(ROBOT, scenario.limits, run)
+    assert max(worst.values()) <= LOOP_TOL, worst
+    assert "distance_margin" in worst and limited.statistics.slack_evaluations == 0
+    assert run["clearance"].min() < scenario.limits.distance_margin + 0.05  # the barrier acted

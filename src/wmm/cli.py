@@ -86,7 +86,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     if scenario.limits is not None:
         from .limits import LimitedController
 
-        controller = limited = LimitedController(controller, robot, scenario.limits)
+        barriers = []
+        if scenario.world.obstacles:
+            from .distance_cbf import distance_barrier
+
+            seen = controller
+            barriers = [distance_barrier(seen.distances, scenario.limits, lambda: seen.time)]
+        controller = limited = LimitedController(controller, robot, scenario.limits, barriers)
     from .viewer import after_simulate, live_from_args
 
     viewer = live_from_args(args, robot, q0, scenario.goal_X)

@@ -19,8 +19,9 @@ Barriers (control-barrier functions on the reduced dynamics), each row linear in
 - speed limits |v_k| ≤ c_k (eq. 4 for k = 1, 2; joint rates for k ≥ 3): h = c_k ∓ v_k has
   relative degree 1, ḣ + α h ≥ 0 reads ∓ v̇_k + α (c_k ∓ v_k) ≥ 0;
 - position measures h(q) with ḣ = (∂h/∂q S) v and ḧ = (∂h/∂q S) v̇ + drift, of relative
-  degree 2 (joint ranges: h = q_j − lo, hi − q_j, drift = ±(Ṡv)_j; obstacle distances fit the
-  same form): the exponential / higher-order CBF ψ₁ = ḣ + α₁ h, ψ̇₁ + α₂ ψ₁ ≥ 0, i.e.
+  degree 2 (joint ranges: h = q_j − lo, hi − q_j, drift = ±(Ṡv)_j; obstacle distances
+  h = ρ − margin, wmm.distance_cbf): the exponential / higher-order CBF ψ₁ = ḣ + α₁ h,
+  ψ̇₁ + α₂ ψ₁ ≥ 0, i.e.
   ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0, keeps {h ≥ 0, ψ₁ ≥ 0} forward invariant.
 
 Infeasibility. The barrier rows may conflict with the torque box (a bound that the motors
@@ -49,8 +50,9 @@ from .errors import InputError
 from .robot import Robot, Terms
 from .simulate import Controller
 
-Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray]]
-"""A relative-degree-2 measure: (h, ∂h/∂q·S, drift), h ≥ 0 safe, ḧ = (∂h/∂q·S) v̇ + drift."""
+Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+"""A relative-degree-2 measure (h, ∂h/∂q·S, drift, rate), h ≥ 0 safe:
+ḣ = (∂h/∂q·S) v + rate (rate = ∂h/∂t, e.g. a moving obstacle), ḧ = (∂h/∂q·S) v̇ + drift."""
 
 SLACK_TOLERANCE = 1e-7
 """A slack above this (in N m, rows normalized) counts as a violated barrier."""
@@ -102,19 +104,20 @@ class PositionBarrier:
     alpha: tuple[float, float]
 
     def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
-        h, dh, drift = self.measure(robot, terms)
+        h, dh, drift, rate = self.measure(robot, terms)
         a1, a2 = self.alpha
-        return dh, drift + (a1 + a2) * (dh @ terms.v) + a1 * a2 * h
+        return dh, drift + (a1 + a2) * (dh @ terms.v + rate) + a1 * a2 * h
 
 
 def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
     """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``."""
 
-    def measure(robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def measure(robot: Robot, terms: Terms
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         rows, drift = terms.S[index], robot.null_space_rate(terms.q, terms.v)[index]
         q = terms.q[index]
         return (np.concatenate((q - lower, upper - q)), np.vstack((rows, -rows)),
-                np.concatenate((drift, -drift)))
+                np.concatenate((drift, -drift)), np.zeros(2 * len(index)))
 
     return measure
 
@@ -129,6 +132,8 @@ class Limits:
     alpha_speed: float
     alpha_position: tuple[float, float]
     slack_penalty: float
+    distance_margin: float = 0.05
+    """m: h = ρ − margin for obstacle distances (wmm.distance_cbf), when the world has any."""
 
     def barriers(self) -> list[Barrier]:
         """The speed barrier and the joint-range barrier (those with any finite bound)."""
@@ -347,6 +352,7 @@ PAPER_LIMITS: dict[str, Any] = {
     "alpha_speed": 2.0,
     "alpha_position": [1.0, 1.0],
     "slack_penalty": 1000.0,
+    "distance_margin": 0.05,
 }
 """Defaults of a [limits] section (scenario units: N m, m/s, degrees): see docs/limits.md."""
 LIMIT_KEYS = set(PAPER_LIMITS)
@@ -404,7 +410,8 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
                   _positive(f"{origin}: limits.alpha_speed", table["alpha_speed"]),
                   (_positive(f"{origin}: limits.alpha_position[0]", alpha[0]),
                    _positive(f"{origin}: limits.alpha_position[1]", alpha[1])),
-                  _positive(f"{origin}: limits.slack_penalty", table["slack_penalty"]))
+                  _positive(f"{origin}: limits.slack_penalty", table["slack_penalty"]),
+                  _positive(f"{origin}: limits.distance_margin", table["distance_margin"]))
 
 
 def check_start(limits: Limits, q0: np.ndarray, origin: str = "scenario") -> None:
@@ -429,4 +436,7 @@ def violations(robot: Robot, limits: Limits, arrays: Mapping[str, np.ndarray]) -
     for j, (lo, hi) in limits.position.items():
         q = arrays["q"][:, j]
         out[f"{robot.joint_names[j]}_range"] = max(float(lo - q.min()), float(q.max() - hi), 0.0)
+    if "clearance" in arrays:  # a world with obstacles: the distance barriers' margin
+        out["distance_margin"] = max(limits.distance_margin - float(arrays["clearance"].min()),
+                                     0.0)
     return out

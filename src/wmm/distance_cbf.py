@@ -1,0 +1,80 @@
+"""Distance barriers for the limit QP: h = ρ − margin for every (control body, obstacle) pair.
+
+ρ is the signed distance of wmm.proximity (coal), with unit normal n from the obstacle to the
+body and ρ̇ = (nᵀ J_p S) v − nᵀ ṗ_o for the body point p at the witness. The QP (wmm.limits)
+needs h to relative degree 2, ḧ = (∂h/∂q·S) v̇ + drift, with::
+
+    drift = nᵀ (p̈ at v̇ = 0) − nᵀ p̈_o   (+ ṅᵀ (ṗ − ṗ_o), dropped)
+
+p̈ at v̇ = 0 is the classical acceleration of the body-fixed point at q̈ = Ṡ v: with the joint's
+origin o, ω, α and the spatial linear velocity/acceleration v_o, a_o (world axes, Pinocchio's
+forward kinematics) and r = p − o, p̈ = a_o + ω × v_o + α × r + ω × (ω × r). Obstacles move with
+piecewise-constant velocity (wmm.obstacles), so p̈_o = 0 between waypoints.
+
+The dropped term. For a sphere body (the end-effector sphere), p is taken at its centre c and
+ρ = dist(c, O) − radius: the distance to a convex set is a convex function of c − p_o, whose
+Hessian term ṅᵀ(ċ − ṗ_o) ≥ 0, so dropping it under-estimates ḧ and the barrier stays
+conservative (exact for the sign of safety). For the platform box and link cylinders, the
+witness slides over the surfaces and the term has no sign: there the barrier is an
+approximation (it also inherits ρ's gradient jumps on box–box pairs, wmm.proximity).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .limits import Limits, PositionBarrier
+from .proximity import ObstacleDistances
+from .robot import Robot, Terms
+
+
+def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
+    """Classical acceleration of the body-fixed ``point`` (world) after forwardKinematics."""
+    placement = data.oMi[joint]
+    R = placement.rotation
+    omega, v_o = R @ data.v[joint].angular, R @ data.v[joint].linear
+    alpha, a_o = R @ data.a[joint].angular, R @ data.a[joint].linear
+    r = point - placement.translation
+    return a_o + np.cross(omega, v_o) + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
+
+
+class DistanceMeasure:
+    """(h, ∂h/∂q·S, drift) for every pair of ``distances``, obstacles seen at ``clock()``."""
+
+    def __init__(self, distances: ObstacleDistances, margin: float,
+                 clock: Callable[[], float] = lambda: 0.0):
+        self.distances, self.margin, self.clock = distances, margin, clock
+        self.size = len(distances.pairs)
+        self._data = distances.model.createData()
+        geometry = distances.geometry
+        self._joints = [geometry.geometryObjects[body].parentJoint for body, _ in distances.pairs]
+        self._sphere = [isinstance(geometry.geometryObjects[body].geometry, coal.Sphere)
+                        for body, _ in distances.pairs]
+
+    def __call__(self, robot: Robot, terms: Terms
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        near = self.distances.proximities(terms.q, self.clock())
+        pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot,
+                              robot.null_space_rate(terms.q, terms.v))
+        placements = self.distances.geometry_data.oMg
+        h, drift, rate = np.empty(self.size), np.empty(self.size), np.empty(self.size)
+        dh = np.empty((self.size, len(terms.v)))
+        for k, (pair, proximity) in enumerate(zip(self.distances.pairs, near, strict=True)):
+            point = (placements[pair[0]].translation if self._sphere[k]
+                     else proximity.body_point)
+            h[k] = proximity.distance - self.margin
+            dh[k] = proximity.gradient
+            drift[k] = proximity.normal @ _point_drift(self._data, self._joints[k], point)
+            rate[k] = proximity.rate
+        return h, dh, drift, rate
+
+
+def distance_barrier(distances: ObstacleDistances, limits: Limits,
+                     clock: Callable[[], float] = lambda: 0.0) -> PositionBarrier:
+    """The HOCBF rows ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0 for h = ρ − limits.distance_margin."""
+    measure = DistanceMeasure(distances, limits.distance_margin, clock)
+    return PositionBarrier(measure, measure.size, limits.alpha_position)
