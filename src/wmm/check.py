@@ -154,8 +154,9 @@ def _states(robot: Robot, args: argparse.Namespace) -> list[tuple[np.ndarray, np
         rng = np.random.default_rng(args.seed)
         states = []
         for _ in range(args.random):
-            q = robot.random_configuration(rng)
-            states.append((q, robot.null_space(q) @ rng.uniform(-1.0, 1.0, robot.n_reduced)))
+            sample = robot.random_configuration(rng)
+            states.append((sample, robot.null_space(sample)
+                           @ rng.uniform(-1.0, 1.0, robot.n_reduced)))
         return states
     q = _numbers("--q", args.q, robot.nq)
     qdot = _numbers("--qd", args.qd, robot.nv)
