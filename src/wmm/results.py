@@ -61,6 +61,7 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
     tau_names = column_names(robot, {"tau": a["tau"]})
     return {
         "status": result.status,
+        "goal_X": [float(x) for x in goal],
         "message": result.message,
         "t_end": float(a["t"][-1]),
         "final_task_error": dict(zip(TASK_NAMES, map(float, error), strict=True)),
