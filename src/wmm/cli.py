@@ -96,6 +96,15 @@ def run_simulate(args: argparse.Namespace) -> int:
     from .viewer import after_simulate, live_from_args
 
     viewer = live_from_args(args, robot, q0, scenario.goal_X)
+    if scenario.world.obstacles:
+        import numpy as np
+
+        from .obstacle_view import obstacle_shapes
+
+        options = scenario.options  # the sample times of simulate()
+        if viewer is not None:
+            viewer.scene.draw_shapes(obstacle_shapes(scenario.world, np.arange(
+                0.0, options.t_final + 0.5 * options.sample_dt, options.sample_dt)))
     result = simulate(robot, controller, q0, options=scenario.options,
                       progress=progress, on_sample=viewer,
                       recorders={"lam": lateral_force, **recorders,
@@ -104,8 +113,17 @@ def run_simulate(args: argparse.Namespace) -> int:
                             limited.report(robot, result.arrays) if limited else None)
     write_plots(out, robot, result.arrays, scenario.goal_X)
     write_lateral_force(out, result.arrays)
-    after_simulate(args, out, robot, result.arrays, scenario.goal_X, viewer,
+    replay_obstacles = bool(scenario.world.obstacles) and not args.no_replay
+    after_simulate(argparse.Namespace(**{**vars(args), "no_replay": True}) if replay_obstacles
+                   else args, out, robot, result.arrays, scenario.goal_X, viewer,
                    result.status == "interrupted")
+    if replay_obstacles:
+        from .viewer import Trajectory, write_replay
+
+        a = result.arrays
+        path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),
+                            obstacle_shapes(scenario.world, a["t"]))
+        print(f"Replay: {path} (open it in a browser; it plays offline; obstacles drawn).")
     print(_paragraph(summary, out))
     print(f"Peak lateral wheel force |λ| = {summary['max_abs']['lam']:.1f} N (lateral_force.png).")
     if scenario.world.obstacles:
