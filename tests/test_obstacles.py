@@ -243,3 +243,16 @@ def test_cli_simulate_with_obstacles_writes_clearance_and_outcome(tmp_path: Path
     bad = subprocess.run([sys.executable, "-m", "wmm.cli", "simulate", str(scenario_file),
                           "--out", str(out)], capture_output=True, text=True)
     assert bad.returncode == 2 and "size must be positive" in bad.stderr
+
+
+def test_obstacle_shapes_follow_the_motion() -> None:
+    from wmm.obstacle_view import obstacle_shapes
+
+    world = parse_world([WALL, {"shape": "cylinder", "size": [0.4, 4.5],
+                                "position": [2.5, -2.5, 2.0], "velocity": [0.0, 0.3, 0.0]}], "t")
+    t = np.arange(0.0, 2.0, 0.5)
+    wall, post = obstacle_shapes(world, t)
+    assert not wall.moves and wall.size == (0.3, 3.0, 4.5)
+    assert post.moves and post.kind == "cylinder" and post.size == (0.4, 4.5)
+    np.testing.assert_allclose(post.poses[:, :3, 3], [[2.5, -2.5 + 0.3 * tk, 2.0] for tk in t],
+                               atol=1e-15)
