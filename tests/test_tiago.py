@@ -180,3 +180,90 @@ def test_urdf_that_does_not_parse_and_missing_mesh(tmp_path: Path, robot: wmm.Ro
 def test_unknown_bundled_robot() -> None:
     with pytest.raises(wmm.InputError, match="unknown robot 'r2d2'"):
         wmm.Robot.from_config("r2d2")
+
+
+# ---- redundancy: the controller's null-space terms --------------------------------------------
+
+SCENARIO = robots_dir() / "scenarios" / "tiago_reach.toml"
+
+
+def test_lyapunov_rate_with_joint_damping_and_posture(tiago: wmm.Robot, tiago_states) -> None:
+    """dV/dt along the closed loop (central differences of V) = −Ẋᵀ K_D Ẋ − vᵀ D v."""
+    from wmm.controller import APFController
+    from wmm.simulate import ClosedLoop
+
+    rng = np.random.default_rng(3)
+    D = np.diag(rng.uniform(0.5, 2.0, tiago.n_reduced))
+    controller = APFController.create(
+        np.array([1.0, 0.5, 0.7, 0.3]), np.array([1.0, 2.0, 1.5, 1.0]),
+        np.array([2.0, 2.0, 2.0, 1.0]), joint_damping=D,
+        posture_gain=rng.uniform(0.5, 2.0, tiago.nq - 3),
+        posture_reference=rng.uniform(-1.0, 1.0, tiago.nq - 3))
+    loop = ClosedLoop(tiago, controller)
+    for q, v in tiago_states:
+        y = np.concatenate((q, v))
+        ydot = loop(0.0, y)
+        rate = _central(lambda s: controller.lyapunov(loop.state_terms(s)), y, ydot)
+        Xdot = tiago.task_jacobian(q) @ v
+        expected = -Xdot @ controller.KD @ Xdot - v @ D @ v
+        assert abs(rate - expected) < FD_TOL * max(1.0, abs(expected))
+
+
+def test_tiago_reaches_the_goal_with_monotone_lyapunov(tiago: wmm.Robot) -> None:
+    from dataclasses import replace
+
+    from wmm.scenario import load_scenario
+    from wmm.simulate import simulate
+
+    scenario = load_scenario(SCENARIO, tiago)
+    options = replace(scenario.options, sample_dt=0.5)
+    result = simulate(tiago, scenario.controller(), scenario.start_configuration(tiago),
+                      options=options)
+    a = result.arrays
+    assert result.status == "completed"
+    error = np.linalg.norm(a["X"][:, :3] - scenario.goal_X[:3], axis=1)
+    assert error[-1] < 0.01 and abs(a["X"][-1, 3] - scenario.goal_X[3]) < 0.01
+    assert np.diff(a["V"]).max() <= 1e-9 * a["V"][0]
+    assert a["detJ"].min() > 0.1  # manipulability √det(J Jᵀ): far from singular throughout
+    J = tiago.task_jacobian(a["q"][-1])
+    assert a["detJ"][-1] == pytest.approx(math.sqrt(np.linalg.det(J @ J.T)), rel=1e-12)
+
+
+def test_posture_reference_and_scenario_errors(tiago: wmm.Robot) -> None:
+    import tomllib
+
+    from wmm.scenario import parse_scenario
+
+    raw = tomllib.loads(SCENARIO.read_text())
+    raw["controller"]["posture"] = {"gain": 2.0, "reference": {"arm_4_joint": 90.0}}
+    scenario = parse_scenario(raw, tiago)
+    q0 = scenario.start_configuration(tiago)
+    expected = q0[3:].copy()
+    expected[4] = math.radians(90.0)
+    assert np.array_equal(scenario.posture_reference, expected)
+    assert np.array_equal(scenario.controller().posture_gain, 2.0 * np.eye(8))
+    for key, value, message in [
+        ("joint_damping", [1.0, 2.0], "joint_damping must be one number or 10 numbers"),
+        ("joint_damping", -1.0, "joint damping must be symmetric positive semi-definite"),
+        ("posture", {"reference": {}}, "posture must be a table with gain"),
+        ("posture", {"gain": 1.0, "reference": {"x": 1.0}}, "must name joints of"),
+    ]:
+        bad = tomllib.loads(SCENARIO.read_text())
+        bad["controller"][key] = value
+        with pytest.raises(wmm.InputError, match=message):
+            parse_scenario(bad, tiago)
+
+
+def test_cli_simulate_tiago(tmp_path: Path) -> None:
+    import json
+
+    from wmm.cli import main
+
+    short = tmp_path / "short.toml"
+    short.write_text(SCENARIO.read_text().replace("t_final = 120.0", "t_final = 2.0"))
+    assert main(["simulate", "--robot", "tiago", str(short), "--out", str(tmp_path / "out"),
+                 "--no-replay"]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert set(summary["final_q"]) == set(wmm.Robot.from_config("tiago").joint_names)
+    assert main(["simulate", "--robot", "r2d2", str(short)]) == 2

@@ -1,6 +1,7 @@
 """The ``wmm`` command line.
 
     wmm simulate [SCENARIO.toml] [--out DIR]     run a scenario (default: the paper's §5)
+                 [--robot NAME|FILE.toml]     on a described robot (default: the paper's)
     wmm urdf PARAMS.toml -o FILE.urdf            generate the paper robot's URDF
     wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy (wmm.check)
     wmm view [RESULTS_DIR | --urdf FILE]         replay a run / show a URDF in the browser
@@ -65,11 +66,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     from .kkt import lateral_force
     from .plots import write_lateral_force, write_plots
     from .results import write_results
-    from .robot import load_paper_robot
+    from .robot import Robot, load_paper_robot
     from .scenario import load_scenario
     from .simulate import simulate
 
-    robot = load_paper_robot()
+    robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
+    for note in robot.notes:
+        print(f"robot: {note}")
     scenario = load_scenario(args.scenario, robot)
     out = Path(args.out)
     q0 = scenario.start_configuration(robot)
@@ -153,6 +156,8 @@ def _register_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="simulate a scenario (default: the paper's)")
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's §5)")
     p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--robot", help="a bundled robot (tiago, paper) or a description TOML "
+                   "(wmm.config; default: the paper's robot)")
     p.add_argument("--view", action="store_true", help="watch the run live in the browser")
     p.add_argument("--port", type=int, help="viewer web port on 127.0.0.1 (default 7000 or free)")
     p.add_argument("--speed", type=float, help="live playback speed-up (default 1: real time)")

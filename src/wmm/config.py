@@ -372,7 +372,8 @@ def build_model(description: RobotDescription) -> BuiltModel:
         notes.append(f"wheel radius {radius:g} m (cylinder of {wheel_links[0]})")
     else:
         notes.append(f"wheel radius {radius:g} m (override)")
-    notes.append(f"locked {len(locked)} joints: {[urdf.model.names[i] for i in locked]}")
+    notes.append(f"locked {len(locked)} joints: the wheels {list(wheels)}, prefixes "
+                 f"{list(description.lock_prefixes)}, values {list(description.lock_values)}")
     base = DiffDriveBase(radius, *planar, right_wheel_frame=wheel_links[0],
                          left_wheel_frame=wheel_links[1])
     return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)

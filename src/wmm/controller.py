@@ -18,6 +18,19 @@ Sᵀ M S v̇ + Sᵀ(M Ṡ + C S) v = Jᵀ (K e − K_D J v), and (Appendix B, in
 
 using the skew-symmetry of d(SᵀMS)/dt − 2 Sᵀ(M Ṡ + C S). V is a Lyapunov function, but
 dV/dt = 0 only says Ẋ = 0: where J is singular that does not force v = 0 (docs/errata.md).
+
+Redundancy (more reduced velocities than task coordinates, e.g. TIAGo: J is 4 × 10). The law
+still applies (Sᵀ B is square), but motions in the null space of J are neither driven nor
+damped. Two optional terms, both off by default (the paper's law, bit for bit):
+
+* joint damping, u −= D v (D symmetric positive semi-definite, (n−1)×(n−1)):
+  dV/dt = −Ẋᵀ K_D Ẋ − vᵀ D v. With D > 0, dV/dt = 0 forces v = 0, and the equilibria are
+  Jᵀ K e = 0: e = 0 wherever J has full row rank;
+* a posture spring on the joints after the base, u[2:] −= K_p (θ − θ_ref) (θ = q[3:],
+  θ̇ = v[2:] since S is the identity there), with its potential in V:
+  V = φ_art + ½ (θ − θ_ref)ᵀ K_p (θ − θ_ref) + ½ vᵀ Sᵀ M S v, dV/dt unchanged. The equilibria
+  then balance the two springs, Jᵀ K e = [0, 0, K_p (θ − θ_ref)]: the goal is met exactly
+  only if θ_ref is compatible with it.
 """
 
 from __future__ import annotations
@@ -29,6 +42,21 @@ import numpy as np
 from .errors import InputError
 from .robot import Robot, Terms
 from .task_space import task_space_model
+
+
+def _psd(name: str, matrix: np.ndarray | None) -> np.ndarray | None:
+    """None, or a finite symmetric positive semi-definite matrix (a 1-D array: its diagonal)."""
+    if matrix is None:
+        return None
+    matrix = np.asarray(matrix, dtype=float)
+    if matrix.ndim == 1:
+        matrix = np.diag(matrix)
+    if (matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]
+            or not np.all(np.isfinite(matrix))):
+        raise InputError(f"{name} must be finite numbers (a diagonal) or a square matrix")
+    if not np.allclose(matrix, matrix.T) or np.linalg.eigvalsh(matrix).min() < 0:
+        raise InputError(f"{name} must be symmetric positive semi-definite")
+    return matrix
 
 
 def _spd(name: str, matrix: np.ndarray, size: int) -> np.ndarray:
@@ -50,14 +78,29 @@ class APFController:
     goal: np.ndarray
     K: np.ndarray
     KD: np.ndarray
+    joint_damping: np.ndarray | None = None
+    """D, (n−1)×(n−1) on the reduced velocities; None: no joint damping (the paper)."""
+    posture_gain: np.ndarray | None = None
+    """K_p on θ = q[3:]; None: no posture spring (the paper)."""
+    posture_reference: np.ndarray | None = None
+    """θ_ref, required with posture_gain."""
 
     @classmethod
-    def create(cls, goal: np.ndarray, K: np.ndarray, KD: np.ndarray) -> APFController:
-        """Validate the goal (4 finite numbers) and the gains (SPD), then build."""
+    def create(cls, goal: np.ndarray, K: np.ndarray, KD: np.ndarray,
+               joint_damping: np.ndarray | None = None, posture_gain: np.ndarray | None = None,
+               posture_reference: np.ndarray | None = None) -> APFController:
+        """Validate the goal (4 finite numbers), the gains (SPD; D and K_p PSD), then build."""
         goal = np.asarray(goal, dtype=float)
         if goal.shape != (4,) or not np.all(np.isfinite(goal)):
             raise InputError(f"goal must be 4 finite numbers, got {np.asarray(goal).tolist()}")
-        return cls(goal, _spd("K", K, 4), _spd("KD", KD, 4))
+        gain = _psd("posture gain", posture_gain)
+        reference = None if posture_reference is None else np.asarray(posture_reference, float)
+        if (gain is None) != (reference is None) or (
+                gain is not None and reference is not None
+                and (reference.shape != (len(gain),) or not np.all(np.isfinite(reference)))):
+            raise InputError("a posture needs a gain and a finite reference of the same size")
+        return cls(goal, _spd("K", K, 4), _spd("KD", KD, 4), _psd("joint damping", joint_damping),
+                   gain, reference)
 
     def error(self, X: np.ndarray) -> np.ndarray:
         """e = X_d − X (eq. 15)."""
@@ -71,7 +114,17 @@ class APFController:
     def reduced_force(self, terms: Terms) -> np.ndarray:
         """u = Sᵀ G + Jᵀ (K e − K_D Ẋ): the generalized force the law asks of the inputs."""
         Xdot = terms.J @ terms.v
-        return terms.S.T @ terms.G + terms.J.T @ (self.K @ self.error(terms.X) - self.KD @ Xdot)
+        u = terms.S.T @ terms.G + terms.J.T @ (self.K @ self.error(terms.X) - self.KD @ Xdot)
+        if self.joint_damping is not None:
+            u -= self.joint_damping @ terms.v
+        if self.posture_gain is not None:
+            u[2:] -= self.posture_gain @ self._posture_error(terms.q)
+        return u
+
+    def _posture_error(self, q: np.ndarray) -> np.ndarray:
+        """θ − θ_ref (θ = q[3:])."""
+        assert self.posture_reference is not None
+        return q[3:] - self.posture_reference
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
         """τ = (Sᵀ B)⁻¹ u — eq. (19) without J⁻¹."""
@@ -85,5 +138,9 @@ class APFController:
                                - self.KD @ Xdot)
 
     def lyapunov(self, terms: Terms) -> float:
-        """V = φ_art + ½ vᵀ Sᵀ M S v (Appendix B, in reduced velocities)."""
-        return self.potential(terms.X) + 0.5 * float(terms.v @ terms.reduced_mass @ terms.v)
+        """V = φ_art (+ ½ posture potential) + ½ vᵀ Sᵀ M S v (Appendix B, reduced velocities)."""
+        V = self.potential(terms.X) + 0.5 * float(terms.v @ terms.reduced_mass @ terms.v)
+        if self.posture_gain is not None:
+            theta = self._posture_error(terms.q)
+            V += 0.5 * float(theta @ self.posture_gain @ theta)
+        return V

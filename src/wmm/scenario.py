@@ -11,6 +11,8 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     [controller]
     K = [1.0, 1.0, 1.0, 1.0]       # diagonal of K (a 4x4 list also works)
     KD = [2.0, 2.0, 2.0, 1.0]      # diagonal of K_D
+    joint_damping = 1.0            # optional (redundant robots): D on v, one or n − 1 numbers
+    posture = { gain = 1.0, reference = { arm_1_joint = 20.0 } }   # optional: spring on q[3:]
     [simulation]
     t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
     [limits]                       # optional: torque, speed and joint limits held by a QP;
@@ -30,7 +32,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +57,7 @@ PAPER_T_FINAL = 700.0
 _SECTIONS: dict[str, set[str]] = {
     "start": {"X", "fixed"},
     "goal": {"X"},
-    "controller": {"K", "KD"},
+    "controller": {"K", "KD", "joint_damping", "posture"},
     "simulation": {f.name for f in fields(SimulationOptions)},
     "limits": LIMIT_KEYS,
     "obstacles": OBSTACLE_KEYS,
@@ -82,10 +84,17 @@ class Scenario:
     """None: no [limits] section, the nominal controller runs unconstrained."""
     world: World = field(default_factory=World)
     planner: Planner = field(default_factory=Planner)
+    joint_damping: np.ndarray | None = None
+    """Diagonal of D on the reduced velocities (controller.joint_damping); None: off."""
+    posture_gain: np.ndarray | None = None
+    """Diagonal of K_p on q[3:] (controller.posture.gain); None: off."""
+    posture_reference: np.ndarray | None = None
+    """θ_ref: controller.posture.reference, the start configuration for joints not named."""
 
     def controller(self) -> APFController:
-        """The APF controller of this scenario."""
-        return APFController.create(self.goal_X, self.K, self.KD)
+        """The APF controller of this scenario (null-space terms: wmm.controller)."""
+        return APFController.create(self.goal_X, self.K, self.KD, self.joint_damping,
+                                    self.posture_gain, self.posture_reference)
 
     def start_configuration(self, robot: Robot) -> np.ndarray:
         """q0 from the start task position and the fixed joints."""
@@ -169,11 +178,53 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
     scenario.controller()  # validates the gains
     _check_goal(robot, scenario.goal_X, origin)
     _check_start(robot, scenario, origin)
+    scenario = _with_null_space_terms(scenario, control, robot, origin)
     if scenario.limits is not None:
         check_start(scenario.limits, scenario.start_configuration(robot), origin)
     check_world(robot, scenario.world, scenario.start_configuration(robot), scenario.goal_X,
                 scenario.options, origin)
     return scenario
+
+
+def _with_null_space_terms(scenario: Scenario, control: dict[str, Any], robot: Robot,
+                           origin: str) -> Scenario:
+    """controller.joint_damping (one number or n − 1) and controller.posture (gain: one
+    number or one per joint after the base; reference: joint = value, default the start)."""
+    joints = robot.joint_names[3:]
+    damping = None
+    if "joint_damping" in control:
+        where = f"{origin}: controller.joint_damping"
+        damping = _numbers(where, control["joint_damping"])
+        damping = _per_entry(where, damping, robot.n_reduced)
+    gain = reference = None
+    if "posture" in control:
+        posture = control["posture"]
+        if not isinstance(posture, dict) or set(posture) - {"gain", "reference"} or (
+                "gain" not in posture):
+            raise InputError(f"{origin}: controller.posture must be a table with gain and "
+                             "optionally reference = {joint = value}")
+        where = f"{origin}: controller.posture.gain"
+        gain = _per_entry(where, _numbers(where, posture["gain"]), len(joints))
+        reference = scenario.start_configuration(robot)[3:]
+        named = posture.get("reference", {})
+        if not isinstance(named, dict) or set(named) - set(joints):
+            raise InputError(f"{origin}: controller.posture.reference must name joints of "
+                             f"{joints}")
+        for name, value in named.items():
+            number = float(_numbers(f"{origin}: controller.posture.reference.{name}", value, 1)[0])
+            reference[joints.index(name)] = (math.radians(number) if robot.is_revolute(name)
+                                             else number)
+    scenario = replace(scenario, joint_damping=damping, posture_gain=gain,
+                       posture_reference=reference)
+    scenario.controller()  # validates the null-space terms
+    return scenario
+
+
+def _per_entry(where: str, values: np.ndarray, size: int) -> np.ndarray:
+    """One number for all, or one per entry."""
+    if values.ndim != 1 or len(values) not in (1, size):
+        raise InputError(f"{where} must be one number or {size} numbers")
+    return np.broadcast_to(values, (size,)).copy()
 
 
 def _with_t_final(options: SimulationOptions, t_final: float) -> SimulationOptions:

@@ -5,6 +5,10 @@ the controller (wmm.dynamics, wmm.controller). Integrating q̇ = S v keeps the r
 constraint A q̇ = 0 exactly; the record ``residual`` = |A(q) q̇| (A from Pinocchio's wheel
 Jacobians) shows it.
 
+The record ``detJ`` is det J for a square J (the paper's robot: its sign shows crossings of a
+singularity); for a redundant robot (J wider than tall) it is the manipulability
+√det(J Jᵀ) ≥ 0, which vanishes at the same singularities (rank J < 4).
+
 Integrators: scipy's adaptive DOP853 or RK45 (rtol, atol), or classical fixed-step RK4. The run
 stops, keeping every sample so far, on a non-finite or diverging state, on an integrator
 failure, or on Ctrl-C.
@@ -73,6 +77,13 @@ class SimulationOptions:
             raise InputError("simulation.sample_dt must be a whole multiple of simulation.rk4_step")
 
 
+def task_jacobian_measure(J: np.ndarray) -> float:
+    """det J if J is square, else the manipulability √det(J Jᵀ) (the record ``detJ``)."""
+    if J.shape[0] == J.shape[1]:
+        return float(np.linalg.det(J))
+    return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+
+
 class ClosedLoop:
     """The closed-loop right-hand side y ↦ ẏ, counting its evaluations."""
 
@@ -124,7 +135,7 @@ class _Recorder:
             "X": terms.X,
             "tau": tau,
             "V": controller.lyapunov(terms),
-            "detJ": float(np.linalg.det(terms.J)),
+            "detJ": task_jacobian_measure(terms.J),
             "residual": float(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max()),
             "wheel_speed": robot.wheel_speeds(terms.q, terms.v),
         }
