@@ -69,7 +69,10 @@ _EPSILON = 1e-6
 class Barrier(Protocol):
     """A fixed number of constraint rows a v̇ + b ≥ 0 at a state."""
 
-    size: int
+    @property
+    def size(self) -> int:
+        """The number of rows."""
+        ...
 
     def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
         """(a, b): a is size × n_reduced, b has size entries."""
@@ -426,7 +429,7 @@ def violations(robot: Robot, limits: Limits, arrays: Mapping[str, np.ndarray]) -
     """The worst excess over each limit along a sampled run (0 where it held)."""
     tau_names = ["tau_r", "tau_l", *(f"tau_{name}" for name in robot.joint_names[3:])]
     speed_names = ["v1", "v2", *(f"rate_{name}" for name in robot.joint_names[3:])]
-    out = {}
+    out: dict[str, float] = {}
     excess = np.abs(arrays["tau"]) - limits.torque
     out.update(zip(tau_names, map(float, np.maximum(excess.max(axis=0), 0.0)), strict=True))
     excess = np.abs(arrays["v"]) - limits.speed
