@@ -6,11 +6,12 @@ Prints ``name=value`` lines:
 * ``rhs_us`` and ``rhs_over_aba``: one closed-loop right-hand side (APF controller + reduced
   dynamics, wmm.simulate.ClosedLoop);
 * ``rhs_evals_to_1e-8`` and ``wall_s_to_1e-8``: the fewest RHS evaluations (and their wall
-  time) with which DOP853 simulates the paper's scenario to a final-state error ≤ 1e-8 against
-  a reference run at rtol = 1e-13;
+  time) with which DOP853 simulates the robot's scenario (the paper's §5; TIAGo:
+  robots/scenarios/tiago_reach.toml) to a final-state error ≤ 1e-8 against a reference run at
+  rtol = 1e-13;
 * ``wall_over_aba_to_1e-8``: that wall time in aba calls.
 
-Usage: python benchmarks/bench_dynamics.py [--robot paper]
+Usage: python benchmarks/bench_dynamics.py [--robot paper|tiago]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 import wmm
+from wmm.config import robots_dir
 from wmm.scenario import load_scenario
 from wmm.simulate import ClosedLoop, simulate
 
@@ -33,9 +35,17 @@ def best_of(stmt, number: int, repeat: int = 7) -> float:
 
 
 def main() -> None:
-    argparse.ArgumentParser(description=__doc__).parse_args()
-    robot = wmm.load_paper_robot()
-    scenario = load_scenario(None, robot)
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--robot", choices=("paper", "tiago"), default="paper")
+    args = parser.parse_args()
+    if args.robot == "paper":
+        robot = wmm.load_paper_robot()
+        scenario = load_scenario(None, robot)
+    else:
+        robot = wmm.Robot.from_config("tiago")
+        scenario = load_scenario(robots_dir() / "scenarios" / "tiago_reach.toml", robot)
+    print(f"robot={args.robot}")
+    print(f"nq={robot.nq}")
     controller = scenario.controller()
     rng = np.random.default_rng(0)
     q = robot.random_configuration(rng)
