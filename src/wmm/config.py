@@ -374,8 +374,8 @@ def build_model(description: RobotDescription) -> BuiltModel:
         notes.append(f"wheel radius {radius:g} m (override)")
     notes.append(f"locked {len(locked)} joints: the wheels {list(wheels)}, prefixes "
                  f"{list(description.lock_prefixes)}, values {list(description.lock_values)}")
-    base = DiffDriveBase(radius, *planar, right_wheel_frame=wheel_links[0],
-                         left_wheel_frame=wheel_links[1])
+    base = DiffDriveBase(radius, x_joint=planar[0], y_joint=planar[1], yaw_joint=planar[2],
+                         right_wheel_frame=wheel_links[0], left_wheel_frame=wheel_links[1])
     return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)
 
 
