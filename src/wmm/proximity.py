@@ -31,6 +31,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from .errors import InputError
 from .obstacles import World
 from .robot import Robot
 
@@ -71,6 +72,8 @@ class ObstacleDistances:
     def __init__(self, robot: Robot, world: World):
         self.robot, self.world = robot, world
         self.model, self.data = robot.model, robot.model.createData()
+        if robot.collision_model is None:
+            raise InputError("obstacles need the robot's collision model (from its URDF)")
         geometry = robot.collision_model.copy()
         ee_frame = robot.model.frames[robot.ee_id]
         geometry.addGeometryObject(pin.GeometryObject(
