@@ -49,7 +49,7 @@ def run(job: tuple[str, str]) -> dict:
         controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
                                                   scenario.controller())
         result = simulate(robot, controller, q0, options=scenario.options,
-                          progress=controller.perceiving(None), recorders=controller.recorders())
+                          recorders=controller.recorders())
     summary = summarize(robot, result, scenario.goal_X)
     tau = np.abs(result.arrays["tau"]).max(axis=0)
     return {"scenario": path.stem, "method": method, "outcome": summary["outcome"],

@@ -71,7 +71,7 @@ def main() -> None:
     solver = LimitedController(nominal, robot, limits)
     problems = []
     for y in active:
-        terms = plain_loop.state_terms(y)
+        terms = plain_loop.state_terms(0.0, y)
         problems.append((limit_qp(robot, terms, solver.barriers), nominal.torque(robot, terms)))
     warm = per_state(lambda pair: solver._solve_qp(*pair), problems)
     timings = {}

@@ -48,8 +48,7 @@ def run(robot: wmm.Robot, scenario):
     controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
                                               scenario.controller())
     result = simulate(robot, controller, scenario.start_configuration(robot),
-                      options=scenario.options, progress=controller.perceiving(None),
-                      recorders=controller.recorders())
+                      options=scenario.options, recorders=controller.recorders())
     return controller, result, summarize(robot, result, scenario.goal_X)
 
 
@@ -68,13 +67,10 @@ def run(robot: wmm.Robot, scenario):
      "the start is inside obstacles[0]"),
     ({"shape": "sphere", "size": 0.5, "position": [6.2, 0.0, 3.0]},
      "goal.X [6.0, 0.0, 3.0] is inside obstacles[0]"),
-    ({"shape": "sphere", "size": 0.2, "position": [5, 5, 0], "velocity": [0, 0.1, 0]},
-     "moving obstacles need simulation.method = 'rk4'"),
 ])
 def test_bad_obstacles_raise_one_line(robot: wmm.Robot, obstacle: dict, message: str) -> None:
-    sections = {"simulation": {"method": "DOP853"}} if "velocity" in obstacle else {}
     with pytest.raises(InputError) as info:
-        scenario_with(robot, [obstacle], **sections)
+        scenario_with(robot, [obstacle])
     assert message in str(info.value) and "\n" not in str(info.value)
 
 
@@ -192,6 +188,22 @@ def test_vortex_escapes_the_wall_where_plain_apf_stagnates(robot: wmm.Robot) -> 
     _, result, summary = run(robot, vortex)
     assert summary["outcome"] == "succeeded" and summary["time_to_goal_s"] < 45.0
     assert result.arrays["clearance"].min() > 0.1
+
+
+def test_moving_obstacles_are_seen_at_the_integrators_time(robot: wmm.Robot) -> None:
+    """The controller reads Terms.t: adaptive DOP853 and fine RK4 give the same run.
+
+    A ball crosses the arm's influence zone at 0.3 m/s. Tolerance 1e-6 m: RK4's global error
+    at h = 5 ms (~h⁴ times the FIRAS stiffness) and DOP853's at rtol 1e-9 are far below it.
+    """
+    crossing = {"shape": "sphere", "size": 0.2, "position": [1.2, -1.0, 2.5],
+                "velocity": [0.0, 0.3, 0.0]}
+    runs = [run(robot, scenario_with(robot, [crossing], planner={"rho0": 0.8},
+                                     simulation={"t_final": 6.0, **method}))[1]
+            for method in ({"method": "DOP853"}, {"method": "rk4", "rk4_step": 0.005})]
+    near = runs[1].arrays["clearance"]
+    assert near.min() < 0.8  # the repulsion acted
+    assert np.abs(runs[0].arrays["q"] - runs[1].arrays["q"]).max() < 1e-6
 
 
 def test_collision_is_reported_as_collision_not_success(robot: wmm.Robot) -> None:

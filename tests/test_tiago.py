@@ -203,7 +203,7 @@ def test_lyapunov_rate_with_joint_damping_and_posture(tiago: wmm.Robot, tiago_st
     for q, v in tiago_states:
         y = np.concatenate((q, v))
         ydot = loop(0.0, y)
-        rate = _central(lambda s: controller.lyapunov(loop.state_terms(s)), y, ydot)
+        rate = _central(lambda s: controller.lyapunov(loop.state_terms(0.0, s)), y, ydot)
         Xdot = tiago.task_jacobian(q) @ v
         expected = -Xdot @ controller.KD @ Xdot - v @ D @ v
         assert abs(rate - expected) < FD_TOL * max(1.0, abs(expected))

@@ -85,7 +85,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
         controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
                                                   controller)
-        recorders, progress = controller.recorders(), controller.perceiving(progress)
+        recorders = controller.recorders()
     if scenario.limits is not None:
         from .limits import LimitedController
 
@@ -93,8 +93,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         if scenario.world.obstacles:
             from .distance_cbf import distance_barrier
 
-            seen = controller
-            barriers = [distance_barrier(seen.distances, scenario.limits, lambda: seen.time)]
+            barriers = [distance_barrier(controller.distances, scenario.limits)]
         controller = limited = LimitedController(controller, robot, scenario.limits, barriers)
     from .viewer import after_simulate, live_from_args
 

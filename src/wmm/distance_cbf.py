@@ -21,8 +21,6 @@ approximation (it also inherits ρ's gradient jumps on box–box pairs, wmm.prox
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import coal
 import numpy as np
 import pinocchio as pin
@@ -43,11 +41,10 @@ def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
 
 
 class DistanceMeasure:
-    """(h, ∂h/∂q·S, drift) for every pair of ``distances``, obstacles seen at ``clock()``."""
+    """(h, ∂h/∂q·S, drift) for every pair of ``distances``, obstacles seen at ``terms.t``."""
 
-    def __init__(self, distances: ObstacleDistances, margin: float,
-                 clock: Callable[[], float] = lambda: 0.0):
-        self.distances, self.margin, self.clock = distances, margin, clock
+    def __init__(self, distances: ObstacleDistances, margin: float):
+        self.distances, self.margin = distances, margin
         self.size = len(distances.pairs)
         self._data = distances.model.createData()
         geometry = distances.geometry
@@ -57,7 +54,7 @@ class DistanceMeasure:
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        near = self.distances.proximities(terms.q, self.clock())
+        near = self.distances.proximities(terms.q, terms.t)
         pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot,
                               robot.null_space_rate(terms.q, terms.v))
         placements = self.distances.geometry_data.oMg
@@ -73,8 +70,7 @@ class DistanceMeasure:
         return h, dh, drift, rate
 
 
-def distance_barrier(distances: ObstacleDistances, limits: Limits,
-                     clock: Callable[[], float] = lambda: 0.0) -> PositionBarrier:
+def distance_barrier(distances: ObstacleDistances, limits: Limits) -> PositionBarrier:
     """The HOCBF rows ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0 for h = ρ − limits.distance_margin."""
-    measure = DistanceMeasure(distances, limits.distance_margin, clock)
+    measure = DistanceMeasure(distances, limits.distance_margin)
     return PositionBarrier(measure, measure.size, limits.alpha_position)

@@ -15,16 +15,12 @@ static obstacles).
     rho0 = 0.5            # influence distance ρ0 (m)
     vortex = 1.0          # κ: vortex strength relative to f; sign = circulation sense
 
-Moving obstacles: the Controller protocol has no time argument, so the controller perceives
-obstacles at the time set by ``perceive(t)``; ``perceiving(progress)`` calls it after every
-integrator step. With ``simulation.method = "rk4"`` that is every sample_dt (a sensor
-update at 1/sample_dt Hz, held in between); adaptive steps can be seconds long, so moving
-obstacles require rk4. The clearance record always uses the true time.
+Moving obstacles are seen where they are at the state's time ``terms.t`` (set by the
+simulator at every right-hand-side evaluation), so any integrator handles them exactly.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -37,7 +33,7 @@ from .obstacles import World
 from .proximity import ObstacleDistances, Proximity
 from .repulsive import FIRAS
 from .robot import Robot, Terms
-from .simulate import Recorder, SimulationOptions
+from .simulate import Recorder
 
 METHODS = ("apf", "vortex")
 
@@ -72,8 +68,8 @@ def parse_planner(raw: dict[str, Any], origin: str) -> Planner:
 
 
 def check_world(robot: Robot, world: World, q0: np.ndarray, goal: np.ndarray,
-                options: SimulationOptions, origin: str) -> None:
-    """Start and goal outside every obstacle; moving obstacles only with rk4."""
+                origin: str) -> None:
+    """Start and goal outside every obstacle."""
     if not world.obstacles:
         return
     inside = world.obstacle_containing(goal[:3])
@@ -87,9 +83,6 @@ def check_world(robot: Robot, world: World, q0: np.ndarray, goal: np.ndarray,
         body, k = distances.pairs[worst]
         raise InputError(f"{origin}: the start is inside obstacles[{k}] (robot body "
                          f"'{distances.body_names[body]}', distance {rho[worst]:.3g} m)")
-    if world.moving and options.method != "rk4":
-        raise InputError(f"{origin}: moving obstacles need simulation.method = 'rk4' (the "
-                         "controller perceives them once per sample_dt)")
 
 
 @dataclass
@@ -100,8 +93,6 @@ class ObstacleAPFController:
     distances: ObstacleDistances
     firas: FIRAS
     vortex_gain: float
-    time: float = 0.0
-    """The time at which the controller sees the obstacles (see ``perceive``)."""
 
     @classmethod
     def create(cls, robot: Robot, world: World, planner: Planner,
@@ -115,8 +106,8 @@ class ObstacleAPFController:
         return self.apf.error(X)
 
     def proximities(self, terms: Terms) -> list[Proximity]:
-        """The pairs within the influence distance ρ0, at the perceived time."""
-        return self.distances.proximities(terms.q, self.time, within=self.firas.rho0)
+        """The pairs within the influence distance ρ0, at the state's time."""
+        return self.distances.proximities(terms.q, terms.t, within=self.firas.rho0)
 
     def reduced_force(self, terms: Terms) -> np.ndarray:
         """u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep + u_vortex."""
@@ -133,19 +124,6 @@ class ObstacleAPFController:
     def lyapunov(self, terms: Terms) -> float:
         """V = φ_art + Σ φ_rep + ½ vᵀ Sᵀ M S v."""
         return self.apf.lyapunov(terms) + self.firas.total_potential(self.proximities(terms))
-
-    def perceive(self, t: float) -> None:
-        """See the obstacles where they are at time t (held until the next call)."""
-        self.time = t
-
-    def perceiving(self, progress: Callable[[float, float], None] | None
-                   ) -> Callable[[float, float], None]:
-        """A simulate ``progress`` callback: perceive at every step, then call ``progress``."""
-        def step(t: float, t_final: float) -> None:
-            self.perceive(t)
-            if progress:
-                progress(t, t_final)
-        return step
 
     def recorders(self) -> dict[str, Recorder]:
         """``clearance``: the minimum signed distance to any obstacle at the true sample time."""

@@ -33,7 +33,10 @@ _YAW = 2
 
 @dataclass(slots=True)
 class Terms:
-    """Everything one closed-loop step needs at (q, v), computed once (see Robot.terms)."""
+    """Everything one closed-loop step needs at (t, q, v), computed once (see Robot.terms).
+
+    ``t`` is the time of the state; the simulator sets it (moving obstacles depend on it).
+    """
 
     q: np.ndarray
     v: np.ndarray
@@ -46,6 +49,7 @@ class Terms:
     X: np.ndarray
     J: np.ndarray
     reduced_mass: np.ndarray = field(init=False)
+    t: float = 0.0
 
     def __post_init__(self) -> None:
         self.reduced_mass = self.S.T @ self.M @ self.S

@@ -182,7 +182,7 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
     if scenario.limits is not None:
         check_start(scenario.limits, scenario.start_configuration(robot), origin)
     check_world(robot, scenario.world, scenario.start_configuration(robot), scenario.goal_X,
-                scenario.options, origin)
+                origin)
     return scenario
 
 

@@ -92,13 +92,15 @@ class ClosedLoop:
         self.evaluations = 0
         self._nq = robot.nq
 
-    def state_terms(self, y: np.ndarray) -> Terms:
-        """Pinocchio's terms at the state y = [q, v]."""
-        return self.robot.terms(y[: self._nq], y[self._nq:])
+    def state_terms(self, t: float, y: np.ndarray) -> Terms:
+        """Pinocchio's terms at the state y = [q, v] at time t."""
+        terms = self.robot.terms(y[: self._nq], y[self._nq:])
+        terms.t = t
+        return terms
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         self.evaluations += 1
-        terms = self.state_terms(y)
+        terms = self.state_terms(t, y)
         tau = self.controller.torque(self.robot, terms)
         return np.concatenate((terms.qdot, reduced_acceleration(self.robot, terms, tau)))
 
@@ -126,7 +128,7 @@ class _Recorder:
 
     def sample(self, t: float, y: np.ndarray) -> None:
         robot, controller = self.loop.robot, self.loop.controller
-        terms = self.loop.state_terms(y)
+        terms = self.loop.state_terms(t, y)
         tau = controller.torque(robot, terms)
         row: dict[str, np.ndarray | float] = {
             "t": t,
