@@ -49,11 +49,13 @@ def _paragraph(summary: dict, out: Path) -> str:
     passages = summary["singularity_passages"]
     crossed = sum(p["crossed"] for p in passages)
     tau = ", ".join(f"{name} {value:.1f}" for name, value in summary["max_abs_tau"].items())
+    increase = summary["max_lyapunov_increase"]
+    rise = ("The Lyapunov function never increased between samples" if increase <= 0 else
+            f"The Lyapunov function rose by at most {increase:.2e} between samples")
     return (
         f"{summary['message'].capitalize()} ({summary['status']}). The end effector {goal}; "
         f"final position error {summary['final_position_error_m']:.2e} m. "
-        f"Peak |torque| (N m): {tau}. The Lyapunov function rose by at most "
-        f"{summary['max_lyapunov_increase']:.2e} between samples; the rolling-constraint "
+        f"Peak |torque| (N m): {tau}. {rise}; the rolling-constraint "
         f"residual stayed below {summary['max_constraint_residual']:.1e} m/s. "
         f"{len(passages)} passage(s) near a singularity ({crossed} crossing det J = 0). "
         f"{summary['rhs_evaluations']} right-hand-side evaluations in "
@@ -63,84 +65,46 @@ def _paragraph(summary: dict, out: Path) -> str:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
-    from .kkt import lateral_force
-    from .plots import write_lateral_force, write_plots
-    from .results import write_results
+    from .obstacle_view import obstacle_shapes
     from .robot import Robot, load_paper_robot
+    from .run import run_scenario
     from .scenario import load_scenario
-    from .simulate import simulate
+    from .singularity import SingularityPassage
+    from .viewer import close_live, live_from_args
 
     robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
     for note in robot.notes:
         print(f"robot: {note}")
     scenario = load_scenario(args.scenario, robot)
-    out = Path(args.out)
     q0 = scenario.start_configuration(robot)
+    viewer = live_from_args(args, robot, q0, scenario.goal_X,
+                            obstacle_shapes(scenario.world, scenario.options.sample_times()))
     print(f"Simulating {scenario.source} for {scenario.options.t_final:g} s "
           f"({scenario.options.method}) ...", flush=True)
-    controller, limited = scenario.controller(), None
-    recorders, progress = {}, _ProgressBar(sys.stderr.isatty())
-    if scenario.world.obstacles:
-        from .obstacle_apf import ObstacleAPFController
-
-        controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
-                                                  controller)
-        recorders = controller.recorders()
-    if scenario.limits is not None:
-        from .limits import LimitedController
-
-        barriers = []
-        if scenario.world.obstacles:
-            from .distance_cbf import distance_barrier
-
-            barriers = [distance_barrier(controller.distances, scenario.limits)]
-        controller = limited = LimitedController(controller, robot, scenario.limits, barriers)
-    from .viewer import after_simulate, live_from_args
-
-    viewer = live_from_args(args, robot, q0, scenario.goal_X)
-    if scenario.world.obstacles:
-        import numpy as np
-
-        from .obstacle_view import obstacle_shapes
-
-        options = scenario.options  # the sample times of simulate()
-        if viewer is not None:
-            viewer.scene.draw_shapes(obstacle_shapes(scenario.world, np.arange(
-                0.0, options.t_final + 0.5 * options.sample_dt, options.sample_dt)))
-    result = simulate(robot, controller, q0, options=scenario.options,
-                      progress=progress, on_sample=viewer,
-                      recorders={"lam": lateral_force, **recorders,
-                                 **(limited.recorders() if limited else {})})
-    summary = write_results(out, robot, result, scenario.goal_X,
-                            limited.report(robot, result.arrays) if limited else None)
-    write_plots(out, robot, result.arrays, scenario.goal_X)
-    write_lateral_force(out, result.arrays)
-    replay_obstacles = bool(scenario.world.obstacles) and not args.no_replay
-    after_simulate(argparse.Namespace(**{**vars(args), "no_replay": True}) if replay_obstacles
-                   else args, out, robot, result.arrays, scenario.goal_X, viewer,
-                   result.status == "interrupted")
-    if replay_obstacles:
-        from .viewer import Trajectory, write_replay
-
-        a = result.arrays
-        path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),
-                            obstacle_shapes(scenario.world, a["t"]))
-        print(f"Replay: {path} (open it in a browser; it plays offline; obstacles drawn).")
-    print(_paragraph(summary, out))
+    try:
+        run = run_scenario(robot, scenario, args.out, replay=not args.no_replay,
+                           progress=_ProgressBar(sys.stderr.isatty()), on_sample=viewer)
+    except BaseException:
+        close_live(viewer)
+        raise
+    interrupted = run.result.status == "interrupted"  # the client may be mid-request then
+    close_live(viewer, None if interrupted else run.result.arrays["q"][-1])
+    summary = run.summary
+    if run.replay is not None:
+        print(f"Replay: {run.replay} (open it in a browser; it plays offline).")
+    print(_paragraph(summary, Path(args.out)))
     print(f"Peak lateral wheel force |λ| = {summary['max_abs']['lam']:.1f} N (lateral_force.png).")
     if scenario.world.obstacles:
         print(f"Obstacles ({scenario.planner.method}): outcome {summary['outcome']}, minimum "
               f"clearance {summary['min_clearance_m']:.3f} m.")
-    if limited:
+    if "limits" in summary:
         report = summary["limits"]
         print(f"Limits: worst excess {max(report['max_violation'].values()):.1e}; QP active in "
               f"{report['qp']['solves']} of {report['qp']['evaluations']} evaluations, slack "
               f"needed in {report['qp']['slack_evaluations']} (summary.json 'limits').")
     for passage in summary["singularity_passages"]:
-        from .singularity import SingularityPassage
-
         print("  " + SingularityPassage(**passage).describe(robot.joint_names))
-    return 0 if result.status != "interrupted" else 130
+    return 0 if run.result.status != "interrupted" else 130
 
 
 def run_urdf(args: argparse.Namespace) -> int:

@@ -76,6 +76,10 @@ class SimulationOptions:
         if self.method == "rk4" and abs(per_sample - round(per_sample)) > 1e-9 * per_sample:
             raise InputError("simulation.sample_dt must be a whole multiple of simulation.rk4_step")
 
+    def sample_times(self) -> np.ndarray:
+        """0, sample_dt, 2 sample_dt, ... up to t_final: where the run is recorded."""
+        return np.arange(0.0, self.t_final + 0.5 * self.sample_dt, self.sample_dt)
+
 
 def task_jacobian_measure(J: np.ndarray) -> float:
     """det J if J is square, else the manipulability √det(J Jᵀ) (the record ``detJ``)."""
@@ -179,7 +183,7 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         raise InputError("start state has NaN or infinite values")
     loop = ClosedLoop(robot, controller)
     recorder = _Recorder(loop, recorders or {}, on_sample)
-    samples = np.arange(0.0, options.t_final + 0.5 * options.sample_dt, options.sample_dt)
+    samples = options.sample_times()
     y0 = np.concatenate((q0, v0))
     status, message = "completed", f"reached t = {options.t_final:g} s"
     started = time.perf_counter()

@@ -270,16 +270,15 @@ class Trajectory:
 
     @classmethod
     def load(cls, folder: str | Path) -> Trajectory:
-        """Read results.npz and the goal (final X + final task error) from summary.json."""
+        """Read results.npz and the goal from summary.json."""
         folder = Path(folder)
         try:
             with np.load(folder / "results.npz") as arrays:
-                t, q, X_end = arrays["t"], arrays["q"], arrays["X"][-1]
-            summary = json.loads((folder / "summary.json").read_text())
-            error = np.array(list(summary["final_task_error"].values()), dtype=float)
+                t, q = arrays["t"], arrays["q"]
+            goal = json.loads((folder / "summary.json").read_text())["goal_X"]
         except (OSError, KeyError, ValueError) as exc:
             raise InputError(f"{folder}: not a finished wmm run ({exc})") from None
-        return cls(t, q, X_end + error)
+        return cls(t, q, np.array(goal, dtype=float))
 
 
 class RobotScene:
@@ -597,7 +596,11 @@ def run_view(args: Any) -> int:
         server.close()
         return 0
     run = Trajectory.load(args.results)
-    viewer = LiveViewer(load_paper_robot(), run.q[0], run.goal, port=args.port,
+    robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
+    if run.q.shape[1] != robot.nq:
+        raise InputError(f"{args.results}: q has {run.q.shape[1]} columns but the robot has "
+                         f"{robot.nq} joints (use --robot)")
+    viewer = LiveViewer(robot, run.q[0], run.goal, port=args.port,
                         speed=1.0 if args.speed is None else args.speed)
     announce(viewer.url, viewer.note)
     try:
@@ -615,6 +618,8 @@ def register(sub: Any) -> None:
     p = sub.add_parser("view", help="replay a finished run, or show a URDF, in the browser")
     p.add_argument("results", nargs="?", help="a results folder written by wmm simulate")
     p.add_argument("--urdf", help="show this URDF at its neutral pose instead")
+    p.add_argument("--robot", help="the run's robot: tiago, paper or a description TOML "
+                   "(default: the paper's robot)")
     add_view_options(p)
     p.set_defaults(run=run_view)
 
@@ -627,26 +632,24 @@ def add_view_options(p: Any) -> None:
                    help="playback speed-up over real time (default 1)")
 
 
-def live_from_args(args: Any, robot: Robot, q0: np.ndarray,
-                   goal: np.ndarray) -> LiveViewer | None:
+def live_from_args(args: Any, robot: Robot, q0: np.ndarray, goal: np.ndarray,
+                   shapes: Iterable[Shape] = ()) -> LiveViewer | None:
     """``wmm simulate --view [--port N] [--speed X]``: the live viewer, started before the run."""
     if not args.view:
         if args.port is not None or args.speed is not None:
             raise InputError("--port and --speed need --view")
         return None
-    viewer = LiveViewer(robot, q0, goal, port=args.port,
+    viewer = LiveViewer(robot, q0, goal, shapes, port=args.port,
                         speed=1.0 if args.speed is None else args.speed)
     announce(viewer.url, viewer.note)
     return viewer
 
 
-def after_simulate(args: Any, out: Path, robot: Robot, arrays: dict[str, np.ndarray],
-                   goal: np.ndarray, viewer: LiveViewer | None, interrupted: bool) -> None:
-    """Close the live view (on the last sample) and write replay.html unless --no-replay."""
-    if viewer is not None:
-        if not interrupted:  # after Ctrl-C the client socket may be mid-request
-            viewer.show(arrays["q"][-1])
-        viewer.close()
-    if not args.no_replay:
-        path = write_replay(out, robot, Trajectory(arrays["t"], arrays["q"], goal))
-        print(f"Replay: {path} (open it in a browser; it plays offline).")
+def close_live(viewer: LiveViewer | None, final_q: np.ndarray | None = None) -> None:
+    """Show ``final_q`` (the last sample, which frame skipping may have dropped), then close
+    the live view, if any. Results on disk are untouched."""
+    if viewer is None:
+        return
+    if final_q is not None:
+        viewer.show(final_q)
+    viewer.close()

@@ -1,0 +1,97 @@
+"""A scenario, run end to end: the controller stack, the simulation and every output file.
+
+The controller stack a scenario asks for, innermost first:
+
+1. the APF law, PD plus gravity (wmm.controller, eq. 17–19);
+2. with ``[[obstacles]]``: FIRAS repulsion on the control bodies, optionally a vortex field
+   (wmm.obstacle_apf), recording ``clearance``;
+3. with ``[limits]``: the QP that keeps τ within torque, speed, joint-range and (with
+   obstacles) distance barriers (wmm.limits, wmm.distance_cbf).
+
+Every run records the lateral tyre force ``lam`` (wmm.kkt) and writes results.npz,
+results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one folder.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .kkt import lateral_force
+from .plots import write_lateral_force, write_plots
+from .results import write_results
+from .robot import Robot
+from .scenario import Scenario
+from .simulate import Controller, Recorder, SimulationResult, simulate
+
+
+@dataclass
+class ControllerStack:
+    """The controller to simulate, what it records, and the QP layer if any."""
+
+    controller: Controller
+    recorders: dict[str, Recorder] = field(default_factory=dict)
+    limited: Any = None
+    """The wmm.limits.LimitedController, when the scenario has [limits]."""
+
+    def report(self, robot: Robot, arrays: dict[str, np.ndarray]) -> dict[str, Any] | None:
+        """The limit statistics for summary.json (None without [limits])."""
+        return None if self.limited is None else self.limited.report(robot, arrays)
+
+
+def controller_stack(robot: Robot, scenario: Scenario) -> ControllerStack:
+    """Build the scenario's controller, wrapping the APF law as its sections ask."""
+    stack = ControllerStack(scenario.controller(), {"lam": lateral_force})
+    if scenario.world.obstacles:
+        from .obstacle_apf import ObstacleAPFController
+
+        stack.controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
+                                                        scenario.controller())
+        stack.recorders.update(stack.controller.recorders())
+    if scenario.limits is not None:
+        from .distance_cbf import distance_barrier
+        from .limits import LimitedController
+
+        barriers = ([distance_barrier(stack.controller.distances, scenario.limits)]
+                    if scenario.world.obstacles else [])
+        stack.limited = LimitedController(stack.controller, robot, scenario.limits, barriers)
+        stack.controller = stack.limited
+        stack.recorders.update(stack.limited.recorders())
+    return stack
+
+
+@dataclass
+class Run:
+    """A finished run: the simulation result and its summary.json content."""
+
+    result: SimulationResult
+    summary: dict[str, Any]
+    replay: Path | None
+
+
+def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool = True,
+                 progress: Callable[[float, float], None] | None = None,
+                 on_sample: Callable[[float, np.ndarray], None] | None = None) -> Run:
+    """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file)."""
+    out = Path(out)
+    stack = controller_stack(robot, scenario)
+    result = simulate(robot, stack.controller, scenario.start_configuration(robot),
+                      options=scenario.options, progress=progress, on_sample=on_sample,
+                      recorders=stack.recorders)
+    summary = write_results(out, robot, result, scenario.goal_X,
+                            stack.report(robot, result.arrays))
+    write_plots(out, robot, result.arrays, scenario.goal_X)
+    write_lateral_force(out, result.arrays)
+    path = None
+    if replay:
+        from .obstacle_view import obstacle_shapes
+        from .viewer import Trajectory, write_replay
+
+        a = result.arrays
+        path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),
+                            obstacle_shapes(scenario.world, a["t"]))
+    return Run(result, summary, path)
