@@ -26,6 +26,24 @@ v2 only, with a constant matrix, whatever φ and p (the lateral lever p_y cancel
     Sᵀ B = [[1/r, 1/r], [b/r, −b/r]] ⊕ I        (right wheel first; the arm joints direct)
 
 so (Sᵀ B)⁻¹ exists for any r, b > 0. The paper's B(q) (appendix A) differs: see docs/errata.md.
+
+Wheels as joints (``wheel_joints`` given; docs/robots.md). Each driven wheel keeps its joint, one
+angle ψ_w about the axle, so q = [x, y, φ, ..., ψ_r, ..., ψ_l, ...] (Pinocchio's depth-first
+order places the wheels; index maps, never fixed positions). The wheel's contact point c_w =
+o_w − r e_z (o_w its centre, on the joint axis) must not slip. Its velocity is
+v_w + ω_w × (−r e_z), and with ω_w = φ̇ e_z + ψ̇_w a_w (a_w = σ_w e_l the joint axis,
+σ_w = ±1) its forward part gives one rolling row per wheel, next to the lateral row above
+(m = 3)::
+
+    e_f · v_w − r e_l · ω_w = e_f · v_w − σ_w r ψ̇_w = 0      (the wheel's rolling row of A)
+
+(its lateral part is the row of eq. 1 at the wheel; the two wheels' rows agree by rigidity, so
+their mean, P's row, is kept). Since e_f · v_w = v1 ± b v2 (right: +), S gains the constant
+wheel rows ψ̇_w = σ_w (v1 ± b v2) / r; the base rows and Ṡ are those above, the arm rows the
+identity, v is unchanged. A wheel torque τ_w (counted positive driving forward) is the joint
+torque σ_w τ_w on ψ_w, so B = [σ_r e_ψr, σ_l e_ψl, e_arm...] is constant, and Sᵀ B is the same
+matrix as for massless wheels: the controller does not change. The wheels' own inertia now
+enters M; as it goes to 0 the reduced dynamics tend to the massless-wheel model above.
 """
 
 from __future__ import annotations
@@ -41,7 +59,9 @@ class DiffDriveBase:
     """Names of a URDF's planar base joints and wheels, and the wheel radius.
 
     The x, y and yaw joints must be the model's first three joints (prismatic along world X,
-    prismatic along world Y, revolute about Z), so that q = [x, y, φ, arm...].
+    prismatic along world Y, revolute about Z), so that q = [x, y, φ, arm...]. The wheel frames
+    sit at the wheel centres. ``wheel_joints`` (right, left): the wheels' revolute joints,
+    kept in q with rolling constraints; None: massless wheels fixed to the platform.
     """
 
     wheel_radius: float
@@ -50,6 +70,7 @@ class DiffDriveBase:
     yaw_joint: str = "phi"
     right_wheel_frame: str = "right_wheel"
     left_wheel_frame: str = "left_wheel"
+    wheel_joints: tuple[str, str] | None = None
 
 
 @dataclass(frozen=True)

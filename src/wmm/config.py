@@ -12,6 +12,7 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
     planar_joints = ["x", "y", "phi"]   # only if the URDF has them; default: added (below)
     wheel_radius = 0.0985           # optional override (default: the wheel link's cylinder)
     track = 0.4044                  # optional override (default: the wheel joint origins)
+    wheels = "locked"               # or "joints": the wheels keep their joints (below)
     [lock]                          # joints frozen by pin.buildReducedModel
     prefixes = ["hand_", "head_"]   # locked at their neutral value
     values = { head_2_joint = -30.0 }   # degrees (revolute) or m (prismatic)
@@ -24,10 +25,13 @@ revolute about Z, joints 1–3 of the model (:mod:`wmm.base`). A URDF with a fix
 bodies, onto whose φ frame the locked URDF model is appended (pin.appendModel), so the URDF's
 root sits at C = (x, y) with heading φ.
 
-The wheel joints are locked (fixed): the wheels are massless rollers in the sense of the paper,
-their links' inertia part of the platform. The wheel frames are the wheel joints' child links;
-the track follows from their origins, the radius from the wheel link's collision (else visual)
-cylinder. Every value found is returned as a note (``Robot.notes``) and logged.
+By default the wheel joints are locked (fixed): the wheels are massless rollers in the sense of
+the paper, their links' inertia part of the platform. With ``wheels = "joints"`` they stay in
+the model, one angle each (a continuous joint is built as a revolute one with unbounded limits,
+nq = nv = 1), with one rolling constraint per wheel (wmm.base, m = 3). The wheel frames are the
+wheel joints' child links; the track follows from their origins, the radius from the wheel
+link's collision (else visual) cylinder. Every value found is returned as a note
+(``Robot.notes``) and logged.
 """
 
 from __future__ import annotations
@@ -52,11 +56,15 @@ from .inertia import check_inertia
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
 _SECTIONS = {"robot": {"urdf", "ee_frame"},
-             "base": {"wheel_joints", "planar_joints", "wheel_radius", "track"},
+             "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels"},
              "lock": {"prefixes", "values"}, "inertia": {"accept"}}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
            ("phi", pin.JointModelRZ, math.pi))
 """The added base joints: name, type, symmetric position limit (the paper URDF's limits)."""
+_WHEELS = ("locked", "joints")
+_UNBOUNDED = 1e300
+"""The position limits written for a continuous joint built as revolute (URDF has no inf);
+the model gets ±inf."""
 
 
 def share_dirs() -> list[Path]:
@@ -98,6 +106,7 @@ class RobotDescription:
     planar_joints: tuple[str, str, str] | None
     wheel_radius: float | None
     track: float | None
+    wheels_as_joints: bool = False
     lock_prefixes: tuple[str, ...] = ()
     lock_values: dict[str, float] = field(default_factory=dict)
     accept_inertia: frozenset[str] = frozenset()
@@ -151,6 +160,9 @@ def read_description(path: str | Path) -> RobotDescription:
     for key in ("urdf", "ee_frame"):
         if not isinstance(robot.get(key), str):
             raise InputError(f"{path}: robot.{key} must be given as a string")
+    if base.get("wheels", "locked") not in _WHEELS:
+        raise InputError(f"{path}: base.wheels must be one of {list(_WHEELS)}, got "
+                         f"{base['wheels']!r}")
     values = lock.get("values", {})
     if not isinstance(values, dict) or not all(
             isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
@@ -167,6 +179,7 @@ def read_description(path: str | Path) -> RobotDescription:
         wheel_radius=(_positive(f"{path}: base.wheel_radius", base["wheel_radius"])
                       if "wheel_radius" in base else None),
         track=_positive(f"{path}: base.track", base["track"]) if "track" in base else None,
+        wheels_as_joints=base.get("wheels") == "joints",
         lock_prefixes=_names(f"{path}: lock.prefixes", lock.get("prefixes", [])),
         lock_values={k: float(v) for k, v in values.items()},
         accept_inertia=frozenset(_names(f"{path}: inertia.accept", inertia.get("accept", []))),
@@ -204,25 +217,56 @@ def _check_inertias(description: yourdfpy.URDF, accept: frozenset[str],
             notes.append(f"kept, as accepted: {exc}")
 
 
-def load_urdf(path: Path, package_dirs: list[Path] | None = None,
-              accept_inertia: frozenset[str] = frozenset()) -> LoadedURDF:
-    """Parse a URDF, check its inertias, build its model and geometries.
-
-    A mesh that cannot be found does not stop the load: the robot comes without visuals (or
-    collisions), and a note says so.
-    """
+def parse_xml(path: Path) -> Any:
+    """The URDF's XML tree (lxml)."""
     if not path.is_file():
         raise InputError(f"{path}: no such URDF file")
-    notes: list[str] = []
     try:
-        xml = etree.parse(str(path))
+        return etree.parse(str(path))
+    except etree.XMLSyntaxError as exc:
+        raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
+
+
+def _as_revolute(xml: Any, joints: tuple[str, ...], where: Path) -> None:
+    """Rewrite the named continuous joints as revolute ones with unbounded limits (in place)."""
+    for name in joints:
+        found = xml.xpath(f"/robot/joint[@name='{name}']")
+        if not found:
+            raise InputError(f"{where}: no wheel joint '{name}' in the URDF")
+        joint = found[0]
+        if joint.get("type") not in ("continuous", "revolute"):
+            raise InputError(f"{where}: wheel joint '{name}' is {joint.get('type')}; wheels as "
+                             "joints need continuous or revolute joints")
+        if joint.get("type") == "continuous":
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = etree.SubElement(joint, "limit", effort="0", velocity="0")
+            limit.set("lower", str(-_UNBOUNDED))
+            limit.set("upper", str(_UNBOUNDED))
+
+
+def load_urdf(path: Path, package_dirs: list[Path] | None = None,
+              accept_inertia: frozenset[str] = frozenset(),
+              revolute: tuple[str, ...] = ()) -> LoadedURDF:
+    """Parse a URDF, check its inertias, build its model and geometries.
+
+    The ``revolute`` joints (wheel joints kept in the model) get one coordinate each: if
+    continuous, they are built as revolute joints with limits ±inf. A mesh that cannot be found
+    does not stop the load: the robot comes without visuals (or collisions), and a note says so.
+    """
+    xml = parse_xml(path)
+    notes: list[str] = []
+    _as_revolute(xml, revolute, path)
+    try:
         description = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
         _check_inertias(description, accept_inertia, notes)
-        model = pin.buildModelFromUrdf(str(path))
-    except (etree.XMLSyntaxError, ValueError, KeyError, AttributeError, RuntimeError) as exc:
+        model = pin.buildModelFromXML(etree.tostring(xml, encoding="unicode"))
+    except (ValueError, KeyError, AttributeError, RuntimeError) as exc:
         if isinstance(exc, InputError):
             raise
         raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
+    _unbounded_limits(model, revolute)
     dirs = [str(d) for d in (package_dirs or [])]
     geometries = []
     for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
@@ -235,18 +279,27 @@ def load_urdf(path: Path, package_dirs: list[Path] | None = None,
     return LoadedURDF(path, model, geometries[0], geometries[1], xml, notes)
 
 
-def _wheel_joints(urdf: LoadedURDF, named: tuple[str, str] | None) -> tuple[str, ...]:
+def _unbounded_limits(model: pin.Model, joints: tuple[str, ...]) -> None:
+    """Position limits ±inf for the joints (their URDF limits were ±_UNBOUNDED)."""
+    lower, upper = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+    for name in joints:
+        index = model.joints[model.getJointId(name)].idx_q
+        lower[index], upper[index] = -math.inf, math.inf
+    model.lowerPositionLimit, model.upperPositionLimit = lower, upper
+
+
+def _wheel_joints(xml: Any, where: Path, named: tuple[str, str] | None) -> tuple[str, str]:
     if named is not None:
         for name in named:
-            if not urdf.xml.xpath(f"/robot/joint[@name='{name}']"):
-                raise InputError(f"{urdf.path}: no wheel joint '{name}' in the URDF")
+            if not xml.xpath(f"/robot/joint[@name='{name}']"):
+                raise InputError(f"{where}: no wheel joint '{name}' in the URDF")
         return named
-    found = tuple(j.get("name") for j in urdf.xml.xpath("/robot/joint")
+    found = tuple(j.get("name") for j in xml.xpath("/robot/joint")
                   if "wheel" in j.get("name") and j.get("type") in ("continuous", "revolute"))
     if len(found) != 2:
-        raise InputError(f"{urdf.path}: name the two wheel joints in [base] wheel_joints "
+        raise InputError(f"{where}: name the two wheel joints in [base] wheel_joints "
                          f"(found {len(found)} continuous joints named '*wheel*': {list(found)})")
-    return found
+    return found[0], found[1]
 
 
 def _child_link(urdf: LoadedURDF, joint: str) -> str:
@@ -263,7 +316,7 @@ def _cylinder_radius(urdf: LoadedURDF, link: str) -> float | None:
 
 def _lock_list(model: pin.Model, description: RobotDescription,
                wheels: tuple[str, ...]) -> tuple[list[int], np.ndarray]:
-    """Joint ids to lock and the configuration they are locked at."""
+    """Joint ids to lock (``wheels`` among them) and the configuration they are locked at."""
     names = list(model.names)
     unknown = sorted(set(description.lock_values) - set(names))
     if unknown:
@@ -309,17 +362,30 @@ def _append_geometry(base: pin.Model, model: pin.Model, geometry: pin.GeometryMo
                            pin.SE3.Identity())[1]
 
 
-def _set_track(model: pin.Model, frames: tuple[str, str], track: float, where: Path) -> None:
-    """Move the wheel frames symmetrically about their midpoint to half-track track/2."""
-    right, left = (model.frames[model.getFrameId(name)] for name in frames)
-    if right.parentJoint != left.parentJoint:
+def _set_track(model: pin.Model, frames: tuple[str, str], joints: tuple[str, str] | None,
+               track: float, where: Path) -> None:
+    """Move the wheels symmetrically about their midpoint to half-track track/2: the wheel
+    frames (locked wheels) or, with wheel ``joints``, the joints' placements."""
+    if joints is None:
+        ids = [model.getFrameId(name) for name in frames]
+        parents = [model.frames[i].parentJoint for i in ids]
+        placements = [model.frames[i].placement for i in ids]
+    else:
+        ids = [model.getJointId(name) for name in joints]
+        parents = [model.parents[i] for i in ids]
+        placements = [model.jointPlacements[i] for i in ids]
+    if parents[0] != parents[1]:
         raise InputError(f"{where}: base.track needs both wheels on the same body")
-    middle = (right.placement.translation + left.placement.translation) / 2
-    axle = right.placement.translation - left.placement.translation
-    for frame, sign in ((right, 1.0), (left, -1.0)):
-        frame.placement.translation = middle + sign * track / 2 * axle / np.linalg.norm(axle)
-    for name, frame in zip(frames, (right, left), strict=True):
-        model.frames[model.getFrameId(name)] = frame
+    right, left = (placement.translation.copy() for placement in placements)
+    middle, axle = (right + left) / 2, (right - left) / np.linalg.norm(right - left)
+    for index, placement, sign in zip(ids, placements, (1.0, -1.0), strict=True):
+        placement.translation = middle + sign * track / 2 * axle
+        if joints is None:
+            frame = model.frames[index]
+            frame.placement = placement
+            model.frames[index] = frame
+        else:
+            model.jointPlacements[index] = placement
 
 
 @dataclass
@@ -337,11 +403,14 @@ class BuiltModel:
 
 def build_model(description: RobotDescription) -> BuiltModel:
     """The locked model with its planar base, its base description, and the notes."""
-    urdf = load_urdf(description.urdf, share_dirs(), description.accept_inertia)
+    wheels = _wheel_joints(parse_xml(description.urdf), description.urdf,
+                           description.wheel_joints)
+    jointed = description.wheels_as_joints
+    urdf = load_urdf(description.urdf, share_dirs(), description.accept_inertia,
+                     revolute=wheels if jointed else ())
     notes = urdf.notes
-    wheels = _wheel_joints(urdf, description.wheel_joints)
-    wheel_links = tuple(_child_link(urdf, joint) for joint in wheels)
-    locked, q_lock = _lock_list(urdf.model, description, wheels)
+    joint_of = {_child_link(urdf, joint): joint for joint in wheels}
+    locked, q_lock = _lock_list(urdf.model, description, () if jointed else wheels)
     geometries = [g for g in (urdf.visual, urdf.collision) if g is not None]
     model, reduced = pin.buildReducedModel(urdf.model, geometries, locked, q_lock)
     reduced_geometries = list(reduced)
@@ -359,9 +428,10 @@ def build_model(description: RobotDescription) -> BuiltModel:
     if not model.existFrame(description.ee_frame):
         raise InputError(f"{description.source}: unknown end-effector frame "
                          f"'{description.ee_frame}'")
-    wheel_links = _right_then_left(model, planar[2], wheel_links)
+    wheel_links = _right_then_left(model, planar[2], tuple(joint_of))
+    wheel_joints = (joint_of[wheel_links[0]], joint_of[wheel_links[1]]) if jointed else None
     if description.track is not None:
-        _set_track(model, wheel_links, description.track, description.source)
+        _set_track(model, wheel_links, wheel_joints, description.track, description.source)
         notes.append(f"track {description.track:g} m (override)")
     radius = description.wheel_radius
     if radius is None:
@@ -372,10 +442,13 @@ def build_model(description: RobotDescription) -> BuiltModel:
         notes.append(f"wheel radius {radius:g} m (cylinder of {wheel_links[0]})")
     else:
         notes.append(f"wheel radius {radius:g} m (override)")
-    notes.append(f"locked {len(locked)} joints: the wheels {list(wheels)}, prefixes "
-                 f"{list(description.lock_prefixes)}, values {list(description.lock_values)}")
+    wheel_note = (f"the wheels {list(wheels)} are joints (rolling constraints, m = 3)"
+                  if jointed else f"the wheels {list(wheels)} among them")
+    notes.append(f"locked {len(locked)} joints: prefixes {list(description.lock_prefixes)}, "
+                 f"values {list(description.lock_values)}; {wheel_note}")
     base = DiffDriveBase(radius, x_joint=planar[0], y_joint=planar[1], yaw_joint=planar[2],
-                         right_wheel_frame=wheel_links[0], left_wheel_frame=wheel_links[1])
+                         right_wheel_frame=wheel_links[0], left_wheel_frame=wheel_links[1],
+                         wheel_joints=wheel_joints)
     return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)
 
 

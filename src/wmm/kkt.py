@@ -7,8 +7,9 @@ A q̈ + Ȧ q̇ = 0 (eqs. 1–2), is linear in (q̈, λ)::
     [ A  0  ] [ λ  ] = [ −Ȧ q̇            ]
 
 M from CRBA, C q̇ + G from Pinocchio's nonLinearEffects (RNEA at q̈ = 0), A and Ȧ from the
-wheel Jacobians (wmm.robot). The matrix is invertible whenever M is positive definite and A has
-full row rank. The q̈ it gives equals the reduced form S v̇ + Ṡ v (wmm.dynamics), which never
+wheel Jacobians (wmm.robot). The matrix is invertible whenever A has full row rank and M is
+positive definite on its null space (Sᵀ M S > 0; M itself may be singular, e.g. massless
+wheels on joints). The q̈ it gives equals the reduced form S v̇ + Ṡ v (wmm.dynamics), which never
 sees λ.
 
 Meaning of λ. A is the lateral velocity of the axle midpoint P along e_l = (−sin φ, cos φ)
@@ -17,6 +18,12 @@ constraint force in (9) is −Aᵀ λ: λ (N) is the lateral force the tyres tak
 counted along −e_l, i.e. the ground pushes the platform with −λ e_l. It is the force the tyres
 must transmit without slipping. By Newton's law for the whole robot (the wheel forces act along
 e_f only), −λ = m_total e_l · a_com.
+
+Wheels as joints (m = 3, wmm.base): λ = [λ_lat, λ_r, λ_l]. λ_lat is the lateral force above; a
+wheel's rolling row is e_fᵀ J_c, J_c the Jacobian of its contact point, so λ_w (N) is the
+traction on wheel w counted along −e_f (the ground pushes the wheel with −λ_w e_f at its
+contact point). Newton: −λ_lat = m_total e_l · a_com and −(λ_r + λ_l) = m_total e_f · a_com.
+With massless wheels on their joints, the wheel's own equation gives λ_w = −τ_w / r.
 """
 
 from __future__ import annotations
@@ -31,10 +38,13 @@ from .robot import Robot, Terms
 
 @dataclass(frozen=True)
 class ConstrainedMotion:
-    """The solution of the KKT system: q̈ and the lateral wheel force λ (N)."""
+    """The solution of the KKT system: q̈ and the multipliers λ (N).
+
+    ``lam`` is a float (the lateral force) for m = 1, the array [λ_lat, λ_r, λ_l] for m = 3.
+    """
 
     qddot: np.ndarray
-    lam: float
+    lam: float | np.ndarray
 
 
 def constrained_dynamics(robot: Robot, q: np.ndarray, qdot: np.ndarray,
@@ -43,13 +53,16 @@ def constrained_dynamics(robot: Robot, q: np.ndarray, qdot: np.ndarray,
     M = robot.mass_matrix(q)
     bias = pin.nonLinearEffects(robot.model, robot.data, q, qdot)  # C q̇ + G
     A = robot.constraint_matrix(q)
-    kkt = np.block([[M, A.T], [A, np.zeros((1, 1))]])
+    m = len(A)
+    kkt = np.block([[M, A.T], [A, np.zeros((m, m))]])
     rhs = np.concatenate((robot.input_matrix(q) @ tau - bias,
                           -robot.constraint_matrix_rate(q, qdot) @ qdot))
     solution = np.linalg.solve(kkt, rhs)
-    return ConstrainedMotion(solution[:-1], float(solution[-1]))
+    lam = solution[robot.nv:]
+    return ConstrainedMotion(solution[:robot.nv], float(lam[0]) if m == 1 else lam)
 
 
-def lateral_force(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float:
-    """Recorder for wmm.simulate: λ at the sampled state (``recorders={"lam": lateral_force}``)."""
+def lateral_force(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float | np.ndarray:
+    """Recorder for wmm.simulate: λ at the sampled state (``recorders={"lam": lateral_force}``);
+    the recorded ``lam`` is N values for m = 1, N × 3 with wheel joints."""
     return constrained_dynamics(robot, terms.q, terms.qdot, tau).lam

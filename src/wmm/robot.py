@@ -2,7 +2,9 @@
 
 Generalized coordinates q = [x, y, φ, arm joints] (n of them), one rolling constraint (m = 1)
 and reduced velocities v = [v1, v2, arm rates] (n − 1), q̇ = S(q) v (eq. 2–4; see
-:mod:`wmm.base`). The equations of motion (eq. 9)::
+:mod:`wmm.base`). With wheels as joints, q also holds the two wheel angles and A(q) has two
+more rows, one rolling constraint per wheel (m = 3); v is the same, of size n − m. The
+equations of motion (eq. 9)::
 
     M(q) q̈ + C(q, q̇) q̇ + G(q) = B(q) τ − Aᵀ(q) λ
 
@@ -78,8 +80,12 @@ class Robot:
         self.wheel_ids = tuple(self._frame_id(name, "wheel")
                                for name in (base.right_wheel_frame, base.left_wheel_frame))
         self.axle = self._axle_geometry()
-        self._null_space_template = np.zeros((self.nv, self.nv - 1))
-        self._null_space_template[3:, 2:] = np.eye(self.nv - 3)
+        self.wheel_indices, self.wheel_signs = self._wheel_joint_axes()
+        """Positions of ψ_r, ψ_l in q and the signs σ_w of their axes along e_l (wmm.base);
+        empty for massless wheels."""
+        self.arm_indices = tuple(i for i in range(3, self.nv) if i not in self.wheel_indices)
+        """Positions in q of the joints driven directly: θ = q[arm_indices], θ̇ = v[2:]."""
+        self._null_space_template = self._constant_null_space_rows()
         self._reduced_input = self._reduced_input_matrix()
         self._reduced_input_inverse = np.linalg.inv(self._reduced_input)
         self._reduced_input_inverse.flags.writeable = False
@@ -93,10 +99,11 @@ class Robot:
     @classmethod
     def from_urdf(cls, path: str | Path, base: DiffDriveBase, ee_frame: str,
                   params: Mapping[str, float] | None = None) -> Robot:
-        """Load a URDF, check its inertias, and build the model and its geometries."""
+        """Load a URDF, check its inertias, and build the model and its geometries (continuous
+        wheel joints of ``base`` as revolute ones, see wmm.config.load_urdf)."""
         from .config import load_urdf
 
-        urdf = load_urdf(Path(path))
+        urdf = load_urdf(Path(path), revolute=base.wheel_joints or ())
         robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
         robot.notes = tuple(urdf.notes)
         return robot
@@ -153,8 +160,51 @@ class Robot:
         middle = (right + left) / 2
         return AxleGeometry((float(middle[0]), float(middle[1])), float(-axle[1] / 2), radius)
 
+    def _wheel_joint_axes(self) -> tuple[tuple[int, ...], tuple[float, ...]]:
+        """Wheel joints: one coordinate each, carrying their wheel frame on the joint axis,
+        the axis along the platform's y axis (σ = ±1)."""
+        if self.base.wheel_joints is None:
+            return (), ()
+        q = pin.neutral(self.model)
+        pin.computeJointJacobians(self.model, self.data, q)
+        platform = self.data.oMi[self.model.getJointId(self.base.yaw_joint)].rotation
+        indices, signs = [], []
+        for name, frame_id in zip(self.base.wheel_joints, self.wheel_ids, strict=True):
+            if not self.model.existJointName(name):
+                raise InputError(f"unknown wheel joint '{name}'")
+            joint_id = self.model.getJointId(name)
+            joint = self.model.joints[joint_id]
+            if joint.nq != 1 or joint.nv != 1 or not self.is_revolute(name):
+                raise InputError(f"wheel joint '{name}' must be revolute with one coordinate "
+                                 f"(got {joint.shortname()}; continuous joints are built as "
+                                 "revolute by Robot.from_urdf and from_config)")
+            frame = self.model.frames[frame_id]
+            axis = pin.getJointJacobian(self.model, self.data, joint_id, _WORLD)[3:, joint.idx_v]
+            local_axis = self.data.oMi[joint_id].rotation.T @ axis
+            if frame.parentJoint != joint_id or np.linalg.norm(
+                    np.cross(local_axis, frame.placement.translation)) > 1e-9:
+                raise InputError(f"wheel frame '{frame.name}' must sit on the axis of wheel "
+                                 f"joint '{name}'")
+            along = platform.T @ axis
+            if abs(abs(along[1]) - 1.0) > 1e-9:
+                raise InputError(f"wheel joint '{name}' must turn about the axle (the "
+                                 f"platform's y axis), its axis is {along.round(6).tolist()}")
+            indices.append(joint.idx_v)
+            signs.append(math.copysign(1.0, along[1]))
+        return tuple(indices), tuple(signs)
+
+    def _constant_null_space_rows(self) -> np.ndarray:
+        """S without its base block: the wheel rows σ_w (v1 ± b v2) / r and the arm identity."""
+        S = np.zeros((self.nv, self.n_reduced))
+        wheel = self.axle.reduced_wheel_matrix()
+        for column, (index, sign) in enumerate(zip(self.wheel_indices, self.wheel_signs,
+                                                   strict=True)):
+            S[index, :2] = sign * wheel[:, column]
+        S[list(self.arm_indices), range(2, self.n_reduced)] = 1.0
+        return S
+
     def _reduced_input_matrix(self) -> np.ndarray:
-        out = np.eye(self.nv - 1)
+        out = np.eye(self.n_reduced)
         out[:2, :2] = self.axle.reduced_wheel_matrix()
         return out
 
@@ -171,14 +221,25 @@ class Robot:
         return int(self.model.nv)
 
     @property
+    def n_constraints(self) -> int:
+        """m: 1 (the lateral row) for massless wheels, 3 with wheel joints (two rolling rows)."""
+        return 1 + len(self.wheel_indices)
+
+    @property
     def n_reduced(self) -> int:
-        """n − m: the size of v, of the task X and of the input τ."""
-        return self.nv - 1
+        """n − m: the size of v and of the input τ."""
+        return self.nv - self.n_constraints
 
     @property
     def joint_names(self) -> list[str]:
         """The names of the joints, in the order of q."""
         return list(self.model.names)[1:]
+
+    @property
+    def arm_joint_names(self) -> list[str]:
+        """The joints of v[2:] and τ[2:] (the joints after the base, wheel joints left out)."""
+        names = self.joint_names
+        return [names[i] for i in self.arm_indices]
 
     def is_revolute(self, joint: str) -> bool:
         """Whether a joint's coordinate is an angle (its values in scenarios are in degrees)."""
@@ -186,13 +247,15 @@ class Robot:
         return "Revolute" in short or short[-2:] in ("RX", "RY", "RZ")
 
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
-        """A configuration drawn uniformly within the joint limits."""
-        return rng.uniform(self.model.lowerPositionLimit, self.model.upperPositionLimit)
+        """A configuration drawn uniformly within the joint limits (wheel angles: [−π, π])."""
+        lower, upper = self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
+        lower[list(self.wheel_indices)], upper[list(self.wheel_indices)] = -math.pi, math.pi
+        return rng.uniform(lower, upper)
 
     # ---- constraint ------------------------------------------------------------------------
 
     def null_space(self, q: np.ndarray) -> np.ndarray:
-        """S(q), n × (n − 1), spanning the null space of A(q) (eq. 3)."""
+        """S(q), n × (n − m), spanning the null space of A(q) (eq. 3; wheel rows: wmm.base)."""
         return self.axle.null_space(q, self._null_space_template.copy())
 
     def null_space_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -200,31 +263,46 @@ class Robot:
         return self.axle.drift(q, v, np.zeros(self.nv))
 
     def _wheel_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
-        """Linear Jacobians (world axes) of the right and left wheel centres, 3 × n each."""
+        """Jacobians (world axes, linear then angular) of the right and left wheel frames."""
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        return [pin.getFrameJacobian(self.model, self.data, i, _WORLD)[:3] for i in self.wheel_ids]
+        return [pin.getFrameJacobian(self.model, self.data, i, _WORLD) for i in self.wheel_ids]
 
     def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
-        """A(q), 1 × n: the lateral velocity of the axle midpoint P (eq. 1–2), from Pinocchio."""
+        """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
+        with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.base)."""
         right, left = self._wheel_jacobians(q)
-        lateral = np.array([-math.sin(q[_YAW]), math.cos(q[_YAW]), 0.0])
-        return (lateral @ (right + left) / 2)[None, :]
+        c, s = math.cos(q[_YAW]), math.sin(q[_YAW])
+        forward, lateral = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
+        rows = [lateral @ (right[:3] + left[:3]) / 2]
+        if self.wheel_indices:
+            r = self.axle.wheel_radius
+            rows += [forward @ J[:3] - r * lateral @ J[3:] for J in (right, left)]
+        return np.array(rows)
 
     def constraint_matrix_rate(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """Ȧ(q, q̇), 1 × n. A = [−sin φ, cos φ, p_x, 0, ...] varies only through φ."""
+        """Ȧ(q, q̇), m × n. A varies only through φ: the lateral row is
+        [−sin φ, cos φ, p_x, 0, ...], a rolling row [cos φ, sin φ, −p_wy, 0, ..., −σ_w r, ...]."""
         phi, phidot = q[_YAW], qdot[_YAW]
-        rate = np.zeros((1, self.nv))
-        rate[0, :2] = -math.cos(phi) * phidot, -math.sin(phi) * phidot
+        c, s = math.cos(phi) * phidot, math.sin(phi) * phidot
+        rate = np.zeros((self.n_constraints, self.nv))
+        rate[0, :2] = -c, -s
+        rate[1:, :2] = -s, c
         return rate
 
     def input_matrix(self, q: np.ndarray) -> np.ndarray:
-        """B(q), n × (n − 1), for τ = [τ_r, τ_l, arm torques] (eq. 9; see wmm.base)."""
-        heading = np.array([math.cos(q[_YAW]), math.sin(q[_YAW]), 0.0])
-        B = np.zeros((self.nv, self.nv - 1))
-        for column, jacobian in enumerate(self._wheel_jacobians(q)):
-            B[:, column] = heading @ jacobian / self.axle.wheel_radius
-        B[3:, 2:] = np.eye(self.nv - 3)
+        """B(q), n × (n − m), for τ = [τ_r, τ_l, arm torques] (eq. 9; see wmm.base).
+
+        Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r. Wheel joints: the
+        constant column σ_w e_ψw (the torque on the wheel joint)."""
+        B = np.zeros((self.nv, self.n_reduced))
+        if self.wheel_indices:
+            B[list(self.wheel_indices), [0, 1]] = self.wheel_signs
+        else:
+            heading = np.array([math.cos(q[_YAW]), math.sin(q[_YAW]), 0.0])
+            for column, jacobian in enumerate(self._wheel_jacobians(q)):
+                B[:, column] = heading @ jacobian[:3] / self.axle.wheel_radius
+        B[list(self.arm_indices), range(2, self.n_reduced)] = 1.0
         return B
 
     def reduced_input_matrix(self) -> np.ndarray:
@@ -242,7 +320,8 @@ class Robot:
         return self._reduced_input_inverse
 
     def wheel_speeds(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """ψ̇_r, ψ̇_l (rad/s) — what a real base is commanded with: (v1 ± b v2) / r."""
+        """ψ̇_r, ψ̇_l (rad/s), counted positive rolling forward — what a real base is commanded
+        with: (v1 ± b v2) / r (with wheel joints: σ_w times the joint velocities)."""
         r, b = self.axle.wheel_radius, self.axle.half_track
         return np.array([(v[0] + b * v[1]) / r, (v[0] - b * v[1]) / r])
 
@@ -290,7 +369,7 @@ class Robot:
 
     def null_space_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Ṡ(q, q̇) = ∂S/∂φ · φ̇ (φ̇ = v2): only the base block of S varies."""
-        Sdot = np.zeros((self.nv, self.nv - 1))
+        Sdot = np.zeros((self.nv, self.n_reduced))
         Sdot[:2, :2] = self.axle.null_space_derivative(q, v[1])
         return Sdot
 
@@ -309,8 +388,9 @@ class Robot:
         robot has 5 coordinates for 4 task values, so one more choice is needed — the base
         position (``fixed={"x": ..., "y": ...}``, then θ1 and θ2 follow) or θ1
         (``fixed={"theta1": ...}``, then x, y and θ2 follow). The remaining joints are solved
-        by damped Gauss–Newton from ``guess`` (default: the neutral pose); an unreachable X
-        raises :class:`InputError`.
+        by damped Gauss–Newton from ``guess`` (default: the neutral pose); wheel angles are
+        not solved for (they do not move the end effector) and keep their guess/neutral value.
+        An unreachable X raises :class:`InputError`.
         """
         X = np.asarray(X, dtype=float)
         if X.shape != (4,) or not np.all(np.isfinite(X)):
@@ -323,7 +403,8 @@ class Robot:
         q[_YAW] = X[3]
         for name, value in fixed.items():
             q[names.index(name)] = value
-        free = [i for i, name in enumerate(names) if name not in fixed and i != _YAW]
+        free = [i for i, name in enumerate(names)
+                if name not in fixed and i != _YAW and i not in self.wheel_indices]
         for _ in range(100):
             error = X[:3] - self.task(q)[:3]
             if np.linalg.norm(error) < tol:
@@ -351,7 +432,7 @@ class Robot:
         M = pin.crba(model, data, q).copy()
         h = pin.rnea(model, data, q, qdot, self.axle.drift(q, v, np.zeros(self.nv))).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
-        J = np.empty((4, self.nv - 1))
+        J = np.empty((4, self.n_reduced))
         J[:3] = pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD)[:3] @ S
         J[3] = S[_YAW]
         X = np.empty(4)
