@@ -19,11 +19,18 @@ kinetic energy (22):
 * wheels: massless, as in the paper (links without an ``<inertial>``).
 
 θ2 turns about −Y so that θ2 > 0 raises the end effector (z_A grows with sin θ2).
+
+The same robot with wheels of mass m_w and principal moments (I_x, I_y, I_z) (x forward, y the
+axle, z up in the wheel frame at the wheel centre), fixed or on continuous joints
+``right_wheel_joint``/``left_wheel_joint`` turning about +y: :class:`Wheels`. It builds the
+paper's robot both ways for the convergence of the wheels-as-joints model (docs/robots.md); the
+default, massless and fixed, is the committed ``urdf/paper_wmm.urdf``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -78,14 +85,33 @@ def _joint(name: str, kind: str, parent: str, child: str, origin: np.ndarray,
            axis: tuple[float, float, float] | None = None,
            limits: tuple[float, float] | None = None) -> U.Joint:
     limit = None
-    if limits is not None:
-        limit = U.Limit(effort=_EFFORT, velocity=_VELOCITY, lower=limits[0], upper=limits[1])
+    if limits is not None or kind == "continuous":
+        lower, upper = limits or (None, None)
+        limit = U.Limit(effort=_EFFORT, velocity=_VELOCITY, lower=lower, upper=upper)
     return U.Joint(name=name, type=kind, parent=parent, child=child, origin=origin,
                    axis=None if axis is None else np.array(axis, dtype=float), limit=limit)
 
 
-def paper_robot_description(params: PaperParameters) -> yourdfpy.URDF:
-    """Build the paper's robot as a yourdfpy URDF object (validated)."""
+@dataclass(frozen=True)
+class Wheels:
+    """The driven wheels: mass, principal moments in the wheel frame, and whether jointed."""
+
+    mass: float = 0.0
+    moments: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    jointed: bool = False
+
+    def inertial(self) -> U.Inertial | None:
+        """None for a massless wheel (no ``<inertial>``, as in the paper)."""
+        if self.mass == 0 and not any(self.moments):
+            return None
+        return U.Inertial(origin=np.eye(4), mass=self.mass, inertia=np.diag(self.moments))
+
+
+def paper_robot_description(params: PaperParameters,
+                            wheels: Wheels | None = None) -> yourdfpy.URDF:
+    """Build the paper's robot as a yourdfpy URDF object (validated); default wheels: the
+    paper's (massless, fixed)."""
+    wheels = wheels or Wheels()
     p = params.values()
     g = params.geometry
     length, width, height = g["platform_size"]
@@ -125,10 +151,12 @@ def paper_robot_description(params: PaperParameters) -> yourdfpy.URDF:
     ]
     wheel = U.Geometry(cylinder=U.Cylinder(radius=p["r"], length=wheel_width))
     for side, sign in (("right", -1.0), ("left", 1.0)):
-        links.append(U.Link(name=f"{side}_wheel", visuals=[
+        links.append(U.Link(name=f"{side}_wheel", inertial=wheels.inertial(), visuals=[
             _visual(f"{side}_wheel_disc", wheel, _pose((0, 0, 0), (math.pi / 2, 0, 0)), "wheel")]))
-        joints.append(_joint(f"{side}_wheel_fixed", "fixed", "platform", f"{side}_wheel",
-                             _pose((-p["d"], sign * half_track, wheel_z))))
+        origin = _pose((-p["d"], sign * half_track, wheel_z))
+        joints.append(_joint(f"{side}_wheel_joint", "continuous", "platform", f"{side}_wheel",
+                             origin, (0, 1, 0)) if wheels.jointed else
+                      _joint(f"{side}_wheel_fixed", "fixed", "platform", f"{side}_wheel", origin))
     caster_radius = p["r"] / 2
     links.append(U.Link(name="caster", visuals=[
         _visual("caster_ball", U.Geometry(sphere=U.Sphere(radius=caster_radius)), np.eye(4),
@@ -142,9 +170,9 @@ def paper_robot_description(params: PaperParameters) -> yourdfpy.URDF:
     return robot
 
 
-def paper_urdf_string(params: PaperParameters | None = None) -> str:
+def paper_urdf_string(params: PaperParameters | None = None, wheels: Wheels | None = None) -> str:
     """The URDF text of the paper's robot (default parameters: ``urdf/paper_wmm.toml``)."""
-    tree = paper_robot_description(params or load_parameters()).write_xml()
+    tree = paper_robot_description(params or load_parameters(), wheels).write_xml()
     return etree.tostring(tree, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
 
 
