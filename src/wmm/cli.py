@@ -17,10 +17,12 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from .errors import InputError
 
-Register = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
+Register = Callable[[Any], None]
+"""Adds one subcommand to the parser's subparsers (``sub.add_parser(...)``)."""
 
 
 class _ProgressBar:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -94,8 +94,8 @@ def write_results(out: str | Path, robot: Robot, result: SimulationResult,
     out = Path(out)
     arrays = result.arrays
 
-    def npz(f: io.BufferedIOBase) -> None:
-        np.savez(f, **arrays)
+    def npz(f: IO[bytes]) -> None:
+        np.savez(f, allow_pickle=False, **arrays)
 
     write_atomic(out / "results.npz", npz)
     table = np.column_stack([values.reshape(len(arrays["t"]), -1) for values in arrays.values()])

@@ -46,18 +46,21 @@ class ControllerStack:
 def controller_stack(robot: Robot, scenario: Scenario) -> ControllerStack:
     """Build the scenario's controller, wrapping the APF law as its sections ask."""
     stack = ControllerStack(scenario.controller(), {"lam": lateral_force})
+    barriers = []
     if scenario.world.obstacles:
         from .obstacle_apf import ObstacleAPFController
 
-        stack.controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
-                                                        scenario.controller())
-        stack.recorders.update(stack.controller.recorders())
+        avoiding = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
+                                                scenario.controller())
+        stack.controller = avoiding
+        stack.recorders.update(avoiding.recorders())
+        if scenario.limits is not None:
+            from .distance_cbf import distance_barrier
+
+            barriers.append(distance_barrier(avoiding.distances, scenario.limits))
     if scenario.limits is not None:
-        from .distance_cbf import distance_barrier
         from .limits import LimitedController
 
-        barriers = ([distance_barrier(stack.controller.distances, scenario.limits)]
-                    if scenario.world.obstacles else [])
         stack.limited = LimitedController(stack.controller, robot, scenario.limits, barriers)
         stack.controller = stack.limited
         stack.recorders.update(stack.limited.recorders())

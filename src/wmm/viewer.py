@@ -109,7 +109,7 @@ class _LocalBridge(ZMQWebSocketBridge):
 
     http_server: Any = None
 
-    def make_app(self):  # type: ignore[no-untyped-def]
+    def make_app(self):
         app = super().make_app()
         listen = app.listen
 
@@ -120,7 +120,7 @@ class _LocalBridge(ZMQWebSocketBridge):
         app.listen = listen_locally
         return app
 
-    def setup_zmq(self, url: str):  # type: ignore[no-untyped-def]
+    def setup_zmq(self, url: str):
         zmq_socket, stream, _ = super().setup_zmq(url)
         return zmq_socket, stream, zmq_socket.getsockopt_string(zmq.LAST_ENDPOINT)
 
@@ -354,7 +354,7 @@ class RobotScene:
     def draw_goal(self, goal: np.ndarray) -> None:
         """The goal position (a translucent sphere) and heading φ_d (an arrow)."""
         node = self.vis[GOAL]
-        node.set_transform(_yaw_pose(goal[:3], goal[3]))
+        node.set_transform(_yaw_pose(goal[:3].tolist(), float(goal[3])))
         node["position"].set_object(mg.Sphere(0.1), mg.MeshLambertMaterial(
             color=GOAL_COLOR, opacity=0.5, transparent=True))
         _draw_arrow(node["heading"], 0.6, 0.02, GOAL_COLOR)
