@@ -95,7 +95,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     if run.replay is not None:
         print(f"Replay: {run.replay} (open it in a browser; it plays offline).")
     print(_paragraph(summary, Path(args.out)))
-    print(f"Peak lateral wheel force |λ| = {summary['max_abs']['lam']:.1f} N (lateral_force.png).")
+    print(f"Peak constraint force |λ| = {summary['max_abs']['lam']:.1f} N: the tyres' lateral "
+          "force (and rolling forces, for wheels as joints; lateral_force.png).")
     if scenario.world.obstacles:
         print(f"Obstacles ({scenario.planner.method}): outcome {summary['outcome']}, minimum "
               f"clearance {summary['min_clearance_m']:.3f} m.")

@@ -26,7 +26,7 @@ damped. Two optional terms, both off by default (the paper's law, bit for bit):
 * joint damping, u −= D v (D symmetric positive semi-definite, (n−1)×(n−1)):
   dV/dt = −Ẋᵀ K_D Ẋ − vᵀ D v. With D > 0, dV/dt = 0 forces v = 0, and the equilibria are
   Jᵀ K e = 0: e = 0 wherever J has full row rank;
-* a posture spring on the joints after the base, u[2:] −= K_p (θ − θ_ref) (θ = q[3:],
+* a posture spring on the directly driven joints, u[2:] −= K_p (θ − θ_ref) (θ = q[arm],
   θ̇ = v[2:] since S is the identity there), with its potential in V:
   V = φ_art + ½ (θ − θ_ref)ᵀ K_p (θ − θ_ref) + ½ vᵀ Sᵀ M S v, dV/dt unchanged. The equilibria
   then balance the two springs, Jᵀ K e = [0, 0, K_p (θ − θ_ref)]: the goal is met exactly
@@ -81,15 +81,22 @@ class APFController:
     joint_damping: np.ndarray | None = None
     """D, (n−1)×(n−1) on the reduced velocities; None: no joint damping (the paper)."""
     posture_gain: np.ndarray | None = None
-    """K_p on θ = q[3:]; None: no posture spring (the paper)."""
+    """K_p on θ = q[posture_joints]; None: no posture spring (the paper)."""
     posture_reference: np.ndarray | None = None
     """θ_ref, required with posture_gain."""
+    posture_joints: tuple[int, ...] = ()
+    """Positions in q of the directly driven joints θ (Robot.arm_indices), whose rates are v[2:]."""
 
     @classmethod
     def create(cls, goal: np.ndarray, K: np.ndarray, KD: np.ndarray,
                joint_damping: np.ndarray | None = None, posture_gain: np.ndarray | None = None,
-               posture_reference: np.ndarray | None = None) -> APFController:
-        """Validate the goal (4 finite numbers), the gains (SPD; D and K_p PSD), then build."""
+               posture_reference: np.ndarray | None = None,
+               posture_joints: tuple[int, ...] | None = None) -> APFController:
+        """Validate the goal (4 finite numbers), the gains (SPD; D and K_p PSD), then build.
+
+        ``posture_joints`` defaults to the joints right after the base, q[3:3 + len(θ_ref)]
+        (Robot.arm_indices for robots whose wheels are not joints).
+        """
         goal = np.asarray(goal, dtype=float)
         if goal.shape != (4,) or not np.all(np.isfinite(goal)):
             raise InputError(f"goal must be 4 finite numbers, got {np.asarray(goal).tolist()}")
@@ -99,8 +106,10 @@ class APFController:
                 gain is not None and reference is not None
                 and (reference.shape != (len(gain),) or not np.all(np.isfinite(reference)))):
             raise InputError("a posture needs a gain and a finite reference of the same size")
+        if reference is not None and posture_joints is None:
+            posture_joints = tuple(range(3, 3 + len(reference)))
         return cls(goal, _spd("K", K, 4), _spd("KD", KD, 4), _psd("joint damping", joint_damping),
-                   gain, reference)
+                   gain, reference, tuple(posture_joints or ()))
 
     def error(self, X: np.ndarray) -> np.ndarray:
         """e = X_d − X (eq. 15)."""
@@ -122,9 +131,9 @@ class APFController:
         return u
 
     def _posture_error(self, q: np.ndarray) -> np.ndarray:
-        """θ − θ_ref (θ = q[3:])."""
+        """θ − θ_ref (θ = q[posture_joints])."""
         assert self.posture_reference is not None
-        return q[3:] - self.posture_reference
+        return q[list(self.posture_joints)] - self.posture_reference
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
         """τ = (Sᵀ B)⁻¹ u — eq. (19) without J⁻¹."""

@@ -388,7 +388,7 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
         raise InputError(f"{origin}: limits.torque must be a list of {n} numbers (τ_r, τ_l, arm)")
     torque = np.array([_positive(f"{origin}: limits.torque[{i}]", t)
                        for i, t in enumerate(torque)])
-    arm = names[3:]
+    arm = robot.arm_joint_names
     speed = np.full(n, np.inf)
     speed[0] = _positive(f"{origin}: limits.V_max", table["V_max"])
     speed[1] = math.radians(_positive(f"{origin}: limits.W_max", table["W_max"]))
@@ -427,8 +427,8 @@ def check_start(limits: Limits, q0: np.ndarray, origin: str = "scenario") -> Non
 
 def violations(robot: Robot, limits: Limits, arrays: Mapping[str, np.ndarray]) -> dict[str, float]:
     """The worst excess over each limit along a sampled run (0 where it held)."""
-    tau_names = ["tau_r", "tau_l", *(f"tau_{name}" for name in robot.joint_names[3:])]
-    speed_names = ["v1", "v2", *(f"rate_{name}" for name in robot.joint_names[3:])]
+    tau_names = ["tau_r", "tau_l", *(f"tau_{name}" for name in robot.arm_joint_names)]
+    speed_names = ["v1", "v2", *(f"rate_{name}" for name in robot.arm_joint_names)]
     out: dict[str, float] = {}
     excess = np.abs(arrays["tau"]) - limits.torque
     out.update(zip(tau_names, map(float, np.maximum(excess.max(axis=0), 0.0)), strict=True))

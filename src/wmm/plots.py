@@ -43,7 +43,7 @@ def write_plots(out: str | Path, robot: Robot, arrays: dict[str, np.ndarray],
     """Write the five figures into ``out``; return their paths."""
     out = Path(out)
     t, tau, X, q = arrays["t"], arrays["tau"], arrays["X"], arrays["q"]
-    arm = robot.joint_names[3:]
+    arm = robot.arm_joint_names
     written = [
         _save(_torques(t, tau[:, :2], ["τ_r", "τ_l"], "Wheel torques (paper Fig. 2)"),
               out / "wheel_torques.png"),
@@ -86,10 +86,15 @@ def write_plots(out: str | Path, robot: Robot, arrays: dict[str, np.ndarray],
 
 
 def write_lateral_force(out: str | Path, arrays: dict[str, np.ndarray]) -> Path:
-    """lateral_force.png: the recorded λ(t) (array ``lam``), the tyres' lateral force."""
+    """lateral_force.png: the recorded λ(t) (array ``lam``): the tyres' lateral force, and with
+    wheels as joints also the two rolling-constraint forces (wmm.kkt)."""
     fig, ax = plt.subplots(figsize=(7, 3.6))
-    ax.plot(arrays["t"], arrays["lam"])
-    ax.set(xlabel="t (s)", ylabel="lateral wheel force λ (N)",
+    lam = arrays["lam"].reshape(len(arrays["t"]), -1)
+    for column, label in zip(lam.T, ("λ lateral", "λ right wheel", "λ left wheel"), strict=False):
+        ax.plot(arrays["t"], column, label=label)
+    ax.set(xlabel="t (s)", ylabel="constraint force λ (N)",
            title="Lateral wheel force (multiplier of eq. 9)")
     ax.grid(alpha=0.3)
+    if lam.shape[1] > 1:
+        ax.legend()
     return _save(fig, Path(out) / "lateral_force.png")

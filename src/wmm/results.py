@@ -28,9 +28,9 @@ def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
     """CSV headers: one column per scalar, named after the array and its component."""
     components = {
         "q": robot.joint_names,
-        "v": ["v1", "v2", *robot.joint_names[3:]],
+        "v": ["v1", "v2", *robot.arm_joint_names],
         "X": list(TASK_NAMES),
-        "tau": ["r", "l", *robot.joint_names[3:]],
+        "tau": ["r", "l", *robot.arm_joint_names],
         "wheel_speed": ["r", "l"],
     }
     names = []

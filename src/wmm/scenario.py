@@ -12,7 +12,7 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     K = [1.0, 1.0, 1.0, 1.0]       # diagonal of K (a 4x4 list also works)
     KD = [2.0, 2.0, 2.0, 1.0]      # diagonal of K_D
     joint_damping = 1.0            # optional (redundant robots): D on v, one or n − 1 numbers
-    posture = { gain = 1.0, reference = { arm_1_joint = 20.0 } }   # optional: spring on q[3:]
+    posture = { gain = 1.0, reference = { arm_1_joint = 20.0 } }   # optional: spring on θ
     [simulation]
     t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
     [limits]                       # optional: torque, speed and joint limits held by a QP;
@@ -87,14 +87,17 @@ class Scenario:
     joint_damping: np.ndarray | None = None
     """Diagonal of D on the reduced velocities (controller.joint_damping); None: off."""
     posture_gain: np.ndarray | None = None
-    """Diagonal of K_p on q[3:] (controller.posture.gain); None: off."""
+    """Diagonal of K_p on θ = q[robot.arm_indices] (controller.posture.gain); None: off."""
     posture_reference: np.ndarray | None = None
     """θ_ref: controller.posture.reference, the start configuration for joints not named."""
+    posture_joints: tuple[int, ...] = ()
+    """Where θ sits in q (Robot.arm_indices)."""
 
     def controller(self) -> APFController:
         """The APF controller of this scenario (null-space terms: wmm.controller)."""
         return APFController.create(self.goal_X, self.K, self.KD, self.joint_damping,
-                                    self.posture_gain, self.posture_reference)
+                                    self.posture_gain, self.posture_reference,
+                                    self.posture_joints)
 
     def start_configuration(self, robot: Robot) -> np.ndarray:
         """q0 from the start task position and the fixed joints."""
@@ -190,7 +193,7 @@ def _with_null_space_terms(scenario: Scenario, control: dict[str, Any], robot: R
                            origin: str) -> Scenario:
     """controller.joint_damping (one number or n − 1) and controller.posture (gain: one
     number or one per joint after the base; reference: joint = value, default the start)."""
-    joints = robot.joint_names[3:]
+    joints = robot.arm_joint_names
     damping = None
     if "joint_damping" in control:
         where = f"{origin}: controller.joint_damping"
@@ -205,7 +208,7 @@ def _with_null_space_terms(scenario: Scenario, control: dict[str, Any], robot: R
                              "optionally reference = {joint = value}")
         where = f"{origin}: controller.posture.gain"
         gain = _per_entry(where, _numbers(where, posture["gain"]), len(joints))
-        reference = scenario.start_configuration(robot)[3:]
+        reference = scenario.start_configuration(robot)[list(robot.arm_indices)]
         named = posture.get("reference", {})
         if not isinstance(named, dict) or set(named) - set(joints):
             raise InputError(f"{origin}: controller.posture.reference must name joints of "
@@ -215,7 +218,7 @@ def _with_null_space_terms(scenario: Scenario, control: dict[str, Any], robot: R
             reference[joints.index(name)] = (math.radians(number) if robot.is_revolute(name)
                                              else number)
     scenario = replace(scenario, joint_damping=damping, posture_gain=gain,
-                       posture_reference=reference)
+                       posture_reference=reference, posture_joints=robot.arm_indices)
     scenario.controller()  # validates the null-space terms
     return scenario
 
