@@ -254,16 +254,22 @@ def test_posture_reference_and_scenario_errors(tiago: wmm.Robot) -> None:
             parse_scenario(bad, tiago)
 
 
-def test_cli_simulate_tiago(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("name", "constraints"), [("tiago", 1), ("tiago_wheels", 3)])
+def test_cli_simulate_tiago(tmp_path: Path, name: str, constraints: int) -> None:
     import json
 
     from wmm.cli import main
 
     short = tmp_path / "short.toml"
     short.write_text(SCENARIO.read_text().replace("t_final = 120.0", "t_final = 2.0"))
-    assert main(["simulate", "--robot", "tiago", str(short), "--out", str(tmp_path / "out"),
+    assert main(["simulate", "--robot", name, str(short), "--out", str(tmp_path / "out"),
                  "--no-replay"]) == 0
+    robot = wmm.Robot.from_config(name)
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] == "completed"
-    assert set(summary["final_q"]) == set(wmm.Robot.from_config("tiago").joint_names)
+    assert set(summary["final_q"]) == set(robot.joint_names)
+    assert set(summary["max_abs_tau"]) == {"tau_r", "tau_l",
+                                           *(f"tau_{j}" for j in robot.arm_joint_names)}
+    with np.load(tmp_path / "out" / "results.npz") as arrays:
+        assert arrays["lam"].reshape(len(arrays["t"]), -1).shape[1] == constraints
     assert main(["simulate", "--robot", "r2d2", str(short)]) == 2
