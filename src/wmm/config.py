@@ -39,7 +39,6 @@ from __future__ import annotations
 import importlib.metadata
 import logging
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,7 +50,8 @@ from lxml import etree
 
 from .base import DiffDriveBase
 from .errors import InputError
-from .inertia import check_inertia
+from .inertia import check_urdf_inertias
+from .tomlfile import check_sections, read_toml
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
@@ -142,19 +142,8 @@ def resolve_urdf(reference: str, relative_to: Path) -> Path:
 def read_description(path: str | Path) -> RobotDescription:
     """Read and validate a description TOML (unknown keys and wrong types are InputErrors)."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such robot description") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
-    for section, table in raw.items():
-        if section not in _SECTIONS or not isinstance(table, dict):
-            raise InputError(f"{path}: unknown section [{section}]; known: {sorted(_SECTIONS)}")
-        unknown = set(table) - _SECTIONS[section]
-        if unknown:
-            raise InputError(f"{path}: unknown key {section}.{sorted(unknown)[0]}; known: "
-                             f"{sorted(_SECTIONS[section])}")
+    raw = read_toml(path, "robot description")
+    check_sections(raw, _SECTIONS, str(path))
     robot, base = raw.get("robot", {}), raw.get("base", {})
     lock, inertia = raw.get("lock", {}), raw.get("inertia", {})
     for key in ("urdf", "ee_frame"):
@@ -196,25 +185,6 @@ class LoadedURDF:
     collision: pin.GeometryModel | None
     xml: Any
     notes: list[str]
-
-
-def _check_inertias(description: yourdfpy.URDF, accept: frozenset[str],
-                    notes: list[str]) -> None:
-    """wmm.inertia's check, except massless links (mass 0, inertia 0) and accepted links."""
-    for link in description.robot.links:
-        inertial = link.inertial
-        if inertial is None:
-            continue
-        mass = np.nan if inertial.mass is None else float(inertial.mass)
-        inertia = np.zeros((3, 3)) if inertial.inertia is None else inertial.inertia
-        if mass == 0 and not np.any(inertia):
-            continue
-        try:
-            check_inertia(link.name, mass, inertia)
-        except InputError as exc:
-            if link.name not in accept:
-                raise InputError(f"{exc} (list it in [inertia] accept to keep it)") from None
-            notes.append(f"kept, as accepted: {exc}")
 
 
 def parse_xml(path: Path) -> Any:
@@ -260,7 +230,7 @@ def load_urdf(path: Path, package_dirs: list[Path] | None = None,
     _as_revolute(xml, revolute, path)
     try:
         description = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
-        _check_inertias(description, accept_inertia, notes)
+        check_urdf_inertias(description, accept_inertia, notes)
         model = pin.buildModelFromXML(etree.tostring(xml, encoding="unicode"))
     except (ValueError, KeyError, AttributeError, RuntimeError) as exc:
         if isinstance(exc, InputError):

@@ -5,7 +5,8 @@ moments I1, I2, I3 (eigenvalues of the symmetric inertia tensor about the centre
 non-negative and obey the triangle inequality I1 + I2 ≥ I3 (and permutations). Other simulators
 refuse, or silently replace, inertias that break it; we refuse them with the link's name.
 
-Links without an ``<inertial>`` element are massless (virtual base links, the paper's wheels).
+Links without an ``<inertial>`` element, or with mass 0 and a zero tensor, are massless (virtual
+base links, the paper's wheels, footprint frames).
 """
 
 from __future__ import annotations
@@ -40,12 +41,26 @@ def check_inertia(link: str, mass: float, inertia: np.ndarray) -> None:
         )
 
 
-def check_urdf_inertias(description: yourdfpy.URDF) -> None:
-    """Check every link of a parsed URDF that has an ``<inertial>``."""
+def check_urdf_inertias(description: yourdfpy.URDF, accept: frozenset[str] = frozenset(),
+                        notes: list[str] | None = None) -> None:
+    """Check every link of a parsed URDF that has mass.
+
+    A link without ``<inertial>``, or with mass 0 and a zero tensor, is massless (a frame such
+    as a footprint). A link named in ``accept`` may fail the check: it is kept and the failure
+    is appended to ``notes`` (real URDFs carry round-off inertias, e.g. TIAGo's antennas).
+    """
     for link in description.robot.links:
         inertial = link.inertial
         if inertial is None:
             continue
         mass = np.nan if inertial.mass is None else float(inertial.mass)
         inertia = np.zeros((3, 3)) if inertial.inertia is None else inertial.inertia
-        check_inertia(link.name, mass, inertia)
+        if mass == 0 and not np.any(inertia):
+            continue
+        try:
+            check_inertia(link.name, mass, inertia)
+        except InputError as exc:
+            if link.name not in accept:
+                raise InputError(f"{exc} (list it in [inertia] accept to keep it)") from None
+            if notes is not None:
+                notes.append(f"kept, as accepted: {exc}")

@@ -9,13 +9,13 @@ the inertia moments that never enter the dynamics and for the visuals, and the j
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .tomlfile import read_toml
 
 SYMBOLS = ("m0", "m1", "m2", "l1", "l2", "r1", "r2", "J0", "J1", "J2", "d", "r", "R", "g")
 """The paper's symbols, in the order of the README's parameter table."""
@@ -74,12 +74,7 @@ def _positive(where: str, value: Any) -> float:
 def load_parameters(path: str | Path | None = None) -> PaperParameters:
     """Read and validate a parameter file (default: the paper's robot)."""
     path = Path(path) if path is not None else default_parameter_file()
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such parameter file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    raw = read_toml(path, "parameter file")
     unknown = set(raw) - {"symbols", "geometry", "limits"}
     if unknown:
         raise InputError(f"{path}: unknown section(s) {sorted(unknown)}")

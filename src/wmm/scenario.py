@@ -31,7 +31,6 @@ Any unknown key, wrong shape, NaN, unreachable goal or singular start raises
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -45,6 +44,7 @@ from .obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
 from .obstacles import OBSTACLE_KEYS, World, parse_world
 from .robot import Robot
 from .simulate import SimulationOptions
+from .tomlfile import check_sections, read_toml
 
 PAPER_START = (1.0, 0.0, 3.732, 0.0)
 PAPER_START_FIXED = {"theta1": 0.0}
@@ -132,23 +132,9 @@ def _gain(where: str, value: Any) -> np.ndarray:
     return gain
 
 
-def _check_keys(raw: dict[str, Any], origin: str) -> None:
-    for section, table in raw.items():
-        if section not in _SECTIONS:
-            raise InputError(f"{origin}: unknown section [{section}]; known: {sorted(_SECTIONS)}")
-        entries = table if section in _ARRAY_SECTIONS and isinstance(table, list) else [table]
-        for entry in entries:
-            if not isinstance(entry, dict):
-                raise InputError(f"{origin}: [{section}] must be a table")
-            unknown = set(entry) - _SECTIONS[section]
-            if unknown:
-                raise InputError(f"{origin}: unknown key {section}.{sorted(unknown)[0]}; "
-                                 f"known: {sorted(_SECTIONS[section])}")
-
-
 def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") -> Scenario:
     """Validate a scenario table against a robot; defaults are the paper's."""
-    _check_keys(raw, origin)
+    check_sections(raw, _SECTIONS, origin, _ARRAY_SECTIONS)
     start, goal = raw.get("start", {}), raw.get("goal", {})
     control, sim = raw.get("controller", {}), raw.get("simulation", {})
     fixed_raw = start.get("fixed", PAPER_START_FIXED if "X" not in start else {})
@@ -258,11 +244,4 @@ def load_scenario(path: str | Path | None, robot: Robot) -> Scenario:
     """Read a scenario file (None: the paper's scenario)."""
     if path is None:
         return parse_scenario({}, robot, "the paper's scenario (§5)")
-    path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such scenario file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
-    return parse_scenario(raw, robot, str(path))
+    return parse_scenario(read_toml(path, "scenario file"), robot, str(path))
