@@ -111,12 +111,15 @@ def test_sphere_distances_match_closed_forms(robot: wmm.Robot) -> None:
     assert rho["ee", 0] == pytest.approx(np.linalg.norm(ee - [1.0, 0.7, 1.0]) - 0.3 - EE_RADIUS,
                                          abs=1e-9)
     assert rho["link1_0", 0] == pytest.approx(np.hypot(1.0, 0.7) - 0.3 - 0.05, abs=1e-9)
+    def pair(body: str, obstacle: int) -> int:
+        return distances.pairs.index((distances.body_names.index(body), obstacle))
+
     moved = np.array([1.5, 0.3, 3.2]) + 2.0 * np.array([0.2, -0.1, 0.05])
-    assert distances.distances(q, 2.0)[distances.pairs.index((3, 1))] == pytest.approx(
+    assert distances.distances(q, 2.0)[pair("ee", 1)] == pytest.approx(
         np.linalg.norm(robot.task(q)[:3] - moved) - 0.3 - EE_RADIUS, abs=1e-9)
     # the ball above the platform's top face (z = 0), the platform yawed under it
     q[2] = 0.4
-    assert distances.distances(q, 0.0)[distances.pairs.index((0, 2))] == pytest.approx(
+    assert distances.distances(q, 0.0)[pair("platform_0", 2)] == pytest.approx(
         0.3 - 0.1, abs=1e-9)
 
 

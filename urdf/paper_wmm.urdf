@@ -90,6 +90,12 @@
         <color rgba="0.1 0.1 0.1 1.0"/>
       </material>
     </visual>
+    <collision name="right_wheel_disc">
+      <geometry>
+        <cylinder radius="0.15" length="0.05"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+    </collision>
   </link>
   <link name="left_wheel">
     <visual name="left_wheel_disc">
@@ -101,6 +107,12 @@
         <color rgba="0.1 0.1 0.1 1.0"/>
       </material>
     </visual>
+    <collision name="left_wheel_disc">
+      <geometry>
+        <cylinder radius="0.15" length="0.05"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="1.5707963267948966 0.0 0.0"/>
+    </collision>
   </link>
   <link name="caster">
     <visual name="caster_ball">

@@ -16,7 +16,8 @@ kinetic energy (22):
 * link 1: mass m1 at height r1 on the axis, yaw moment J1 (a solid cylinder's transverse moments);
 * link 2: mass m2 at r2 along the link, isotropic inertia J2·I₃, so its rotational energy is
   ½ J2 [(φ̇ + θ̇1)² + θ̇2²] as in (22);
-* wheels: massless, as in the paper (links without an ``<inertial>``).
+* wheels: massless, as in the paper (links without an ``<inertial>``); their discs are collision
+  shapes too (they stand 7.5 cm out of the platform box, part of the footprint).
 
 θ2 turns about −Y so that θ2 > 0 raises the end effector (z_A grows with sin θ2).
 
@@ -151,8 +152,11 @@ def paper_robot_description(params: PaperParameters,
     ]
     wheel = U.Geometry(cylinder=U.Cylinder(radius=p["r"], length=wheel_width))
     for side, sign in (("right", -1.0), ("left", 1.0)):
-        links.append(U.Link(name=f"{side}_wheel", inertial=wheels.inertial(), visuals=[
-            _visual(f"{side}_wheel_disc", wheel, _pose((0, 0, 0), (math.pi / 2, 0, 0)), "wheel")]))
+        disc = _pose((0, 0, 0), (math.pi / 2, 0, 0))
+        links.append(U.Link(
+            name=f"{side}_wheel", inertial=wheels.inertial(),
+            visuals=[_visual(f"{side}_wheel_disc", wheel, disc, "wheel")],
+            collisions=[U.Collision(name=f"{side}_wheel_disc", geometry=wheel, origin=disc)]))
         origin = _pose((-p["d"], sign * half_track, wheel_z))
         joints.append(_joint(f"{side}_wheel_joint", "continuous", "platform", f"{side}_wheel",
                              origin, (0, 1, 0)) if wheels.jointed else
