@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from wmm import InputError, load_paper_robot
+from wmm import meshcat_server as ms
 from wmm import viewer as wv
 from wmm.cli import main
 
@@ -33,7 +34,7 @@ def listening_addresses(port: int) -> set[str]:
 
 
 def test_server_listens_on_localhost_only():
-    with wv.MeshcatServer(port=0) as server:
+    with ms.MeshcatServer(port=0) as server:
         assert listening_addresses(server.port) == {"0100007F"}  # 127.0.0.1, nothing else
         zmq_url = server.visualizer.window.zmq_url
         assert re.fullmatch(r"tcp://127\.0\.0\.1:\d+", zmq_url)
@@ -47,12 +48,12 @@ def test_taken_port_is_an_error_or_the_next_free_one(monkeypatch):
         taken.listen()
         port = taken.getsockname()[1]
         with pytest.raises(InputError, match=f"port {port} on 127.0.0.1 is taken"):
-            wv.choose_port(port)
-        monkeypatch.setattr(wv, "DEFAULT_PORT", port)
-        chosen, note = wv.choose_port(None)
+            ms.choose_port(port)
+        monkeypatch.setattr(ms, "DEFAULT_PORT", port)
+        chosen, note = ms.choose_port(None)
     assert chosen > port and note == f"port {port} is taken; using port {chosen}"
     with pytest.raises(InputError, match="between 1 and 65535"):
-        wv.choose_port(70000)
+        ms.choose_port(70000)
 
 
 def test_replay_schedule():
@@ -113,7 +114,7 @@ def test_shapes_are_checked_and_drawn(robot):
     moving = wv.Shape("s", "sphere", (0.3,), np.stack([np.eye(4)] * 3))
     moving.poses[:, 0, 3] = [0.0, 1.0, 2.0]
     assert moving.pose(1)[0, 3] == 1.0 and moving.pose(10)[0, 3] == 2.0
-    with wv.MeshcatServer(port=0) as server:
+    with ms.MeshcatServer(port=0) as server:
         scene = wv.RobotScene.of(robot, server.visualizer)
         scene.draw(np.zeros(5), shapes=[moving, wv.Shape("pole", "cylinder", (0.1, 2.0),
                                                          np.eye(4))])
