@@ -1,7 +1,8 @@
 """Distances from the robot's control bodies to the obstacles, with witness points and Jacobians.
 
-Control bodies: the robot's collision shapes (platform box = footprint, link 1 and link 2
-cylinders, from the URDF) plus a sphere at the end effector A. One pin.GeometryModel holds
+Control bodies: the robot's collision shapes from the URDF (for the paper's robot the platform
+box and the two wheel discs = the footprint, the link 1 and link 2 cylinders) plus a sphere at
+the end effector A. One pin.GeometryModel holds
 them and the obstacles (attached to the universe, moved to their pose at time t); coal
 computes, for each pair (body b, obstacle o), the signed distance ρ (negative when
 penetrating), the witness points p_b, p_o and the unit normal n (from the obstacle to the
