@@ -16,7 +16,8 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     [simulation]
     t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
     [limits]                       # optional: torque, speed and joint limits held by a QP;
-    V_max = 0.25                   # missing keys take wmm.limits.PAPER_LIMITS (docs/limits.md)
+    V_max = 0.25                   # missing keys: wmm.limits.PAPER_LIMITS for the paper's
+                                   # robot, else the URDF's limits (docs/limits.md)
     [[obstacles]]                  # optional, repeatable: see wmm.obstacles (docs/obstacles.md)
     shape = "sphere"
     size = 0.3
