@@ -273,3 +273,46 @@ def test_cli_simulate_tiago(tmp_path: Path, name: str, constraints: int) -> None
     with np.load(tmp_path / "out" / "results.npz") as arrays:
         assert arrays["lam"].reshape(len(arrays["t"]), -1).shape[1] == constraints
     assert main(["simulate", "--robot", "r2d2", str(short)]) == 2
+
+
+def test_inverse_task_with_free_arm_joints_stays_within_the_limits(tiago: wmm.Robot) -> None:
+    """Targets X = task(q) of 20 seeded configurations within the limits, solved with the base
+    placed (x, y fixed) and with nothing fixed; the task residual is checked by Pinocchio's
+    forward kinematics of the returned q."""
+    lower, upper = tiago.model.lowerPositionLimit, tiago.model.upperPositionLimit
+    arm = list(tiago.arm_indices)
+    rng = np.random.default_rng(0)
+    solved = failed = 0
+    for _ in range(20):
+        q = tiago.random_configuration(rng)
+        X = tiago.task(q)
+        for fixed in ({"x": q[0], "y": q[1]}, {}):
+            try:
+                solution = tiago.inverse_task(X, fixed)
+            except wmm.InputError as exc:
+                assert "unreachable" in str(exc)
+                failed += 1
+                continue
+            assert np.all(lower[arm] <= solution[arm]) and np.all(solution[arm] <= upper[arm])
+            assert np.linalg.norm(tiago.task(solution)[:3] - X[:3]) <= 1e-9
+            assert solution[2] == X[3]
+            solved += 1
+    # a local method: 37 of 40 here (the other 3 stop at residuals 0.14–0.74 m, InputError);
+    # 195 of 200 over 100 such configurations
+    assert solved >= 36, (solved, failed)
+
+
+def test_inverse_task_reachable_only_outside_a_range_is_an_input_error(
+        tiago: wmm.Robot) -> None:
+    """With every joint but arm_2 fixed, X = task(q) with arm_2 = -2.0 rad is reached only at
+    arm_2 = -2.0, outside [-1.571, 1.091]: without the limits that is a solution."""
+    q = tiago.random_configuration(np.random.default_rng(1))
+    arm_2 = tiago.joint_names.index("arm_2_joint")
+    q[arm_2] = -2.0
+    fixed = {name: q[i] for i, name in enumerate(tiago.joint_names)
+             if name not in ("arm_2_joint", "phi")}
+    with pytest.raises(wmm.InputError, match="unreachable .* within the joint limits"):
+        tiago.inverse_task(tiago.task(q), fixed)
+    q[arm_2] = -1.2  # inside the range: found again
+    solution = tiago.inverse_task(tiago.task(q), fixed)
+    assert solution[arm_2] == pytest.approx(-1.2, abs=1e-9)

@@ -388,9 +388,16 @@ class Robot:
         robot has 5 coordinates for 4 task values, so one more choice is needed — the base
         position (``fixed={"x": ..., "y": ...}``, then θ1 and θ2 follow) or θ1
         (``fixed={"theta1": ...}``, then x, y and θ2 follow). The remaining joints are solved
-        by damped Gauss–Newton from ``guess`` (default: the neutral pose); wheel angles are
-        not solved for (they do not move the end effector) and keep their guess/neutral value.
-        An unreachable X raises :class:`InputError`.
+        by damped Gauss–Newton projected onto the model's position limits: the joints after
+        the base stay in [lower, upper] (x, y and joints with infinite limits are free). Each
+        step holds the joints on a bound that the descent direction Jᵀe points out of, solves
+        the damped normal equations for the others and clamps the result into the box (a
+        projected Newton step with an active set). It starts from ``guess`` clamped into the
+        box (default: the neutral pose with the bounded joints mid-range, since a start on a
+        bound can stall). Wheel angles are not solved for (they do not move the end effector)
+        and keep their guess/neutral value; ``fixed`` values are taken as given. An X not
+        reached within the limits (unreachable, or a local minimum of the residual on a
+        bound) raises :class:`InputError`.
         """
         X = np.asarray(X, dtype=float)
         if X.shape != (4,) or not np.all(np.isfinite(X)):
@@ -399,23 +406,36 @@ class Robot:
         unknown = sorted(set(fixed) - set(names))
         if unknown:
             raise InputError(f"unknown joint(s) {unknown}; joints are {names}")
-        q = pin.neutral(self.model) if guess is None else np.array(guess, dtype=float)
+        free = [i for i, name in enumerate(names)
+                if name not in fixed and i != _YAW and i not in self.wheel_indices]
+        lower, upper = self.model.lowerPositionLimit[free], self.model.upperPositionLimit[free]
+        base = np.array(free) < _YAW  # x, y: the placeholder limits of the planar joints
+        lower, upper = np.where(base, -np.inf, lower), np.where(base, np.inf, upper)
+        if guess is None:  # neutral, bounded joints mid-range (a start on a bound stalls)
+            q = pin.neutral(self.model)
+            bounded = np.isfinite(lower) & np.isfinite(upper)
+            q[np.array(free, dtype=int)[bounded]] = (lower[bounded] + upper[bounded]) / 2
+        else:
+            q = np.array(guess, dtype=float)
         q[_YAW] = X[3]
         for name, value in fixed.items():
             q[names.index(name)] = value
-        free = [i for i, name in enumerate(names)
-                if name not in fixed and i != _YAW and i not in self.wheel_indices]
+        q[free] = np.clip(q[free], lower, upper)
         for _ in range(100):
             error = X[:3] - self.task(q)[:3]
             if np.linalg.norm(error) < tol:
                 break
             Jf = self._task_jacobian_full(q)[:3, free]
-            step = np.linalg.solve(Jf.T @ Jf + 1e-9 * np.eye(len(free)), Jf.T @ error)
-            q[free] += step
+            gradient = Jf.T @ error  # the descent direction of ½‖e‖²
+            held = ((q[free] <= lower) & (gradient < 0)) | ((q[free] >= upper) & (gradient > 0))
+            Jm = Jf[:, ~held]
+            step = np.zeros(len(free))
+            step[~held] = np.linalg.solve(Jm.T @ Jm + 1e-9 * np.eye(len(Jm.T)), Jm.T @ error)
+            q[free] = np.clip(q[free] + step, lower, upper)
         residual = float(np.linalg.norm(X[:3] - self.task(q)[:3]))
         if residual > 1e-9:
             raise InputError(f"task position {X[:3].tolist()} is unreachable with {dict(fixed)}"
-                             f" (residual {residual:.3g} m)")
+                             f" within the joint limits (residual {residual:.3g} m)")
         return q
 
     # ---- one pass for the simulator --------------------------------------------------------
