@@ -4,7 +4,7 @@ Prints a Markdown table (docs/limits.md): success (within the goal tolerance fro
 to the end; "collided" if any sample has negative clearance), time to goal, the worst excess
 over each kind of limit along the samples, the peak
 |τ| per input, the minimum clearance to obstacles and the RHS evaluations. The limits are
-wmm.limits.PAPER_LIMITS unless a scenario file with a [limits] section is given; ``--ball``
+wmm.limits_section.PAPER_LIMITS unless a scenario file with a [limits] section is given; ``--ball``
 adds a ball of radius 0.25 m on the paper's end-effector path. With obstacles the nominal law
 is the obstacle APF (wmm.obstacle_apf) and the QP adds the distance barriers
 (wmm.distance_cbf); two more rows show the attractive APF without repulsion, alone and with

@@ -19,15 +19,8 @@ from wmm import InputError, load_paper_robot
 from wmm.cli import main
 from wmm.distance_cbf import DistanceMeasure, distance_barrier
 from wmm.dynamics import reduced_acceleration
-from wmm.limits import (
-    PAPER_LIMITS,
-    SLACK_TOLERANCE,
-    LimitedController,
-    Limits,
-    limit_qp,
-    parse_limits,
-    violations,
-)
+from wmm.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
+from wmm.limits_section import PAPER_LIMITS, parse_limits
 from wmm.proximity import EE_RADIUS, ObstacleDistances
 from wmm.results import time_to_goal
 from wmm.scenario import parse_scenario

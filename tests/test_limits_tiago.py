@@ -18,7 +18,8 @@ import yourdfpy
 import wmm
 from wmm import InputError
 from wmm.config import robots_dir
-from wmm.limits import PAPER_LIMITS, LimitedController, parse_limits, urdf_limits, violations
+from wmm.limits import LimitedController, violations
+from wmm.limits_section import PAPER_LIMITS, parse_limits, urdf_limits
 from wmm.results import time_to_goal
 from wmm.scenario import load_scenario
 from wmm.simulate import simulate

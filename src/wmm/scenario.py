@@ -16,7 +16,7 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     [simulation]
     t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
     [limits]                       # optional: torque, speed and joint limits held by a QP;
-    V_max = 0.25                   # missing keys: wmm.limits.PAPER_LIMITS for the paper's
+    V_max = 0.25                   # missing keys: wmm.limits_section.PAPER_LIMITS for the paper's
                                    # robot, else the URDF's limits (docs/limits.md)
     [[obstacles]]                  # optional, repeatable: see wmm.obstacles (docs/obstacles.md)
     shape = "sphere"
@@ -40,7 +40,8 @@ import numpy as np
 
 from .controller import APFController
 from .errors import InputError
-from .limits import LIMIT_KEYS, Limits, check_start, parse_limits
+from .limits import Limits
+from .limits_section import LIMIT_KEYS, check_start, parse_limits
 from .obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
 from .obstacles import OBSTACLE_KEYS, World, parse_world
 from .robot import Robot

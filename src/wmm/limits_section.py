@@ -1,0 +1,219 @@
+"""The ``[limits]`` scenario section: defaults, parsing, and the start check.
+
+Keys (scenario units: N m, m/s, degrees): ``torque`` (τ_r, τ_l, arm), ``V_max``, ``W_max``
+(eq. 4), ``joint_rate`` and ``position`` (per joint), ``alpha_speed``, ``alpha_position``
+(CBF gains), ``slack_penalty`` and ``distance_margin``. Missing keys take PAPER_LIMITS for the
+paper's robot, and the URDF's own limits for any other robot (:func:`urdf_limits`); the result
+is a :class:`wmm.limits.Limits` in SI units, held by the QP of wmm.limits.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+from .limits import Limits
+from .robot import Robot
+
+PAPER_JOINTS = ("theta1", "theta2")
+"""The paper robot's driven joints: a robot with exactly these takes PAPER_LIMITS as defaults."""
+PAPER_LIMITS: dict[str, Any] = {
+    "torque": [2.0, 2.0, 3.0, 105.0],
+    "V_max": 0.25,
+    "W_max": 15.0,
+    "joint_rate": {"theta1": 20.0, "theta2": 20.0},
+    "position": {"theta2": [10.0, 90.0]},
+    "alpha_speed": 2.0,
+    "alpha_position": [1.0, 1.0],
+    "slack_penalty": 1000.0,
+    "distance_margin": 0.05,
+}
+"""Defaults of a [limits] section (scenario units: N m, m/s, degrees): see docs/limits.md.
+For robots other than the paper's, torque, V_max, W_max, joint_rate and position default to the
+URDF's limits instead (urdf_limits)."""
+LIMIT_KEYS = set(PAPER_LIMITS)
+
+
+@dataclass(frozen=True)
+class URDFLimits:
+    """What a robot's URDF gives, SI units; None or a missing entry: not given.
+
+    A value counts if it is finite and positive (URDF and ros_control read effort or velocity 0
+    as "no limit"); a range if both ends are finite (continuous joints built as revolute have
+    ±inf, wmm.config). The planar joints x, y, φ are not driven and not read.
+    """
+
+    wheel_torque: tuple[float | None, float | None]
+    """Effort limits of the right and left wheel joints."""
+    wheel_speed: float | None
+    """ψ̇_max: the smaller of the two wheel joints' velocity limits."""
+    joint_torque: dict[str, float]
+    joint_rate: dict[str, float]
+    position: dict[str, tuple[float, float]]
+
+    def base_speeds(self, robot: Robot) -> tuple[float, float] | None:
+        """(V_max, W_max) = (r ψ̇_max, r ψ̇_max / b): each is what the wheels allow while the
+        other speed is zero (both at once would spin one wheel at 2 ψ̇_max, docs/limits.md)."""
+        if self.wheel_speed is None:
+            return None
+        speed = robot.axle.wheel_radius * self.wheel_speed
+        return speed, speed / robot.axle.half_track
+
+
+def _given(value: float) -> float | None:
+    return float(value) if math.isfinite(value) and value > 0 else None
+
+
+def _wheel_joint_limit(robot: Robot, frame: str) -> tuple[float | None, float | None]:
+    """(effort, velocity) of the URDF joint whose child link is the wheel frame (locked wheels
+    are no longer in the model, so the URDF itself is read)."""
+    if robot.urdf_path is None:
+        return None, None
+    from .config import parse_xml
+
+    found = parse_xml(robot.urdf_path).xpath(f"/robot/joint[child/@link='{frame}']/limit")
+    if not found:
+        return None, None
+    limit = found[0]
+    return _given(float(limit.get("effort", "0"))), _given(float(limit.get("velocity", "0")))
+
+
+def urdf_limits(robot: Robot) -> URDFLimits:
+    """The effort, velocity and position limits of the driven joints (Robot.arm_joint_names,
+    from the model) and of the two wheel joints (from the URDF file)."""
+    model = robot.model
+    right, left = (_wheel_joint_limit(robot, frame)
+                   for frame in (robot.base.right_wheel_frame, robot.base.left_wheel_frame))
+    speeds = [s for s in (right[1], left[1]) if s is not None]
+    torque, rate, position = {}, {}, {}
+    for name, i in zip(robot.arm_joint_names, robot.arm_indices, strict=True):
+        effort, velocity = _given(model.effortLimit[i]), _given(model.velocityLimit[i])
+        if effort is not None:
+            torque[name] = effort
+        if velocity is not None:
+            rate[name] = velocity
+        lo, hi = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
+            position[name] = (lo, hi)
+    return URDFLimits((right[0], left[0]), min(speeds) if len(speeds) == 2 else None,
+                      torque, rate, position)
+
+
+def _positive(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise InputError(f"{where} must be a positive number (inf: no limit), got {value!r}")
+    return float(value)
+
+
+def _joint_table(where: str, value: Any, names: Sequence[str]) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise InputError(f"{where} must be a table of joint = value")
+    unknown = sorted(set(value) - set(names))
+    if unknown:
+        raise InputError(f"{where} names unknown joint '{unknown[0]}'; allowed: {list(names)}")
+    return value
+
+
+def _rates(where: str, value: Any, robot: Robot) -> dict[str, float]:
+    """joint_rate in scenario units (deg/s, m/s) → SI."""
+    out = {}
+    for name, rate in _joint_table(where, value, robot.arm_joint_names).items():
+        rate = _positive(f"{where}.{name}", rate)
+        out[name] = math.radians(rate) if robot.is_revolute(name) else rate
+    return out
+
+
+def _ranges(where: str, value: Any, robot: Robot) -> dict[str, tuple[float, float] | None]:
+    """position in scenario units (degrees, m) → SI; [-inf, inf] (None): no range."""
+    out: dict[str, tuple[float, float] | None] = {}
+    for name, pair in _joint_table(where, value, robot.joint_names).items():
+        numbers = isinstance(pair, list) and len(pair) == 2 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) for x in pair)
+        if numbers and pair[0] == -math.inf and pair[1] == math.inf:
+            out[name] = None
+            continue
+        if not numbers or not all(math.isfinite(x) for x in pair) or not pair[0] < pair[1]:
+            raise InputError(f"{where}.{name} must be [lower, upper] with lower < upper "
+                             f"(finite, or [-inf, inf]: none), got {pair!r}")
+        lo, hi = (math.radians(x) if robot.is_revolute(name) else float(x) for x in pair)
+        out[name] = (lo, hi)
+    return out
+
+
+def _robot_defaults(raw: Mapping[str, Any], robot: Robot, origin: str
+                    ) -> tuple[np.ndarray, tuple[float, float], dict[str, float],
+                               dict[str, tuple[float, float] | None]]:
+    """Torque, (V_max, W_max), rates and ranges (SI) for the keys missing from ``raw``: the
+    paper's robot takes PAPER_LIMITS, any other robot its URDF's limits."""
+    if tuple(robot.arm_joint_names) == PAPER_JOINTS:
+        table = PAPER_LIMITS
+        torque = np.array(table["torque"], dtype=float)
+        speeds = (float(table["V_max"]), math.radians(table["W_max"]))
+        return (torque, speeds, _rates(f"{origin}: limits.joint_rate", table["joint_rate"], robot),
+                _ranges(f"{origin}: limits.position", table["position"], robot))
+    urdf = urdf_limits(robot)
+    wheels = urdf.wheel_torque
+    if "torque" not in raw and None in wheels:
+        raise InputError(f"{origin}: limits.torque is required: the URDF gives no effort limit "
+                         f"for the wheel joint(s) of frames {robot.base.right_wheel_frame!r}, "
+                         f"{robot.base.left_wheel_frame!r}")
+    base = urdf.base_speeds(robot)
+    missing = [key for key in ("V_max", "W_max") if key not in raw]
+    if missing and base is None:
+        raise InputError(f"{origin}: limits.{missing[0]} is required: the URDF gives no "
+                         "velocity limit for the wheel joints")
+    torque = np.array([*(math.inf if w is None else w for w in wheels),
+                       *(urdf.joint_torque.get(name, math.inf)
+                         for name in robot.arm_joint_names)])
+    return torque, base or (math.inf, math.inf), urdf.joint_rate, {**urdf.position}
+
+
+def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario") -> Limits:
+    """A [limits] table in SI units, angles given in degrees. Missing keys, and the joints a
+    joint_rate or position table does not name, take the robot's defaults (_robot_defaults)."""
+    unknown = sorted(set(raw) - LIMIT_KEYS)
+    if unknown:
+        raise InputError(f"{origin}: unknown key limits.{unknown[0]}; known: {sorted(LIMIT_KEYS)}")
+    table = {**PAPER_LIMITS, **raw}
+    names, n, arm = robot.joint_names, robot.n_reduced, robot.arm_joint_names
+    torque, speeds, rates, ranges = _robot_defaults(raw, robot, origin)
+    if "torque" in raw:
+        given = raw["torque"]
+        if not isinstance(given, list) or len(given) != n:
+            raise InputError(f"{origin}: limits.torque must be a list of {n} numbers "
+                             "(τ_r, τ_l, arm)")
+        torque = np.array([_positive(f"{origin}: limits.torque[{i}]", t)
+                           for i, t in enumerate(given)])
+    speed = np.full(n, np.inf)
+    speed[:2] = speeds
+    if "V_max" in raw:
+        speed[0] = _positive(f"{origin}: limits.V_max", raw["V_max"])
+    if "W_max" in raw:
+        speed[1] = math.radians(_positive(f"{origin}: limits.W_max", raw["W_max"]))
+    rates = {**rates, **_rates(f"{origin}: limits.joint_rate", raw.get("joint_rate", {}), robot)}
+    for name, rate in rates.items():
+        speed[2 + arm.index(name)] = rate
+    ranges = {**ranges, **_ranges(f"{origin}: limits.position", raw.get("position", {}), robot)}
+    position = {names.index(name): pair for name, pair in ranges.items() if pair is not None}
+    alpha = table["alpha_position"]
+    if not isinstance(alpha, list) or len(alpha) != 2:
+        raise InputError(f"{origin}: limits.alpha_position must be [α1, α2], got {alpha!r}")
+    return Limits(torque, speed, position,
+                  _positive(f"{origin}: limits.alpha_speed", table["alpha_speed"]),
+                  (_positive(f"{origin}: limits.alpha_position[0]", alpha[0]),
+                   _positive(f"{origin}: limits.alpha_position[1]", alpha[1])),
+                  _positive(f"{origin}: limits.slack_penalty", table["slack_penalty"]),
+                  _positive(f"{origin}: limits.distance_margin", table["distance_margin"]))
+
+
+def check_start(limits: Limits, q0: np.ndarray, origin: str = "scenario") -> None:
+    """The start must lie strictly inside every joint range (h > 0: the barrier holds)."""
+    for j, (lo, hi) in limits.position.items():
+        if not lo < q0[j] < hi:
+            raise InputError(f"{origin}: the start has q[{j}] = {q0[j]:.6g}, outside "
+                             f"limits.position ({lo:.6g}, {hi:.6g}) (radians or m)")
