@@ -175,10 +175,6 @@ class LimitQP:
     A: np.ndarray
     b: np.ndarray
 
-    def violation(self, tau: np.ndarray) -> np.ndarray:
-        """max(b − A τ, 0) per barrier row."""
-        return np.maximum(self.b - self.A @ tau, 0.0)
-
 
 def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP:
     """W = (SᵀB)ᵀ (SᵀMS)⁻¹ SᵀB and the barrier rows a v̇ + b ≥ 0 as â τ ≥ b̂, ‖â_k‖ = 1."""
