@@ -93,6 +93,7 @@ class ObstacleDistances:
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = GJK_TOLERANCE
         self._time: float | None = None
+        self._state: tuple[float, bytes] | None = None
 
     def _place_obstacles(self, t: float) -> None:
         if self._time == t:
@@ -103,10 +104,21 @@ class ObstacleDistances:
                     obstacle.placement(t)
         self._time = t
 
+    def _update(self, q: np.ndarray, t: float) -> None:
+        """Kinematics, joint Jacobians and every pair's distance at (q, t), once per state
+        (the obstacle controller and the distance barriers ask at the same state)."""
+        state = (t, q.tobytes())
+        if state == self._state:
+            return
+        self._place_obstacles(t)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        pin.computeDistances(self.geometry, self.geometry_data)
+        self._state = state
+
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
-        self._place_obstacles(t)
-        pin.computeDistances(self.model, self.data, self.geometry, self.geometry_data, q)
+        self._update(q, t)
         return np.array([result.min_distance for result in self.geometry_data.distanceResults])
 
     def clearance(self, q: np.ndarray, t: float) -> float:
@@ -115,10 +127,7 @@ class ObstacleDistances:
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf) -> list[Proximity]:
         """Every pair with ρ < ``within``, with witness points, normal, Jacobians and rate."""
-        self._place_obstacles(t)
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
-        pin.computeDistances(self.geometry, self.geometry_data)
+        self._update(q, t)
         S = self.robot.null_space(q)
         out = []
         for (body, k), result in zip(self.pairs, self.geometry_data.distanceResults,
