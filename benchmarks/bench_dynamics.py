@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 import wmm
-from wmm.config import robots_dir
+from wmm.files.data import robots_dir
 from wmm.scenario import load_scenario
 from wmm.simulate import ClosedLoop, simulate
 

@@ -17,7 +17,7 @@ import yourdfpy
 
 import wmm
 from wmm import InputError
-from wmm.config import robots_dir
+from wmm.files.data import robots_dir
 from wmm.limits import LimitedController, violations
 from wmm.limits_section import PAPER_LIMITS, parse_limits, urdf_limits
 from wmm.results import time_to_goal

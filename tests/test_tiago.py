@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import wmm
-from wmm.config import robots_dir
+from wmm.files.data import robots_dir
 
 FD_STEP, FD_TOL, TOL = 1e-6, 1e-6, 1e-12
 TIAGO_TOML = (robots_dir() / "tiago.toml").read_text()

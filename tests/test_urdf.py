@@ -9,8 +9,9 @@ import pytest
 
 import wmm
 from wmm.cli import main
+from wmm.files.data import data_dir
 from wmm.inertia import check_inertia
-from wmm.params import data_dir, load_parameters
+from wmm.params import load_parameters
 from wmm.urdfgen import paper_urdf_string
 
 URDF = data_dir() / "paper_wmm.urdf"

@@ -20,11 +20,11 @@ import pinocchio as pin
 import pytest
 
 import wmm
-from wmm.config import robots_dir
 from wmm.controller import APFController
 from wmm.dynamics import configuration_acceleration, reduced_acceleration
+from wmm.files.data import data_dir, robots_dir
 from wmm.kkt import constrained_dynamics, lateral_force
-from wmm.params import data_dir, load_parameters
+from wmm.params import load_parameters
 from wmm.robot import paper_base
 from wmm.scenario import load_scenario
 from wmm.simulate import SimulationOptions, simulate

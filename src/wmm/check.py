@@ -36,12 +36,13 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import pinocchio as pin
 
+from wmm.base import DiffDriveBase
+from wmm.errors import InputError
+from wmm.params import SYMBOLS, load_parameters
+from wmm.robot import Robot, load_paper_robot
+from wmm.scenario import PAPER_START, PAPER_START_FIXED
+
 from . import paper
-from .base import DiffDriveBase
-from .errors import InputError
-from .params import SYMBOLS, load_parameters
-from .robot import Robot, load_paper_robot
-from .scenario import PAPER_START, PAPER_START_FIXED
 
 TOLERANCE = 1e-9
 MATRICES = ("M", "C", "G", "S", "J", "B")
@@ -89,7 +90,7 @@ def paper_model(params: Mapping[str, float], printed: bool) -> Model:
 def symbolic_reference(params: Mapping[str, float]) -> Model | None:
     """The SymPy model, or None when SymPy is not installed."""
     try:
-        from .symbolic import symbolic_model
+        from wmm.symbolic import symbolic_model
     except ImportError:
         return None
     model = symbolic_model()

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
+from wmm.errors import InputError
 
 Register = Callable[[Any], None]
 """Adds one subcommand to the parser's subparsers (``sub.add_parser(...)``)."""
@@ -67,12 +67,12 @@ def _paragraph(summary: dict, out: Path) -> str:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
-    from .obstacle_view import obstacle_shapes
-    from .robot import Robot, load_paper_robot
-    from .run import run_scenario
-    from .scenario import load_scenario
-    from .singularity import SingularityPassage
-    from .viewer import close_live, live_from_args
+    from wmm.obstacle_view import obstacle_shapes
+    from wmm.robot import Robot, load_paper_robot
+    from wmm.run import run_scenario
+    from wmm.scenario import load_scenario
+    from wmm.singularity import SingularityPassage
+    from wmm.viewer import close_live, live_from_args
 
     robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
     for note in robot.notes:
@@ -112,7 +112,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 def run_urdf(args: argparse.Namespace) -> int:
     """``wmm urdf``: generate the paper robot's URDF from a parameter file."""
-    from .urdfgen import write_paper_urdf
+    from wmm.urdfgen import write_paper_urdf
 
     print(f"wrote {write_paper_urdf(args.params, args.output)}")
     return 0
@@ -139,13 +139,13 @@ def _register_urdf(sub: argparse._SubParsersAction) -> None:
 
 
 def _register_check(sub: argparse._SubParsersAction) -> None:
-    from .check import register
+    from wmm.check import register
 
     register(sub)
 
 
 def _register_view(sub: argparse._SubParsersAction) -> None:
-    from .viewer import register
+    from wmm.viewer import register
 
     register(sub)
 

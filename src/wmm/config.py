@@ -48,10 +48,11 @@ import pinocchio as pin
 import yourdfpy
 from lxml import etree
 
-from .base import DiffDriveBase
-from .errors import InputError
-from .inertia import check_urdf_inertias
-from .tomlfile import check_sections, read_toml
+from wmm.base import DiffDriveBase
+from wmm.errors import InputError
+from wmm.files.data import robots_dir
+from wmm.files.tomlfile import check_sections, read_toml
+from wmm.inertia import check_urdf_inertias
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
@@ -75,12 +76,6 @@ def share_dirs() -> list[Path]:
     except importlib.metadata.PackageNotFoundError:
         return []
     return [Path(str(share))]
-
-
-def robots_dir() -> Path:
-    """The bundled descriptions: ``wmm/_data/robots`` in a wheel, ``robots/`` in a checkout."""
-    bundled = Path(__file__).resolve().parent / "_data" / "robots"
-    return bundled if bundled.is_dir() else Path(__file__).resolve().parents[2] / "robots"
 
 
 def description_path(name_or_path: str | Path) -> Path:

@@ -25,9 +25,9 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .limits import Limits, PositionBarrier
-from .proximity import ObstacleDistances
-from .robot import Robot, Terms
+from wmm.limits import Limits, PositionBarrier
+from wmm.proximity import ObstacleDistances
+from wmm.robot import Robot, Terms
 
 
 def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:

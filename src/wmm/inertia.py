@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import yourdfpy
 
-from .errors import InputError
+from wmm.errors import InputError
 
 _RELATIVE_TOLERANCE = 1e-12
 """Round-off allowance in the triangle inequality, relative to the largest moment."""

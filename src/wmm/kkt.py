@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .robot import Robot, Terms
+from wmm.robot import Robot, Terms
 
 
 @dataclass(frozen=True)

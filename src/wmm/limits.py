@@ -44,9 +44,9 @@ from typing import Any, Protocol
 import numpy as np
 from proxsuite import proxqp
 
-from .dynamics import solve_spd
-from .robot import Robot, Terms
-from .simulate import Controller
+from wmm.dynamics import solve_spd
+from wmm.robot import Robot, Terms
+from wmm.simulate import Controller
 
 Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
 """A relative-degree-2 measure (h, ∂h/∂q·S, drift, rate), h ≥ 0 safe:

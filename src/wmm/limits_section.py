@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
-from .limits import Limits
-from .robot import Robot
+from wmm.errors import InputError
+from wmm.limits import Limits
+from wmm.robot import Robot
 
 PAPER_JOINTS = ("theta1", "theta2")
 """The paper robot's driven joints: a robot with exactly these takes PAPER_LIMITS as defaults."""
@@ -74,7 +74,7 @@ def _wheel_joint_limit(robot: Robot, frame: str) -> tuple[float | None, float | 
     are no longer in the model, so the URDF itself is read)."""
     if robot.urdf_path is None:
         return None, None
-    from .config import parse_xml
+    from wmm.config import parse_xml
 
     found = parse_xml(robot.urdf_path).xpath(f"/robot/joint[child/@link='{frame}']/limit")
     if not found:

@@ -20,7 +20,7 @@ import meshcat
 import zmq
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
-from .errors import InputError
+from wmm.errors import InputError
 
 LOCALHOST = "127.0.0.1"
 DEFAULT_PORT = 7000

@@ -26,14 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from .controller import APFController
-from .errors import InputError
-from .escape import vortex_force
-from .obstacles import World
-from .proximity import ObstacleDistances, Proximity
-from .repulsive import FIRAS
-from .robot import Robot, Terms
-from .simulate import Recorder
+from wmm.controller import APFController
+from wmm.errors import InputError
+from wmm.escape import vortex_force
+from wmm.obstacles import World
+from wmm.proximity import ObstacleDistances, Proximity
+from wmm.repulsive import FIRAS
+from wmm.robot import Robot, Terms
+from wmm.simulate import Recorder
 
 METHODS = ("apf", "vortex")
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .obstacles import World
-from .viewer import Shape
+from wmm.obstacles import World
+from wmm.viewer import Shape
 
 OBSTACLE_COLOR = (0.55, 0.55, 0.6, 0.75)
 

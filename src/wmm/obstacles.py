@@ -29,7 +29,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError
+from wmm.errors import InputError
 
 SHAPES = {"sphere": 1, "box": 3, "cylinder": 2}
 """Shape name → number of size values."""

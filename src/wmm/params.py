@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
-from .tomlfile import read_toml
+from wmm.errors import InputError
+from wmm.files.data import data_dir
+from wmm.files.tomlfile import read_toml
 
 SYMBOLS = ("m0", "m1", "m2", "l1", "l2", "r1", "r2", "J0", "J1", "J2", "d", "r", "R", "g")
 """The paper's symbols, in the order of the README's parameter table."""
@@ -45,17 +45,6 @@ class PaperParameters:
     def values(self) -> dict[str, float]:
         """The symbol values, keyed by the paper's symbols."""
         return {name: s.value for name, s in self.symbols.items()}
-
-
-def data_dir() -> Path:
-    """The folder holding the bundled URDF and parameter files.
-
-    In a wheel they live in ``wmm/_data/urdf``; in a source checkout, in the top-level ``urdf/``.
-    """
-    bundled = Path(str(resources.files("wmm"))) / "_data" / "urdf"
-    if bundled.is_dir():
-        return bundled
-    return Path(__file__).resolve().parents[2] / "urdf"
 
 
 def default_parameter_file() -> Path:

@@ -17,8 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from .atomic import write_atomic
-from .robot import Robot
+from wmm.files.atomic import write_atomic
+from wmm.robot import Robot
 
 
 def _save(fig: Figure, path: Path) -> Path:

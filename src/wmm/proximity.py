@@ -32,9 +32,9 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError
-from .obstacles import World
-from .robot import Robot
+from wmm.errors import InputError
+from wmm.obstacles import World
+from wmm.robot import Robot
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 EE_RADIUS = 0.06

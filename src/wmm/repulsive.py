@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
-from .proximity import Proximity
+from wmm.errors import InputError
+from wmm.proximity import Proximity
 
 RHO_FLOOR = 1e-3
 """m: ρ is clamped here from below (only reached in collision)."""

@@ -13,11 +13,11 @@ from typing import IO, Any
 
 import numpy as np
 
-from .atomic import write_atomic, write_text_atomic
-from .robot import Robot
-from .safety import outcome, stagnation_time
-from .simulate import SimulationResult
-from .singularity import singularity_passages
+from wmm.files.atomic import write_atomic, write_text_atomic
+from wmm.robot import Robot
+from wmm.safety import outcome, stagnation_time
+from wmm.simulate import SimulationResult
+from wmm.singularity import singularity_passages
 
 TASK_NAMES = ("x_A", "y_A", "z_A", "phi")
 CORE_ARRAYS = ("t", "q", "v", "X", "tau", "V", "detJ", "residual", "wheel_speed")

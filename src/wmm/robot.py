@@ -24,9 +24,10 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 
-from .base import AxleGeometry, DiffDriveBase
-from .errors import InputError
-from .params import data_dir, load_parameters
+from wmm.base import AxleGeometry, DiffDriveBase
+from wmm.errors import InputError
+from wmm.files.data import data_dir
+from wmm.params import load_parameters
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _YAW = 2
@@ -101,7 +102,7 @@ class Robot:
                   params: Mapping[str, float] | None = None) -> Robot:
         """Load a URDF, check its inertias, and build the model and its geometries (continuous
         wheel joints of ``base`` as revolute ones, see wmm.config.load_urdf)."""
-        from .config import load_urdf
+        from wmm.config import load_urdf
 
         urdf = load_urdf(Path(path), revolute=base.wheel_joints or ())
         robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
@@ -111,7 +112,7 @@ class Robot:
     @classmethod
     def from_config(cls, path: str | Path) -> Robot:
         """A robot from its description TOML (see wmm.config); ``notes`` says what was found."""
-        from .config import build_model, description_path, log_notes, read_description
+        from wmm.config import build_model, description_path, log_notes, read_description
 
         built = build_model(read_description(description_path(path)))
         robot = cls(built.model, built.base, built.ee_frame, built.visual, built.collision,

@@ -21,12 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from .kkt import lateral_force
-from .plots import write_lateral_force, write_plots
-from .results import write_results
-from .robot import Robot
-from .scenario import Scenario
-from .simulate import Controller, Recorder, SimulationResult, simulate
+from wmm.kkt import lateral_force
+from wmm.plots import write_lateral_force, write_plots
+from wmm.results import write_results
+from wmm.robot import Robot
+from wmm.scenario import Scenario
+from wmm.simulate import Controller, Recorder, SimulationResult, simulate
 
 
 @dataclass
@@ -48,18 +48,18 @@ def controller_stack(robot: Robot, scenario: Scenario) -> ControllerStack:
     stack = ControllerStack(scenario.controller(), {"lam": lateral_force})
     barriers = []
     if scenario.world.obstacles:
-        from .obstacle_apf import ObstacleAPFController
+        from wmm.obstacle_apf import ObstacleAPFController
 
         avoiding = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
                                                 scenario.controller())
         stack.controller = avoiding
         stack.recorders.update(avoiding.recorders())
         if scenario.limits is not None:
-            from .distance_cbf import distance_barrier
+            from wmm.distance_cbf import distance_barrier
 
             barriers.append(distance_barrier(avoiding.distances, scenario.limits))
     if scenario.limits is not None:
-        from .limits import LimitedController
+        from wmm.limits import LimitedController
 
         stack.limited = LimitedController(stack.controller, robot, scenario.limits, barriers)
         stack.controller = stack.limited
@@ -91,8 +91,8 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
     write_lateral_force(out, result.arrays)
     path = None
     if replay:
-        from .obstacle_view import obstacle_shapes
-        from .viewer import Trajectory, write_replay
+        from wmm.obstacle_view import obstacle_shapes
+        from wmm.viewer import Trajectory, write_replay
 
         a = result.arrays
         path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),

@@ -38,15 +38,15 @@ from typing import Any
 
 import numpy as np
 
-from .controller import APFController
-from .errors import InputError
-from .limits import Limits
-from .limits_section import LIMIT_KEYS, check_start, parse_limits
-from .obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
-from .obstacles import OBSTACLE_KEYS, World, parse_world
-from .robot import Robot
-from .simulate import SimulationOptions
-from .tomlfile import check_sections, read_toml
+from wmm.controller import APFController
+from wmm.errors import InputError
+from wmm.files.tomlfile import check_sections, read_toml
+from wmm.limits import Limits
+from wmm.limits_section import LIMIT_KEYS, check_start, parse_limits
+from wmm.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
+from wmm.obstacles import OBSTACLE_KEYS, World, parse_world
+from wmm.robot import Robot
+from wmm.simulate import SimulationOptions
 
 PAPER_START = (1.0, 0.0, 3.732, 0.0)
 PAPER_START_FIXED = {"theta1": 0.0}

@@ -24,9 +24,9 @@ from typing import Protocol
 import numpy as np
 from scipy.integrate import DOP853, RK45
 
-from .dynamics import reduced_acceleration
-from .errors import InputError
-from .robot import Robot, Terms
+from wmm.dynamics import reduced_acceleration
+from wmm.errors import InputError
+from wmm.robot import Robot, Terms
 
 METHODS = ("DOP853", "RK45", "rk4")
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError
-from .robot import Robot
+from wmm.errors import InputError
+from wmm.robot import Robot
 
 _SINGULAR_CONDITION = 1e12
 

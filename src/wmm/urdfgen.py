@@ -39,8 +39,8 @@ import yourdfpy
 from lxml import etree
 from yourdfpy import urdf as U
 
-from .atomic import write_text_atomic
-from .params import PaperParameters, load_parameters
+from wmm.files.atomic import write_text_atomic
+from wmm.params import PaperParameters, load_parameters
 
 _EFFORT, _VELOCITY = 1.0e4, 1.0e2
 """URDF requires effort and velocity limits; the paper has none (input limits: see wmm.limits)."""

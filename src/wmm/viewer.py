@@ -34,10 +34,10 @@ from meshcat.animation import Animation
 from meshcat.visualizer import srcdoc_escape
 from pinocchio.visualize import MeshcatVisualizer
 
-from .atomic import write_text_atomic
-from .errors import InputError
-from .meshcat_server import DEFAULT_PORT, LOCALHOST, MeshcatServer
-from .robot import Robot
+from wmm.errors import InputError
+from wmm.files.atomic import write_text_atomic
+from wmm.meshcat_server import DEFAULT_PORT, LOCALHOST, MeshcatServer
+from wmm.robot import Robot
 
 MAX_FPS = 30.0
 REPLAY_SECONDS = 45.0
@@ -459,7 +459,7 @@ def wait_for_ctrl_c() -> None:
 
 def run_view(args: Any) -> int:
     """``wmm view``: replay a finished run live, or show a URDF at its neutral pose."""
-    from .robot import load_paper_robot
+    from wmm.robot import load_paper_robot
 
     if (args.results is None) == (args.urdf is None):
         raise InputError("wmm view needs a results folder or --urdf FILE (not both)")

@@ -12,7 +12,7 @@ from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
+from wmm.errors import InputError
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
