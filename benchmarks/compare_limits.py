@@ -23,10 +23,10 @@ import numpy as np
 import wmm
 from wmm.distance_cbf import distance_barrier
 from wmm.limits import LimitedController, violations
+from wmm.model.robot import Robot, Terms
 from wmm.obstacle_apf import ObstacleAPFController
 from wmm.proximity import ObstacleDistances
 from wmm.results import time_to_goal
-from wmm.robot import Robot, Terms
 from wmm.scenario import load_scenario, parse_scenario
 from wmm.simulate import Controller, simulate
 

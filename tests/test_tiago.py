@@ -2,7 +2,7 @@
 
 Truth from outside the code under test: finite differences (step 1e-6, central; truncation
 ~1e-12·|f'''|, round-off ~1e-16·|f|/1e-6 ≤ 1e-8 for TIAGo's O(50) entries, hence 1e-6), the
-algebraic identities A S = 0 and Sᵀ B = the closed form of wmm.base (1e-12), and the paper's
+algebraic identities A S = 0 and Sᵀ B = the closed form of wmm.model.base (1e-12), and the paper's
 robot loaded the old way (from_urdf) against the same robot from ``robots/paper.toml``.
 """
 

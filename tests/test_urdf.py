@@ -10,9 +10,9 @@ import pytest
 import wmm
 from wmm.cli import main
 from wmm.files.data import data_dir
-from wmm.inertia import check_inertia
-from wmm.params import load_parameters
-from wmm.urdfgen import paper_urdf_string
+from wmm.model.inertia import check_inertia
+from wmm.model.params import load_parameters
+from wmm.model.urdfgen import paper_urdf_string
 
 URDF = data_dir() / "paper_wmm.urdf"
 

@@ -24,11 +24,11 @@ from wmm.controller import APFController
 from wmm.dynamics import configuration_acceleration, reduced_acceleration
 from wmm.files.data import data_dir, robots_dir
 from wmm.kkt import constrained_dynamics, lateral_force
-from wmm.params import load_parameters
-from wmm.robot import paper_base
+from wmm.model.params import load_parameters
+from wmm.model.robot import paper_base
+from wmm.model.urdfgen import Wheels, paper_urdf_string
 from wmm.scenario import load_scenario
 from wmm.simulate import SimulationOptions, simulate
-from wmm.urdfgen import Wheels, paper_urdf_string
 
 FD_STEP, FD_TOL, TOL = 1e-6, 1e-6, 1e-12
 PARAMS = load_parameters().values()

@@ -5,9 +5,9 @@ dynamics; the rolling constraint is projected through its null space S(q); an ar
 potential field (PD plus gravity) drives the end effector to a goal (:mod:`wmm.controller`).
 """
 
-from wmm.base import DiffDriveBase
 from wmm.errors import InputError
-from wmm.robot import Robot, load_paper_robot
+from wmm.model.base import DiffDriveBase
+from wmm.model.robot import Robot, load_paper_robot
 
 __all__ = ["DiffDriveBase", "InputError", "Robot", "load_paper_robot"]
 __version__ = "0.1.0"

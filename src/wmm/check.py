@@ -36,10 +36,10 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import pinocchio as pin
 
-from wmm.base import DiffDriveBase
 from wmm.errors import InputError
-from wmm.params import SYMBOLS, load_parameters
-from wmm.robot import Robot, load_paper_robot
+from wmm.model.base import DiffDriveBase
+from wmm.model.params import SYMBOLS, load_parameters
+from wmm.model.robot import Robot, load_paper_robot
 from wmm.scenario import PAPER_START, PAPER_START_FIXED
 
 from . import paper

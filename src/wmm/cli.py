@@ -67,8 +67,8 @@ def _paragraph(summary: dict, out: Path) -> str:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
+    from wmm.model.robot import Robot, load_paper_robot
     from wmm.obstacle_view import obstacle_shapes
-    from wmm.robot import Robot, load_paper_robot
     from wmm.run import run_scenario
     from wmm.scenario import load_scenario
     from wmm.singularity import SingularityPassage
@@ -112,7 +112,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 def run_urdf(args: argparse.Namespace) -> int:
     """``wmm urdf``: generate the paper robot's URDF from a parameter file."""
-    from wmm.urdfgen import write_paper_urdf
+    from wmm.model.urdfgen import write_paper_urdf
 
     print(f"wrote {write_paper_urdf(args.params, args.output)}")
     return 0
@@ -123,7 +123,7 @@ def _register_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's §5)")
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--robot", help="a bundled robot (tiago, paper) or a description TOML "
-                   "(wmm.config; default: the paper's robot)")
+                   "(wmm.model.description; default: the paper's robot)")
     p.add_argument("--view", action="store_true", help="watch the run live in the browser")
     p.add_argument("--port", type=int, help="viewer web port on 127.0.0.1 (default 7000 or free)")
     p.add_argument("--speed", type=float, help="live playback speed-up (default 1: real time)")

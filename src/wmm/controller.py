@@ -10,7 +10,7 @@ without inverting J, which is the form used here::
 
     τ = (Sᵀ B)⁻¹ [Sᵀ G + Jᵀ (K e − K_D Ẋ)],   Ẋ = J v
 
-Sᵀ B is constant and invertible for a differential drive (wmm.base), so the law is defined
+Sᵀ B is constant and invertible for a differential drive (wmm.model.base), so the law is defined
 everywhere, singular J included. With it the closed loop is
 Sᵀ M S v̇ + Sᵀ(M Ṡ + C S) v = Jᵀ (K e − K_D J v), and (Appendix B, in reduced velocities)
 
@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmm.errors import InputError
-from wmm.robot import Robot, Terms
+from wmm.model.robot import Robot, Terms
 from wmm.task_space import task_space_model
 
 

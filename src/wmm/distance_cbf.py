@@ -26,8 +26,8 @@ import numpy as np
 import pinocchio as pin
 
 from wmm.limits import Limits, PositionBarrier
+from wmm.model.robot import Robot, Terms
 from wmm.proximity import ObstacleDistances
-from wmm.robot import Robot, Terms
 
 
 def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from wmm.robot import Robot, Terms
+from wmm.model.robot import Robot, Terms
 
 
 def solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -27,7 +27,7 @@ def solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 
 def reduced_force(robot: Robot, tau: np.ndarray) -> np.ndarray:
-    """Sᵀ B τ: the input's generalized force on v (Sᵀ B is constant, see wmm.base)."""
+    """Sᵀ B τ: the input's generalized force on v (Sᵀ B is constant, see wmm.model.base)."""
     return robot.reduced_input @ tau
 
 

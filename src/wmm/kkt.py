@@ -7,7 +7,7 @@ A q̈ + Ȧ q̇ = 0 (eqs. 1–2), is linear in (q̈, λ)::
     [ A  0  ] [ λ  ] = [ −Ȧ q̇            ]
 
 M from CRBA, C q̇ + G from Pinocchio's nonLinearEffects (RNEA at q̈ = 0), A and Ȧ from the
-wheel Jacobians (wmm.robot). The matrix is invertible whenever A has full row rank and M is
+wheel Jacobians (wmm.model.robot). The matrix is invertible whenever A has full row rank and M is
 positive definite on its null space (Sᵀ M S > 0; M itself may be singular, e.g. massless
 wheels on joints). The q̈ it gives equals the reduced form S v̇ + Ṡ v (wmm.dynamics), which never
 sees λ.
@@ -19,7 +19,7 @@ counted along −e_l, i.e. the ground pushes the platform with −λ e_l. It is 
 must transmit without slipping. By Newton's law for the whole robot (the wheel forces act along
 e_f only), −λ = m_total e_l · a_com.
 
-Wheels as joints (m = 3, wmm.base): λ = [λ_lat, λ_r, λ_l]. λ_lat is the lateral force above; a
+Wheels as joints (m = 3, wmm.model.base): λ = [λ_lat, λ_r, λ_l]. λ_lat is the lateral force above; a
 wheel's rolling row is e_fᵀ J_c, J_c the Jacobian of its contact point, so λ_w (N) is the
 traction on wheel w counted along −e_f (the ground pushes the wheel with −λ_w e_f at its
 contact point). Newton: −λ_lat = m_total e_l · a_com and −(λ_r + λ_l) = m_total e_f · a_com.
@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wmm.robot import Robot, Terms
+from wmm.model.robot import Robot, Terms
 
 
 @dataclass(frozen=True)

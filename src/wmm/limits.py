@@ -11,7 +11,7 @@ in τ and a slack δ ≥ 0 (one per barrier row)::
 Metric. The reduced dynamics (wmm.dynamics) give v̇ = P τ + v̇₀ with P = (SᵀMS)⁻¹ SᵀB and
 v̇₀ = −(SᵀMS)⁻¹ Sᵀh. Measuring the change of acceleration in the kinetic-energy metric SᵀMS
 (Gauss' principle of least constraint) gives ‖v̇ − v̇_nom‖²_{SᵀMS} = ‖τ − τ_nom‖²_W with
-W = (SᵀB)ᵀ (SᵀMS)⁻¹ (SᵀB): symmetric positive definite (SᵀB is invertible, wmm.base), and
+W = (SᵀB)ᵀ (SᵀMS)⁻¹ (SᵀB): symmetric positive definite (SᵀB is invertible, wmm.model.base), and
 unit-consistent across wheel and joint torques, unlike ‖τ − τ_nom‖².
 
 Barriers (control-barrier functions on the reduced dynamics), each row linear in v̇, hence in τ:
@@ -45,7 +45,7 @@ import numpy as np
 from proxsuite import proxqp
 
 from wmm.dynamics import solve_spd
-from wmm.robot import Robot, Terms
+from wmm.model.robot import Robot, Terms
 from wmm.simulate import Controller
 
 Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]

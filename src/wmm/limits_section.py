@@ -18,7 +18,7 @@ import numpy as np
 
 from wmm.errors import InputError
 from wmm.limits import Limits
-from wmm.robot import Robot
+from wmm.model.robot import Robot
 
 PAPER_JOINTS = ("theta1", "theta2")
 """The paper robot's driven joints: a robot with exactly these takes PAPER_LIMITS as defaults."""
@@ -45,7 +45,7 @@ class URDFLimits:
 
     A value counts if it is finite and positive (URDF and ros_control read effort or velocity 0
     as "no limit"); a range if both ends are finite (continuous joints built as revolute have
-    ±inf, wmm.config). The planar joints x, y, φ are not driven and not read.
+    ±inf, wmm.model.description). The planar joints x, y, φ are not driven and not read.
     """
 
     wheel_torque: tuple[float | None, float | None]
@@ -74,7 +74,7 @@ def _wheel_joint_limit(robot: Robot, frame: str) -> tuple[float | None, float | 
     are no longer in the model, so the URDF itself is read)."""
     if robot.urdf_path is None:
         return None, None
-    from wmm.config import parse_xml
+    from wmm.model.description import parse_xml
 
     found = parse_xml(robot.urdf_path).xpath(f"/robot/joint[child/@link='{frame}']/limit")
     if not found:

@@ -29,10 +29,10 @@ import numpy as np
 from wmm.controller import APFController
 from wmm.errors import InputError
 from wmm.escape import vortex_force
+from wmm.model.robot import Robot, Terms
 from wmm.obstacles import World
 from wmm.proximity import ObstacleDistances, Proximity
 from wmm.repulsive import FIRAS
-from wmm.robot import Robot, Terms
 from wmm.simulate import Recorder
 
 METHODS = ("apf", "vortex")

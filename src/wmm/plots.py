@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from wmm.files.atomic import write_atomic
-from wmm.robot import Robot
+from wmm.model.robot import Robot
 
 
 def _save(fig: Figure, path: Path) -> Path:

@@ -33,8 +33,8 @@ import numpy as np
 import pinocchio as pin
 
 from wmm.errors import InputError
+from wmm.model.robot import Robot
 from wmm.obstacles import World
-from wmm.robot import Robot
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 EE_RADIUS = 0.06

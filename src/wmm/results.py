@@ -14,7 +14,7 @@ from typing import IO, Any
 import numpy as np
 
 from wmm.files.atomic import write_atomic, write_text_atomic
-from wmm.robot import Robot
+from wmm.model.robot import Robot
 from wmm.safety import outcome, stagnation_time
 from wmm.simulate import SimulationResult
 from wmm.singularity import singularity_passages

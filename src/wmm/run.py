@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from wmm.kkt import lateral_force
+from wmm.model.robot import Robot
 from wmm.plots import write_lateral_force, write_plots
 from wmm.results import write_results
-from wmm.robot import Robot
 from wmm.scenario import Scenario
 from wmm.simulate import Controller, Recorder, SimulationResult, simulate
 

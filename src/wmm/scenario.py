@@ -43,9 +43,9 @@ from wmm.errors import InputError
 from wmm.files.tomlfile import check_sections, read_toml
 from wmm.limits import Limits
 from wmm.limits_section import LIMIT_KEYS, check_start, parse_limits
+from wmm.model.robot import Robot
 from wmm.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
 from wmm.obstacles import OBSTACLE_KEYS, World, parse_world
-from wmm.robot import Robot
 from wmm.simulate import SimulationOptions
 
 PAPER_START = (1.0, 0.0, 3.732, 0.0)

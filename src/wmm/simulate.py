@@ -26,7 +26,7 @@ from scipy.integrate import DOP853, RK45
 
 from wmm.dynamics import reduced_acceleration
 from wmm.errors import InputError
-from wmm.robot import Robot, Terms
+from wmm.model.robot import Robot, Terms
 
 METHODS = ("DOP853", "RK45", "rk4")
 

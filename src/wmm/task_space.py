@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from wmm.errors import InputError
-from wmm.robot import Robot
+from wmm.model.robot import Robot
 
 _SINGULAR_CONDITION = 1e12
 

@@ -37,7 +37,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from wmm.errors import InputError
 from wmm.files.atomic import write_text_atomic
 from wmm.meshcat_server import DEFAULT_PORT, LOCALHOST, MeshcatServer
-from wmm.robot import Robot
+from wmm.model.robot import Robot
 
 MAX_FPS = 30.0
 REPLAY_SECONDS = 45.0
@@ -459,7 +459,7 @@ def wait_for_ctrl_c() -> None:
 
 def run_view(args: Any) -> int:
     """``wmm view``: replay a finished run live, or show a URDF at its neutral pose."""
-    from wmm.robot import load_paper_robot
+    from wmm.model.robot import load_paper_robot
 
     if (args.results is None) == (args.urdf is None):
         raise InputError("wmm view needs a results folder or --urdf FILE (not both)")

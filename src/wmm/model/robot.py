@@ -2,7 +2,7 @@
 
 Generalized coordinates q = [x, y, φ, arm joints] (n of them), one rolling constraint (m = 1)
 and reduced velocities v = [v1, v2, arm rates] (n − 1), q̇ = S(q) v (eq. 2–4; see
-:mod:`wmm.base`). With wheels as joints, q also holds the two wheel angles and A(q) has two
+:mod:`wmm.model.base`). With wheels as joints, q also holds the two wheel angles and A(q) has two
 more rows, one rolling constraint per wheel (m = 3); v is the same, of size n − m. The
 equations of motion (eq. 9)::
 
@@ -24,10 +24,10 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 
-from wmm.base import AxleGeometry, DiffDriveBase
 from wmm.errors import InputError
 from wmm.files.data import data_dir
-from wmm.params import load_parameters
+from wmm.model.base import AxleGeometry, DiffDriveBase
+from wmm.model.params import load_parameters
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _YAW = 2
@@ -82,7 +82,7 @@ class Robot:
                                for name in (base.right_wheel_frame, base.left_wheel_frame))
         self.axle = self._axle_geometry()
         self.wheel_indices, self.wheel_signs = self._wheel_joint_axes()
-        """Positions of ψ_r, ψ_l in q and the signs σ_w of their axes along e_l (wmm.base);
+        """Positions of ψ_r, ψ_l in q and the signs σ_w of their axes along e_l (wmm.model.base);
         empty for massless wheels."""
         self.arm_indices = tuple(i for i in range(3, self.nv) if i not in self.wheel_indices)
         """Positions in q of the joints driven directly: θ = q[arm_indices], θ̇ = v[2:]."""
@@ -101,8 +101,8 @@ class Robot:
     def from_urdf(cls, path: str | Path, base: DiffDriveBase, ee_frame: str,
                   params: Mapping[str, float] | None = None) -> Robot:
         """Load a URDF, check its inertias, and build the model and its geometries (continuous
-        wheel joints of ``base`` as revolute ones, see wmm.config.load_urdf)."""
-        from wmm.config import load_urdf
+        wheel joints of ``base`` as revolute ones, see wmm.model.description.load_urdf)."""
+        from wmm.model.description import load_urdf
 
         urdf = load_urdf(Path(path), revolute=base.wheel_joints or ())
         robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
@@ -111,8 +111,8 @@ class Robot:
 
     @classmethod
     def from_config(cls, path: str | Path) -> Robot:
-        """A robot from its description TOML (see wmm.config); ``notes`` says what was found."""
-        from wmm.config import build_model, description_path, log_notes, read_description
+        """A robot from its description TOML (wmm.model.description); ``notes``: what it found."""
+        from wmm.model.description import build_model, description_path, log_notes, read_description
 
         built = build_model(read_description(description_path(path)))
         robot = cls(built.model, built.base, built.ee_frame, built.visual, built.collision,
@@ -256,7 +256,8 @@ class Robot:
     # ---- constraint ------------------------------------------------------------------------
 
     def null_space(self, q: np.ndarray) -> np.ndarray:
-        """S(q), n × (n − m), spanning the null space of A(q) (eq. 3; wheel rows: wmm.base)."""
+        """S(q), n × (n − m), spanning the null space of A(q) (eq. 3; wheel rows: wmm.model.base).
+        """
         return self.axle.null_space(q, self._null_space_template.copy())
 
     def null_space_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -271,7 +272,7 @@ class Robot:
 
     def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
-        with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.base)."""
+        with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base)."""
         right, left = self._wheel_jacobians(q)
         c, s = math.cos(q[_YAW]), math.sin(q[_YAW])
         forward, lateral = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
@@ -292,7 +293,7 @@ class Robot:
         return rate
 
     def input_matrix(self, q: np.ndarray) -> np.ndarray:
-        """B(q), n × (n − m), for τ = [τ_r, τ_l, arm torques] (eq. 9; see wmm.base).
+        """B(q), n × (n − m), for τ = [τ_r, τ_l, arm torques] (eq. 9; see wmm.model.base).
 
         Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r. Wheel joints: the
         constant column σ_w e_ψw (the torque on the wheel joint)."""
@@ -307,7 +308,7 @@ class Robot:
         return B
 
     def reduced_input_matrix(self) -> np.ndarray:
-        """Sᵀ B: constant for a differential drive (proof in wmm.base)."""
+        """Sᵀ B: constant for a differential drive (proof in wmm.model.base)."""
         return self._reduced_input.copy()
 
     @property

@@ -20,18 +20,18 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
     accept = ["base_antenna_left_link"]  # links whose unphysical inertia is kept (noted)
 
 The planar base (eq. 1–4) needs q = [x, y, φ, ...] with x, y prismatic along world X, Y and φ
-revolute about Z, joints 1–3 of the model (:mod:`wmm.base`). A URDF with a fixed root (TIAGo's
+revolute about Z, joints 1–3 of the model (:mod:`wmm.model.base`). A URDF with a fixed root (TIAGo's
 ``base_footprint``) gets them ahead of its root: a three-joint model PX → PY → RZ with massless
 bodies, onto whose φ frame the locked URDF model is appended (pin.appendModel), so the URDF's
 root sits at C = (x, y) with heading φ.
 
-By default the wheel joints are locked (fixed): the wheels are massless rollers in the sense of
-the paper, their links' inertia part of the platform. With ``wheels = "joints"`` they stay in
-the model, one angle each (a continuous joint is built as a revolute one with unbounded limits,
-nq = nv = 1), with one rolling constraint per wheel (wmm.base, m = 3). The wheel frames are the
-wheel joints' child links; the track follows from their origins, the radius from the wheel
-link's collision (else visual) cylinder. Every value found is returned as a note
-(``Robot.notes``) and logged.
+By default the wheel joints are locked (fixed): the wheels are massless rollers in the sense of the
+paper, their links' inertia part of the platform. With ``wheels = "joints"`` they stay in the model,
+one angle each (a continuous joint is built as a revolute one with unbounded limits, nq = nv = 1),
+with one rolling constraint per wheel (wmm.model.base, m = 3). The wheel frames are the wheel
+joints' child links; the track follows from their origins, the radius from the wheel link's
+collision (else visual) cylinder. Every value found is returned as a note (``Robot.notes``) and
+logged.
 """
 
 from __future__ import annotations
@@ -48,11 +48,11 @@ import pinocchio as pin
 import yourdfpy
 from lxml import etree
 
-from wmm.base import DiffDriveBase
 from wmm.errors import InputError
 from wmm.files.data import robots_dir
 from wmm.files.tomlfile import check_sections, read_toml
-from wmm.inertia import check_urdf_inertias
+from wmm.model.base import DiffDriveBase
+from wmm.model.inertia import check_urdf_inertias
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"

@@ -40,7 +40,7 @@ from lxml import etree
 from yourdfpy import urdf as U
 
 from wmm.files.atomic import write_text_atomic
-from wmm.params import PaperParameters, load_parameters
+from wmm.model.params import PaperParameters, load_parameters
 
 _EFFORT, _VELOCITY = 1.0e4, 1.0e2
 """URDF requires effort and velocity limits; the paper has none (input limits: see wmm.limits)."""

@@ -1,0 +1,15 @@
+"""The robot model: a URDF on a mobile base, with everything Pinocchio and the base give.
+
+- :mod:`wmm.model.robot`: :class:`Robot` (M, C, G, A, S, B, task X, J, J̇) and ``load_paper_robot``;
+- :mod:`wmm.model.base`: the differential drive's constraint geometry (S, Ṡ, wheel inputs);
+- :mod:`wmm.model.description`: robot description files (``robots/*.toml``), URDF loading;
+- :mod:`wmm.model.params`, :mod:`wmm.model.urdfgen`: the paper robot's parameters and URDF;
+- :mod:`wmm.model.inertia`: physical validity of link inertias.
+
+The lowest layer above :mod:`wmm.files`: imports nothing else of wmm (docs/architecture.md).
+"""
+
+from wmm.model.base import DiffDriveBase
+from wmm.model.robot import Robot, Terms, load_paper_robot
+
+__all__ = ["DiffDriveBase", "Robot", "Terms", "load_paper_robot"]
