@@ -12,9 +12,9 @@ import numpy as np
 import pinocchio as pin
 
 import wmm
-from wmm.dynamics import configuration_acceleration, reduced_acceleration, solve_spd
+from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration, solve_spd
+from wmm.dynamics.task_space import task_acceleration, task_space_model
 from wmm.symbolic import symbolic_model
-from wmm.task_space import task_acceleration, task_space_model
 
 FD_STEP = 1e-6
 

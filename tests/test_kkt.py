@@ -1,4 +1,4 @@
-"""The KKT form of eq. (9) (wmm.kkt) against the reduced form and Newton's law.
+"""The KKT form of eq. (9) (wmm.dynamics.kkt) against the reduced form and Newton's law.
 
 Tolerance 1e-9 absolute: q̈ is O(10) and λ is O(100) N at these states, both computed by two
 different linear solves of matrices with condition number ~1e3.
@@ -13,8 +13,8 @@ import pinocchio as pin
 
 from wmm import load_paper_robot
 from wmm.cli import main
-from wmm.dynamics import configuration_acceleration, reduced_acceleration
-from wmm.kkt import constrained_dynamics
+from wmm.dynamics.kkt import constrained_dynamics
+from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
 
 TOL = 1e-9
 ROBOT = load_paper_robot()

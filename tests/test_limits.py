@@ -1,6 +1,6 @@
 """The limit QP (wmm.limits): its rows, its optimum, its slack, and closed-loop runs with limits.
 
-Tolerances: 1e-10 for the affine rows against wmm.dynamics (same arithmetic, two routes);
+Tolerances: 1e-10 for the affine rows against wmm.dynamics.reduced (same arithmetic, two routes);
 1e-7 between proxsuite (eps_abs 1e-10) and the exact active-set optimum (rows normalized, W
 of order 1, so primal errors are ~1e-9); 1e-8 on the closed-loop limits (rtol 1e-9 integration
 of a continuous-time barrier; the torque box is enforced exactly).
@@ -18,7 +18,7 @@ import pytest
 from wmm import InputError, load_paper_robot
 from wmm.cli import main
 from wmm.distance_cbf import DistanceMeasure, distance_barrier
-from wmm.dynamics import reduced_acceleration
+from wmm.dynamics.reduced import reduced_acceleration
 from wmm.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
 from wmm.limits_section import PAPER_LIMITS, parse_limits
 from wmm.proximity import EE_RADIUS, ObstacleDistances

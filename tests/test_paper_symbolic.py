@@ -16,9 +16,9 @@ import sympy as sp
 
 from wmm import load_paper_robot, paper
 from wmm.controller import APFController
-from wmm.dynamics import reduced_acceleration
+from wmm.dynamics.reduced import reduced_acceleration
+from wmm.dynamics.task_space import task_space_model
 from wmm.symbolic import symbolic_model
-from wmm.task_space import task_space_model
 
 P = dict(load_paper_robot().params)  # the parameters of urdf/paper_wmm.toml
 N_STATES = 128

@@ -21,9 +21,9 @@ import pytest
 
 import wmm
 from wmm.controller import APFController
-from wmm.dynamics import configuration_acceleration, reduced_acceleration
+from wmm.dynamics.kkt import constrained_dynamics, lateral_force
+from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
 from wmm.files.data import data_dir, robots_dir
-from wmm.kkt import constrained_dynamics, lateral_force
 from wmm.model.params import load_parameters
 from wmm.model.robot import paper_base
 from wmm.model.urdfgen import Wheels, paper_urdf_string
@@ -291,7 +291,7 @@ def test_wheel_energy_in_the_reduced_mass(folder: Path) -> None:
         assert np.abs(difference - expected).max() < TOL
 
 
-# ---- the multipliers (wmm.kkt with m = 3) ------------------------------------------------------
+# ---- the multipliers (wmm.dynamics.kkt with m = 3) -----------------------------------------------
 
 
 def _kkt_states(robot: wmm.Robot, n: int = 15):

@@ -39,9 +39,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wmm.dynamics.task_space import task_space_model
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
-from wmm.task_space import task_space_model
 
 
 def _psd(name: str, matrix: np.ndarray | None) -> np.ndarray | None:

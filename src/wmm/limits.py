@@ -8,7 +8,7 @@ in τ and a slack δ ≥ 0 (one per barrier row)::
     s.t. |τ_i| ≤ τ_max,i                                   (hard: what the motors can give)
          â_k τ + δ_k ≥ b̂_k                                  (barrier rows, normalized ‖â_k‖ = 1)
 
-Metric. The reduced dynamics (wmm.dynamics) give v̇ = P τ + v̇₀ with P = (SᵀMS)⁻¹ SᵀB and
+Metric. The reduced dynamics (wmm.dynamics.reduced) give v̇ = P τ + v̇₀ with P = (SᵀMS)⁻¹ SᵀB and
 v̇₀ = −(SᵀMS)⁻¹ Sᵀh. Measuring the change of acceleration in the kinetic-energy metric SᵀMS
 (Gauss' principle of least constraint) gives ‖v̇ − v̇_nom‖²_{SᵀMS} = ‖τ − τ_nom‖²_W with
 W = (SᵀB)ᵀ (SᵀMS)⁻¹ (SᵀB): symmetric positive definite (SᵀB is invertible, wmm.model.base), and
@@ -44,7 +44,7 @@ from typing import Any, Protocol
 import numpy as np
 from proxsuite import proxqp
 
-from wmm.dynamics import solve_spd
+from wmm.dynamics.reduced import solve_spd
 from wmm.model.robot import Robot, Terms
 from wmm.simulate import Controller
 

@@ -2,7 +2,7 @@
 
 wheel_torques.png (paper Fig. 2), link_torques.png (Fig. 3), task.png (X(t) against X_d),
 lyapunov.png (V(t)), top_view.png (base and end-effector paths seen from above);
-lateral_force.png (λ(t), the multiplier of eq. 9, see wmm.kkt) by write_lateral_force.
+lateral_force.png (λ(t), the multiplier of eq. 9, see wmm.dynamics.kkt) by write_lateral_force.
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ def write_plots(out: str | Path, robot: Robot, arrays: dict[str, np.ndarray],
 
 def write_lateral_force(out: str | Path, arrays: dict[str, np.ndarray]) -> Path:
     """lateral_force.png: the recorded λ(t) (array ``lam``): the tyres' lateral force, and with
-    wheels as joints also the two rolling-constraint forces (wmm.kkt)."""
+    wheels as joints also the two rolling-constraint forces (wmm.dynamics.kkt)."""
     fig, ax = plt.subplots(figsize=(7, 3.6))
     lam = arrays["lam"].reshape(len(arrays["t"]), -1)
     for column, label in zip(lam.T, ("λ lateral", "λ right wheel", "λ left wheel"), strict=False):

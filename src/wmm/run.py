@@ -8,7 +8,7 @@ The controller stack a scenario asks for, innermost first:
 3. with ``[limits]``: the QP that keeps τ within torque, speed, joint-range and (with
    obstacles) distance barriers (wmm.limits, wmm.distance_cbf).
 
-Every run records the lateral tyre force ``lam`` (wmm.kkt) and writes results.npz,
+Every run records the lateral tyre force ``lam`` (wmm.dynamics.kkt) and writes results.npz,
 results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one folder.
 """
 
@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from wmm.kkt import lateral_force
+from wmm.dynamics.kkt import lateral_force
 from wmm.model.robot import Robot
 from wmm.plots import write_lateral_force, write_plots
 from wmm.results import write_results

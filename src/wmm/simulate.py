@@ -1,7 +1,7 @@
 """Closed-loop simulation of the reduced-velocity dynamics.
 
 State y = [q, v]; the ODE is q̇ = S(q) v and Sᵀ M S v̇ = Sᵀ B τ − Sᵀ (M Ṡ v + C q̇ + G) with τ from
-the controller (wmm.dynamics, wmm.controller). Integrating q̇ = S v keeps the rolling
+the controller (wmm.dynamics.reduced, wmm.controller). Integrating q̇ = S v keeps the rolling
 constraint A q̇ = 0 exactly; the record ``residual`` = |A(q) q̇| (A from Pinocchio's wheel
 Jacobians) shows it.
 
@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 from scipy.integrate import DOP853, RK45
 
-from wmm.dynamics import reduced_acceleration
+from wmm.dynamics.reduced import reduced_acceleration
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
 

@@ -6,11 +6,10 @@ A q̈ + Ȧ q̇ = 0 (eqs. 1–2), is linear in (q̈, λ)::
     [ M  Aᵀ ] [ q̈ ]   [ B τ − (C q̇ + G) ]
     [ A  0  ] [ λ  ] = [ −Ȧ q̇            ]
 
-M from CRBA, C q̇ + G from Pinocchio's nonLinearEffects (RNEA at q̈ = 0), A and Ȧ from the
-wheel Jacobians (wmm.model.robot). The matrix is invertible whenever A has full row rank and M is
-positive definite on its null space (Sᵀ M S > 0; M itself may be singular, e.g. massless
-wheels on joints). The q̈ it gives equals the reduced form S v̇ + Ṡ v (wmm.dynamics), which never
-sees λ.
+M from CRBA, C q̇ + G from Pinocchio's nonLinearEffects (RNEA at q̈ = 0), A and Ȧ from the wheel
+Jacobians (wmm.model.robot). The matrix is invertible whenever A has full row rank and M is positive
+definite on its null space (Sᵀ M S > 0; M itself may be singular, e.g. massless wheels on joints).
+The q̈ it gives equals the reduced form S v̇ + Ṡ v (wmm.dynamics.reduced), which never sees λ.
 
 Meaning of λ. A is the lateral velocity of the axle midpoint P along e_l = (−sin φ, cos φ)
 (A = e_lᵀ J_P), so a ground force F e_l at P has the generalized force J_Pᵀ e_l F = Aᵀ F. The

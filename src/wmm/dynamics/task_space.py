@@ -7,7 +7,7 @@ S̃ᵀ gives (eq. 11–12)::
 
 dS̃/dt = Ṡ J⁻¹ − S J⁻¹ J̇ J⁻¹. The product V̄ Ẋ + Ḡ is S̃ᵀ times one RNEA call at q̈ = (dS̃/dt) Ẋ,
 which is M (dS̃/dt) Ẋ + C q̇ + G — no differencing of S̃. Everything here fails where det J = 0
-(θ1 = ±90° or θ2 = ±90° for the paper's robot); the simulator uses wmm.dynamics instead.
+(θ1 = ±90° or θ2 = ±90° for the paper's robot); the simulator uses wmm.dynamics.reduced instead.
 """
 
 from __future__ import annotations

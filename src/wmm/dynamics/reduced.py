@@ -6,8 +6,8 @@ Substituting q̇ = S v, q̈ = S v̇ + Ṡ v into eq. (9) and multiplying by Sᵀ
     Sᵀ M S v̇ + Sᵀ (M Ṡ v + C S v) + Sᵀ G = Sᵀ B τ
 
 The bracket plus gravity, h = M Ṡ v + C q̇ + G, is one RNEA call at q̈ = Ṡ v (Robot.terms); Sᵀ M S
-is symmetric positive definite, so v̇ is one Cholesky solve. This form never inverts J, so it
-holds through kinematic singularities, unlike the task-space form (10)–(12) (wmm.task_space).
+is symmetric positive definite, so v̇ is one Cholesky solve. This form never inverts J, so it holds
+through kinematic singularities, unlike the task-space form (10)–(12) (wmm.dynamics.task_space).
 """
 
 from __future__ import annotations
