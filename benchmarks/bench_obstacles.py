@@ -1,13 +1,12 @@
 """Obstacle benchmark: every planner on every world in benchmarks/scenarios/.
 
-For each scenario file and each planner ("apf", "vortex"; the file's [planner] gains, the
-method overridden) one closed-loop run, plus a reference "blind": the paper's APF ignoring the
-obstacles (clearance still measured against them: what the obstacles cost, and whether the
-straight path collides). Per run: the outcome (wmm.safety), the minimum clearance, the time to
-goal, the final position error, the peak |τ| of the wheels and of the arm, and the wall time.
-Prints ``name=value`` lines per run and per planner (success rate over all worlds, over the
-random worlds and over the traps), then a Markdown table (the one in docs/obstacles.md).
-Runs on two processes.
+For each scenario file and each planner ("apf", "vortex"; the file's [planner] gains, the method
+overridden) one closed-loop run, plus a reference "blind": the paper's APF ignoring the obstacles
+(clearance still measured against them: what the obstacles cost, and whether the straight path
+collides). Per run: the outcome (wmm.world.outcome), the minimum clearance, the time to goal, the
+final position error, the peak |τ| of the wheels and of the arm, and the wall time. Prints
+``name=value`` lines per run and per planner (success rate over all worlds, over the random worlds
+and over the traps), then a Markdown table (the one in docs/obstacles.md). Runs on two processes.
 
 Usage: python benchmarks/bench_obstacles.py [--only PATTERN]
 """
@@ -23,10 +22,10 @@ import numpy as np
 
 import wmm
 from wmm.obstacle_apf import METHODS, ObstacleAPFController
-from wmm.proximity import ObstacleDistances
 from wmm.results import summarize
 from wmm.scenario import parse_scenario
 from wmm.simulate import simulate
+from wmm.world.proximity import ObstacleDistances
 
 SCENARIOS = Path(__file__).parent / "scenarios"
 PLANNERS = ("blind", *METHODS)

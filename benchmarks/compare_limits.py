@@ -25,10 +25,10 @@ from wmm.distance_cbf import distance_barrier
 from wmm.limits import LimitedController, violations
 from wmm.model.robot import Robot, Terms
 from wmm.obstacle_apf import ObstacleAPFController
-from wmm.proximity import ObstacleDistances
 from wmm.results import time_to_goal
 from wmm.scenario import load_scenario, parse_scenario
 from wmm.simulate import Controller, simulate
+from wmm.world.proximity import ObstacleDistances
 
 BALL = {"shape": "sphere", "size": [0.25], "position": [1.75, 2.2, 2.4]}
 

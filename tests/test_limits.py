@@ -21,10 +21,10 @@ from wmm.distance_cbf import DistanceMeasure, distance_barrier
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
 from wmm.limits_section import PAPER_LIMITS, parse_limits
-from wmm.proximity import EE_RADIUS, ObstacleDistances
 from wmm.results import time_to_goal
 from wmm.scenario import parse_scenario
 from wmm.simulate import simulate
+from wmm.world.proximity import EE_RADIUS, ObstacleDistances
 
 ROBOT = load_paper_robot()
 ROW_TOL = 1e-10

@@ -18,12 +18,12 @@ import pytest
 import wmm
 from wmm.errors import InputError
 from wmm.obstacle_apf import ObstacleAPFController
-from wmm.obstacles import parse_world
-from wmm.proximity import EE_RADIUS, ObstacleDistances
 from wmm.repulsive import FIRAS
 from wmm.results import summarize
 from wmm.scenario import parse_scenario
 from wmm.simulate import simulate
+from wmm.world.obstacles import parse_world
+from wmm.world.proximity import EE_RADIUS, ObstacleDistances
 
 BASE = {
     "start": {"X": [1.0, 0.0, 3.732, 0.0], "fixed": {"theta1": 0.0}},

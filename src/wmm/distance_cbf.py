@@ -1,6 +1,6 @@
 """Distance barriers for the limit QP: h = ρ − margin for every (control body, obstacle) pair.
 
-ρ is the signed distance of wmm.proximity (coal), with unit normal n from the obstacle to the
+ρ is the signed distance of wmm.world.proximity (coal), with unit normal n from the obstacle to the
 body and ρ̇ = (nᵀ J_p S) v − nᵀ ṗ_o for the body point p at the witness. The QP (wmm.limits)
 needs h to relative degree 2, ḧ = (∂h/∂q·S) v̇ + drift, with::
 
@@ -9,14 +9,14 @@ needs h to relative degree 2, ḧ = (∂h/∂q·S) v̇ + drift, with::
 p̈ at v̇ = 0 is the classical acceleration of the body-fixed point at q̈ = Ṡ v: with the joint's
 origin o, ω, α and the spatial linear velocity/acceleration v_o, a_o (world axes, Pinocchio's
 forward kinematics) and r = p − o, p̈ = a_o + ω × v_o + α × r + ω × (ω × r). Obstacles move with
-piecewise-constant velocity (wmm.obstacles), so p̈_o = 0 between waypoints.
+piecewise-constant velocity (wmm.world.obstacles), so p̈_o = 0 between waypoints.
 
 The dropped term. For a sphere body (the end-effector sphere), p is taken at its centre c and
 ρ = dist(c, O) − radius: the distance to a convex set is a convex function of c − p_o, whose
 Hessian term ṅᵀ(ċ − ṗ_o) ≥ 0, so dropping it under-estimates ḧ and the barrier stays
 conservative (exact for the sign of safety). For the platform box and link cylinders, the
 witness slides over the surfaces and the term has no sign: there the barrier is an
-approximation (it also inherits ρ's gradient jumps on box–box pairs, wmm.proximity).
+approximation (it also inherits ρ's gradient jumps on box–box pairs, wmm.world.proximity).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from wmm.limits import Limits, PositionBarrier
 from wmm.model.robot import Robot, Terms
-from wmm.proximity import ObstacleDistances
+from wmm.world.proximity import ObstacleDistances
 
 
 def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:

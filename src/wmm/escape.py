@@ -20,8 +20,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from wmm.proximity import Proximity
 from wmm.repulsive import FIRAS
+from wmm.world.proximity import Proximity
 
 _UP = np.array([0.0, 0.0, 1.0])
 

@@ -30,10 +30,10 @@ from wmm.controller import APFController
 from wmm.errors import InputError
 from wmm.escape import vortex_force
 from wmm.model.robot import Robot, Terms
-from wmm.obstacles import World
-from wmm.proximity import ObstacleDistances, Proximity
 from wmm.repulsive import FIRAS
 from wmm.simulate import Recorder
+from wmm.world.obstacles import World
+from wmm.world.proximity import ObstacleDistances, Proximity
 
 METHODS = ("apf", "vortex")
 

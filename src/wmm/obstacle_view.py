@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from wmm.obstacles import World
 from wmm.viewer import Shape
+from wmm.world.obstacles import World
 
 OBSTACLE_COLOR = (0.55, 0.55, 0.6, 0.75)
 

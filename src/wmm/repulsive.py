@@ -1,6 +1,6 @@
 """Khatib's FIRAS repulsive potential on the robot's control bodies, in reduced velocities.
 
-For each (body, obstacle) pair with signed distance ρ (wmm.proximity) and influence
+For each (body, obstacle) pair with signed distance ρ (wmm.world.proximity) and influence
 distance ρ0 > 0, gain η > 0 (Khatib 1986, "Real-time obstacle avoidance")::
 
     φ_rep(ρ) = ½ η (1/ρ − 1/ρ0)²      for ρ < ρ0,   0 otherwise
@@ -12,11 +12,11 @@ along the normal n (obstacle → body); through J_p S it becomes a reduced gener
     u_rep = Σ f(ρ_k) (J_p,k S)ᵀ n_k = Σ f(ρ_k) ∇_v ρ_k = −(∂/∂q Σ φ_rep) S
 
 which is exactly minus the gradient of Σ φ_rep along the admissible directions (where ρ is
-differentiable, see wmm.proximity). Added to the APF law (wmm.controller, eq. 19 form)
+differentiable, see wmm.world.proximity). Added to the APF law (wmm.controller, eq. 19 form)
 u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep, static obstacles keep
 V = φ_art + Σ φ_rep + ½ vᵀ Sᵀ M S v a Lyapunov function: dV/dt = −Ẋᵀ K_D Ẋ.
 
-ρ ≤ 0 is a collision (the run is reported as collided, wmm.safety); the formulas use
+ρ ≤ 0 is a collision (the run is reported as collided, wmm.world.outcome); the formulas use
 max(ρ, ρ_floor) there so the input stays finite.
 """
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmm.errors import InputError
-from wmm.proximity import Proximity
+from wmm.world.proximity import Proximity
 
 RHO_FLOOR = 1e-3
 """m: ρ is clamped here from below (only reached in collision)."""

@@ -15,9 +15,9 @@ import numpy as np
 
 from wmm.files.atomic import write_atomic, write_text_atomic
 from wmm.model.robot import Robot
-from wmm.safety import outcome, stagnation_time
 from wmm.simulate import SimulationResult
 from wmm.singularity import singularity_passages
+from wmm.world.outcome import outcome, stagnation_time
 
 TASK_NAMES = ("x_A", "y_A", "z_A", "phi")
 CORE_ARRAYS = ("t", "q", "v", "X", "tau", "V", "detJ", "residual", "wheel_speed")

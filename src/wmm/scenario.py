@@ -18,7 +18,7 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     [limits]                       # optional: torque, speed and joint limits held by a QP;
     V_max = 0.25                   # missing keys: wmm.limits_section.PAPER_LIMITS for the paper's
                                    # robot, else the URDF's limits (docs/limits.md)
-    [[obstacles]]                  # optional, repeatable: see wmm.obstacles (docs/obstacles.md)
+    [[obstacles]]                  # optional, repeatable: wmm.world.obstacles, docs/obstacles.md
     shape = "sphere"
     size = 0.3
     position = [2.0, 1.5, 3.0]
@@ -45,8 +45,8 @@ from wmm.limits import Limits
 from wmm.limits_section import LIMIT_KEYS, check_start, parse_limits
 from wmm.model.robot import Robot
 from wmm.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
-from wmm.obstacles import OBSTACLE_KEYS, World, parse_world
 from wmm.simulate import SimulationOptions
+from wmm.world.obstacles import OBSTACLE_KEYS, World, parse_world
 
 PAPER_START = (1.0, 0.0, 3.732, 0.0)
 PAPER_START_FIXED = {"theta1": 0.0}

@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from wmm.errors import InputError
 from wmm.model.robot import Robot
-from wmm.obstacles import World
+from wmm.world.obstacles import World
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 EE_RADIUS = 0.06
