@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import wmm
-from wmm.obstacle_apf import METHODS, ObstacleAPFController
+from wmm.control.obstacle_apf import METHODS, ObstacleAPFController
 from wmm.results import summarize
 from wmm.scenario import parse_scenario
 from wmm.simulate import simulate

@@ -1,4 +1,4 @@
-"""Cost of the limit QP (wmm.limits), as ratios to one closed-loop RHS evaluation in this run.
+"""Cost of the limit QP (wmm.control.limits), as ratios to one closed-loop RHS in this run.
 
 The states are those of the paper's scenario with the default [limits] where the nominal APF
 torque is infeasible (so the QP runs), in trajectory order, so each solve is warm-started from
@@ -7,7 +7,7 @@ the previous one as in a simulation. Prints ``name=value`` lines:
 * ``rhs_us``: one closed-loop right-hand side, APF only (wmm.simulate.ClosedLoop; baseline);
 * ``limited_rhs_over_rhs``: one RHS with the LimitedController at those states;
 * ``qp_over_rhs``: the QP step's extra cost (limited RHS − APF RHS) in APF RHS evaluations;
-* ``proxsuite_over_rhs``: proxsuite's update + solve alone, warm-started as wmm.limits does
+* ``proxsuite_over_rhs``: proxsuite's update + solve alone, warm-started as wmm.control.limits does
   (COLD_START_WITH_PREVIOUS_RESULT: previous primal-dual point, proximal parameters reset), in
   RHS evaluations; ``proxsuite_cold_over_rhs`` without a guess (NO_INITIAL_GUESS) and
   ``proxsuite_keep_mu_over_rhs`` keeping the proximal parameters too
@@ -29,7 +29,7 @@ import numpy as np
 from proxsuite import proxqp
 
 import wmm
-from wmm.limits import LimitedController, limit_qp
+from wmm.control.limits import LimitedController, limit_qp
 from wmm.scenario import parse_scenario
 from wmm.simulate import ClosedLoop, simulate
 

@@ -1,14 +1,13 @@
 """Plain APF, APF with clipped torques, APF + limit QP on the paper's scenario with [limits].
 
-Prints a Markdown table (docs/limits.md): success (within the goal tolerance from some time
-to the end; "collided" if any sample has negative clearance), time to goal, the worst excess
-over each kind of limit along the samples, the peak
-|τ| per input, the minimum clearance to obstacles and the RHS evaluations. The limits are
-wmm.limits_section.PAPER_LIMITS unless a scenario file with a [limits] section is given; ``--ball``
-adds a ball of radius 0.25 m on the paper's end-effector path. With obstacles the nominal law
-is the obstacle APF (wmm.obstacle_apf) and the QP adds the distance barriers
-(wmm.distance_cbf); two more rows show the attractive APF without repulsion, alone and with
-the QP (the barriers alone keep it off the obstacles).
+Prints a Markdown table (docs/limits.md): success (within the goal tolerance from some time to the
+end; "collided" if any sample has negative clearance), time to goal, the worst excess over each kind
+of limit along the samples, the peak |τ| per input, the minimum clearance to obstacles and the RHS
+evaluations. The limits are wmm.limits_section.PAPER_LIMITS unless a scenario file with a [limits]
+section is given; ``--ball`` adds a ball of radius 0.25 m on the paper's end-effector path. With
+obstacles the nominal law is the obstacle APF (wmm.control.obstacle_apf) and the QP adds the
+distance barriers (wmm.control.distance_barrier); two more rows show the attractive APF without
+repulsion, alone and with the QP (the barriers alone keep it off the obstacles).
 
 Usage: python benchmarks/compare_limits.py [SCENARIO.toml | --ball]
 """
@@ -21,13 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 
 import wmm
-from wmm.distance_cbf import distance_barrier
-from wmm.limits import LimitedController, violations
+from wmm.control.controller import Controller
+from wmm.control.distance_barrier import distance_barrier
+from wmm.control.limits import LimitedController, violations
+from wmm.control.obstacle_apf import ObstacleAPFController
 from wmm.model.robot import Robot, Terms
-from wmm.obstacle_apf import ObstacleAPFController
 from wmm.results import time_to_goal
 from wmm.scenario import load_scenario, parse_scenario
-from wmm.simulate import Controller, simulate
+from wmm.simulate import simulate
 from wmm.world.proximity import ObstacleDistances
 
 BALL = {"shape": "sphere", "size": [0.25], "position": [1.75, 2.2, 2.4]}

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import wmm
-from wmm.controller import APFController
+from wmm.control.apf import APFController
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.symbolic import symbolic_model
 

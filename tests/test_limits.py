@@ -1,4 +1,4 @@
-"""The limit QP (wmm.limits): its rows, its optimum, its slack, and closed-loop runs with limits.
+"""The limit QP (wmm.control.limits): rows, optimum, slack, and closed-loop runs with limits.
 
 Tolerances: 1e-10 for the affine rows against wmm.dynamics.reduced (same arithmetic, two routes);
 1e-7 between proxsuite (eps_abs 1e-10) and the exact active-set optimum (rows normalized, W
@@ -17,9 +17,9 @@ import pytest
 
 from wmm import InputError, load_paper_robot
 from wmm.cli import main
-from wmm.distance_cbf import DistanceMeasure, distance_barrier
+from wmm.control.distance_barrier import DistanceMeasure, distance_barrier
+from wmm.control.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
 from wmm.dynamics.reduced import reduced_acceleration
-from wmm.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
 from wmm.limits_section import PAPER_LIMITS, parse_limits
 from wmm.results import time_to_goal
 from wmm.scenario import parse_scenario

@@ -1,9 +1,9 @@
 """Limits of a robot other than the paper's: the URDF's own, and TIAGo held within them.
 
 Truth from outside the code under test: the URDF read by yourdfpy (not Pinocchio, which
-wmm.limits reads for the driven joints), and the plain APF run of the same scenario. Closed-loop
-tolerance 1e-8 as in tests/test_limits.py (rtol 1e-9 integration of continuous-time barriers;
-the torque box is exact).
+wmm.control.limits reads for the driven joints), and the plain APF run of the same scenario.
+Closed-loop tolerance 1e-8 as in tests/test_limits.py (rtol 1e-9 integration of continuous-time
+barriers; the torque box is exact).
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ import yourdfpy
 
 import wmm
 from wmm import InputError
+from wmm.control.limits import LimitedController, violations
 from wmm.files.data import robots_dir
-from wmm.limits import LimitedController, violations
 from wmm.limits_section import PAPER_LIMITS, parse_limits, urdf_limits
 from wmm.results import time_to_goal
 from wmm.scenario import load_scenario

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import wmm
+from wmm.control.obstacle_apf import ObstacleAPFController
+from wmm.control.repulsion import FIRAS
 from wmm.errors import InputError
-from wmm.obstacle_apf import ObstacleAPFController
-from wmm.repulsive import FIRAS
 from wmm.results import summarize
 from wmm.scenario import parse_scenario
 from wmm.simulate import simulate

@@ -15,7 +15,7 @@ import pytest
 import sympy as sp
 
 from wmm import load_paper_robot, paper
-from wmm.controller import APFController
+from wmm.control.apf import APFController
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.dynamics.task_space import task_space_model
 from wmm.symbolic import symbolic_model

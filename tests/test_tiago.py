@@ -189,7 +189,7 @@ SCENARIO = robots_dir() / "scenarios" / "tiago_reach.toml"
 
 def test_lyapunov_rate_with_joint_damping_and_posture(tiago: wmm.Robot, tiago_states) -> None:
     """dV/dt along the closed loop (central differences of V) = −Ẋᵀ K_D Ẋ − vᵀ D v."""
-    from wmm.controller import APFController
+    from wmm.control.apf import APFController
     from wmm.simulate import ClosedLoop
 
     rng = np.random.default_rng(3)

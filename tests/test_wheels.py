@@ -20,7 +20,7 @@ import pinocchio as pin
 import pytest
 
 import wmm
-from wmm.controller import APFController
+from wmm.control.apf import APFController
 from wmm.dynamics.kkt import constrained_dynamics, lateral_force
 from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
 from wmm.files.data import data_dir, robots_dir

@@ -2,7 +2,7 @@
 
 The robot is a URDF on a differential-drive base (:class:`Robot`); Pinocchio computes its
 dynamics; the rolling constraint is projected through its null space S(q); an artificial
-potential field (PD plus gravity) drives the end effector to a goal (:mod:`wmm.controller`).
+potential field (PD plus gravity) drives the end effector to a goal (:mod:`wmm.control.apf`).
 """
 
 from wmm.errors import InputError

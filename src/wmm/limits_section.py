@@ -4,7 +4,7 @@ Keys (scenario units: N m, m/s, degrees): ``torque`` (τ_r, τ_l, arm), ``V_max`
 (eq. 4), ``joint_rate`` and ``position`` (per joint), ``alpha_speed``, ``alpha_position``
 (CBF gains), ``slack_penalty`` and ``distance_margin``. Missing keys take PAPER_LIMITS for the
 paper's robot, and the URDF's own limits for any other robot (:func:`urdf_limits`); the result
-is a :class:`wmm.limits.Limits` in SI units, held by the QP of wmm.limits.
+is a :class:`wmm.control.limits.Limits` in SI units, held by the QP of wmm.control.limits.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from wmm.control.limits import Limits
 from wmm.errors import InputError
-from wmm.limits import Limits
 from wmm.model.robot import Robot
 
 PAPER_JOINTS = ("theta1", "theta2")

@@ -89,7 +89,7 @@ def write_results(out: str | Path, robot: Robot, result: SimulationResult,
                   goal: np.ndarray, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write results.npz, results.csv and summary.json into ``out``; return the summary.
 
-    ``extra`` entries (e.g. the limit statistics of wmm.limits) are added to the summary.
+    ``extra`` entries (e.g. the limit statistics of wmm.control.limits) are added to the summary.
     """
     out = Path(out)
     arrays = result.arrays

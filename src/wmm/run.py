@@ -2,11 +2,11 @@
 
 The controller stack a scenario asks for, innermost first:
 
-1. the APF law, PD plus gravity (wmm.controller, eq. 17–19);
+1. the APF law, PD plus gravity (wmm.control.apf, eq. 17–19);
 2. with ``[[obstacles]]``: FIRAS repulsion on the control bodies, optionally a vortex field
-   (wmm.obstacle_apf), recording ``clearance``;
+   (wmm.control.obstacle_apf), recording ``clearance``;
 3. with ``[limits]``: the QP that keeps τ within torque, speed, joint-range and (with
-   obstacles) distance barriers (wmm.limits, wmm.distance_cbf).
+   obstacles) distance barriers (wmm.control.limits, wmm.control.distance_barrier).
 
 Every run records the lateral tyre force ``lam`` (wmm.dynamics.kkt) and writes results.npz,
 results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one folder.
@@ -21,12 +21,13 @@ from typing import Any
 
 import numpy as np
 
+from wmm.control.controller import Controller, Recorder
 from wmm.dynamics.kkt import lateral_force
 from wmm.model.robot import Robot
 from wmm.plots import write_lateral_force, write_plots
 from wmm.results import write_results
 from wmm.scenario import Scenario
-from wmm.simulate import Controller, Recorder, SimulationResult, simulate
+from wmm.simulate import SimulationResult, simulate
 
 
 @dataclass
@@ -36,7 +37,7 @@ class ControllerStack:
     controller: Controller
     recorders: dict[str, Recorder] = field(default_factory=dict)
     limited: Any = None
-    """The wmm.limits.LimitedController, when the scenario has [limits]."""
+    """The wmm.control.limits.LimitedController, when the scenario has [limits]."""
 
     def report(self, robot: Robot, arrays: dict[str, np.ndarray]) -> dict[str, Any] | None:
         """The limit statistics for summary.json (None without [limits])."""
@@ -48,18 +49,18 @@ def controller_stack(robot: Robot, scenario: Scenario) -> ControllerStack:
     stack = ControllerStack(scenario.controller(), {"lam": lateral_force})
     barriers = []
     if scenario.world.obstacles:
-        from wmm.obstacle_apf import ObstacleAPFController
+        from wmm.control.obstacle_apf import ObstacleAPFController
 
         avoiding = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
                                                 scenario.controller())
         stack.controller = avoiding
         stack.recorders.update(avoiding.recorders())
         if scenario.limits is not None:
-            from wmm.distance_cbf import distance_barrier
+            from wmm.control.distance_barrier import distance_barrier
 
             barriers.append(distance_barrier(avoiding.distances, scenario.limits))
     if scenario.limits is not None:
-        from wmm.limits import LimitedController
+        from wmm.control.limits import LimitedController
 
         stack.limited = LimitedController(stack.controller, robot, scenario.limits, barriers)
         stack.controller = stack.limited

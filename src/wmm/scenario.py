@@ -23,7 +23,7 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     size = 0.3
     position = [2.0, 1.5, 3.0]
     [planner]                      # method = "apf" | "vortex", eta, rho0, vortex
-    method = "vortex"              # (wmm.obstacle_apf)
+    method = "vortex"              # (wmm.control.obstacle_apf)
 
 Any unknown key, wrong shape, NaN, unreachable goal or singular start raises
 :class:`~wmm.errors.InputError` with one line naming the key.
@@ -38,13 +38,13 @@ from typing import Any
 
 import numpy as np
 
-from wmm.controller import APFController
+from wmm.control.apf import APFController
+from wmm.control.limits import Limits
+from wmm.control.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
 from wmm.errors import InputError
 from wmm.files.tomlfile import check_sections, read_toml
-from wmm.limits import Limits
 from wmm.limits_section import LIMIT_KEYS, check_start, parse_limits
 from wmm.model.robot import Robot
-from wmm.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
 from wmm.simulate import SimulationOptions
 from wmm.world.obstacles import OBSTACLE_KEYS, World, parse_world
 
@@ -96,7 +96,7 @@ class Scenario:
     """Where θ sits in q (Robot.arm_indices)."""
 
     def controller(self) -> APFController:
-        """The APF controller of this scenario (null-space terms: wmm.controller)."""
+        """The APF controller of this scenario (null-space terms: wmm.control.apf)."""
         return APFController.create(self.goal_X, self.K, self.KD, self.joint_damping,
                                     self.posture_gain, self.posture_reference,
                                     self.posture_joints)

@@ -1,7 +1,7 @@
 """Closed-loop simulation of the reduced-velocity dynamics.
 
 State y = [q, v]; the ODE is q̇ = S(q) v and Sᵀ M S v̇ = Sᵀ B τ − Sᵀ (M Ṡ v + C q̇ + G) with τ from
-the controller (wmm.dynamics.reduced, wmm.controller). Integrating q̇ = S v keeps the rolling
+the controller (wmm.dynamics.reduced, wmm.control.apf). Integrating q̇ = S v keeps the rolling
 constraint A q̇ = 0 exactly; the record ``residual`` = |A(q) q̇| (A from Pinocchio's wheel
 Jacobians) shows it.
 
@@ -19,36 +19,16 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 from scipy.integrate import DOP853, RK45
 
+from wmm.control.controller import Controller, Recorder
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
 
 METHODS = ("DOP853", "RK45", "rk4")
-
-Recorder = Callable[[Robot, Terms, np.ndarray, float], np.ndarray | float]
-"""An extra per-sample record: f(robot, terms, tau, t)."""
-
-
-class Controller(Protocol):
-    """What the simulator needs of a controller."""
-
-    def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
-        """The input τ at the state described by ``terms``."""
-        ...
-
-    def lyapunov(self, terms: Terms) -> float:
-        """The monitored Lyapunov (energy) function at this state."""
-        ...
-
-    def error(self, X: np.ndarray) -> np.ndarray:
-        """The task error X_d − X."""
-        ...
-
 
 @dataclass(frozen=True)
 class SimulationOptions:

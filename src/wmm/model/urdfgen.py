@@ -43,7 +43,7 @@ from wmm.files.atomic import write_text_atomic
 from wmm.model.params import PaperParameters, load_parameters
 
 _EFFORT, _VELOCITY = 1.0e4, 1.0e2
-"""URDF requires effort and velocity limits; the paper has none (input limits: see wmm.limits)."""
+"""URDF requires effort and velocity limits; the paper has none (see wmm.control.limits)."""
 
 _COLORS = {
     "platform": (0.20, 0.35, 0.65, 1.0),

@@ -1,8 +1,8 @@
 """Safety accounting of a run: clearance, stagnation and the outcome in summary.json.
 
 - clearance(t_k) = min over (body, obstacle) pairs of the signed distance ρ at each sample
-  (recorded by the obstacle controller, wmm.obstacle_apf); ρ ≤ 0 at any sample is a collision.
-  It is sampled every simulation.sample_dt: a contact shorter than that can go unseen.
+  (recorded by the obstacle controller, wmm.control.obstacle_apf); ρ ≤ 0 at any sample is a
+  collision. It is sampled every simulation.sample_dt: a contact shorter than that can go unseen.
 - Stagnation (a local minimum of the potential): the reduced speed ‖v‖ stays below
   STAGNATION_SPEED for STAGNATION_WINDOW seconds while the end effector is farther than the
   goal tolerance from the goal.

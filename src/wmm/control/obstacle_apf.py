@@ -1,11 +1,11 @@
 """The APF law with whole-body obstacle repulsion, and the ``[planner]`` scenario section.
 
-In reduced velocities (wmm.controller for the attractive part, eq. 19 without J⁻¹)::
+In reduced velocities (wmm.control.apf for the attractive part, eq. 19 without J⁻¹)::
 
     u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep [+ u_vortex],     τ = (Sᵀ B)⁻¹ u
 
-u_rep is the FIRAS force of every (control body, obstacle) pair within ρ0 (wmm.repulsive);
-u_vortex the tangential escape field (wmm.escape), only for ``method = "vortex"``. The
+u_rep is the FIRAS force of every (control body, obstacle) pair within ρ0 (wmm.control.repulsion);
+u_vortex the tangential escape field (wmm.control.vortex), only for ``method = "vortex"``. The
 monitored function is V = φ_art + Σ φ_rep + ½ vᵀ Sᵀ M S v (non-increasing for "apf" with
 static obstacles).
 
@@ -26,12 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from wmm.controller import APFController
+from wmm.control.apf import APFController
+from wmm.control.controller import Recorder
+from wmm.control.repulsion import FIRAS
+from wmm.control.vortex import vortex_force
 from wmm.errors import InputError
-from wmm.escape import vortex_force
 from wmm.model.robot import Robot, Terms
-from wmm.repulsive import FIRAS
-from wmm.simulate import Recorder
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances, Proximity
 

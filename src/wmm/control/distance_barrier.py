@@ -1,7 +1,7 @@
 """Distance barriers for the limit QP: h = ρ − margin for every (control body, obstacle) pair.
 
 ρ is the signed distance of wmm.world.proximity (coal), with unit normal n from the obstacle to the
-body and ρ̇ = (nᵀ J_p S) v − nᵀ ṗ_o for the body point p at the witness. The QP (wmm.limits)
+body and ρ̇ = (nᵀ J_p S) v − nᵀ ṗ_o for the body point p at the witness. The QP (wmm.control.limits)
 needs h to relative degree 2, ḧ = (∂h/∂q·S) v̇ + drift, with::
 
     drift = nᵀ (p̈ at v̇ = 0) − nᵀ p̈_o   (+ ṅᵀ (ṗ − ṗ_o), dropped)
@@ -25,7 +25,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from wmm.limits import Limits, PositionBarrier
+from wmm.control.limits import Limits, PositionBarrier
 from wmm.model.robot import Robot, Terms
 from wmm.world.proximity import ObstacleDistances
 

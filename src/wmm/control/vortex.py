@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from wmm.repulsive import FIRAS
+from wmm.control.repulsion import FIRAS
 from wmm.world.proximity import Proximity
 
 _UP = np.array([0.0, 0.0, 1.0])

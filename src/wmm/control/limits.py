@@ -20,7 +20,7 @@ Barriers (control-barrier functions on the reduced dynamics), each row linear in
   relative degree 1, ḣ + α h ≥ 0 reads ∓ v̇_k + α (c_k ∓ v_k) ≥ 0;
 - position measures h(q) with ḣ = (∂h/∂q S) v and ḧ = (∂h/∂q S) v̇ + drift, of relative
   degree 2 (joint ranges: h = q_j − lo, hi − q_j, drift = ±(Ṡv)_j; obstacle distances
-  h = ρ − margin, wmm.distance_cbf): the exponential / higher-order CBF ψ₁ = ḣ + α₁ h,
+  h = ρ − margin, wmm.control.distance_barrier): the exponential / higher-order CBF ψ₁ = ḣ + α₁ h,
   ψ̇₁ + α₂ ψ₁ ≥ 0, i.e.
   ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0, keeps {h ≥ 0, ψ₁ ≥ 0} forward invariant.
 
@@ -44,9 +44,9 @@ from typing import Any, Protocol
 import numpy as np
 from proxsuite import proxqp
 
+from wmm.control.controller import Controller
 from wmm.dynamics.reduced import solve_spd
 from wmm.model.robot import Robot, Terms
-from wmm.simulate import Controller
 
 Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
 """A relative-degree-2 measure (h, ∂h/∂q·S, drift, rate), h ≥ 0 safe:
@@ -134,7 +134,7 @@ class Limits:
     alpha_position: tuple[float, float]
     slack_penalty: float
     distance_margin: float = 0.05
-    """m: h = ρ − margin for obstacle distances (wmm.distance_cbf), when the world has any."""
+    """m: h = ρ − margin for obstacle distances (wmm.control.distance_barrier), if any."""
 
     def barriers(self) -> list[Barrier]:
         """The speed barrier and the joint-range barrier (those with any finite bound)."""

@@ -12,7 +12,7 @@ along the normal n (obstacle → body); through J_p S it becomes a reduced gener
     u_rep = Σ f(ρ_k) (J_p,k S)ᵀ n_k = Σ f(ρ_k) ∇_v ρ_k = −(∂/∂q Σ φ_rep) S
 
 which is exactly minus the gradient of Σ φ_rep along the admissible directions (where ρ is
-differentiable, see wmm.world.proximity). Added to the APF law (wmm.controller, eq. 19 form)
+differentiable, see wmm.world.proximity). Added to the APF law (wmm.control.apf, eq. 19 form)
 u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep, static obstacles keep
 V = φ_art + Σ φ_rep + ½ vᵀ Sᵀ M S v a Lyapunov function: dV/dt = −Ẋᵀ K_D Ẋ.
 

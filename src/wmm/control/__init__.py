@@ -1,0 +1,19 @@
+"""Controllers: the torque law, the terms added to it, and the filter that keeps it within limits.
+
+- :mod:`wmm.control.controller`: the ``Controller`` protocol the simulator runs (τ, V, error);
+- :mod:`wmm.control.apf`: the paper's APF law, PD plus gravity (17)–(19) without J⁻¹, with
+  null-space terms for redundant robots;
+- :mod:`wmm.control.repulsion`, :mod:`wmm.control.vortex`, :mod:`wmm.control.obstacle_apf`:
+  FIRAS repulsion on the whole body, the vortex escape field, and the obstacle controller;
+- :mod:`wmm.control.limits`, :mod:`wmm.control.distance_barrier`: the limit QP (proxsuite) with
+  its speed, joint-range and distance barriers.
+
+May import :mod:`wmm.world`, :mod:`wmm.dynamics`, :mod:`wmm.model` and :mod:`wmm.files`
+(docs/architecture.md). Only the light names are re-exported here; the QP and the obstacle
+terms (proxsuite, coal) are imported from their modules, on the path that needs them.
+"""
+
+from wmm.control.apf import APFController
+from wmm.control.controller import Controller, Recorder
+
+__all__ = ["APFController", "Controller", "Recorder"]
