@@ -4,7 +4,7 @@ Prints ``name=value`` lines:
 
 * ``aba_us``: one pin.aba call (the baseline, microseconds, timed in this run);
 * ``rhs_us`` and ``rhs_over_aba``: one closed-loop right-hand side (APF controller + reduced
-  dynamics, wmm.simulate.ClosedLoop);
+  dynamics, wmm.simulation.simulate.ClosedLoop);
 * ``rhs_evals_to_1e-8`` and ``wall_s_to_1e-8``: the fewest RHS evaluations (and their wall
   time) with which DOP853 simulates the robot's scenario (the paper's §5; TIAGo:
   robots/scenarios/tiago_reach.toml) to a final-state error ≤ 1e-8 against a reference run at
@@ -26,7 +26,7 @@ import pinocchio as pin
 import wmm
 from wmm.files.data import robots_dir
 from wmm.scenario import load_scenario
-from wmm.simulate import ClosedLoop, simulate
+from wmm.simulation.simulate import ClosedLoop, simulate
 
 
 def best_of(stmt, number: int, repeat: int = 7) -> float:

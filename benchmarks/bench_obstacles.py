@@ -24,7 +24,7 @@ import wmm
 from wmm.control.obstacle_apf import METHODS, ObstacleAPFController
 from wmm.results import summarize
 from wmm.scenario import parse_scenario
-from wmm.simulate import simulate
+from wmm.simulation.simulate import simulate
 from wmm.world.proximity import ObstacleDistances
 
 SCENARIOS = Path(__file__).parent / "scenarios"

@@ -4,7 +4,8 @@ The states are those of the paper's scenario with the default [limits] where the
 torque is infeasible (so the QP runs), in trajectory order, so each solve is warm-started from
 the previous one as in a simulation. Prints ``name=value`` lines:
 
-* ``rhs_us``: one closed-loop right-hand side, APF only (wmm.simulate.ClosedLoop; baseline);
+* ``rhs_us``: one closed-loop right-hand side, APF only (wmm.simulation.simulate.ClosedLoop);
+  the baseline;
 * ``limited_rhs_over_rhs``: one RHS with the LimitedController at those states;
 * ``qp_over_rhs``: the QP step's extra cost (limited RHS − APF RHS) in APF RHS evaluations;
 * ``proxsuite_over_rhs``: proxsuite's update + solve alone, warm-started as wmm.control.limits does
@@ -31,7 +32,7 @@ from proxsuite import proxqp
 import wmm
 from wmm.control.limits import LimitedController, limit_qp
 from wmm.scenario import parse_scenario
-from wmm.simulate import ClosedLoop, simulate
+from wmm.simulation.simulate import ClosedLoop, simulate
 
 
 def best_of(stmt, number: int, repeat: int = 5) -> float:

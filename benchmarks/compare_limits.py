@@ -27,7 +27,7 @@ from wmm.control.obstacle_apf import ObstacleAPFController
 from wmm.model.robot import Robot, Terms
 from wmm.results import time_to_goal
 from wmm.scenario import load_scenario, parse_scenario
-from wmm.simulate import simulate
+from wmm.simulation.simulate import simulate
 from wmm.world.proximity import ObstacleDistances
 
 BALL = {"shape": "sphere", "size": [0.25], "position": [1.75, 2.2, 2.4]}

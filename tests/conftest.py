@@ -7,7 +7,7 @@ import pytest
 
 import wmm
 from wmm.scenario import load_scenario
-from wmm.simulate import SimulationResult, simulate
+from wmm.simulation.simulate import SimulationResult, simulate
 
 
 @pytest.fixture(scope="session")

@@ -23,7 +23,7 @@ from wmm.dynamics.reduced import reduced_acceleration
 from wmm.limits_section import PAPER_LIMITS, parse_limits
 from wmm.results import time_to_goal
 from wmm.scenario import parse_scenario
-from wmm.simulate import simulate
+from wmm.simulation.simulate import simulate
 from wmm.world.proximity import EE_RADIUS, ObstacleDistances
 
 ROBOT = load_paper_robot()

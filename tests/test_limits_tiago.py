@@ -22,7 +22,7 @@ from wmm.files.data import robots_dir
 from wmm.limits_section import PAPER_LIMITS, parse_limits, urdf_limits
 from wmm.results import time_to_goal
 from wmm.scenario import load_scenario
-from wmm.simulate import simulate
+from wmm.simulation.simulate import simulate
 
 LOOP_TOL = 1e-8
 SCENARIO = robots_dir() / "scenarios" / "tiago_reach_limits.toml"

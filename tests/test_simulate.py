@@ -16,8 +16,8 @@ import pytest
 import wmm
 from wmm.results import time_to_goal
 from wmm.scenario import load_scenario
-from wmm.simulate import SimulationOptions, simulate
-from wmm.singularity import singularity_passages
+from wmm.simulation.simulate import SimulationOptions, simulate
+from wmm.simulation.singularity import singularity_passages
 
 ARRAYS = {"t", "q", "v", "X", "tau", "V", "detJ", "residual", "wheel_speed"}
 

@@ -190,7 +190,7 @@ SCENARIO = robots_dir() / "scenarios" / "tiago_reach.toml"
 def test_lyapunov_rate_with_joint_damping_and_posture(tiago: wmm.Robot, tiago_states) -> None:
     """dV/dt along the closed loop (central differences of V) = −Ẋᵀ K_D Ẋ − vᵀ D v."""
     from wmm.control.apf import APFController
-    from wmm.simulate import ClosedLoop
+    from wmm.simulation.simulate import ClosedLoop
 
     rng = np.random.default_rng(3)
     D = np.diag(rng.uniform(0.5, 2.0, tiago.n_reduced))
@@ -213,7 +213,7 @@ def test_tiago_reaches_the_goal_with_monotone_lyapunov(tiago: wmm.Robot) -> None
     from dataclasses import replace
 
     from wmm.scenario import load_scenario
-    from wmm.simulate import simulate
+    from wmm.simulation.simulate import simulate
 
     scenario = load_scenario(SCENARIO, tiago)
     options = replace(scenario.options, sample_dt=0.5)

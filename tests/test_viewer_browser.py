@@ -18,7 +18,7 @@ from PIL import Image
 
 from wmm import load_paper_robot
 from wmm.scenario import parse_scenario
-from wmm.simulate import simulate
+from wmm.simulation.simulate import simulate
 from wmm.viewer import HEADING, ROBOT, TRAILS, LiveViewer, Trajectory, write_replay
 
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"

@@ -71,7 +71,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from wmm.obstacle_view import obstacle_shapes
     from wmm.run import run_scenario
     from wmm.scenario import load_scenario
-    from wmm.singularity import SingularityPassage
+    from wmm.simulation.singularity import SingularityPassage
     from wmm.viewer import close_live, live_from_args
 
     robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()

@@ -15,8 +15,8 @@ import numpy as np
 
 from wmm.files.atomic import write_atomic, write_text_atomic
 from wmm.model.robot import Robot
-from wmm.simulate import SimulationResult
-from wmm.singularity import singularity_passages
+from wmm.simulation.simulate import SimulationResult
+from wmm.simulation.singularity import singularity_passages
 from wmm.world.outcome import outcome, stagnation_time
 
 TASK_NAMES = ("x_A", "y_A", "z_A", "phi")

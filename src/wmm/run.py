@@ -27,7 +27,7 @@ from wmm.model.robot import Robot
 from wmm.plots import write_lateral_force, write_plots
 from wmm.results import write_results
 from wmm.scenario import Scenario
-from wmm.simulate import SimulationResult, simulate
+from wmm.simulation.simulate import SimulationResult, simulate
 
 
 @dataclass

@@ -14,7 +14,7 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     joint_damping = 1.0            # optional (redundant robots): D on v, one or n − 1 numbers
     posture = { gain = 1.0, reference = { arm_1_joint = 20.0 } }   # optional: spring on θ
     [simulation]
-    t_final = 700.0                # s; see wmm.simulate.SimulationOptions for the rest
+    t_final = 700.0                # s; see wmm.simulation.simulate.SimulationOptions for the rest
     [limits]                       # optional: torque, speed and joint limits held by a QP;
     V_max = 0.25                   # missing keys: wmm.limits_section.PAPER_LIMITS for the paper's
                                    # robot, else the URDF's limits (docs/limits.md)
@@ -45,7 +45,7 @@ from wmm.errors import InputError
 from wmm.files.tomlfile import check_sections, read_toml
 from wmm.limits_section import LIMIT_KEYS, check_start, parse_limits
 from wmm.model.robot import Robot
-from wmm.simulate import SimulationOptions
+from wmm.simulation.simulate import SimulationOptions
 from wmm.world.obstacles import OBSTACLE_KEYS, World, parse_world
 
 PAPER_START = (1.0, 0.0, 3.732, 0.0)

@@ -1,10 +1,10 @@
 """What every controller gives the simulator: a torque, a monitored Lyapunov function, an error.
 
-A controller maps the state's terms (wmm.model.robot.Terms: q, v, S, M, h, G, X, J, t) to the
-input τ; the simulator (wmm.simulate) integrates the reduced dynamics under it and records the
-Lyapunov (energy) function V along the motion. Filters such as the limit QP
-(wmm.control.limits) are controllers wrapping a nominal one. Extra per-sample records are
-``Recorder`` functions f(robot, terms, τ, t).
+A controller maps the state's terms (wmm.model.robot.Terms: q, v, S, M, h, G, X, J, t) to the input
+τ; the simulator (wmm.simulation.simulate) integrates the reduced dynamics under it and records the
+Lyapunov (energy) function V along the motion. Filters such as the limit QP (wmm.control.limits) are
+controllers wrapping a nominal one. Extra per-sample records are ``Recorder`` functions f(robot,
+terms, τ, t).
 """
 
 from __future__ import annotations

@@ -62,6 +62,6 @@ def constrained_dynamics(robot: Robot, q: np.ndarray, qdot: np.ndarray,
 
 
 def lateral_force(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float | np.ndarray:
-    """Recorder for wmm.simulate: λ at the sampled state (``recorders={"lam": lateral_force}``);
+    """Recorder for wmm.simulation.simulate: λ at the sampled state (``recorders={"lam": ...}``);
     the recorded ``lam`` is N values for m = 1, N × 3 with wheel joints."""
     return constrained_dynamics(robot, terms.q, terms.qdot, tau).lam

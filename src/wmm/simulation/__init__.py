@@ -1,0 +1,13 @@
+"""The closed loop in time: integrating the reduced dynamics under a controller, and reading it.
+
+- :mod:`wmm.simulation.simulate`: ``simulate()`` with DOP853 / RK45 / RK4, the per-sample
+  records, stopping on NaN, divergence, integrator failure or Ctrl-C;
+- :mod:`wmm.simulation.singularity`: the passages through det J = 0 found in a run.
+
+May import :mod:`wmm.control`, :mod:`wmm.world`, :mod:`wmm.dynamics`, :mod:`wmm.model`,
+:mod:`wmm.files` (docs/architecture.md).
+"""
+
+from wmm.simulation.simulate import SimulationOptions, SimulationResult, simulate
+
+__all__ = ["SimulationOptions", "SimulationResult", "simulate"]
