@@ -25,7 +25,7 @@ import pinocchio as pin
 
 import wmm
 from wmm.files.data import robots_dir
-from wmm.scenario import load_scenario
+from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import ClosedLoop, simulate
 
 

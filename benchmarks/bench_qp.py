@@ -31,7 +31,7 @@ from proxsuite import proxqp
 
 import wmm
 from wmm.control.limits import LimitedController, limit_qp
-from wmm.scenario import parse_scenario
+from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import ClosedLoop, simulate
 
 

@@ -3,7 +3,7 @@
 Prints a Markdown table (docs/limits.md): success (within the goal tolerance from some time to the
 end; "collided" if any sample has negative clearance), time to goal, the worst excess over each kind
 of limit along the samples, the peak |τ| per input, the minimum clearance to obstacles and the RHS
-evaluations. The limits are wmm.limits_section.PAPER_LIMITS unless a scenario file with a [limits]
+evaluations. The limits are wmm.scenario.limits.PAPER_LIMITS unless a scenario file with a [limits]
 section is given; ``--ball`` adds a ball of radius 0.25 m on the paper's end-effector path. With
 obstacles the nominal law is the obstacle APF (wmm.control.obstacle_apf) and the QP adds the
 distance barriers (wmm.control.distance_barrier); two more rows show the attractive APF without
@@ -26,7 +26,7 @@ from wmm.control.limits import LimitedController, violations
 from wmm.control.obstacle_apf import ObstacleAPFController
 from wmm.model.robot import Robot, Terms
 from wmm.results import time_to_goal
-from wmm.scenario import load_scenario, parse_scenario
+from wmm.scenario.scenario import load_scenario, parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.world.proximity import ObstacleDistances
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import wmm
-from wmm.scenario import load_scenario
+from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import SimulationResult, simulate
 
 

@@ -19,9 +19,9 @@ import wmm
 from wmm import InputError
 from wmm.control.limits import LimitedController, violations
 from wmm.files.data import robots_dir
-from wmm.limits_section import PAPER_LIMITS, parse_limits, urdf_limits
 from wmm.results import time_to_goal
-from wmm.scenario import load_scenario
+from wmm.scenario.limits import PAPER_LIMITS, parse_limits, urdf_limits
+from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import simulate
 
 LOOP_TOL = 1e-8

@@ -15,7 +15,7 @@ import pytest
 
 import wmm
 from wmm.results import time_to_goal
-from wmm.scenario import load_scenario
+from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import SimulationOptions, simulate
 from wmm.simulation.singularity import singularity_passages
 

@@ -212,7 +212,7 @@ def test_lyapunov_rate_with_joint_damping_and_posture(tiago: wmm.Robot, tiago_st
 def test_tiago_reaches_the_goal_with_monotone_lyapunov(tiago: wmm.Robot) -> None:
     from dataclasses import replace
 
-    from wmm.scenario import load_scenario
+    from wmm.scenario.scenario import load_scenario
     from wmm.simulation.simulate import simulate
 
     scenario = load_scenario(SCENARIO, tiago)
@@ -232,7 +232,7 @@ def test_tiago_reaches_the_goal_with_monotone_lyapunov(tiago: wmm.Robot) -> None
 def test_posture_reference_and_scenario_errors(tiago: wmm.Robot) -> None:
     import tomllib
 
-    from wmm.scenario import parse_scenario
+    from wmm.scenario.scenario import parse_scenario
 
     raw = tomllib.loads(SCENARIO.read_text())
     raw["controller"]["posture"] = {"gain": 2.0, "reference": {"arm_4_joint": 90.0}}

@@ -17,7 +17,7 @@ import pytest
 from PIL import Image
 
 from wmm import load_paper_robot
-from wmm.scenario import parse_scenario
+from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.viewer import HEADING, ROBOT, TRAILS, LiveViewer, Trajectory, write_replay
 

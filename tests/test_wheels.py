@@ -27,7 +27,7 @@ from wmm.files.data import data_dir, robots_dir
 from wmm.model.params import load_parameters
 from wmm.model.robot import paper_base
 from wmm.model.urdfgen import Wheels, paper_urdf_string
-from wmm.scenario import load_scenario
+from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import SimulationOptions, simulate
 
 FD_STEP, FD_TOL, TOL = 1e-6, 1e-6, 1e-12

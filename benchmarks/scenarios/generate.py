@@ -20,7 +20,7 @@ import numpy as np
 
 import wmm
 from wmm.errors import InputError
-from wmm.scenario import parse_scenario
+from wmm.scenario.scenario import parse_scenario
 
 HERE = Path(__file__).parent
 GROUND = -0.25

@@ -40,7 +40,7 @@ from wmm.errors import InputError
 from wmm.model.base import DiffDriveBase
 from wmm.model.params import SYMBOLS, load_parameters
 from wmm.model.robot import Robot, load_paper_robot
-from wmm.scenario import PAPER_START, PAPER_START_FIXED
+from wmm.scenario.scenario import PAPER_START, PAPER_START_FIXED
 
 from . import paper
 

@@ -70,7 +70,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from wmm.model.robot import Robot, load_paper_robot
     from wmm.obstacle_view import obstacle_shapes
     from wmm.run import run_scenario
-    from wmm.scenario import load_scenario
+    from wmm.scenario.scenario import load_scenario
     from wmm.simulation.singularity import SingularityPassage
     from wmm.viewer import close_live, live_from_args
 

@@ -26,7 +26,7 @@ from wmm.dynamics.kkt import lateral_force
 from wmm.model.robot import Robot
 from wmm.plots import write_lateral_force, write_plots
 from wmm.results import write_results
-from wmm.scenario import Scenario
+from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
 
 

@@ -60,7 +60,7 @@ PLANNER_KEYS = {f.name for f in fields(Planner)}
 
 
 def parse_planner(raw: dict[str, Any], origin: str) -> Planner:
-    """Validate the ``[planner]`` table (keys checked by wmm.scenario)."""
+    """Validate the ``[planner]`` table (keys checked by wmm.scenario.scenario)."""
     try:
         return Planner(**raw)
     except InputError as exc:

@@ -136,7 +136,7 @@ def _waypoints(where: str, value: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def parse_obstacle(where: str, raw: dict[str, Any]) -> Obstacle:
-    """Validate one ``[[obstacles]]`` table (keys checked by wmm.scenario)."""
+    """Validate one ``[[obstacles]]`` table (keys checked by wmm.scenario.scenario)."""
     shape = raw.get("shape")
     if shape not in SHAPES:
         raise InputError(f"{where}.shape: unknown shape {shape!r}; use one of {sorted(SHAPES)}")

@@ -16,7 +16,7 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     [simulation]
     t_final = 700.0                # s; see wmm.simulation.simulate.SimulationOptions for the rest
     [limits]                       # optional: torque, speed and joint limits held by a QP;
-    V_max = 0.25                   # missing keys: wmm.limits_section.PAPER_LIMITS for the paper's
+    V_max = 0.25                   # missing keys: wmm.scenario.limits.PAPER_LIMITS for the paper's
                                    # robot, else the URDF's limits (docs/limits.md)
     [[obstacles]]                  # optional, repeatable: wmm.world.obstacles, docs/obstacles.md
     shape = "sphere"
@@ -43,8 +43,8 @@ from wmm.control.limits import Limits
 from wmm.control.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
 from wmm.errors import InputError
 from wmm.files.tomlfile import check_sections, read_toml
-from wmm.limits_section import LIMIT_KEYS, check_start, parse_limits
 from wmm.model.robot import Robot
+from wmm.scenario.limits import LIMIT_KEYS, check_start, parse_limits
 from wmm.simulation.simulate import SimulationOptions
 from wmm.world.obstacles import OBSTACLE_KEYS, World, parse_world
 
