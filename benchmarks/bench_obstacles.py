@@ -22,7 +22,7 @@ import numpy as np
 
 import wmm
 from wmm.control.obstacle_apf import METHODS, ObstacleAPFController
-from wmm.results import summarize
+from wmm.output.results import summarize
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.world.proximity import ObstacleDistances

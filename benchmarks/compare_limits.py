@@ -25,7 +25,7 @@ from wmm.control.distance_barrier import distance_barrier
 from wmm.control.limits import LimitedController, violations
 from wmm.control.obstacle_apf import ObstacleAPFController
 from wmm.model.robot import Robot, Terms
-from wmm.results import time_to_goal
+from wmm.output.results import time_to_goal
 from wmm.scenario.scenario import load_scenario, parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.world.proximity import ObstacleDistances

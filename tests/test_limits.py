@@ -20,7 +20,7 @@ from wmm.cli import main
 from wmm.control.distance_barrier import DistanceMeasure, distance_barrier
 from wmm.control.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
 from wmm.dynamics.reduced import reduced_acceleration
-from wmm.results import time_to_goal
+from wmm.output.results import time_to_goal
 from wmm.scenario.limits import PAPER_LIMITS, parse_limits
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate

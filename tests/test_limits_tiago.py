@@ -19,7 +19,7 @@ import wmm
 from wmm import InputError
 from wmm.control.limits import LimitedController, violations
 from wmm.files.data import robots_dir
-from wmm.results import time_to_goal
+from wmm.output.results import time_to_goal
 from wmm.scenario.limits import PAPER_LIMITS, parse_limits, urdf_limits
 from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import simulate

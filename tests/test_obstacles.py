@@ -19,7 +19,7 @@ import wmm
 from wmm.control.obstacle_apf import ObstacleAPFController
 from wmm.control.repulsion import FIRAS
 from wmm.errors import InputError
-from wmm.results import summarize
+from wmm.output.results import summarize
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.world.obstacles import parse_world

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import wmm
-from wmm.results import time_to_goal
+from wmm.output.results import time_to_goal
 from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import SimulationOptions, simulate
 from wmm.simulation.singularity import singularity_passages

@@ -24,8 +24,8 @@ import numpy as np
 from wmm.control.controller import Controller, Recorder
 from wmm.dynamics.kkt import lateral_force
 from wmm.model.robot import Robot
-from wmm.plots import write_lateral_force, write_plots
-from wmm.results import write_results
+from wmm.output.plots import write_lateral_force, write_plots
+from wmm.output.results import write_results
 from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
 
