@@ -261,7 +261,7 @@ def test_cli_simulate_with_obstacles_writes_clearance_and_outcome(tmp_path: Path
 
 
 def test_obstacle_shapes_follow_the_motion() -> None:
-    from wmm.obstacle_view import obstacle_shapes
+    from wmm.viewer.obstacles import obstacle_shapes
 
     world = parse_world([WALL, {"shape": "cylinder", "size": [0.4, 4.5],
                                 "position": [2.5, -2.5, 2.0], "velocity": [0.0, 0.3, 0.0]}], "t")

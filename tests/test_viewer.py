@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 from wmm import InputError, load_paper_robot
-from wmm import meshcat_server as ms
 from wmm import viewer as wv
 from wmm.cli import main
+from wmm.viewer import live, replay
+from wmm.viewer import server as ms
+from wmm.viewer.scene import RobotScene
 
 
 @pytest.fixture(scope="module")
@@ -58,12 +60,12 @@ def test_taken_port_is_an_error_or_the_next_free_one(monkeypatch):
 
 def test_replay_schedule():
     t = np.arange(0.0, 700.0 + 0.025, 0.05)
-    indices, speed = wv.replay_schedule(t)
+    indices, speed = replay.replay_schedule(t)
     assert speed == pytest.approx(700.0 / 45.0, rel=1e-12)
     assert len(indices) == 45 * 30 + 1 and indices[0] == 0 and indices[-1] == len(t) - 1
     assert np.all(np.diff(indices) > 0)
     short = np.arange(0.0, 20.0 + 0.025, 0.05)
-    indices, speed = wv.replay_schedule(short)
+    indices, speed = replay.replay_schedule(short)
     assert speed == 1.0  # short runs play in real time: frame k shows the sample nearest k/30 s
     np.testing.assert_array_equal(indices, np.rint(np.arange(601) / 30 / 0.05))
 
@@ -86,8 +88,8 @@ def test_replay_html_is_self_contained_and_small(robot, tmp_path):
 
 def test_live_pacing_follows_the_simulation_clock(robot, monkeypatch):
     clock = {"now": 100.0}
-    monkeypatch.setattr(wv.time, "monotonic", lambda: clock["now"])
-    monkeypatch.setattr(wv.time, "sleep", lambda s: clock.__setitem__("now", clock["now"] + s))
+    monkeypatch.setattr(live.time, "monotonic", lambda: clock["now"])
+    monkeypatch.setattr(live.time, "sleep", lambda s: clock.__setitem__("now", clock["now"] + s))
     viewer = wv.LiveViewer(robot, np.zeros(5), speed=2.0)
     shown = []
     monkeypatch.setattr(viewer, "show", lambda q: shown.append(clock["now"]))
@@ -115,7 +117,7 @@ def test_shapes_are_checked_and_drawn(robot):
     moving.poses[:, 0, 3] = [0.0, 1.0, 2.0]
     assert moving.pose(1)[0, 3] == 1.0 and moving.pose(10)[0, 3] == 2.0
     with ms.MeshcatServer(port=0) as server:
-        scene = wv.RobotScene.of(robot, server.visualizer)
+        scene = RobotScene.of(robot, server.visualizer)
         scene.draw(np.zeros(5), shapes=[moving, wv.Shape("pole", "cylinder", (0.1, 2.0),
                                                          np.eye(4))])
         html = server.visualizer.static_html()

@@ -19,7 +19,8 @@ from PIL import Image
 from wmm import load_paper_robot
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
-from wmm.viewer import HEADING, ROBOT, TRAILS, LiveViewer, Trajectory, write_replay
+from wmm.viewer import LiveViewer, Trajectory, write_replay
+from wmm.viewer.scene import HEADING, ROBOT, TRAILS
 
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
 if os.environ.get("CI") != "true" and not (shutil.which("chromium") and

@@ -68,11 +68,11 @@ def _paragraph(summary: dict, out: Path) -> str:
 def run_simulate(args: argparse.Namespace) -> int:
     """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
     from wmm.model.robot import Robot, load_paper_robot
-    from wmm.obstacle_view import obstacle_shapes
     from wmm.run import run_scenario
     from wmm.scenario.scenario import load_scenario
     from wmm.simulation.singularity import SingularityPassage
-    from wmm.viewer import close_live, live_from_args
+    from wmm.viewer.command import close_live, live_from_args
+    from wmm.viewer.obstacles import obstacle_shapes
 
     robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
     for note in robot.notes:
@@ -145,7 +145,7 @@ def _register_check(sub: argparse._SubParsersAction) -> None:
 
 
 def _register_view(sub: argparse._SubParsersAction) -> None:
-    from wmm.viewer import register
+    from wmm.viewer.command import register
 
     register(sub)
 

@@ -92,8 +92,8 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
     write_lateral_force(out, result.arrays)
     path = None
     if replay:
-        from wmm.obstacle_view import obstacle_shapes
         from wmm.viewer import Trajectory, write_replay
+        from wmm.viewer.obstacles import obstacle_shapes
 
         a = result.arrays
         path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),

@@ -1,4 +1,4 @@
-"""Obstacles in the viewer: one wmm.viewer.Shape per obstacle, posed at the run's sample times.
+"""Obstacles in the viewer: one wmm.viewer.scene.Shape per obstacle, posed at the sample times.
 
 A static obstacle gets its one pose; a moving one a 4×4 pose per sample t_k (p(t_k), yaw),
 which the live view and replay.html follow sample by sample.
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wmm.viewer import Shape
+from wmm.viewer.scene import Shape
 from wmm.world.obstacles import World
 
 OBSTACLE_COLOR = (0.55, 0.55, 0.6, 0.75)

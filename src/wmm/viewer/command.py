@@ -1,0 +1,120 @@
+"""The viewer on the command line: ``wmm view`` and ``wmm simulate --view``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from wmm.errors import InputError
+from wmm.model.robot import Robot
+from wmm.viewer.live import LiveViewer
+from wmm.viewer.scene import RobotScene, Shape, Trajectory
+from wmm.viewer.server import DEFAULT_PORT, LOCALHOST, MeshcatServer
+
+
+def urdf_scene(path: str | Path, port: int | None = None) -> tuple[MeshcatServer, RobotScene]:
+    """A URDF (any robot, no base description needed) at its neutral pose on a live server."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such URDF file")
+    try:
+        model, _, visual = pin.buildModelsFromUrdf(str(path), str(path.parent))
+    except (ValueError, RuntimeError) as exc:
+        raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
+    server = MeshcatServer(port)
+    scene = RobotScene(model, visual, server.visualizer)
+    scene.draw(pin.neutral(model))
+    return server, scene
+
+
+def announce(url: str, note: str | None) -> None:
+    """Tell the user where the viewer is (and why its port is not the one asked for)."""
+    if note:
+        print(f"meshcat viewer: {note}", flush=True)
+    print(f"meshcat viewer: open {url} in a browser", flush=True)
+
+
+def wait_for_ctrl_c() -> None:
+    print("meshcat viewer: serving until Ctrl-C", flush=True)
+    with contextlib.suppress(KeyboardInterrupt):
+        while True:
+            time.sleep(3600)
+
+
+def run_view(args: Any) -> int:
+    """``wmm view``: replay a finished run live, or show a URDF at its neutral pose."""
+    from wmm.model.robot import load_paper_robot
+
+    if (args.results is None) == (args.urdf is None):
+        raise InputError("wmm view needs a results folder or --urdf FILE (not both)")
+    if args.urdf is not None:
+        server, _ = urdf_scene(args.urdf, args.port)
+        announce(server.url, server.note)
+        wait_for_ctrl_c()
+        server.close()
+        return 0
+    run = Trajectory.load(args.results)
+    robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
+    if run.q.shape[1] != robot.nq:
+        raise InputError(f"{args.results}: q has {run.q.shape[1]} columns but the robot has "
+                         f"{robot.nq} joints (use --robot)")
+    viewer = LiveViewer(robot, run.q[0], run.goal, port=args.port,
+                        speed=1.0 if args.speed is None else args.speed)
+    announce(viewer.url, viewer.note)
+    try:
+        viewer.replay(run)
+        wait_for_ctrl_c()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``wmm view`` to the command line (wmm.cli.COMMANDS)."""
+    p = sub.add_parser("view", help="replay a finished run, or show a URDF, in the browser")
+    p.add_argument("results", nargs="?", help="a results folder written by wmm simulate")
+    p.add_argument("--urdf", help="show this URDF at its neutral pose instead")
+    p.add_argument("--robot", help="the run's robot: tiago, paper or a description TOML "
+                   "(default: the paper's robot)")
+    add_view_options(p)
+    p.set_defaults(run=run_view)
+
+
+def add_view_options(p: Any) -> None:
+    """--port and --speed (shared by wmm view and wmm simulate --view)."""
+    p.add_argument("--port", type=int, default=None,
+                   help=f"web port on {LOCALHOST} (default {DEFAULT_PORT} or the next free one)")
+    p.add_argument("--speed", type=float, default=None,
+                   help="playback speed-up over real time (default 1)")
+
+
+def live_from_args(args: Any, robot: Robot, q0: np.ndarray, goal: np.ndarray,
+                   shapes: Iterable[Shape] = ()) -> LiveViewer | None:
+    """``wmm simulate --view [--port N] [--speed X]``: the live viewer, started before the run."""
+    if not args.view:
+        if args.port is not None or args.speed is not None:
+            raise InputError("--port and --speed need --view")
+        return None
+    viewer = LiveViewer(robot, q0, goal, shapes, port=args.port,
+                        speed=1.0 if args.speed is None else args.speed)
+    announce(viewer.url, viewer.note)
+    return viewer
+
+
+def close_live(viewer: LiveViewer | None, final_q: np.ndarray | None = None) -> None:
+    """Show ``final_q`` (the last sample, which frame skipping may have dropped), then close
+    the live view, if any. Results on disk are untouched."""
+    if viewer is None:
+        return
+    if final_q is not None:
+        viewer.show(final_q)
+    viewer.close()
