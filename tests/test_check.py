@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from wmm import load_paper_robot
-from wmm.check import MATRICES, paper_symbols
 from wmm.cli import main
+from wmm.verification.check import MATRICES, paper_symbols
 
 AGREE = 1e-10
 DIFFER = 0.1
@@ -130,7 +130,7 @@ def test_anisotropic_link2_is_reported(capsys: pytest.CaptureFixture[str],
 
 def test_without_sympy_the_symbolic_column_says_so(capsys: pytest.CaptureFixture[str],
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(sys.modules, "wmm.symbolic", None)  # import raises ImportError
+    monkeypatch.setitem(sys.modules, "wmm.verification.symbolic", None)  # import raises ImportError
     code, out, table = _check(capsys)
     assert code == 0 and "SymPy is not installed" in out
     assert all(table[m][0] is None and table[m][1] <= AGREE for m in MATRICES)

@@ -12,7 +12,7 @@ import pytest
 import wmm
 from wmm.control.apf import APFController
 from wmm.dynamics.reduced import reduced_acceleration
-from wmm.symbolic import symbolic_model
+from wmm.verification.symbolic import symbolic_model
 
 GOAL = np.array([3.0, 3.463, 3.0, np.radians(30)])
 

@@ -14,7 +14,7 @@ import pinocchio as pin
 import wmm
 from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration, solve_spd
 from wmm.dynamics.task_space import task_acceleration, task_space_model
-from wmm.symbolic import symbolic_model
+from wmm.verification.symbolic import symbolic_model
 
 FD_STEP = 1e-6
 

@@ -1,4 +1,4 @@
-"""Paper's closed-form model (wmm.paper) against the SymPy derivation (wmm.symbolic).
+"""Paper's closed-form model (wmm.verification.paper) against the SymPy derivation.
 
 Tolerances: 1e-10 absolute for identities between two evaluations of the same
 closed form (entries are O(100) at most, round-off is ~1e-13); 1e-12 to
@@ -18,7 +18,7 @@ from wmm import load_paper_robot, paper
 from wmm.control.apf import APFController
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.dynamics.task_space import task_space_model
-from wmm.symbolic import symbolic_model
+from wmm.verification.symbolic import symbolic_model
 
 P = dict(load_paper_robot().params)  # the parameters of urdf/paper_wmm.toml
 N_STATES = 128

@@ -1,4 +1,4 @@
-"""Pinocchio on the URDF (wmm.Robot) against the SymPy derivation (wmm.symbolic), true model.
+"""Pinocchio on the URDF (wmm.Robot) against the SymPy derivation (wmm.verification.symbolic).
 
 The parameters are ``robot.params`` of ``wmm.load_paper_robot()`` (read from
 urdf/paper_wmm.toml, from which the URDF is generated). Tolerances:
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from wmm import load_paper_robot, paper
-from wmm.symbolic import symbolic_model
+from wmm.verification.symbolic import symbolic_model
 
 N_STATES = 128
 TOL = 1e-10

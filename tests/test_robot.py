@@ -1,7 +1,7 @@
 """Kinematics and dynamics of the Robot against independent truth.
 
-Truth: the SymPy derivation of the same model (wmm.symbolic), the paper's eq. (5), and finite
-differences (tests only). Tolerances: 1e-10 for matrices against the symbolic model (entries
+Truth: the SymPy derivation of the same model (wmm.verification.symbolic), the paper's eq. (5), and
+finite differences (tests only). Tolerances: 1e-10 for matrices against the symbolic model (entries
 are O(100)); 1e-6 for central differences with step 1e-6 (truncation ~1e-12·|f'''|, round-off
 ~1e-10/step).
 """
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import wmm
-from wmm.symbolic import symbolic_model
+from wmm.verification.symbolic import symbolic_model
 
 TOL = 1e-10
 FD_STEP, FD_TOL = 1e-6, 1e-6

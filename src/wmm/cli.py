@@ -3,7 +3,7 @@
     wmm simulate [SCENARIO.toml] [--out DIR]     run a scenario (default: the paper's §5)
                  [--robot NAME|FILE.toml]     on a described robot (default: the paper's)
     wmm urdf PARAMS.toml -o FILE.urdf            generate the paper robot's URDF
-    wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy (wmm.check)
+    wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy
     wmm view [RESULTS_DIR | --urdf FILE]         replay a run / show a URDF in the browser
 
 Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, ...) prints
@@ -139,7 +139,7 @@ def _register_urdf(sub: argparse._SubParsersAction) -> None:
 
 
 def _register_check(sub: argparse._SubParsersAction) -> None:
-    from wmm.check import register
+    from wmm.verification.check import register
 
     register(sub)
 

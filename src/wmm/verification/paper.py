@@ -5,7 +5,7 @@ Every matrix comes in two versions selected by ``printed``:
 * ``printed=True`` reproduces the paper's expressions exactly as printed,
   typos included (each deviating entry is commented with its name, e.g. M34);
 * ``printed=False`` is the corrected expression, equal to the SymPy
-  derivation in :mod:`wmm.symbolic` (checked by ``tests/test_paper_symbolic.py``).
+  derivation in :mod:`wmm.verification.symbolic` (checked by ``tests/test_paper_symbolic.py``).
 
 The discrepancies are listed in :data:`ERRATA` (also rendered in
 ``docs/errata.md``). Entry names are 1-based, ``M34`` = row 3, column 4; one

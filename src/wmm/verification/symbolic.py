@@ -1,6 +1,6 @@
 """SymPy derivation of the two-link wheeled mobile manipulator (reference model).
 
-This module is the ground truth that :mod:`wmm.paper` is checked against.
+This module is the ground truth that :mod:`wmm.verification.paper` is checked against.
 SymPy is a development/test dependency only; it is imported here and nowhere
 in the runtime package.
 

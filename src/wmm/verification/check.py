@@ -1,9 +1,10 @@
 """``wmm check``: Pinocchio on a URDF against the paper's closed forms and the SymPy derivation.
 
-For the matrices of eq. (9) and the kinematics — M, C (the paper's V_m), G, S (eq. 3), J
-(eq. 7), B — it prints max |Pinocchio − reference| with three references: the symbolic model
-(:mod:`wmm.symbolic`, needs SymPy), the corrected paper and the paper as printed
-(:mod:`wmm.paper`). Then, for each of the four models, the properties the paper relies on:
+For the matrices of eq. (9) and the kinematics — M, C (the paper's V_m), G, S (eq. 3), J (eq. 7), B
+— it prints max |Pinocchio − reference| with three references: the symbolic model
+(:mod:`wmm.verification.symbolic`, needs SymPy), the corrected paper and the paper as printed
+(:mod:`wmm.verification.paper`). Then, for each of the four models, the properties the paper relies
+on:
 
 * M symmetric positive definite: the smallest eigenvalue of M;
 * Ṁ − 2C skew-symmetric (property 2 of §3): max |N + Nᵀ|, N = Ṁ − 2C;
@@ -41,8 +42,7 @@ from wmm.model.base import DiffDriveBase
 from wmm.model.params import SYMBOLS, load_parameters
 from wmm.model.robot import Robot, load_paper_robot
 from wmm.scenario.scenario import PAPER_START, PAPER_START_FIXED
-
-from . import paper
+from wmm.verification import paper as paper
 
 TOLERANCE = 1e-9
 MATRICES = ("M", "C", "G", "S", "J", "B")
@@ -90,7 +90,7 @@ def paper_model(params: Mapping[str, float], printed: bool) -> Model:
 def symbolic_reference(params: Mapping[str, float]) -> Model | None:
     """The SymPy model, or None when SymPy is not installed."""
     try:
-        from wmm.symbolic import symbolic_model
+        from wmm.verification.symbolic import symbolic_model
     except ImportError:
         return None
     model = symbolic_model()
