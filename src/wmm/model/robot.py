@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
@@ -26,36 +25,15 @@ import pinocchio as pin
 
 from wmm.errors import InputError
 from wmm.files.data import data_dir
-from wmm.model.base import AxleGeometry, DiffDriveBase
+from wmm.model.base import DiffDriveBase
+from wmm.model.base_layout import axle_geometry, check_base_joints, is_revolute, wheel_joint_axes
+from wmm.model.inverse_task import inverse_task
 from wmm.model.params import load_parameters
+from wmm.model.terms import Terms
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _YAW = 2
 """Index of φ in q (and of φ̇ in q̇)."""
-
-
-@dataclass(slots=True)
-class Terms:
-    """Everything one closed-loop step needs at (t, q, v), computed once (see Robot.terms).
-
-    ``t`` is the time of the state; the simulator sets it (moving obstacles depend on it).
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    S: np.ndarray
-    qdot: np.ndarray
-    M: np.ndarray
-    h: np.ndarray
-    """M Ṡ v + C q̇ + G: RNEA at q̈ = Ṡ v."""
-    G: np.ndarray
-    X: np.ndarray
-    J: np.ndarray
-    reduced_mass: np.ndarray = field(init=False)
-    t: float = 0.0
-
-    def __post_init__(self) -> None:
-        self.reduced_mass = self.S.T @ self.M @ self.S
 
 
 class Robot:
@@ -73,15 +51,16 @@ class Robot:
         self.notes: tuple[str, ...] = ()
         """What loading found (wheel radius, locked joints, missing meshes, ...)."""
         self.base = base
-        self._check_base_joints()
+        check_base_joints(model, base)
         if not model.existFrame(ee_frame):
             raise InputError(f"unknown end-effector frame '{ee_frame}'")
         self.ee_frame = ee_frame
         self.ee_id = model.getFrameId(ee_frame)
         self.wheel_ids = tuple(self._frame_id(name, "wheel")
                                for name in (base.right_wheel_frame, base.left_wheel_frame))
-        self.axle = self._axle_geometry()
-        self.wheel_indices, self.wheel_signs = self._wheel_joint_axes()
+        self.axle = axle_geometry(model, self.data, base, self.wheel_ids)
+        self.wheel_indices, self.wheel_signs = wheel_joint_axes(model, self.data, base,
+                                                                self.wheel_ids)
         """Positions of ψ_r, ψ_l in q and the signs σ_w of their axes along e_l (wmm.model.base);
         empty for massless wheels."""
         self.arm_indices = tuple(i for i in range(3, self.nv) if i not in self.wheel_indices)
@@ -126,73 +105,6 @@ class Robot:
         if not self.model.existFrame(name):
             raise InputError(f"unknown {what} frame '{name}'")
         return self.model.getFrameId(name)
-
-    def _check_base_joints(self) -> None:
-        names = (self.base.x_joint, self.base.y_joint, self.base.yaw_joint)
-        expected = (("PX", (1, 0, 0)), ("PY", (0, 1, 0)), ("RZ", (0, 0, 1)))
-        for index, (name, (kind, _axis)) in enumerate(zip(names, expected, strict=True)):
-            if not self.model.existJointName(name):
-                raise InputError(f"unknown base joint '{name}'")
-            joint = self.model.joints[self.model.getJointId(name)]
-            if joint.idx_q != index or joint.idx_v != index or joint.nq != 1:
-                raise InputError(f"base joint '{name}' must be joint {index + 1} of the model")
-            short = joint.shortname()
-            if not short.endswith(kind) and not self._is_unaligned(joint, _axis):
-                raise InputError(f"base joint '{name}' must be {kind} (got {short})")
-
-    @staticmethod
-    def _is_unaligned(joint: pin.JointModel, axis: tuple[int, int, int]) -> bool:
-        """Pinocchio names a joint along an axis not X/Y/Z '...Unaligned'; accept our axis."""
-        return "Unaligned" in joint.shortname() and np.allclose(joint.extract().axis, axis)
-
-    def _axle_geometry(self) -> AxleGeometry:
-        """Wheel centres in the platform frame (C at the yaw joint) at the neutral pose."""
-        q = pin.neutral(self.model)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        yaw = self.data.oMi[self.model.getJointId(self.base.yaw_joint)]
-        right, left = ((yaw.actInv(self.data.oMf[i])).translation for i in self.wheel_ids)
-        axle = right - left
-        if abs(axle[0]) > 1e-9 * max(1.0, abs(axle[1])) or axle[1] >= 0:
-            raise InputError("the wheels must sit on a common axle along the platform's y axis, "
-                             "right wheel on the -y side")
-        radius = self.base.wheel_radius
-        if not (math.isfinite(radius) and radius > 0):
-            raise InputError(f"wheel radius must be positive, got {radius}")
-        middle = (right + left) / 2
-        return AxleGeometry((float(middle[0]), float(middle[1])), float(-axle[1] / 2), radius)
-
-    def _wheel_joint_axes(self) -> tuple[tuple[int, ...], tuple[float, ...]]:
-        """Wheel joints: one coordinate each, carrying their wheel frame on the joint axis,
-        the axis along the platform's y axis (σ = ±1)."""
-        if self.base.wheel_joints is None:
-            return (), ()
-        q = pin.neutral(self.model)
-        pin.computeJointJacobians(self.model, self.data, q)
-        platform = self.data.oMi[self.model.getJointId(self.base.yaw_joint)].rotation
-        indices, signs = [], []
-        for name, frame_id in zip(self.base.wheel_joints, self.wheel_ids, strict=True):
-            if not self.model.existJointName(name):
-                raise InputError(f"unknown wheel joint '{name}'")
-            joint_id = self.model.getJointId(name)
-            joint = self.model.joints[joint_id]
-            if joint.nq != 1 or joint.nv != 1 or not self.is_revolute(name):
-                raise InputError(f"wheel joint '{name}' must be revolute with one coordinate "
-                                 f"(got {joint.shortname()}; continuous joints are built as "
-                                 "revolute by Robot.from_urdf and from_config)")
-            frame = self.model.frames[frame_id]
-            axis = pin.getJointJacobian(self.model, self.data, joint_id, _WORLD)[3:, joint.idx_v]
-            local_axis = self.data.oMi[joint_id].rotation.T @ axis
-            if frame.parentJoint != joint_id or np.linalg.norm(
-                    np.cross(local_axis, frame.placement.translation)) > 1e-9:
-                raise InputError(f"wheel frame '{frame.name}' must sit on the axis of wheel "
-                                 f"joint '{name}'")
-            along = platform.T @ axis
-            if abs(abs(along[1]) - 1.0) > 1e-9:
-                raise InputError(f"wheel joint '{name}' must turn about the axle (the "
-                                 f"platform's y axis), its axis is {along.round(6).tolist()}")
-            indices.append(joint.idx_v)
-            signs.append(math.copysign(1.0, along[1]))
-        return tuple(indices), tuple(signs)
 
     def _constant_null_space_rows(self) -> np.ndarray:
         """S without its base block: the wheel rows σ_w (v1 ± b v2) / r and the arm identity."""
@@ -244,8 +156,7 @@ class Robot:
 
     def is_revolute(self, joint: str) -> bool:
         """Whether a joint's coordinate is an angle (its values in scenarios are in degrees)."""
-        short = self.model.joints[self.model.getJointId(joint)].shortname()
-        return "Revolute" in short or short[-2:] in ("RX", "RY", "RZ")
+        return is_revolute(self.model, joint)
 
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """A configuration drawn uniformly within the joint limits (wheel angles: [−π, π])."""
@@ -348,7 +259,7 @@ class Robot:
         pin.framesForwardKinematics(self.model, self.data, q)
         return np.append(self.data.oMf[self.ee_id].translation, q[_YAW])
 
-    def _task_jacobian_full(self, q: np.ndarray) -> np.ndarray:
+    def task_jacobian_full(self, q: np.ndarray) -> np.ndarray:
         """∂X/∂q, 4 × n: the end effector's linear Jacobian (world axes) and the φ row."""
         J = np.zeros((4, self.nv))
         J[:3] = pin.computeFrameJacobian(self.model, self.data, q, self.ee_id, _WORLD)[:3]
@@ -357,7 +268,7 @@ class Robot:
 
     def task_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J(q) = ∂X/∂q · S(q), with Ẋ = J v (eq. 7)."""
-        return self._task_jacobian_full(q) @ self.null_space(q)
+        return self.task_jacobian_full(q) @ self.null_space(q)
 
     def task_jacobian_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """J̇(q, v) = J̇_full S + J_full Ṡ, J̇_full from Pinocchio's Jacobian time variation."""
@@ -367,7 +278,7 @@ class Robot:
         Jdot_full = np.zeros((4, self.nv))
         Jdot_full[:3] = pin.getFrameJacobianTimeVariation(self.model, self.data, self.ee_id,
                                                           _WORLD)[:3]
-        return Jdot_full @ S + self._task_jacobian_full(q) @ self.null_space_derivative(q, v)
+        return Jdot_full @ S + self.task_jacobian_full(q) @ self.null_space_derivative(q, v)
 
     def null_space_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Ṡ(q, q̇) = ∂S/∂φ · φ̇ (φ̇ = v2): only the base block of S varies."""
@@ -384,61 +295,9 @@ class Robot:
 
     def inverse_task(self, X: np.ndarray, fixed: Mapping[str, float],
                      guess: np.ndarray | None = None, tol: float = 1e-12) -> np.ndarray:
-        """A configuration q with task(q) = X, given the joints in ``fixed``.
-
-        X fixes φ and the end-effector position but not where the base stands: the paper's
-        robot has 5 coordinates for 4 task values, so one more choice is needed — the base
-        position (``fixed={"x": ..., "y": ...}``, then θ1 and θ2 follow) or θ1
-        (``fixed={"theta1": ...}``, then x, y and θ2 follow). The remaining joints are solved
-        by damped Gauss–Newton projected onto the model's position limits: the joints after
-        the base stay in [lower, upper] (x, y and joints with infinite limits are free). Each
-        step holds the joints on a bound that the descent direction Jᵀe points out of, solves
-        the damped normal equations for the others and clamps the result into the box (a
-        projected Newton step with an active set). It starts from ``guess`` clamped into the
-        box (default: the neutral pose with the bounded joints mid-range, since a start on a
-        bound can stall). Wheel angles are not solved for (they do not move the end effector)
-        and keep their guess/neutral value; ``fixed`` values are taken as given. An X not
-        reached within the limits (unreachable, or a local minimum of the residual on a
-        bound) raises :class:`InputError`.
-        """
-        X = np.asarray(X, dtype=float)
-        if X.shape != (4,) or not np.all(np.isfinite(X)):
-            raise InputError(f"task position must be 4 finite numbers, got {X.tolist()}")
-        names = self.joint_names
-        unknown = sorted(set(fixed) - set(names))
-        if unknown:
-            raise InputError(f"unknown joint(s) {unknown}; joints are {names}")
-        free = [i for i, name in enumerate(names)
-                if name not in fixed and i != _YAW and i not in self.wheel_indices]
-        lower, upper = self.model.lowerPositionLimit[free], self.model.upperPositionLimit[free]
-        base = np.array(free) < _YAW  # x, y: the placeholder limits of the planar joints
-        lower, upper = np.where(base, -np.inf, lower), np.where(base, np.inf, upper)
-        if guess is None:  # neutral, bounded joints mid-range (a start on a bound stalls)
-            q = pin.neutral(self.model)
-            bounded = np.isfinite(lower) & np.isfinite(upper)
-            q[np.array(free, dtype=int)[bounded]] = (lower[bounded] + upper[bounded]) / 2
-        else:
-            q = np.array(guess, dtype=float)
-        q[_YAW] = X[3]
-        for name, value in fixed.items():
-            q[names.index(name)] = value
-        q[free] = np.clip(q[free], lower, upper)
-        for _ in range(100):
-            error = X[:3] - self.task(q)[:3]
-            if np.linalg.norm(error) < tol:
-                break
-            Jf = self._task_jacobian_full(q)[:3, free]
-            gradient = Jf.T @ error  # the descent direction of ½‖e‖²
-            held = ((q[free] <= lower) & (gradient < 0)) | ((q[free] >= upper) & (gradient > 0))
-            Jm = Jf[:, ~held]
-            step = np.zeros(len(free))
-            step[~held] = np.linalg.solve(Jm.T @ Jm + 1e-9 * np.eye(len(Jm.T)), Jm.T @ error)
-            q[free] = np.clip(q[free] + step, lower, upper)
-        residual = float(np.linalg.norm(X[:3] - self.task(q)[:3]))
-        if residual > 1e-9:
-            raise InputError(f"task position {X[:3].tolist()} is unreachable with {dict(fixed)}"
-                             f" within the joint limits (residual {residual:.3g} m)")
-        return q
+        """A configuration q with task(q) = X, given the joints in ``fixed`` (see
+        wmm.model.inverse_task: the base position or θ1 is the extra choice)."""
+        return inverse_task(self, X, fixed, guess, tol)
 
     # ---- one pass for the simulator --------------------------------------------------------
 
