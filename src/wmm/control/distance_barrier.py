@@ -25,7 +25,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from wmm.control.limits import Limits, PositionBarrier
+from wmm.control.barriers import PositionBarrier
+from wmm.control.limits import Limits
 from wmm.model.robot import Robot, Terms
 from wmm.world.proximity import ObstacleDistances
 

@@ -14,15 +14,8 @@ v̇₀ = −(SᵀMS)⁻¹ Sᵀh. Measuring the change of acceleration in the kin
 W = (SᵀB)ᵀ (SᵀMS)⁻¹ (SᵀB): symmetric positive definite (SᵀB is invertible, wmm.model.base), and
 unit-consistent across wheel and joint torques, unlike ‖τ − τ_nom‖².
 
-Barriers (control-barrier functions on the reduced dynamics), each row linear in v̇, hence in τ:
-
-- speed limits |v_k| ≤ c_k (eq. 4 for k = 1, 2; joint rates for k ≥ 3): h = c_k ∓ v_k has
-  relative degree 1, ḣ + α h ≥ 0 reads ∓ v̇_k + α (c_k ∓ v_k) ≥ 0;
-- position measures h(q) with ḣ = (∂h/∂q S) v and ḧ = (∂h/∂q S) v̇ + drift, of relative
-  degree 2 (joint ranges: h = q_j − lo, hi − q_j, drift = ±(Ṡv)_j; obstacle distances
-  h = ρ − margin, wmm.control.distance_barrier): the exponential / higher-order CBF ψ₁ = ḣ + α₁ h,
-  ψ̇₁ + α₂ ψ₁ ≥ 0, i.e.
-  ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0, keeps {h ≥ 0, ψ₁ ≥ 0} forward invariant.
+Barriers (wmm.control.barriers): speed limits (relative degree 1), joint ranges and obstacle
+distances (relative degree 2, higher-order CBFs), each a set of rows linear in v̇, hence in τ.
 
 Infeasibility. The barrier rows may conflict with the torque box (a bound that the motors
 cannot hold); the slack keeps the QP feasible. The penalty ρ 1ᵀδ is exact: δ = 0 whenever the
@@ -39,18 +32,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from proxsuite import proxqp
 
+from wmm.control.barriers import Barrier, PositionBarrier, SpeedBarrier, joint_range_measure
 from wmm.control.controller import Controller
 from wmm.dynamics.reduced import solve_spd
 from wmm.model.robot import Robot, Terms
-
-Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
-"""A relative-degree-2 measure (h, ∂h/∂q·S, drift, rate), h ≥ 0 safe:
-ḣ = (∂h/∂q·S) v + rate (rate = ∂h/∂t, e.g. a moving obstacle), ḧ = (∂h/∂q·S) v̇ + drift."""
 
 SLACK_TOLERANCE = 1e-7
 """A slack above this (in N m, rows normalized) counts as a violated barrier."""
@@ -62,65 +52,6 @@ _FEASIBLE = 1e-12
 """Relative round-off allowed when verifying a polished solution."""
 _EPSILON = 1e-6
 """Quadratic weight on the slack, relative to ρ, making the Hessian definite."""
-
-
-class Barrier(Protocol):
-    """A fixed number of constraint rows a v̇ + b ≥ 0 at a state."""
-
-    @property
-    def size(self) -> int:
-        """The number of rows."""
-        ...
-
-    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
-        """(a, b): a is size × n_reduced, b has size entries."""
-        ...
-
-
-@dataclass(frozen=True)
-class SpeedBarrier:
-    """|v_k| ≤ bound_k for the reduced velocities with a finite bound (relative degree 1)."""
-
-    bounds: np.ndarray
-    alpha: float
-
-    @property
-    def size(self) -> int:
-        return 2 * int(np.isfinite(self.bounds).sum())
-
-    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
-        index = np.flatnonzero(np.isfinite(self.bounds))
-        unit = np.eye(len(self.bounds))[index]
-        c, v = self.bounds[index], terms.v[index]
-        return (np.vstack((-unit, unit)),
-                self.alpha * np.concatenate((c - v, c + v)))
-
-
-@dataclass(frozen=True)
-class PositionBarrier:
-    """ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0 for the rows of a relative-degree-2 measure."""
-
-    measure: Measure
-    size: int
-    alpha: tuple[float, float]
-
-    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
-        h, dh, drift, rate = self.measure(robot, terms)
-        a1, a2 = self.alpha
-        return dh, drift + (a1 + a2) * (dh @ terms.v + rate) + a1 * a2 * h
-
-
-def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
-    """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``."""
-
-    def measure(robot: Robot, terms: Terms
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        rows, drift = terms.S[index], robot.null_space_rate(terms.q, terms.v)[index]
-        q = terms.q[index]
-        return (np.concatenate((q - lower, upper - q)), np.vstack((rows, -rows)),
-                np.concatenate((drift, -drift)), np.zeros(2 * len(index)))
-
-    return measure
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,88 @@
+"""Control-barrier functions on the reduced dynamics: constraint rows a v̇ + b ≥ 0 at a state.
+
+Each barrier keeps a safe set {h ≥ 0} forward invariant; its rows are linear in v̇, hence in τ
+(v̇ = P τ + v̇₀, wmm.dynamics.reduced), so the limit QP (wmm.control.limits) holds them all:
+
+- speed limits |v_k| ≤ c_k (eq. 4 for k = 1, 2; joint rates for k ≥ 3): h = c_k ∓ v_k has
+  relative degree 1, ḣ + α h ≥ 0 reads ∓ v̇_k + α (c_k ∓ v_k) ≥ 0 (:class:`SpeedBarrier`);
+- position measures h(q, t) with ḣ = (∂h/∂q S) v + ∂h/∂t and ḧ = (∂h/∂q S) v̇ + drift, of
+  relative degree 2 (joint ranges, :func:`joint_range_measure`; obstacle distances,
+  wmm.control.distance_barrier): the higher-order CBF ψ₁ = ḣ + α₁ h, ψ̇₁ + α₂ ψ₁ ≥ 0, i.e.
+  ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0, keeps {h ≥ 0, ψ₁ ≥ 0} forward invariant
+  (:class:`PositionBarrier`).
+
+A new kind of limit is a new :class:`Barrier`: a fixed number of rows at each state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from wmm.model.robot import Robot, Terms
+
+Measure = Callable[[Robot, Terms], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+"""A relative-degree-2 measure (h, ∂h/∂q·S, drift, rate), h ≥ 0 safe:
+ḣ = (∂h/∂q·S) v + rate (rate = ∂h/∂t, e.g. a moving obstacle), ḧ = (∂h/∂q·S) v̇ + drift."""
+
+
+class Barrier(Protocol):
+    """A fixed number of constraint rows a v̇ + b ≥ 0 at a state."""
+
+    @property
+    def size(self) -> int:
+        """The number of rows."""
+        ...
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b): a is size × n_reduced, b has size entries."""
+        ...
+
+
+@dataclass(frozen=True)
+class SpeedBarrier:
+    """|v_k| ≤ bound_k for the reduced velocities with a finite bound (relative degree 1)."""
+
+    bounds: np.ndarray
+    alpha: float
+
+    @property
+    def size(self) -> int:
+        return 2 * int(np.isfinite(self.bounds).sum())
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+        index = np.flatnonzero(np.isfinite(self.bounds))
+        unit = np.eye(len(self.bounds))[index]
+        c, v = self.bounds[index], terms.v[index]
+        return (np.vstack((-unit, unit)),
+                self.alpha * np.concatenate((c - v, c + v)))
+
+
+@dataclass(frozen=True)
+class PositionBarrier:
+    """ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0 for the rows of a relative-degree-2 measure."""
+
+    measure: Measure
+    size: int
+    alpha: tuple[float, float]
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+        h, dh, drift, rate = self.measure(robot, terms)
+        a1, a2 = self.alpha
+        return dh, drift + (a1 + a2) * (dh @ terms.v + rate) + a1 * a2 * h
+
+
+def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
+    """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``."""
+
+    def measure(robot: Robot, terms: Terms
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        rows, drift = terms.S[index], robot.null_space_rate(terms.q, terms.v)[index]
+        q = terms.q[index]
+        return (np.concatenate((q - lower, upper - q)), np.vstack((rows, -rows)),
+                np.concatenate((drift, -drift)), np.zeros(2 * len(index)))
+
+    return measure
