@@ -49,7 +49,7 @@ def _is_unaligned(joint: pin.JointModel, axis: tuple[int, int, int]) -> bool:
 
 
 def axle_geometry(model: pin.Model, data: pin.Data, base: DiffDriveBase,
-                  wheel_ids: tuple[int, int]) -> AxleGeometry:
+                  wheel_ids: tuple[int, ...]) -> AxleGeometry:
     """Wheel centres in the platform frame (C at the yaw joint) at the neutral pose."""
     q = pin.neutral(model)
     pin.framesForwardKinematics(model, data, q)
@@ -67,7 +67,7 @@ def axle_geometry(model: pin.Model, data: pin.Data, base: DiffDriveBase,
 
 
 def wheel_joint_axes(model: pin.Model, data: pin.Data, base: DiffDriveBase,
-                     wheel_ids: tuple[int, int]) -> tuple[tuple[int, ...], tuple[float, ...]]:
+                     wheel_ids: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[float, ...]]:
     """Wheel joints: one coordinate each, carrying their wheel frame on the joint axis,
     the axis along the platform's y axis (σ = ±1)."""
     if base.wheel_joints is None:
