@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from wmm import load_paper_robot, paper
+from wmm import load_paper_robot
 from wmm.control.apf import APFController
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.dynamics.task_space import task_space_model
+from wmm.verification import paper
 from wmm.verification.symbolic import symbolic_model
 
 P = dict(load_paper_robot().params)  # the parameters of urdf/paper_wmm.toml

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wmm import load_paper_robot, paper
+from wmm import load_paper_robot
+from wmm.verification import paper
 from wmm.verification.symbolic import symbolic_model
 
 N_STATES = 128

@@ -4,5 +4,5 @@
 - :mod:`wmm.files.atomic`: write to a temporary file, then rename (no half-written file);
 - :mod:`wmm.files.data`: where the bundled URDF, parameters and robot descriptions live.
 
-Imports nothing of wmm but :mod:`wmm.errors`.
+May import only :mod:`wmm.errors` (docs/architecture.md).
 """

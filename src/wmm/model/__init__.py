@@ -6,7 +6,7 @@
 - :mod:`wmm.model.params`, :mod:`wmm.model.urdfgen`: the paper robot's parameters and URDF;
 - :mod:`wmm.model.inertia`: physical validity of link inertias.
 
-The lowest layer above :mod:`wmm.files`: imports nothing else of wmm (docs/architecture.md).
+May import only :mod:`wmm.files` and :mod:`wmm.errors` (docs/architecture.md).
 """
 
 from wmm.model.base import DiffDriveBase

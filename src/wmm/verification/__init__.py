@@ -5,5 +5,5 @@
 - :mod:`wmm.verification.symbolic`: the Lagrangian model derived with SymPy (optional);
 - :mod:`wmm.verification.check`: ``wmm check``, Pinocchio against both, per matrix.
 
-May import :mod:`wmm.scenario` and everything below it (docs/architecture.md).
+May import any lower layer; uses :mod:`wmm.scenario`, :mod:`wmm.model` (docs/architecture.md).
 """
