@@ -46,7 +46,7 @@ def main() -> None:
         scenario = load_scenario(robots_dir() / "scenarios" / "tiago_reach.toml", robot)
     print(f"robot={args.robot}")
     print(f"nq={robot.nq}")
-    controller = scenario.controller()
+    controller = scenario.apf()
     rng = np.random.default_rng(0)
     q = robot.random_configuration(rng)
     v = rng.normal(size=robot.n_reduced)

@@ -41,12 +41,12 @@ def run(job: tuple[str, str]) -> dict:
     q0 = scenario.start_configuration(robot)
     if method == "blind":
         distances = ObstacleDistances(robot, scenario.world)
-        result = simulate(robot, scenario.controller(), q0, options=scenario.options,
+        result = simulate(robot, scenario.apf(), q0, options=scenario.options,
                           recorders={"clearance": lambda robot, terms, tau, t:
                                      distances.clearance(terms.q, t)})
     else:
         controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
-                                                  scenario.controller())
+                                                  scenario.apf())
         result = simulate(robot, controller, q0, options=scenario.options,
                           recorders=controller.recorders())
     summary = summarize(robot, result, scenario.goal_X)

@@ -52,7 +52,7 @@ def main() -> None:
     argparse.ArgumentParser(description=__doc__).parse_args()
     robot = wmm.load_paper_robot()
     scenario = parse_scenario({"limits": {}}, robot)
-    nominal, limits = scenario.controller(), scenario.limits
+    nominal, limits = scenario.apf(), scenario.limits
     q0 = scenario.start_configuration(robot)
     limited = LimitedController(nominal, robot, limits)
     probe = simulate(robot, limited, q0, options=replace(scenario.options, t_final=200.0),

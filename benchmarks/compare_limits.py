@@ -62,7 +62,7 @@ def main() -> None:
                                     + (" and a ball" if args.ball else "")))
     if scenario.limits is None:
         raise SystemExit("the scenario has no [limits] section")
-    limits, nominal, barriers = scenario.limits, scenario.controller(), []
+    limits, nominal, barriers = scenario.limits, scenario.apf(), []
     distances = ObstacleDistances(robot, scenario.world)
     if scenario.world.obstacles:
         if scenario.world.moving:
@@ -76,7 +76,7 @@ def main() -> None:
         "APF + QP": LimitedController(nominal, robot, limits, barriers),
     }
     if scenario.world.obstacles:  # the barriers alone, without the repulsion
-        attractive = scenario.controller()
+        attractive = scenario.apf()
         controllers["attractive APF only"] = attractive
         controllers["attractive APF + QP"] = LimitedController(
             attractive, robot, limits, [distance_barrier(ObstacleDistances(robot, scenario.world),

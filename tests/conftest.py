@@ -27,5 +27,5 @@ def states(robot: wmm.Robot) -> list[tuple[np.ndarray, np.ndarray]]:
 def paper_run(robot: wmm.Robot) -> SimulationResult:
     """The paper's §5 scenario, simulated once for the whole session (~2 s)."""
     scenario = load_scenario(None, robot)
-    return simulate(robot, scenario.controller(), scenario.start_configuration(robot),
+    return simulate(robot, scenario.apf(), scenario.start_configuration(robot),
                     options=scenario.options)

@@ -31,13 +31,18 @@ def module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
+def _is_module(name: str) -> bool:
+    return (SOURCE / f"{name}.py").is_file() or (SOURCE / name / "__init__.py").is_file()
+
+
 def imports(path: Path) -> list[tuple[int, str]]:
     """(line, imported wmm module) for every import of wmm in the file, at any depth."""
     found = []
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            if node.module == "wmm":
-                found += [(node.lineno, f"wmm.{alias.name}") for alias in node.names]
+            if node.module == "wmm":  # a submodule, or a name of the facade (wmm/__init__)
+                found += [(node.lineno, f"wmm.{alias.name}" if _is_module(alias.name) else "wmm")
+                          for alias in node.names]
             elif node.module.startswith("wmm."):
                 found.append((node.lineno, node.module))
         elif isinstance(node, ast.Import):
@@ -50,7 +55,7 @@ def imports(path: Path) -> list[tuple[int, str]]:
 
 def test_the_table_is_read():
     table = layers()
-    assert table["wmm.errors"] == 0 and table["wmm.cli"] == max(table.values())
+    assert table["wmm.errors"] == 0 and table["wmm.__main__"] == max(table.values())
     assert table["wmm.model"] < table["wmm.dynamics"] < table["wmm.control"] \
         < table["wmm.simulation"] < table["wmm.output"] < table["wmm.run"]
 
@@ -74,11 +79,14 @@ def test_no_import_from_a_higher_or_sibling_layer(path):
     source = package_of(module_name(path))
     if source == "wmm":
         return  # the facade (src/wmm/__init__.py) re-exports the public API
+    found = imports(path)
+    facade = [f"{path.relative_to(ROOT)}:{line}: imports the facade wmm (import from the "
+              "module that defines the name)" for line, target in found if target == "wmm"]
     wrong = [f"{path.relative_to(ROOT)}:{line}: {source} (layer {table[source]}) imports "
              f"{target} (layer {table[package_of(target)]})"
-             for line, target in imports(path)
-             if package_of(target) != source and table[package_of(target)] >= table[source]]
-    assert wrong == []
+             for line, target in found if target != "wmm"
+             and package_of(target) != source and table[package_of(target)] >= table[source]]
+    assert facade + wrong == []
 
 
 def test_the_checker_catches_an_upward_import(tmp_path):

@@ -70,7 +70,7 @@ def _optimum(W, A, b, tau_nominal, box):
 
 def test_rows_are_the_barriers_through_the_reduced_dynamics(paper):
     limits = paper.limits
-    controller = LimitedController(paper.controller(), ROBOT, limits)
+    controller = LimitedController(paper.apf(), ROBOT, limits)
     rng = np.random.default_rng(3)
     a1, a2 = limits.alpha_position
     for terms in _states(5, 1):
@@ -97,9 +97,9 @@ def test_rows_are_the_barriers_through_the_reduced_dynamics(paper):
 
 def test_feasible_nominal_torque_is_returned_exactly(paper):
     loose = Limits(np.full(4, 1e3), np.full(4, 10.0), {4: (-3.0, 3.0)}, 2.0, (1.0, 1.0), 1e3)
-    controller = LimitedController(paper.controller(), ROBOT, loose)
+    controller = LimitedController(paper.apf(), ROBOT, loose)
     for terms in _states(5, 2):
-        nominal = paper.controller().torque(ROBOT, terms)
+        nominal = paper.apf().torque(ROBOT, terms)
         assert np.array_equal(controller.torque(ROBOT, terms), nominal)
     assert controller.statistics.solves == 0 and controller.statistics.evaluations == 5
 
@@ -107,12 +107,12 @@ def test_feasible_nominal_torque_is_returned_exactly(paper):
 def test_qp_matches_the_exact_active_set_optimum(paper):
     limits = Limits(np.array([2.0, 2.0, 3.0, 105.0]), np.array([0.2, 0.2, 0.25, 0.25]),
                     {4: (0.25, 1.4)}, 2.0, (1.0, 1.0), 1e4)
-    controller = LimitedController(paper.controller(), ROBOT, limits)
+    controller = LimitedController(paper.apf(), ROBOT, limits)
     active_seen = 0
     for terms in _states(6, 5):
         terms.v[:] = np.clip(terms.v, -0.15, 0.15)  # inside the speed bounds: hard QP feasible
         problem = limit_qp(ROBOT, terms, controller.barriers)
-        tau_nominal = paper.controller().torque(ROBOT, terms)
+        tau_nominal = paper.apf().torque(ROBOT, terms)
         solution = controller.solve(ROBOT, terms)
         exact = _optimum(problem.W, problem.A, problem.b, tau_nominal, limits.torque)
         assert solution.solved and solution.slack.max() <= SLACK_TOLERANCE
@@ -124,7 +124,7 @@ def test_qp_matches_the_exact_active_set_optimum(paper):
 def test_infeasible_barrier_uses_slack_and_keeps_the_torque_box(paper):
     limits = Limits(np.array([0.5, 0.5, 3.0, 105.0]), np.array([0.2, 0.3, 0.5, 0.5]), {}, 5.0,
                     (1.0, 1.0), 1e3)
-    controller = LimitedController(paper.controller(), ROBOT, limits)
+    controller = LimitedController(paper.apf(), ROBOT, limits)
     q = ROBOT.inverse_task(paper.start_X, paper.start_fixed)
     terms = ROBOT.terms(q, np.array([0.6, 0.0, 0.0, 0.0]))  # v1 far above V_max
     solution = controller.solve(ROBOT, terms)
@@ -135,9 +135,9 @@ def test_infeasible_barrier_uses_slack_and_keeps_the_torque_box(paper):
 
 
 def test_paper_scenario_with_default_limits(paper):
-    limited = LimitedController(paper.controller(), ROBOT, paper.limits)
+    limited = LimitedController(paper.apf(), ROBOT, paper.limits)
     q0 = paper.start_configuration(ROBOT)
-    plain = simulate(ROBOT, paper.controller(), q0, options=paper.options).arrays
+    plain = simulate(ROBOT, paper.apf(), q0, options=paper.options).arrays
     run = simulate(ROBOT, limited, q0, options=paper.options, recorders=limited.recorders())
     worst = violations(ROBOT, paper.limits, run.arrays)
     assert max(worst.values()) <= LOOP_TOL, worst
@@ -210,9 +210,9 @@ def test_distance_barrier_keeps_the_margin_where_the_plain_apf_collides():
                                "simulation": {"t_final": 40.0}}, ROBOT)
     q0 = scenario.start_configuration(ROBOT)
     distances = ObstacleDistances(ROBOT, scenario.world)
-    plain = simulate(ROBOT, scenario.controller(), q0, options=scenario.options).arrays
+    plain = simulate(ROBOT, scenario.apf(), q0, options=scenario.options).arrays
     assert min(distances.clearance(q, 0.0) for q in plain["q"]) < 0  # it collides
-    limited = LimitedController(scenario.controller(), ROBOT, scenario.limits,
+    limited = LimitedController(scenario.apf(), ROBOT, scenario.limits,
                                 [distance_barrier(ObstacleDistances(ROBOT, scenario.world),
                                                   scenario.limits)])
     run = simulate(ROBOT, limited, q0, options=scenario.options,

@@ -101,9 +101,9 @@ def test_tiago_within_its_urdf_ranges(tiago: wmm.Robot) -> None:
     assert limits is not None
     q0 = scenario.start_configuration(tiago)
     arm_2 = tiago.joint_names.index("arm_2_joint")
-    plain = simulate(tiago, scenario.controller(), q0, options=scenario.options).arrays
+    plain = simulate(tiago, scenario.apf(), q0, options=scenario.options).arrays
     assert plain["q"][:, arm_2].min() < limits.position[arm_2][0] - 0.5  # -2.10 vs -1.571
-    limited = LimitedController(scenario.controller(), tiago, limits)
+    limited = LimitedController(scenario.apf(), tiago, limits)
     run = simulate(tiago, limited, q0, options=scenario.options, recorders=limited.recorders())
     assert run.status == "completed"
     worst = violations(tiago, limits, run.arrays)

@@ -46,7 +46,7 @@ def scenario_with(robot: wmm.Robot, obstacles: list[dict], **sections: dict):
 
 def run(robot: wmm.Robot, scenario):
     controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
-                                              scenario.controller())
+                                              scenario.apf())
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options, recorders=controller.recorders())
     return controller, result, summarize(robot, result, scenario.goal_X)

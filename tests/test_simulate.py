@@ -69,8 +69,8 @@ def test_rk4_agrees_with_dop853(robot: wmm.Robot) -> None:
     scenario = load_scenario(None, robot)
     q0 = scenario.start_configuration(robot)
     short = replace(scenario.options, t_final=20.0, sample_dt=0.5)
-    adaptive = simulate(robot, scenario.controller(), q0, options=short)
-    fixed = simulate(robot, scenario.controller(), q0,
+    adaptive = simulate(robot, scenario.apf(), q0, options=short)
+    fixed = simulate(robot, scenario.apf(), q0,
                      options=replace(short, method="rk4", rk4_step=0.01))
     assert adaptive.status == fixed.status == "completed"
     # RK4's global error ~ h⁴: at h = 0.01 s below 1e-7 on this smooth, slow motion
@@ -102,7 +102,7 @@ class _ExplodingController:
 @pytest.mark.parametrize(("failure", "status"), [("nan", "diverged"), ("interrupt", "interrupted")])
 def test_a_failing_run_keeps_its_samples(robot: wmm.Robot, failure: str, status: str) -> None:
     scenario = load_scenario(None, robot)
-    controller = _ExplodingController(scenario.controller(), 300, failure)
+    controller = _ExplodingController(scenario.apf(), 300, failure)
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=SimulationOptions(t_final=50.0, sample_dt=0.1))
     assert result.status == status

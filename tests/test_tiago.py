@@ -217,7 +217,7 @@ def test_tiago_reaches_the_goal_with_monotone_lyapunov(tiago: wmm.Robot) -> None
 
     scenario = load_scenario(SCENARIO, tiago)
     options = replace(scenario.options, sample_dt=0.5)
-    result = simulate(tiago, scenario.controller(), scenario.start_configuration(tiago),
+    result = simulate(tiago, scenario.apf(), scenario.start_configuration(tiago),
                       options=options)
     a = result.arrays
     assert result.status == "completed"
@@ -241,7 +241,7 @@ def test_posture_reference_and_scenario_errors(tiago: wmm.Robot) -> None:
     expected = q0[3:].copy()
     expected[4] = math.radians(90.0)
     assert np.array_equal(scenario.posture_reference, expected)
-    assert np.array_equal(scenario.controller().posture_gain, 2.0 * np.eye(8))
+    assert np.array_equal(scenario.apf().posture_gain, 2.0 * np.eye(8))
     for key, value, message in [
         ("joint_damping", [1.0, 2.0], "joint_damping must be one number or 10 numbers"),
         ("joint_damping", -1.0, "joint damping must be symmetric positive semi-definite"),

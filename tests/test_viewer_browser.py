@@ -48,7 +48,7 @@ def robot():
 @pytest.fixture(scope="module")
 def run(robot) -> Trajectory:
     scenario = parse_scenario({"simulation": {"t_final": 20.0}}, robot)
-    result = simulate(robot, scenario.controller(), scenario.start_configuration(robot),
+    result = simulate(robot, scenario.apf(), scenario.start_configuration(robot),
                       options=scenario.options)
     return Trajectory(result.arrays["t"], result.arrays["q"], scenario.goal_X)
 

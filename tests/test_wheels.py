@@ -366,7 +366,7 @@ def test_paper_robot_with_wheel_joints_simulates(paper_jointed: wmm.Robot) -> No
 def test_tiago_with_wheel_joints_simulates(tiago_wheels: wmm.Robot) -> None:
     scenario = load_scenario(robots_dir() / "scenarios" / "tiago_reach.toml", tiago_wheels)
     options = replace(scenario.options, t_final=5.0, sample_dt=0.25)
-    result = simulate(tiago_wheels, scenario.controller(),
+    result = simulate(tiago_wheels, scenario.apf(),
                       scenario.start_configuration(tiago_wheels), options=options,
                       recorders={"lam": lateral_force})
     _check_run(result)

@@ -1,71 +1,26 @@
-"""A scenario, run end to end: the controller stack, the simulation and every output file.
+"""A scenario, run end to end: its controller, the simulation and every output file.
 
-The controller stack a scenario asks for, innermost first:
-
-1. the APF law, PD plus gravity (wmm.control.apf, eq. 17–19);
-2. with ``[[obstacles]]``: FIRAS repulsion on the control bodies, optionally a vortex field
-   (wmm.control.obstacle_apf), recording ``clearance``;
-3. with ``[limits]``: the QP that keeps τ within torque, speed, joint-range and (with
-   obstacles) distance barriers (wmm.control.limits, wmm.control.distance_barrier).
-
-Every run records the lateral tyre force ``lam`` (wmm.dynamics.kkt) and writes results.npz,
-results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one folder.
+The controller is the one the scenario asks for (Scenario.controller: the APF law, obstacle
+repulsion, the limit QP, wmm.scenario.controller). Every run records the constraint forces
+``lam`` (wmm.dynamics.kkt) and writes results.npz, results.csv, summary.json, the figures, and
+replay.html (wmm.viewer) into one folder.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from wmm.control.controller import Controller, Recorder
-from wmm.dynamics.kkt import lateral_force
+from wmm.control.controller import controller_report
 from wmm.model.robot import Robot
 from wmm.output.plots import write_lateral_force, write_plots
 from wmm.output.results import write_results
 from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
-
-
-@dataclass
-class ControllerStack:
-    """The controller to simulate, what it records, and the QP layer if any."""
-
-    controller: Controller
-    recorders: dict[str, Recorder] = field(default_factory=dict)
-    limited: Any = None
-    """The wmm.control.limits.LimitedController, when the scenario has [limits]."""
-
-    def report(self, robot: Robot, arrays: dict[str, np.ndarray]) -> dict[str, Any] | None:
-        """The limit statistics for summary.json (None without [limits])."""
-        return None if self.limited is None else self.limited.report(robot, arrays)
-
-
-def controller_stack(robot: Robot, scenario: Scenario) -> ControllerStack:
-    """Build the scenario's controller, wrapping the APF law as its sections ask."""
-    stack = ControllerStack(scenario.controller(), {"lam": lateral_force})
-    barriers = []
-    if scenario.world.obstacles:
-        from wmm.control.obstacle_apf import ObstacleAPFController
-
-        avoiding = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
-                                                scenario.controller())
-        stack.controller = avoiding
-        stack.recorders.update(avoiding.recorders())
-        if scenario.limits is not None:
-            from wmm.control.distance_barrier import distance_barrier
-
-            barriers.append(distance_barrier(avoiding.distances, scenario.limits))
-    if scenario.limits is not None:
-        from wmm.control.limits import LimitedController
-
-        stack.limited = LimitedController(stack.controller, robot, scenario.limits, barriers)
-        stack.controller = stack.limited
-        stack.recorders.update(stack.limited.recorders())
-    return stack
 
 
 @dataclass
@@ -79,15 +34,19 @@ class Run:
 
 def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool = True,
                  progress: Callable[[float, float], None] | None = None,
-                 on_sample: Callable[[float, np.ndarray], None] | None = None) -> Run:
-    """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file)."""
+                 on_sample: Callable[[float, np.ndarray], None] | None = None,
+                 announce: Callable[[str], None] | None = None) -> Run:
+    """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file);
+    ``announce(message)`` is told when the simulation ends and the files are being written."""
     out = Path(out)
-    stack = controller_stack(robot, scenario)
-    result = simulate(robot, stack.controller, scenario.start_configuration(robot),
-                      options=scenario.options, progress=progress, on_sample=on_sample,
-                      recorders=stack.recorders)
+    controller = scenario.controller(robot)
+    result = simulate(robot, controller, scenario.start_configuration(robot),
+                      options=scenario.options, progress=progress, on_sample=on_sample)
+    if announce is not None:
+        announce("writing results, plots"
+                 f"{' and replay.html' if replay else ''} to {out}/ ...")
     summary = write_results(out, robot, result, scenario.goal_X,
-                            stack.report(robot, result.arrays))
+                            controller_report(controller, robot, result.arrays))
     write_plots(out, robot, result.arrays, scenario.goal_X)
     write_lateral_force(out, result.arrays)
     path = None

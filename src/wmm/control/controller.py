@@ -3,14 +3,18 @@
 A controller maps the state's terms (wmm.model.robot.Terms: q, v, S, M, h, G, X, J, t) to the input
 τ; the simulator (wmm.simulation.simulate) integrates the reduced dynamics under it and records the
 Lyapunov (energy) function V along the motion. Filters such as the limit QP (wmm.control.limits) are
-controllers wrapping a nominal one. Extra per-sample records are ``Recorder`` functions f(robot,
-terms, τ, t).
+controllers wrapping a nominal one.
+
+Two optional methods let a controller carry its own bookkeeping: ``recorders()`` returns extra
+per-sample records (``Recorder`` functions f(robot, terms, τ, t), e.g. the obstacle clearance),
+which ``simulate`` adds to the result; ``report(robot, arrays)`` returns entries for
+summary.json (e.g. the limit QP's statistics). A wrapping controller passes its nominal's on.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Protocol
+from collections.abc import Callable, Mapping
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -34,3 +38,16 @@ class Controller(Protocol):
     def error(self, X: np.ndarray) -> np.ndarray:
         """The task error X_d − X."""
         ...
+
+
+def controller_recorders(controller: Controller) -> dict[str, Recorder]:
+    """The extra per-sample records the controller offers (its optional ``recorders()``)."""
+    offer = getattr(controller, "recorders", None)
+    return dict(offer()) if offer is not None else {}
+
+
+def controller_report(controller: Controller, robot: Robot,
+                      arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """The controller's entries for summary.json (its optional ``report()``), else none."""
+    report = getattr(controller, "report", None)
+    return dict(report(robot, arrays)) if report is not None else {}

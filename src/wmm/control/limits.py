@@ -30,7 +30,7 @@ the previous solution.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,7 +38,7 @@ import numpy as np
 from proxsuite import proxqp
 
 from wmm.control.barriers import Barrier, PositionBarrier, SpeedBarrier, joint_range_measure
-from wmm.control.controller import Controller
+from wmm.control.controller import Controller, Recorder, controller_recorders, controller_report
 from wmm.dynamics.reduced import solve_spd
 from wmm.model.robot import Robot, Terms
 
@@ -191,16 +191,19 @@ class LimitedController:
         self.last, self._last_terms = solution, terms
         return solution
 
-    def recorders(self) -> dict[str, Callable[[Robot, Terms, np.ndarray, float], float]]:
-        """Per-sample record ``qp_slack``: the largest slack at the sample (the cached solve)."""
-        return {"qp_slack": lambda robot, terms, tau, t: float(
-            self.solve(robot, terms).slack.max(initial=0.0))}
+    def recorders(self) -> dict[str, Recorder]:
+        """The nominal controller's records, and ``qp_slack``: the largest slack at the sample
+        (the cached solve)."""
+        return {**controller_recorders(self.nominal),
+                "qp_slack": lambda robot, terms, tau, t: float(
+                    self.solve(robot, terms).slack.max(initial=0.0))}
 
     def report(self, robot: Robot, arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
-        """The ``limits`` entry of summary.json: the bounds (SI), worst excess, QP counts."""
+        """The ``limits`` entry of summary.json: the bounds (SI), worst excess, QP counts (and
+        the nominal controller's entries)."""
         limits = self.limits
         slack = arrays.get("qp_slack", np.zeros(1))
-        return {"limits": {
+        return {**controller_report(self.nominal, robot, arrays), "limits": {
             "torque": limits.torque.tolist(),
             "speed": [float(c) if np.isfinite(c) else None for c in limits.speed],
             "position": {robot.joint_names[j]: list(r) for j, r in limits.position.items()},

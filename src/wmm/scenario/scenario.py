@@ -39,9 +39,11 @@ from typing import Any
 import numpy as np
 
 from wmm.control.apf import APFController
+from wmm.control.controller import Controller
 from wmm.control.limits import Limits
 from wmm.control.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
 from wmm.errors import InputError
+from wmm.files.data import robots_dir
 from wmm.files.tomlfile import check_sections, read_toml
 from wmm.model.robot import Robot
 from wmm.scenario.limits import LIMIT_KEYS, check_start, parse_limits
@@ -54,9 +56,9 @@ PAPER_GOAL = (3.0, 3.463, 3.0, 30.0)
 PAPER_K = (1.0, 1.0, 1.0, 1.0)
 """The paper's 'K = K1' is not given; K1 = 1 is near the fastest (see README, 'The gain K')."""
 PAPER_KD = (2.0, 2.0, 2.0, 1.0)
-PAPER_T_FINAL = 700.0
 
 _SECTIONS: dict[str, set[str]] = {
+    "robot": {"description"},
     "start": {"X", "fixed"},
     "goal": {"X"},
     "controller": {"K", "KD", "joint_damping", "posture"},
@@ -95,11 +97,20 @@ class Scenario:
     posture_joints: tuple[int, ...] = ()
     """Where θ sits in q (Robot.arm_indices)."""
 
-    def controller(self) -> APFController:
-        """The APF controller of this scenario (null-space terms: wmm.control.apf)."""
+    def apf(self) -> APFController:
+        """The scenario's APF law alone: attraction to the goal, PD plus gravity (eq. 17–19),
+        with its null-space terms (wmm.control.apf); no obstacles, no limits."""
         return APFController.create(self.goal_X, self.K, self.KD, self.joint_damping,
                                     self.posture_gain, self.posture_reference,
                                     self.posture_joints)
+
+    def controller(self, robot: Robot) -> Controller:
+        """The controller this scenario asks for: the APF law, with obstacle repulsion when it
+        has ``[[obstacles]]``, inside the limit QP when it has ``[limits]``
+        (wmm.scenario.controller). Simulate it as is: ``simulate(robot, controller, q0)``."""
+        from wmm.scenario.controller import scenario_controller
+
+        return scenario_controller(robot, self)
 
     def start_configuration(self, robot: Robot) -> np.ndarray:
         """q0 from the start task position and the fixed joints."""
@@ -160,13 +171,13 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
         goal_X=_task(f"{origin}: goal.X", goal.get("X", PAPER_GOAL)),
         K=_gain(f"{origin}: controller.K", control.get("K", PAPER_K)),
         KD=_gain(f"{origin}: controller.KD", control.get("KD", PAPER_KD)),
-        options=options if "t_final" in sim else _with_t_final(options, PAPER_T_FINAL),
+        options=options,
         source=origin,
         limits=parse_limits(raw["limits"], robot, origin) if "limits" in raw else None,
         world=parse_world(raw.get("obstacles", []), origin),
         planner=parse_planner(raw.get("planner", {}), origin),
     )
-    scenario.controller()  # validates the gains
+    scenario.apf()  # validates the gains
     _check_goal(robot, scenario.goal_X, origin)
     _check_start(robot, scenario, origin)
     scenario = _with_null_space_terms(scenario, control, robot, origin)
@@ -207,7 +218,7 @@ def _with_null_space_terms(scenario: Scenario, control: dict[str, Any], robot: R
                                              else number)
     scenario = replace(scenario, joint_damping=damping, posture_gain=gain,
                        posture_reference=reference, posture_joints=robot.arm_indices)
-    scenario.controller()  # validates the null-space terms
+    scenario.apf()  # validates the null-space terms
     return scenario
 
 
@@ -216,11 +227,6 @@ def _per_entry(where: str, values: np.ndarray, size: int) -> np.ndarray:
     if values.ndim != 1 or len(values) not in (1, size):
         raise InputError(f"{where} must be one number or {size} numbers")
     return np.broadcast_to(values, (size,)).copy()
-
-
-def _with_t_final(options: SimulationOptions, t_final: float) -> SimulationOptions:
-    values = {f.name: getattr(options, f.name) for f in fields(SimulationOptions)}
-    return SimulationOptions(**{**values, "t_final": t_final})
 
 
 def _check_goal(robot: Robot, goal: np.ndarray, origin: str) -> None:
@@ -242,8 +248,40 @@ def _check_start(robot: Robot, scenario: Scenario, origin: str) -> None:
                          f"{sigma_min:.2g}; q0 = {np.round(q0, 6).tolist()})")
 
 
+def bundled_scenarios() -> dict[str, Path]:
+    """The scenarios shipped with wmm (``robots/scenarios/*.toml``), by name."""
+    return {p.stem: p for p in sorted((robots_dir() / "scenarios").glob("*.toml"))}
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file's path, or a bundled scenario's name (``tiago_reach``)."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    bundled = bundled_scenarios()
+    if str(name_or_path) not in bundled:
+        raise InputError(f"unknown scenario '{name_or_path}'; bundled: {sorted(bundled)} "
+                         "(or a .toml path)")
+    return bundled[str(name_or_path)]
+
+
+def scenario_robot(path: str | Path) -> str | None:
+    """The robot a scenario file names in ``[robot] description`` (a bundled name or a
+    description TOML, relative to the scenario file), if any."""
+    path = Path(path)
+    raw = read_toml(path, "scenario file")
+    check_sections(raw, _SECTIONS, str(path), _ARRAY_SECTIONS)
+    name = raw.get("robot", {}).get("description")
+    if name is None:
+        return None
+    if not isinstance(name, str) or not name:
+        raise InputError(f"{path}: robot.description must be a robot name or a .toml path")
+    return str(path.parent / name) if name.endswith(".toml") else name
+
+
 def load_scenario(path: str | Path | None, robot: Robot) -> Scenario:
-    """Read a scenario file (None: the paper's scenario)."""
+    """Read a scenario file, or a bundled one by name (None: the paper's scenario)."""
     if path is None:
         return parse_scenario({}, robot, "the paper's scenario (§5)")
+    path = scenario_path(path)
     return parse_scenario(read_toml(path, "scenario file"), robot, str(path))

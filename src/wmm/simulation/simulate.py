@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import DOP853, RK45
 
-from wmm.control.controller import Controller, Recorder
+from wmm.control.controller import Controller, Recorder, controller_recorders
+from wmm.dynamics.kkt import lateral_force
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
@@ -34,7 +35,8 @@ METHODS = ("DOP853", "RK45", "rk4")
 class SimulationOptions:
     """How to integrate and what counts as reaching the goal."""
 
-    t_final: float = 300.0
+    t_final: float = 700.0
+    """s; the paper's scenario (wmm simulate's default) runs 700 s."""
     method: str = "DOP853"
     rtol: float = 1e-9
     atol: float = 1e-11
@@ -101,6 +103,13 @@ class SimulationResult:
     wall_time: float
     options: SimulationOptions = field(default_factory=SimulationOptions)
 
+    def __repr__(self) -> str:
+        t = self.arrays.get("t", np.zeros(0))
+        span = f"t = {t[0]:g} to {t[-1]:g} s" if len(t) else "no samples"
+        return (f"SimulationResult(status={self.status!r}, {len(t)} samples, {span}, "
+                f"{self.rhs_evaluations} RHS evaluations, {self.wall_time:.2f} s wall, "
+                f"records: {', '.join(self.arrays)})")
+
 
 class _Recorder:
     """Evaluates the records at sample times."""
@@ -152,7 +161,9 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     """Integrate the closed loop from (q0, v0) over [0, t_final], sampled every sample_dt.
 
     ``progress(t, t_final)`` is called after each step, ``on_sample(t, q)`` after each sample
-    (the live viewer streams with it), ``recorders`` add per-sample arrays to the result.
+    (the live viewer streams with it). Besides the standard records, every run records ``lam``,
+    the constraint forces λ of eq. (9) (wmm.dynamics.kkt), the controller's own records
+    (``controller.recorders()``, e.g. ``clearance``) and any ``recorders`` given here.
     """
     options = options or SimulationOptions()
     q0 = np.asarray(q0, dtype=float)
@@ -162,7 +173,8 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(v0))):
         raise InputError("start state has NaN or infinite values")
     loop = ClosedLoop(robot, controller)
-    recorder = _Recorder(loop, recorders or {}, on_sample)
+    records = {"lam": lateral_force, **controller_recorders(controller), **(recorders or {})}
+    recorder = _Recorder(loop, records, on_sample)
     samples = options.sample_times()
     y0 = np.concatenate((q0, v0))
     status, message = "completed", f"reached t = {options.t_final:g} s"
