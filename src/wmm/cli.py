@@ -5,6 +5,9 @@
     wmm urdf PARAMS.toml -o FILE.urdf            generate the paper robot's URDF
     wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy
     wmm view [RESULTS_DIR | --urdf FILE]         replay a run / show a URDF in the browser
+    wmm list                                     the bundled robots and scenarios
+
+Every command takes -v (diagnostics) and -q (warnings and errors only); ``wmm --version``.
 
 Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, ...) prints
 one line ``wmm: error: ...`` and exits with code 2, before any work starts.
@@ -13,101 +16,138 @@ one line ``wmm: error: ...`` and exits with code 2, before any work starts.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from wmm.errors import InputError
+
+if TYPE_CHECKING:
+    from wmm.model.robot import Robot
+    from wmm.scenario.scenario import Scenario
+
+_LOG = logging.getLogger("wmm")
 
 Register = Callable[[Any], None]
 """Adds one subcommand to the parser's subparsers (``sub.add_parser(...)``)."""
 
 
-class _ProgressBar:
-    """A one-line progress bar on stderr, shown only on a terminal."""
+class _Progress:
+    """A tqdm bar over simulated time with an ETA, on stderr and only on a terminal."""
 
-    def __init__(self, enabled: bool):
-        self.enabled, self._last = enabled, 0.0
+    def __init__(self, t_final: float, enabled: bool):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=t_final, disable=None if enabled else True, leave=False,
+                        bar_format="simulating {percentage:3.0f}%|{bar}| t = {n:.1f} / "
+                                   "{total:g} s [{elapsed} < {remaining}]")
 
     def __call__(self, t: float, t_final: float) -> None:
-        now = time.monotonic()
-        if not self.enabled or (now - self._last < 0.1 and t < t_final):
-            return
-        self._last = now
-        done = int(30 * t / t_final)
-        sys.stderr.write(f"\r  [{'#' * done}{'.' * (30 - done)}] t = {t:8.2f} / {t_final:g} s")
-        if t >= t_final:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        self.bar.update(t - self.bar.n)
+
+    def close(self) -> None:
+        self.bar.close()
 
 
-def _paragraph(summary: dict, out: Path) -> str:
+def _torque_unit(robot: Robot, input_name: str) -> str:
+    """N m for the wheels (tau_r, tau_l) and revolute joints, N for a prismatic joint."""
+    joint = input_name.removeprefix("tau_")
+    return "N m" if joint in ("r", "l") or robot.is_revolute(joint) else "N"
+
+
+def summary_lines(summary: dict[str, Any], robot: Robot, out: Path) -> list[str]:
+    """The run in a few aligned lines (the terminal's view of summary.json)."""
     reached = summary["time_to_goal_s"]
     tol_cm = 100 * summary["goal_tolerance_m"]
-    goal = (f"reached the goal within {tol_cm:g} cm at t = {reached:.1f} s" if reached is not None
-            else f"did not stay within {tol_cm:g} cm of the goal")
-    passages = summary["singularity_passages"]
-    crossed = sum(p["crossed"] for p in passages)
-    tau = ", ".join(f"{name} {value:.1f}" for name, value in summary["max_abs_tau"].items())
+    goal = (f"within {tol_cm:g} cm from t = {reached:.1f} s" if reached is not None
+            else f"not within {tol_cm:g} cm at the end")
+    tau = ", ".join(f"{name} {value:.3g} {_torque_unit(robot, name)}"
+                    for name, value in summary["max_abs_tau"].items())
     increase = summary["max_lyapunov_increase"]
-    rise = ("The Lyapunov function never increased between samples" if increase <= 0 else
-            f"The Lyapunov function rose by at most {increase:.2e} between samples")
-    return (
-        f"{summary['message'].capitalize()} ({summary['status']}). The end effector {goal}; "
-        f"final position error {summary['final_position_error_m']:.2e} m. "
-        f"Peak |torque| (N m): {tau}. {rise}; the rolling-constraint "
-        f"residual stayed below {summary['max_constraint_residual']:.1e} m/s. "
-        f"{len(passages)} passage(s) near a singularity ({crossed} crossing det J = 0). "
-        f"{summary['rhs_evaluations']} right-hand-side evaluations in "
-        f"{summary['wall_time_s']:.1f} s. Results in {out}/."
-    )
+    passages = summary["singularity_passages"]
+    lines = [
+        ("run", f"{summary['status']}: {summary['message']}"),
+        ("goal", f"{goal}; final position error {summary['final_position_error_m']:.2e} m"),
+        ("peak |τ|", tau),
+        ("Lyapunov", "never increased between samples" if increase <= 0
+         else f"rose by at most {increase:.2e} between samples"),
+        ("rolling", f"|A q̇| ≤ {summary['max_constraint_residual']:.1e} m/s; peak |λ| "
+                    f"{summary['max_abs']['lam']:.3g} N (lateral_force.png)"),
+        ("singular", f"{len(passages)} passage(s) near det J = 0, "
+                     f"{sum(p['crossed'] for p in passages)} crossing"),
+    ]
+    if "outcome" in summary and summary.get("min_clearance_m") is not None:
+        lines.append(("obstacles", f"outcome {summary['outcome']}, minimum clearance "
+                                   f"{summary['min_clearance_m']:.3f} m"))
+    if "limits" in summary:
+        report = summary["limits"]
+        lines.append(("limits", f"worst excess {max(report['max_violation'].values()):.1e}; QP "
+                                f"active in {report['qp']['solves']} of "
+                                f"{report['qp']['evaluations']} evaluations, slack in "
+                                f"{report['qp']['slack_evaluations']}"))
+    lines.append(("cost", f"{summary['rhs_evaluations']} right-hand-side evaluations, "
+                          f"{summary['wall_time_s']:.1f} s"))
+    width = max(len(label) for label, _ in lines)
+    return [f"  {label:<{width}}  {text}" for label, text in lines]
+
+
+def _printer(quiet: bool) -> Callable[[str], None]:
+    """print to stdout, or nothing with -q."""
+    return (lambda message: None) if quiet else (lambda message: print(message, flush=True))
+
+
+def _robot_and_scenario(args: argparse.Namespace) -> tuple[Robot, Scenario]:
+    """The robot (--robot, else the one the scenario names, else the paper's) and the scenario
+    (a file or a bundled name, else the robot's default, else the paper's §5)."""
+    from wmm.model.robot import Robot, load_paper_robot
+    from wmm.scenario.scenario import load_scenario, scenario_path, scenario_robot
+
+    path = scenario_path(args.scenario) if args.scenario is not None else None
+    robot_name = args.robot if args.robot is not None else (
+        scenario_robot(path) if path is not None else None)
+    robot = Robot.from_config(robot_name) if robot_name is not None else load_paper_robot()
+    return robot, load_scenario(path if path is not None else robot.default_scenario, robot)
 
 
 def run_simulate(args: argparse.Namespace) -> int:
     """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
-    from wmm.model.robot import Robot, load_paper_robot
     from wmm.run import run_scenario
-    from wmm.scenario.scenario import load_scenario
     from wmm.simulation.singularity import SingularityPassage
     from wmm.viewer.command import close_live, live_from_args
     from wmm.viewer.obstacles import obstacle_shapes
 
-    robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
-    for note in robot.notes:
-        print(f"robot: {note}")
-    scenario = load_scenario(args.scenario, robot)
+    robot, scenario = _robot_and_scenario(args)
     q0 = scenario.start_configuration(robot)
-    viewer = live_from_args(args, robot, q0, scenario.goal_X,
+    viewer = live_from_args(args, robot, q0, scenario.goal_X, scenario.options.t_final,
                             obstacle_shapes(scenario.world, scenario.options.sample_times()))
-    print(f"Simulating {scenario.source} for {scenario.options.t_final:g} s "
-          f"({scenario.options.method}) ...", flush=True)
+    say = _printer(args.quiet)
+    say(f"Simulating {scenario.source} on {robot.name} for {scenario.options.t_final:g} s "
+        f"({scenario.options.method}) ...")
+    progress = _Progress(scenario.options.t_final, not args.quiet)
+
+    def writing(message: str) -> None:
+        progress.close()
+        say(message)
+
     try:
         run = run_scenario(robot, scenario, args.out, replay=not args.no_replay,
-                           progress=_ProgressBar(sys.stderr.isatty()), on_sample=viewer)
+                           progress=progress, on_sample=viewer, announce=writing)
     except BaseException:
+        progress.close()
         close_live(viewer)
         raise
-    interrupted = run.result.status == "interrupted"  # the client may be mid-request then
-    close_live(viewer, None if interrupted else run.result.arrays["q"][-1])
     summary = run.summary
-    if run.replay is not None:
-        print(f"Replay: {run.replay} (open it in a browser; it plays offline).")
-    print(_paragraph(summary, Path(args.out)))
-    print(f"Peak constraint force |λ| = {summary['max_abs']['lam']:.1f} N: the tyres' lateral "
-          "force (and rolling forces, for wheels as joints; lateral_force.png).")
-    if scenario.world.obstacles:
-        print(f"Obstacles ({scenario.planner.method}): outcome {summary['outcome']}, minimum "
-              f"clearance {summary['min_clearance_m']:.3f} m.")
-    if "limits" in summary:
-        report = summary["limits"]
-        print(f"Limits: worst excess {max(report['max_violation'].values()):.1e}; QP active in "
-              f"{report['qp']['solves']} of {report['qp']['evaluations']} evaluations, slack "
-              f"needed in {report['qp']['slack_evaluations']} (summary.json 'limits').")
+    for line in summary_lines(summary, robot, Path(args.out)):
+        say(line)
     for passage in summary["singularity_passages"]:
-        print("  " + SingularityPassage(**passage).describe(robot.joint_names))
-    return 0 if run.result.status != "interrupted" else 130
+        say("    " + SingularityPassage(**passage).describe(robot))
+    say(f"Results in {args.out}/" + (" (replay.html plays offline in any browser)."
+                                     if run.replay is not None else "."))
+    interrupted = run.result.status == "interrupted"  # the client may be mid-request then
+    close_live(viewer, None if interrupted else run.result.arrays["q"][-1], keep_open=True)
+    return 0 if not interrupted else 130
 
 
 def run_urdf(args: argparse.Namespace) -> int:
@@ -120,15 +160,49 @@ def run_urdf(args: argparse.Namespace) -> int:
 
 def _register_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="simulate a scenario (default: the paper's)")
-    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's §5)")
+    p.add_argument("scenario", nargs="?", help="scenario TOML file or bundled name (wmm list; "
+                   "default: the robot's default scenario, for the paper's robot its §5)")
     p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.add_argument("--robot", help="a bundled robot (tiago, paper) or a description TOML "
-                   "(wmm.model.description; default: the paper's robot)")
+    p.add_argument("--robot", help="a bundled robot (wmm list) or a description TOML "
+                   "(default: the robot the scenario names, else the paper's)")
     p.add_argument("--view", action="store_true", help="watch the run live in the browser")
-    p.add_argument("--port", type=int, help="viewer web port on 127.0.0.1 (default 7000 or free)")
-    p.add_argument("--speed", type=float, help="live playback speed-up (default 1: real time)")
+    add_view_options(p)
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.set_defaults(run=run_simulate)
+
+
+def _first_comment(path: Path) -> str:
+    """The first comment line of a TOML file (its one-line description)."""
+    for line in path.read_text().splitlines():
+        if line.startswith("#"):
+            return line.lstrip("# ").rstrip()
+    return ""
+
+
+def run_list(args: argparse.Namespace) -> int:
+    """``wmm list``: the bundled robot descriptions and scenarios, one line each."""
+    import tomllib
+
+    from wmm.files.data import robots_dir
+    from wmm.scenario.scenario import bundled_scenarios
+
+    robots = sorted(robots_dir().glob("*.toml"))
+    scenarios = bundled_scenarios()
+    width = max(len(p.stem) for p in [*robots, *scenarios.values()])
+    print("Robots (wmm simulate --robot NAME):")
+    for path in robots:
+        default = tomllib.loads(path.read_text()).get("robot", {}).get("scenario")
+        print(f"  {path.stem:<{width}}  default scenario: {default or 'the paper’s §5'}")
+    print("Scenarios (wmm simulate NAME; each names its robot):")
+    for name, path in scenarios.items():
+        robot = tomllib.loads(path.read_text()).get("robot", {}).get("description", "paper")
+        print(f"  {name:<{width}}  robot {robot}: {_first_comment(path)}")
+    return 0
+
+
+def _register_list(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("list", help="list the bundled robots and scenarios")
+    p.set_defaults(run=run_list)
 
 
 def _register_urdf(sub: argparse._SubParsersAction) -> None:
@@ -138,19 +212,55 @@ def _register_urdf(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run_urdf)
 
 
-def _register_check(sub: argparse._SubParsersAction) -> None:
-    from wmm.verification.check import register
+def _run_check(args: argparse.Namespace) -> int:
+    from wmm.verification.check import run_check
 
-    register(sub)
+    return run_check(args)
+
+
+def _register_check(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("check", help="Pinocchio vs the paper's matrices vs a symbolic derivation")
+    p.add_argument("--urdf", help="a URDF with the paper's joints (default: the bundled robot)")
+    p.add_argument("--ee", default="ee", help="end-effector frame of --urdf (default: ee)")
+    p.add_argument("--wheel-radius", type=float,
+                   help="wheel radius of --urdf in m (default: the paper's r)")
+    p.add_argument("--paper-params", action="store_true",
+                   help="with --urdf: use the paper's symbols, not those read off the URDF")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--q", type=float, nargs="+", help="configuration q (m, rad)")
+    group.add_argument("--random", type=int, metavar="N", help="check at N random states")
+    p.add_argument("--qd", type=float, nargs="+", help="velocity q̇ (m/s, rad/s)")
+    p.add_argument("--seed", type=int, default=0, help="seed of --random (default: 0)")
+    p.set_defaults(run=_run_check)
+
+
+def add_view_options(p: argparse.ArgumentParser) -> None:
+    """--port and --speed (shared by wmm view and wmm simulate --view)."""
+    p.add_argument("--port", type=int, default=None,
+                   help="web port on 127.0.0.1 (default 7000 or the next free one)")
+    p.add_argument("--speed", type=float, default=None,
+                   help="playback speed-up over real time (default: the run plays in about "
+                        "a minute)")
+
+
+def _run_view(args: argparse.Namespace) -> int:
+    from wmm.viewer.command import run_view
+
+    return run_view(args)
 
 
 def _register_view(sub: argparse._SubParsersAction) -> None:
-    from wmm.viewer.command import register
+    p = sub.add_parser("view", help="replay a finished run, or show a URDF, in the browser")
+    p.add_argument("results", nargs="?", help="a results folder written by wmm simulate")
+    p.add_argument("--urdf", help="show this URDF at its neutral pose instead")
+    p.add_argument("--robot", help="the run's robot: a bundled name or a description TOML "
+                   "(default: the paper's robot)")
+    add_view_options(p)
+    p.set_defaults(run=_run_view)
 
-    register(sub)
 
-
-COMMANDS: list[Register] = [_register_simulate, _register_urdf, _register_check, _register_view]
+COMMANDS: list[Register] = [_register_simulate, _register_list, _register_urdf, _register_check,
+                            _register_view]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -159,18 +269,42 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
+    """The argument parser with every subcommand; each takes -v and -q."""
+    from importlib.metadata import version
+
     parser = _Parser(prog="wmm", description="Wheeled mobile manipulators on Pinocchio.")
+    parser.add_argument("--version", action="version", version=f"wmm {version('wmm')}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for register in COMMANDS:
         register(sub)
+    for command in sub.choices.values():
+        loudness = command.add_mutually_exclusive_group()
+        loudness.add_argument("-v", "--verbose", action="store_true",
+                              help="also print diagnostics (what loading found, ...)")
+        loudness.add_argument("-q", "--quiet", action="store_true",
+                              help="print only warnings and errors")
     return parser
+
+
+class _LevelFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return f"wmm {record.levelname.lower()}: {record.getMessage()}"
+
+
+def configure_logging(verbose: bool, quiet: bool) -> None:
+    """wmm's diagnostics on stderr: INFO with -v, WARNING by default, ERROR with -q."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_LevelFormatter())
+    _LOG.handlers[:] = [handler]
+    _LOG.propagate = False
+    _LOG.setLevel(logging.INFO if verbose else logging.ERROR if quiet else logging.WARNING)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: run a subcommand; bad input → one line on stderr and exit code 2."""
     try:
         args = build_parser().parse_args(argv)
+        configure_logging(args.verbose, args.quiet)
         return int(args.run(args))
     except InputError as exc:
         print(f"wmm: error: {exc}", file=sys.stderr)

@@ -24,6 +24,8 @@ _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 def is_revolute(model: pin.Model, joint: str) -> bool:
     """Whether a joint's coordinate is an angle (its values in scenarios are in degrees)."""
+    if not model.existJointName(joint):
+        raise InputError(f"unknown joint '{joint}'")
     short = model.joints[model.getJointId(joint)].shortname()
     return "Revolute" in short or short[-2:] in ("RX", "RY", "RZ")
 

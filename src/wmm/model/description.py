@@ -56,7 +56,7 @@ from wmm.model.inertia import check_urdf_inertias
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
-_SECTIONS = {"robot": {"urdf", "ee_frame"},
+_SECTIONS = {"robot": {"urdf", "ee_frame", "scenario"},
              "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels"},
              "lock": {"prefixes", "values"}, "inertia": {"accept"}}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
@@ -105,6 +105,8 @@ class RobotDescription:
     lock_prefixes: tuple[str, ...] = ()
     lock_values: dict[str, float] = field(default_factory=dict)
     accept_inertia: frozenset[str] = frozenset()
+    scenario: str | None = None
+    """The default scenario: a bundled scenario's name or a path (relative to the file)."""
 
 
 def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
@@ -144,6 +146,8 @@ def read_description(path: str | Path) -> RobotDescription:
     for key in ("urdf", "ee_frame"):
         if not isinstance(robot.get(key), str):
             raise InputError(f"{path}: robot.{key} must be given as a string")
+    if not isinstance(robot.get("scenario", ""), str):
+        raise InputError(f"{path}: robot.scenario must be a scenario name or path (a string)")
     if base.get("wheels", "locked") not in _WHEELS:
         raise InputError(f"{path}: base.wheels must be one of {list(_WHEELS)}, got "
                          f"{base['wheels']!r}")
@@ -167,7 +171,14 @@ def read_description(path: str | Path) -> RobotDescription:
         lock_prefixes=_names(f"{path}: lock.prefixes", lock.get("prefixes", [])),
         lock_values={k: float(v) for k, v in values.items()},
         accept_inertia=frozenset(_names(f"{path}: inertia.accept", inertia.get("accept", []))),
+        scenario=_scenario_reference(robot["scenario"], path.parent) if "scenario" in robot
+        else None,
     )
+
+
+def _scenario_reference(reference: str, relative_to: Path) -> str:
+    """A path ending in .toml is taken relative to the description; a name is a bundled one."""
+    return str(relative_to / reference) if reference.endswith(".toml") else reference
 
 
 @dataclass

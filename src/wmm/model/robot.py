@@ -19,6 +19,7 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -37,7 +38,11 @@ _YAW = 2
 
 
 class Robot:
-    """A wheeled mobile manipulator loaded from a URDF plus a description of its base."""
+    """A wheeled mobile manipulator loaded from a URDF plus a description of its base.
+
+    Every method takes q (n values), v (n − m) and q̇ (n) as numpy arrays or lists; a wrong
+    size is an :class:`~wmm.errors.InputError`. Angles are in radians (README, "Units").
+    """
 
     def __init__(self, model: pin.Model, base: DiffDriveBase, ee_frame: str,
                  visual_model: pin.GeometryModel | None = None,
@@ -50,6 +55,10 @@ class Robot:
         self.urdf_path = urdf_path
         self.notes: tuple[str, ...] = ()
         """What loading found (wheel radius, locked joints, missing meshes, ...)."""
+        self.name = urdf_path.stem if urdf_path else str(model.name)
+        """The description's (else the URDF's) file name without extension."""
+        self.default_scenario: str | None = None
+        """The description's default scenario (a bundled name or a path); None: the paper's."""
         self.base = base
         check_base_joints(model, base)
         if not model.existFrame(ee_frame):
@@ -74,6 +83,12 @@ class Robot:
                    "R": 2 * self.axle.half_track, "g": float(np.linalg.norm(model.gravity.linear))}
         self.params: Mapping[str, float] = MappingProxyType({**derived, **(params or {})})
 
+    def __repr__(self) -> str:
+        wheels = "wheel joints" if self.wheel_indices else "massless wheels"
+        return (f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, n_reduced={self.n_reduced}, "
+                f"base=differential drive (r={self.axle.wheel_radius:g} m, "
+                f"track={2 * self.axle.half_track:g} m, {wheels}), ee_frame={self.ee_frame!r})")
+
     # ---- construction ---------------------------------------------------------------------
 
     @classmethod
@@ -93,11 +108,13 @@ class Robot:
         """A robot from its description TOML (wmm.model.description); ``notes``: what it found."""
         from wmm.model.description import build_model, description_path, log_notes, read_description
 
-        built = build_model(read_description(description_path(path)))
+        description = read_description(description_path(path))
+        built = build_model(description)
         robot = cls(built.model, built.base, built.ee_frame, built.visual, built.collision,
                     urdf_path=built.urdf_path)
         robot.notes = (*built.notes, f"track {robot.params['R']:g} m, axle offset "
                        f"{robot.axle.offset} m from C (wheel frames)")
+        robot.name, robot.default_scenario = description.source.stem, description.scenario
         log_notes(Path(path), list(robot.notes))
         return robot
 
@@ -120,6 +137,19 @@ class Robot:
         out = np.eye(self.n_reduced)
         out[:2, :2] = self.axle.reduced_wheel_matrix()
         return out
+
+    @staticmethod
+    def _vector(value: Any, size: int, name: str) -> np.ndarray:
+        """``value`` as a float vector of ``size`` entries (lists accepted), else InputError."""
+        if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
+            return value  # the simulator's fast path
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} must be {size} numbers, got {type(value).__name__}") from None
+        if array.shape != (size,):
+            raise InputError(f"{name} must have {size} entries, got shape {array.shape}")
+        return array
 
     # ---- sizes and sampling ---------------------------------------------------------------
 
@@ -158,8 +188,10 @@ class Robot:
         """Whether a joint's coordinate is an angle (its values in scenarios are in degrees)."""
         return is_revolute(self.model, joint)
 
-    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
-        """A configuration drawn uniformly within the joint limits (wheel angles: [−π, π])."""
+    def random_configuration(self, rng: np.random.Generator | None = None) -> np.ndarray:
+        """A configuration drawn uniformly within the joint limits (wheel angles: [−π, π]);
+        ``rng`` defaults to a fresh ``np.random.default_rng()``."""
+        rng = np.random.default_rng() if rng is None else rng
         lower, upper = self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
         lower[list(self.wheel_indices)], upper[list(self.wheel_indices)] = -math.pi, math.pi
         return rng.uniform(lower, upper)
@@ -169,10 +201,13 @@ class Robot:
     def null_space(self, q: np.ndarray) -> np.ndarray:
         """S(q), n × (n − m), spanning the null space of A(q) (eq. 3; wheel rows: wmm.model.base).
         """
+        q = self._vector(q, self.nq, "q")
         return self.axle.null_space(q, self._null_space_template.copy())
 
     def null_space_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Ṡ(q, q̇) v, the drift of q̈ = S v̇ + Ṡ v."""
+        q = self._vector(q, self.nq, "q")
+        v = self._vector(v, self.n_reduced, "v")
         return self.axle.drift(q, v, np.zeros(self.nv))
 
     def _wheel_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
@@ -184,6 +219,7 @@ class Robot:
     def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
         with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base)."""
+        q = self._vector(q, self.nq, "q")
         right, left = self._wheel_jacobians(q)
         c, s = math.cos(q[_YAW]), math.sin(q[_YAW])
         forward, lateral = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
@@ -196,6 +232,8 @@ class Robot:
     def constraint_matrix_rate(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Ȧ(q, q̇), m × n. A varies only through φ: the lateral row is
         [−sin φ, cos φ, p_x, 0, ...], a rolling row [cos φ, sin φ, −p_wy, 0, ..., −σ_w r, ...]."""
+        q = self._vector(q, self.nq, "q")
+        qdot = self._vector(qdot, self.nv, "q̇")
         phi, phidot = q[_YAW], qdot[_YAW]
         c, s = math.cos(phi) * phidot, math.sin(phi) * phidot
         rate = np.zeros((self.n_constraints, self.nv))
@@ -208,6 +246,7 @@ class Robot:
 
         Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r. Wheel joints: the
         constant column σ_w e_ψw (the torque on the wheel joint)."""
+        q = self._vector(q, self.nq, "q")
         B = np.zeros((self.nv, self.n_reduced))
         if self.wheel_indices:
             B[list(self.wheel_indices), [0, 1]] = self.wheel_signs
@@ -235,6 +274,8 @@ class Robot:
     def wheel_speeds(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """ψ̇_r, ψ̇_l (rad/s), counted positive rolling forward — what a real base is commanded
         with: (v1 ± b v2) / r (with wheel joints: σ_w times the joint velocities)."""
+        q = self._vector(q, self.nq, "q")
+        v = self._vector(v, self.n_reduced, "v")
         r, b = self.axle.wheel_radius, self.axle.half_track
         return np.array([(v[0] + b * v[1]) / r, (v[0] - b * v[1]) / r])
 
@@ -242,25 +283,31 @@ class Robot:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), symmetric positive definite (CRBA)."""
+        q = self._vector(q, self.nq, "q")
         return pin.crba(self.model, self.data, q).copy()
 
     def coriolis_matrix(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """C(q, q̇) with Ṁ − 2C skew-symmetric (Pinocchio's computeCoriolisMatrix)."""
+        q = self._vector(q, self.nq, "q")
+        qdot = self._vector(qdot, self.nv, "q̇")
         return pin.computeCoriolisMatrix(self.model, self.data, q, qdot).copy()
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """G(q), the generalized gravity (RNEA at zero velocity and acceleration)."""
+        q = self._vector(q, self.nq, "q")
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
     # ---- task ------------------------------------------------------------------------------
 
     def task(self, q: np.ndarray) -> np.ndarray:
         """X = [x_A, y_A, z_A, φ] (eq. 5)."""
+        q = self._vector(q, self.nq, "q")
         pin.framesForwardKinematics(self.model, self.data, q)
         return np.append(self.data.oMf[self.ee_id].translation, q[_YAW])
 
     def task_jacobian_full(self, q: np.ndarray) -> np.ndarray:
         """∂X/∂q, 4 × n: the end effector's linear Jacobian (world axes) and the φ row."""
+        q = self._vector(q, self.nq, "q")
         J = np.zeros((4, self.nv))
         J[:3] = pin.computeFrameJacobian(self.model, self.data, q, self.ee_id, _WORLD)[:3]
         J[3, _YAW] = 1.0
@@ -268,10 +315,13 @@ class Robot:
 
     def task_jacobian(self, q: np.ndarray) -> np.ndarray:
         """J(q) = ∂X/∂q · S(q), with Ẋ = J v (eq. 7)."""
+        q = self._vector(q, self.nq, "q")
         return self.task_jacobian_full(q) @ self.null_space(q)
 
     def task_jacobian_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """J̇(q, v) = J̇_full S + J_full Ṡ, J̇_full from Pinocchio's Jacobian time variation."""
+        q = self._vector(q, self.nq, "q")
+        v = self._vector(v, self.n_reduced, "v")
         S = self.null_space(q)
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, S @ v)
         pin.updateFramePlacements(self.model, self.data)
@@ -282,12 +332,16 @@ class Robot:
 
     def null_space_derivative(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Ṡ(q, q̇) = ∂S/∂φ · φ̇ (φ̇ = v2): only the base block of S varies."""
+        q = self._vector(q, self.nq, "q")
+        v = self._vector(v, self.n_reduced, "v")
         Sdot = np.zeros((self.nv, self.n_reduced))
         Sdot[:2, :2] = self.axle.null_space_derivative(q, v[1])
         return Sdot
 
     def task_drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """J̇ v, so that Ẍ = J v̇ + J̇ v: the end effector's classical acceleration at v̇ = 0."""
+        q = self._vector(q, self.nq, "q")
+        v = self._vector(v, self.n_reduced, "v")
         qdot = self.null_space(q) @ v
         pin.forwardKinematics(self.model, self.data, q, qdot, self.null_space_rate(q, v))
         accel = pin.getFrameClassicalAcceleration(self.model, self.data, self.ee_id, _WORLD)
@@ -307,6 +361,8 @@ class Robot:
         This is the simulator's hot path: S is filled in place from a template, and J is
         J_lin S with the constant φ row S[2] (see task_jacobian).
         """
+        q = self._vector(q, self.nq, "q")
+        v = self._vector(v, self.n_reduced, "v")
         model, data = self.model, self.data
         S = self.null_space(q)
         qdot = S @ v

@@ -10,9 +10,12 @@ singular rather than grazing it).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from wmm.model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -26,10 +29,12 @@ class SingularityPassage:
     q_at_min: list[float]
     crossed: bool
 
-    def describe(self, joint_names: list[str]) -> str:
-        """One line for the printed summary."""
-        where = ", ".join(f"{name}={value:.4g}" for name, value in zip(joint_names, self.q_at_min,
-                                                                       strict=True))
+    def describe(self, robot: Robot) -> str:
+        """One line for the printed summary (angles in degrees, README "Units")."""
+        where = ", ".join(
+            f"{name}={math.degrees(value):.4g}°" if robot.is_revolute(name) else
+            f"{name}={value:.4g} m" for name, value in zip(robot.joint_names, self.q_at_min,
+                                                           strict=True))
         kind = "crossed" if self.crossed else "grazed"
         return (f"{kind} det J = 0 between t={self.t_start:.3f} s and t={self.t_end:.3f} s "
                 f"(|det J| min {abs(self.det_min):.3g} at t={self.t_min:.3f} s: {where})")

@@ -248,20 +248,3 @@ def run_check(args: argparse.Namespace) -> int:
     print(f"\nPinocchio {verdict} (tolerance {TOLERANCE:g}); its properties "
           f"{'hold' if holds else 'FAIL'}.")
     return 0 if agrees and holds else 1
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``wmm check`` to the CLI."""
-    p = sub.add_parser("check", help="Pinocchio vs the paper's matrices vs a symbolic derivation")
-    p.add_argument("--urdf", help="a URDF with the paper's joints (default: the bundled robot)")
-    p.add_argument("--ee", default="ee", help="end-effector frame of --urdf (default: ee)")
-    p.add_argument("--wheel-radius", type=float,
-                   help="wheel radius of --urdf in m (default: the paper's r)")
-    p.add_argument("--paper-params", action="store_true",
-                   help="with --urdf: use the paper's symbols, not those read off the URDF")
-    group = p.add_mutually_exclusive_group()
-    group.add_argument("--q", type=float, nargs="+", help="configuration q (m, rad)")
-    group.add_argument("--random", type=int, metavar="N", help="check at N random states")
-    p.add_argument("--qd", type=float, nargs="+", help="velocity q̇ (m/s, rad/s)")
-    p.add_argument("--seed", type=int, default=0, help="seed of --random (default: 0)")
-    p.set_defaults(run=run_check)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import contextlib
+import sys
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -16,7 +17,7 @@ from wmm.errors import InputError
 from wmm.model.robot import Robot
 from wmm.viewer.live import LiveViewer
 from wmm.viewer.scene import RobotScene, Shape, Trajectory
-from wmm.viewer.server import DEFAULT_PORT, LOCALHOST, MeshcatServer
+from wmm.viewer.server import MeshcatServer
 
 
 def urdf_scene(path: str | Path, port: int | None = None) -> tuple[MeshcatServer, RobotScene]:
@@ -41,7 +42,20 @@ def announce(url: str, note: str | None) -> None:
     print(f"meshcat viewer: open {url} in a browser", flush=True)
 
 
+PLAYBACK_SECONDS = 60.0
+"""Without --speed, a run plays in about this long (never slower than real time)."""
+
+
+def playback_speed(speed: float | None, duration: float) -> float:
+    """--speed if given, else the speed-up that plays ``duration`` s in about a minute."""
+    return speed if speed is not None else max(1.0, duration / PLAYBACK_SECONDS)
+
+
 def wait_for_ctrl_c() -> None:
+    """Keep the server up for the browser until Ctrl-C — on a terminal only (a script or a
+    pipe gets its prompt back)."""
+    if not sys.stdin.isatty():
+        return
     print("meshcat viewer: serving until Ctrl-C", flush=True)
     with contextlib.suppress(KeyboardInterrupt):
         while True:
@@ -66,7 +80,7 @@ def run_view(args: Any) -> int:
         raise InputError(f"{args.results}: q has {run.q.shape[1]} columns but the robot has "
                          f"{robot.nq} joints (use --robot)")
     viewer = LiveViewer(robot, run.q[0], run.goal, port=args.port,
-                        speed=1.0 if args.speed is None else args.speed)
+                        speed=playback_speed(args.speed, float(run.t[-1] - run.t[0])))
     announce(viewer.url, viewer.note)
     try:
         viewer.replay(run)
@@ -78,43 +92,32 @@ def run_view(args: Any) -> int:
     return 0
 
 
-def register(sub: Any) -> None:
-    """Add ``wmm view`` to the command line (wmm.cli.COMMANDS)."""
-    p = sub.add_parser("view", help="replay a finished run, or show a URDF, in the browser")
-    p.add_argument("results", nargs="?", help="a results folder written by wmm simulate")
-    p.add_argument("--urdf", help="show this URDF at its neutral pose instead")
-    p.add_argument("--robot", help="the run's robot: tiago, paper or a description TOML "
-                   "(default: the paper's robot)")
-    add_view_options(p)
-    p.set_defaults(run=run_view)
-
-
-def add_view_options(p: Any) -> None:
-    """--port and --speed (shared by wmm view and wmm simulate --view)."""
-    p.add_argument("--port", type=int, default=None,
-                   help=f"web port on {LOCALHOST} (default {DEFAULT_PORT} or the next free one)")
-    p.add_argument("--speed", type=float, default=None,
-                   help="playback speed-up over real time (default 1)")
-
-
-def live_from_args(args: Any, robot: Robot, q0: np.ndarray, goal: np.ndarray,
+def live_from_args(args: Any, robot: Robot, q0: np.ndarray, goal: np.ndarray, duration: float,
                    shapes: Iterable[Shape] = ()) -> LiveViewer | None:
-    """``wmm simulate --view [--port N] [--speed X]``: the live viewer, started before the run."""
+    """``wmm simulate --view [--port N] [--speed X]``: the live viewer, started before a run of
+    ``duration`` s (played in about a minute without --speed)."""
     if not args.view:
         if args.port is not None or args.speed is not None:
             raise InputError("--port and --speed need --view")
         return None
     viewer = LiveViewer(robot, q0, goal, shapes, port=args.port,
-                        speed=1.0 if args.speed is None else args.speed)
+                        speed=playback_speed(args.speed, duration))
     announce(viewer.url, viewer.note)
+    print(f"meshcat viewer: playing at {viewer.speed:.3g}x real time", flush=True)
     return viewer
 
 
-def close_live(viewer: LiveViewer | None, final_q: np.ndarray | None = None) -> None:
-    """Show ``final_q`` (the last sample, which frame skipping may have dropped), then close
-    the live view, if any. Results on disk are untouched."""
+def close_live(viewer: LiveViewer | None, final_q: np.ndarray | None = None,
+               keep_open: bool = False) -> None:
+    """Show ``final_q`` (the last sample, which frame skipping may have dropped), keep serving
+    until Ctrl-C if asked (on a terminal), then close the live view, if any. Results on disk
+    are untouched."""
     if viewer is None:
         return
-    if final_q is not None:
-        viewer.show(final_q)
-    viewer.close()
+    try:
+        if final_q is not None:
+            viewer.show(final_q)
+        if keep_open:
+            wait_for_ctrl_c()
+    finally:
+        viewer.close()

@@ -11,6 +11,7 @@ import asyncio
 import contextlib
 import errno
 import io
+import logging
 import queue
 import socket
 import threading
@@ -101,6 +102,7 @@ class MeshcatServer:
     """A meshcat server on 127.0.0.1 in a background thread, and a client connected to it."""
 
     def __init__(self, port: int | None = None):
+        logging.getLogger("tornado.access").setLevel(logging.WARNING)  # no request log
         chosen, self.note = choose_port(port)
         started: queue.Queue[_LocalBridge | BaseException] = queue.Queue()
         self._thread = threading.Thread(target=self._serve, args=(chosen, started),
