@@ -69,9 +69,10 @@ def test_paper_urdf_at_random_states(capsys: pytest.CaptureFixture[str]) -> None
 
 
 def test_given_state(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, table = _check(capsys, "--q", "0.1", "0.2", "0.3", "1.2", "0.5",
-                              "--qd", "1", "-1", "0.5", "0.2", "-0.3")
-    assert code == 0 and "q  = [0.1, 0.2, 0.3, 1.2, 0.5]" in out
+    """Angles on the command line are degrees (README, "Units")."""
+    code, out, table = _check(capsys, "--q", "0.1", "0.2", "20", "70", "30",
+                              "--qd", "1", "-1", "30", "10", "-20")
+    assert code == 0 and "q  = [0.1, 0.2, 20.0, 70.0, 30.0]  (m, deg)" in out
     assert table["J"][2] > DIFFER  # J24 as printed
 
 
@@ -133,4 +134,6 @@ def test_without_sympy_the_symbolic_column_says_so(capsys: pytest.CaptureFixture
     monkeypatch.setitem(sys.modules, "wmm.verification.symbolic", None)  # import raises ImportError
     code, out, table = _check(capsys)
     assert code == 0 and "SymPy is not installed" in out
+    assert "agrees with the corrected paper model" in out and "agrees with the symbolic" not in out
+    assert "Skipped: the comparison with the independent SymPy derivation" in out
     assert all(table[m][0] is None and table[m][1] <= AGREE for m in MATRICES)

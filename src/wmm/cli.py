@@ -227,9 +227,9 @@ def _register_check(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--paper-params", action="store_true",
                    help="with --urdf: use the paper's symbols, not those read off the URDF")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--q", type=float, nargs="+", help="configuration q (m, rad)")
+    group.add_argument("--q", type=float, nargs="+", help="configuration q (m, degrees)")
     group.add_argument("--random", type=int, metavar="N", help="check at N random states")
-    p.add_argument("--qd", type=float, nargs="+", help="velocity q̇ (m/s, rad/s)")
+    p.add_argument("--qd", type=float, nargs="+", help="velocity q̇ (m/s, degrees/s)")
     p.add_argument("--seed", type=int, default=0, help="seed of --random (default: 0)")
     p.set_defaults(run=_run_check)
 

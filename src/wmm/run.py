@@ -17,7 +17,7 @@ import numpy as np
 
 from wmm.control.controller import controller_report
 from wmm.model.robot import Robot
-from wmm.output.plots import write_lateral_force, write_plots
+from wmm.output.plots import write_plots
 from wmm.output.results import write_results
 from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
@@ -47,8 +47,8 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
     summary = write_results(out, robot, result, scenario.goal_X,
                             controller_report(controller, robot, result.arrays))
-    write_plots(out, robot, result.arrays, scenario.goal_X)
-    write_lateral_force(out, result.arrays)
+    write_plots(out, robot, result.arrays, scenario.goal_X,
+                scenario.options.singularity_threshold)
     path = None
     if replay:
         from wmm.viewer import Trajectory, write_replay

@@ -1,13 +1,22 @@
-"""The figures of a run (PNG, written atomically).
+"""The figures of a run, as matplotlib Figures; ``write_plots`` saves them as PNG, atomically.
 
-wheel_torques.png (paper Fig. 2), link_torques.png (Fig. 3), task.png (X(t) against X_d),
-lyapunov.png (V(t)), top_view.png (base and end-effector paths seen from above);
-lateral_force.png (λ(t), the multiplier of eq. 9, see wmm.dynamics.kkt) by write_lateral_force.
+- ``wheel_torques``: τ_r, τ_l (N m) on one axis;
+- ``link_torques``: one axis per driven joint, each in its own unit (N m for a revolute joint,
+  N for a prismatic one) and scale, so a small torque is not a flat line beside a large one;
+- ``task``: X(t) = [x_A, y_A, z_A, φ] against the goal X_d;
+- ``lyapunov``: the monitored function V(t) (log scale);
+- ``top_view``: base and end-effector paths from above, start and end of both marked, platform
+  heading arrows;
+- ``lateral_force``: λ(t), the constraint forces of eq. (9) (wmm.dynamics.kkt).
+
+Every time plot shades the passages near det J = 0 (wmm.simulation.singularity), where the
+paper's task-space form breaks. Legends sit outside the axes, off the data.
 """
 
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -15,86 +24,159 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from wmm.files.atomic import write_atomic
 from wmm.model.robot import Robot
+from wmm.simulation.simulate import SimulationOptions
+from wmm.simulation.singularity import SingularityPassage, singularity_passages
+
+FIGURES = ("wheel_torques", "link_torques", "task", "lyapunov", "top_view", "lateral_force")
+"""The figure names; each is written as NAME.png."""
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def _outside_legend(ax: Axes) -> None:
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8)
+
+
+def _mark_passages(ax: Axes, passages: Sequence[SingularityPassage], label: bool) -> None:
+    """Shade each passage near det J = 0 (at least a hairline where it is one sample long)."""
+    for k, passage in enumerate(passages):
+        ax.axvspan(passage.t_start, passage.t_end, color="tab:red", alpha=0.15, lw=0)
+        ax.axvline(passage.t_min, color="tab:red", lw=0.6, alpha=0.6,
+                   label="near det J = 0" if label and k == 0 else None)
+
+
+def _time_axes(rows: int, height: float) -> tuple[Figure, list[Axes]]:
+    fig, axes = plt.subplots(rows, 1, figsize=(7.5, height), sharex=True, squeeze=False,
+                             layout="constrained")
+    axes[-1, 0].set_xlabel("t (s)")
+    return fig, list(axes[:, 0])
+
+
+def wheel_torques(arrays: dict[str, np.ndarray],
+                  passages: Sequence[SingularityPassage] = ()) -> Figure:
+    """τ_r and τ_l against time."""
+    fig, (ax,) = _time_axes(1, 3.4)
+    for column, label in zip(arrays["tau"][:, :2].T, ("τ_r (right)", "τ_l (left)"), strict=True):
+        ax.plot(arrays["t"], column, label=label)
+    _mark_passages(ax, passages, label=True)
+    ax.set(ylabel="torque (N m)", title="Wheel torques")
+    ax.grid(alpha=0.3)
+    _outside_legend(ax)
+    return fig
+
+
+def joint_unit(robot: Robot, joint: str) -> str:
+    """The unit of a joint's input: N m (revolute) or N (prismatic)."""
+    return "N m" if robot.is_revolute(joint) else "N"
+
+
+def link_torques(robot: Robot, arrays: dict[str, np.ndarray],
+                 passages: Sequence[SingularityPassage] = ()) -> Figure:
+    """One axis per driven joint (τ[2:]), each with its own unit and scale."""
+    names = robot.arm_joint_names
+    fig, axes = _time_axes(len(names), 1.2 + 1.3 * len(names))
+    for k, (ax, name) in enumerate(zip(axes, names, strict=True)):
+        ax.plot(arrays["t"], arrays["tau"][:, 2 + k], color=f"C{k % 10}")
+        _mark_passages(ax, passages, label=False)
+        ax.set_ylabel(f"{name}\n({joint_unit(robot, name)})", fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Joint inputs (torque, or force for a prismatic joint)")
+    return fig
+
+
+def task(arrays: dict[str, np.ndarray], goal: np.ndarray,
+         passages: Sequence[SingularityPassage] = ()) -> Figure:
+    """X(t) against X_d, one axis per task coordinate (φ in degrees)."""
+    fig, axes = _time_axes(4, 7.5)
+    scale = (1.0, 1.0, 1.0, 180 / np.pi)
+    labels = ("x_A (m)", "y_A (m)", "z_A (m)", "φ (deg)")
+    for k, (ax, column, target) in enumerate(zip(axes, arrays["X"].T, goal, strict=True)):
+        ax.plot(arrays["t"], scale[k] * column, label="X(t)")
+        ax.axhline(scale[k] * target, color="k", ls="--", lw=1, label="goal X_d")
+        _mark_passages(ax, passages, label=k == 0)
+        ax.set_ylabel(labels[k])
+        ax.grid(alpha=0.3)
+    _outside_legend(axes[0])
+    fig.suptitle("Task coordinates against the goal")
+    return fig
+
+
+def lyapunov(arrays: dict[str, np.ndarray],
+             passages: Sequence[SingularityPassage] = ()) -> Figure:
+    """The monitored Lyapunov function V(t), log scale."""
+    fig, (ax,) = _time_axes(1, 3.4)
+    ax.semilogy(arrays["t"], np.maximum(arrays["V"], 1e-300))
+    _mark_passages(ax, passages, label=True)
+    ax.set(ylabel="V (J)", title="Lyapunov function V (potential + kinetic energy)")
+    ax.grid(alpha=0.3, which="both")
+    if passages:
+        _outside_legend(ax)
+    return fig
+
+
+def top_view(arrays: dict[str, np.ndarray], goal: np.ndarray) -> Figure:
+    """The paths of the base point C and the end effector A seen from above."""
+    q, X = arrays["q"], arrays["X"]
+    fig, ax = plt.subplots(figsize=(7.5, 6), layout="constrained")
+    ax.plot(q[:, 0], q[:, 1], color="tab:blue", label="base C")
+    ax.plot(X[:, 0], X[:, 1], color="tab:orange", label="end effector A")
+    ax.plot(*q[0, :2], "s", color="tab:blue", mfc="white", label="base start")
+    ax.plot(*q[-1, :2], "s", color="tab:blue", label="base end")
+    ax.plot(*X[0, :2], "o", color="tab:orange", mfc="white", label="end effector start")
+    ax.plot(*goal[:2], "r*", ms=12, label="goal")
+    step = max(len(q) // 15, 1)
+    ax.quiver(q[::step, 0], q[::step, 1], np.cos(q[::step, 2]), np.sin(q[::step, 2]),
+              width=0.004, scale=25, color="tab:blue", alpha=0.5)
+    ax.set(xlabel="x (m)", ylabel="y (m)", title="Top view (arrows: platform heading)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    _outside_legend(ax)
+    return fig
+
+
+def lateral_force(arrays: dict[str, np.ndarray],
+                  passages: Sequence[SingularityPassage] = ()) -> Figure:
+    """λ(t): the tyres' lateral force, and with wheels as joints the two rolling forces."""
+    fig, (ax,) = _time_axes(1, 3.4)
+    lam = arrays["lam"].reshape(len(arrays["t"]), -1)
+    for column, label in zip(lam.T, ("λ lateral", "λ right wheel", "λ left wheel"),
+                             strict=False):
+        ax.plot(arrays["t"], column, label=label)
+    _mark_passages(ax, passages, label=True)
+    ax.set(ylabel="constraint force λ (N)", title="Constraint forces of eq. (9)")
+    ax.grid(alpha=0.3)
+    _outside_legend(ax)
+    return fig
+
+
+def figures(robot: Robot, arrays: dict[str, np.ndarray], goal: np.ndarray,
+            singularity_threshold: float = SimulationOptions.singularity_threshold
+            ) -> dict[str, Figure]:
+    """Every figure of a run, by name (FIGURES). The caller owns (and closes) them."""
+    passages = singularity_passages(arrays["t"], arrays["detJ"], arrays["q"],
+                                    singularity_threshold)
+    return {"wheel_torques": wheel_torques(arrays, passages),
+            "link_torques": link_torques(robot, arrays, passages),
+            "task": task(arrays, goal, passages),
+            "lyapunov": lyapunov(arrays, passages),
+            "top_view": top_view(arrays, goal),
+            "lateral_force": lateral_force(arrays, passages)}
+
+
+def save_png(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` atomically and close it."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
     plt.close(fig)
     return write_atomic(path, lambda f: f.write(buffer.getvalue()))
 
 
-def _torques(t: np.ndarray, tau: np.ndarray, labels: list[str], title: str) -> Figure:
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    for column, label in zip(tau.T, labels, strict=True):
-        ax.plot(t, column, label=label)
-    ax.set(xlabel="t (s)", ylabel="torque (N m)", title=title)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    return fig
-
-
-def write_plots(out: str | Path, robot: Robot, arrays: dict[str, np.ndarray],
-                goal: np.ndarray) -> list[Path]:
-    """Write the five figures into ``out``; return their paths."""
-    out = Path(out)
-    t, tau, X, q = arrays["t"], arrays["tau"], arrays["X"], arrays["q"]
-    arm = robot.arm_joint_names
-    written = [
-        _save(_torques(t, tau[:, :2], ["τ_r", "τ_l"], "Wheel torques (paper Fig. 2)"),
-              out / "wheel_torques.png"),
-        _save(_torques(t, tau[:, 2:], [f"τ_{name}" for name in arm],
-                       "Joint torques (paper Fig. 3)"), out / "link_torques.png"),
-    ]
-    fig, axes = plt.subplots(4, 1, figsize=(7, 7.5), sharex=True)
-    scale = [1, 1, 1, 180 / np.pi]
-    for ax, column, target, label, k in zip(axes, X.T, goal, ["x_A (m)", "y_A (m)", "z_A (m)",
-                                                              "φ (deg)"], scale, strict=True):
-        ax.plot(t, k * column, label="X(t)")
-        ax.axhline(k * target, color="k", ls="--", lw=1, label="X_d")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="best")
-    axes[-1].set_xlabel("t (s)")
-    fig.suptitle("Task coordinates against the goal")
-    written.append(_save(fig, out / "task.png"))
-
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    ax.semilogy(t, np.maximum(arrays["V"], 1e-300))
-    ax.set(xlabel="t (s)", ylabel="V (J)", title="Lyapunov function V = φ_art + ½ vᵀSᵀMSv")
-    ax.grid(alpha=0.3, which="both")
-    written.append(_save(fig, out / "lyapunov.png"))
-
-    fig, ax = plt.subplots(figsize=(6, 6))
-    ax.plot(q[:, 0], q[:, 1], label="base C")
-    ax.plot(X[:, 0], X[:, 1], label="end effector A")
-    ax.plot(*X[0, :2], "go", label="start")
-    ax.plot(*goal[:2], "r*", ms=12, label="goal")
-    step = max(len(t) // 15, 1)
-    ax.quiver(q[::step, 0], q[::step, 1], np.cos(q[::step, 2]), np.sin(q[::step, 2]),
-              width=0.004, scale=25, color="tab:blue", alpha=0.6)
-    ax.set(xlabel="x (m)", ylabel="y (m)", title="Top view (arrows: platform heading)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best")
-    written.append(_save(fig, out / "top_view.png"))
-    return written
-
-
-def write_lateral_force(out: str | Path, arrays: dict[str, np.ndarray]) -> Path:
-    """lateral_force.png: the recorded λ(t) (array ``lam``): the tyres' lateral force, and with
-    wheels as joints also the two rolling-constraint forces (wmm.dynamics.kkt)."""
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    lam = arrays["lam"].reshape(len(arrays["t"]), -1)
-    for column, label in zip(lam.T, ("λ lateral", "λ right wheel", "λ left wheel"), strict=False):
-        ax.plot(arrays["t"], column, label=label)
-    ax.set(xlabel="t (s)", ylabel="constraint force λ (N)",
-           title="Lateral wheel force (multiplier of eq. 9)")
-    ax.grid(alpha=0.3)
-    if lam.shape[1] > 1:
-        ax.legend()
-    return _save(fig, Path(out) / "lateral_force.png")
+def write_plots(out: str | Path, robot: Robot, arrays: dict[str, np.ndarray], goal: np.ndarray,
+                singularity_threshold: float = SimulationOptions.singularity_threshold
+                ) -> list[Path]:
+    """Write every figure into ``out`` as NAME.png; return their paths."""
+    made = figures(robot, arrays, goal, singularity_threshold)
+    return [save_png(fig, Path(out) / f"{name}.png") for name, fig in made.items()]

@@ -211,9 +211,11 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
                   _positive(f"{origin}: limits.distance_margin", table["distance_margin"]))
 
 
-def check_start(limits: Limits, q0: np.ndarray, origin: str = "scenario") -> None:
+def check_start(robot: Robot, limits: Limits, q0: np.ndarray, origin: str = "scenario") -> None:
     """The start must lie strictly inside every joint range (h > 0: the barrier holds)."""
     for j, (lo, hi) in limits.position.items():
         if not lo < q0[j] < hi:
-            raise InputError(f"{origin}: the start has q[{j}] = {q0[j]:.6g}, outside "
-                             f"limits.position ({lo:.6g}, {hi:.6g}) (radians or m)")
+            name = robot.joint_names[j]
+            scale, unit = (math.degrees(1.0), "°") if robot.is_revolute(name) else (1.0, " m")
+            raise InputError(f"{origin}: the start has {name} = {scale * q0[j]:.6g}{unit}, "
+                             f"outside limits.position [{scale * lo:.6g}, {scale * hi:.6g}]")

@@ -182,7 +182,7 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
     _check_start(robot, scenario, origin)
     scenario = _with_null_space_terms(scenario, control, robot, origin)
     if scenario.limits is not None:
-        check_start(scenario.limits, scenario.start_configuration(robot), origin)
+        check_start(robot, scenario.limits, scenario.start_configuration(robot), origin)
     check_world(robot, scenario.world, scenario.start_configuration(robot), scenario.goal_X,
                 origin)
     return scenario

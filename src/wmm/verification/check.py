@@ -148,6 +148,12 @@ def _numbers(flag: str, values: list[float] | None, size: int) -> np.ndarray | N
     return array
 
 
+def _angle_scale(robot: Robot) -> np.ndarray:
+    """Per coordinate: 180/π for angles (the command line speaks degrees), 1 for lengths."""
+    return np.array([math.degrees(1.0) if robot.is_revolute(name) else 1.0
+                     for name in robot.joint_names])
+
+
 def _states(robot: Robot, args: argparse.Namespace) -> list[tuple[np.ndarray, np.ndarray]]:
     if args.random is not None:
         if args.random < 1 or args.qd is not None:
@@ -159,8 +165,11 @@ def _states(robot: Robot, args: argparse.Namespace) -> list[tuple[np.ndarray, np
             states.append((sample, robot.null_space(sample)
                            @ rng.uniform(-1.0, 1.0, robot.n_reduced)))
         return states
+    degrees = _angle_scale(robot)
     q = _numbers("--q", args.q, robot.nq)
     qdot = _numbers("--qd", args.qd, robot.nv)
+    q = None if q is None else q / degrees
+    qdot = None if qdot is None else qdot / degrees
     if q is None:
         start = np.array([*PAPER_START[:3], math.radians(PAPER_START[3])])
         q = robot.inverse_task(start, PAPER_START_FIXED)
@@ -225,8 +234,9 @@ def run_check(args: argparse.Namespace) -> int:
     print(f"wmm check: {args.urdf or robot.urdf_path}; paper symbols {source}; "
           f"{len(states)} state(s)")
     if len(states) == 1:
-        print(f"  q  = {np.round(states[0][0], 6).tolist()}")
-        print(f"  q̇  = {np.round(states[0][1], 6).tolist()}")
+        degrees = _angle_scale(robot)
+        print(f"  q  = {np.round(states[0][0] * degrees, 6).tolist()}  (m, deg)")
+        print(f"  q̇  = {np.round(states[0][1] * degrees, 6).tolist()}  (m/s, deg/s)")
     print("  symbols: " + ", ".join(f"{k}={params[k]:.6g}" for k in SYMBOLS))
     for text in broken:
         print(f"  the URDF breaks the paper's assumption: {text}")
@@ -243,8 +253,12 @@ def run_check(args: argparse.Namespace) -> int:
     pinocchio = properties["Pinocchio"]
     holds = pinocchio[0] > 0 and max(pinocchio[1:]) <= TOLERANCE
     agrees = all(errors[m, r] <= TOLERANCE for m, r in errors if r != "as printed")
-    verdict = ("agrees with the symbolic and corrected paper models" if agrees
-               else "DISAGREES with the symbolic or corrected paper model")
+    against = ("the symbolic and corrected paper models" if "symbolic" in available
+               else "the corrected paper model")
+    verdict = f"agrees with {against}" if agrees else f"DISAGREES with {against}"
     print(f"\nPinocchio {verdict} (tolerance {TOLERANCE:g}); its properties "
           f"{'hold' if holds else 'FAIL'}.")
+    if "symbolic" not in available:
+        print("Skipped: the comparison with the independent SymPy derivation (M, C, G, S, J, B "
+              "and the properties of the symbolic model); install sympy to run it.")
     return 0 if agrees and holds else 1
