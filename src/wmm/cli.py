@@ -139,6 +139,10 @@ def run_simulate(args: argparse.Namespace) -> int:
         close_live(viewer)
         raise
     summary = run.summary
+    if run.result is None:
+        close_live(viewer)
+        say(f"  no path: {summary['message']} (summary.json outcome no_path)")
+        return 1
     for line in summary_lines(summary, robot, Path(args.out)):
         say(line)
     for passage in summary["singularity_passages"]:

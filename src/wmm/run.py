@@ -18,7 +18,9 @@ import numpy as np
 from wmm.control.controller import controller_report
 from wmm.model.robot import Robot
 from wmm.output.plots import write_plots
-from wmm.output.results import write_results
+from wmm.output.results import write_no_path, write_results
+from wmm.planning.roadmap import NoPath
+from wmm.scenario.controller import planned_path
 from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
 
@@ -27,7 +29,8 @@ from wmm.simulation.simulate import SimulationResult, simulate
 class Run:
     """A finished run: the simulation result and its summary.json content."""
 
-    result: SimulationResult
+    result: SimulationResult | None
+    """None when the run never started (a planned run with no path: summary outcome no_path)."""
     summary: dict[str, Any]
     replay: Path | None
 
@@ -39,7 +42,10 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
     """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file);
     ``announce(message)`` is told when the simulation ends and the files are being written."""
     out = Path(out)
-    controller = scenario.controller(robot)
+    try:
+        controller = scenario.controller(robot)
+    except NoPath as exc:
+        return Run(None, write_no_path(out, scenario.goal_X, str(exc)), None)
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options, progress=progress, on_sample=on_sample)
     if announce is not None:
@@ -55,6 +61,7 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
         from wmm.viewer.obstacles import obstacle_shapes
 
         a = result.arrays
-        path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),
+        path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
+                                                   planned_path(controller)),
                             obstacle_shapes(scenario.world, a["t"]))
     return Run(result, summary, path)

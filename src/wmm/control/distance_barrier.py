@@ -38,7 +38,13 @@ def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
     omega, v_o = R @ data.v[joint].angular, R @ data.v[joint].linear
     alpha, a_o = R @ data.a[joint].angular, R @ data.a[joint].linear
     r = point - placement.translation
-    return a_o + np.cross(omega, v_o) + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
+    return a_o + _cross(omega, v_o) + _cross(alpha, r) + _cross(omega, _cross(omega, r))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs ~50 µs of axis handling per call)."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]))
 
 
 class DistanceMeasure:

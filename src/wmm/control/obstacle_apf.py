@@ -21,6 +21,7 @@ simulator at every right-hand-side evaluation), so any integrator handles them e
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -35,17 +36,28 @@ from wmm.model.robot import Robot, Terms
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances, Proximity
 
-METHODS = ("apf", "vortex")
+METHODS = ("apf", "vortex", "plan")
 
 
 @dataclass(frozen=True)
 class Planner:
-    """The ``[planner]`` section: which method, and the repulsion and vortex gains."""
+    """The ``[planner]`` section: which method; the repulsion and vortex gains ("apf",
+    "vortex"); the global plan's settings ("plan", wmm.planning and wmm.control.tracking)."""
 
     method: str = "apf"
     eta: float = 1.0
     rho0: float = 0.5
     vortex: float = 1.0
+    plan_time: float = 5.0
+    """s: the planning time bound (OMPL's solve and simplify, each)."""
+    margin: float = 0.1
+    """m: the clearance the plan and the goal configuration keep from every obstacle."""
+    turning_radius: float = 0.2
+    """m: the Reeds–Shepp radius of the base's local paths."""
+    speed_fraction: float = 0.8
+    """The reference's share of the speed limits."""
+    accel_fraction: float = 0.3
+    """The reference's share of the accelerations the torque box allows."""
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -53,6 +65,15 @@ class Planner:
                              f"{list(METHODS)}")
         if not (isinstance(self.vortex, int | float) and np.isfinite(self.vortex)):
             raise InputError(f"planner.vortex must be a finite number, got {self.vortex!r}")
+        for name in ("plan_time", "margin", "turning_radius", "speed_fraction",
+                     "accel_fraction"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                    math.isfinite(value) and value > 0):
+                raise InputError(f"planner.{name} must be a positive number, got {value!r}")
+        for name in ("speed_fraction", "accel_fraction"):
+            if getattr(self, name) > 1:
+                raise InputError(f"planner.{name} must be at most 1, got {getattr(self, name)}")
         FIRAS(self.eta, self.rho0)  # validates eta and rho0
 
 

@@ -106,3 +106,12 @@ def write_results(out: str | Path, robot: Robot, result: SimulationResult,
     summary = {**summarize(robot, result, goal), **(extra or {})}
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def write_no_path(out: str | Path, goal: np.ndarray, message: str) -> dict[str, Any]:
+    """summary.json of a planned run that never started: no path was found (outcome
+    ``no_path``); no arrays are written."""
+    summary = {"status": "no_path", "outcome": "no_path", "message": message,
+               "goal_X": [float(x) for x in goal]}
+    write_text_atomic(Path(out) / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -9,6 +9,12 @@ Innermost first:
    obstacles) distance barriers (wmm.control.limits, wmm.control.distance_barrier), recording
    ``qp_slack`` and reporting its statistics to summary.json.
 
+With ``[planner] method = "plan"`` the stack is instead: a goal configuration and a
+whole-body OMPL plan to it (wmm.planning), timed within the limits, tracked and then settled by
+wmm.control.tracking, inside the limit QP with the distance barriers — on by default (the
+robot's default limits when the scenario has no ``[limits]``). No path within the planning time
+raises wmm.planning.roadmap.NoPath (the run's outcome ``no_path``).
+
 The result is one :class:`~wmm.control.controller.Controller`; what it records and reports
 travels with it (``recorders()``, ``report()``), so ``simulate`` needs nothing else.
 """
@@ -17,6 +23,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from wmm.control.controller import Controller
 from wmm.model.robot import Robot
 
@@ -24,8 +32,50 @@ if TYPE_CHECKING:
     from wmm.scenario.scenario import Scenario
 
 
+def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
+    """Plan, time and track (see the module docstring); raises NoPath."""
+    from wmm.control.distance_barrier import distance_barrier
+    from wmm.control.limits import LimitedController
+    from wmm.control.tracking import TrackingController
+    from wmm.planning.goal import goal_configuration
+    from wmm.planning.reference import time_parameterize
+    from wmm.planning.roadmap import plan_path
+    from wmm.scenario.limits import parse_limits
+    from wmm.world.proximity import ObstacleDistances
+
+    planner, world = scenario.planner, scenario.world
+    limits = scenario.limits if scenario.limits is not None else parse_limits({}, robot)
+    q0 = scenario.start_configuration(robot)
+    goal = goal_configuration(robot, world, scenario.goal_X, q0, planner.margin)
+    plan = plan_path(robot, world, q0, goal.q, planner.margin, planner.plan_time,
+                     turning_radius=planner.turning_radius)
+    reference = time_parameterize(robot, plan.q, limits.speed, limits.torque,
+                                  planner.speed_fraction, planner.accel_fraction)
+    distances = ObstacleDistances(robot, world) if world.obstacles else None
+    tracking = TrackingController(robot, reference, scenario.apf(), distances=distances, plan={
+        "planning_time_s": plan.planning_time, "validity_checks": plan.checks,
+        "path_points": len(plan.q), "goal_configuration": goal.q.tolist(),
+        "goal_clearance_m": goal.clearance, "margin_m": planner.margin})
+    barriers = [] if distances is None else [distance_barrier(distances, limits)]
+    return LimitedController(tracking, robot, limits, barriers)
+
+
+def planned_path(controller: Controller) -> np.ndarray | None:
+    """The planned configurations q_k of a planned stack (for the viewer), else None."""
+    from wmm.control.tracking import TrackingController
+
+    while not isinstance(controller, TrackingController):
+        inner = getattr(controller, "nominal", None)
+        if inner is None:
+            return None
+        controller = inner
+    return controller.reference.q
+
+
 def scenario_controller(robot: Robot, scenario: Scenario) -> Controller:
     """Wrap the scenario's APF law as its sections ask (see the module docstring)."""
+    if scenario.planner.method == "plan":
+        return planned_controller(robot, scenario)
     controller: Controller = scenario.apf()
     barriers = []
     if scenario.world.obstacles:

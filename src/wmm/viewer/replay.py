@@ -57,6 +57,8 @@ def replay_html(robot: Robot, run: Trajectory, shapes: Iterable[Shape] = (),
         scene = RobotScene.of(robot, server.visualizer)
         trails = np.array([scene.trail_points(run.q[i]) for i in indices])  # frames × 2 × 3
         scene.draw(run.q[0], run.goal, shapes, frame=trails.reshape(-1, 3))
+        if run.plan is not None:
+            scene.draw_plan(run.plan)
         trails[:, 1, 2] = scene.floor + 0.005
         animation = Animation(default_framerate=fps)
         for frame, index in enumerate(indices):
@@ -68,7 +70,8 @@ def replay_html(robot: Robot, run: Trajectory, shapes: Iterable[Shape] = (),
     caption = (f'<div style="position:absolute;left:10px;bottom:10px;font:14px sans-serif;'
                f'color:#222">wmm replay: t = {run.t[0]:g} to '
                f'{run.t[-1]:g} s at {speed:.3g}× speed. Red: end-effector trail, blue: base '
-               f'trail, green: goal and heading, orange: platform heading. Replay: Open '
+               f'trail, green: goal and heading, orange: platform heading'
+               f'{", pale: the planned paths" if run.plan is not None else ""}. Replay: Open '
                f'Controls → Animations → play.</div>')
     return html.replace("</body>", caption + "</body>", 1)
 

@@ -24,6 +24,7 @@ from wmm.model.robot import Robot
 MAX_FPS = 30.0
 
 ROOT, ROBOT, GOAL, HEADING, TRAILS, SHAPES = "wmm", "robot", "goal", "heading", "trails", "shapes"
+PLAN, PLAN_EE_COLOR, PLAN_BASE_COLOR = "plan", 0xF4A6A6, 0x9ECAE9
 EE_COLOR, BASE_COLOR, GOAL_COLOR, HEADING_COLOR = 0xD62728, 0x1F77B4, 0x2CA02C, 0xFF7F0E
 
 
@@ -113,11 +114,13 @@ def line_geometry(points: np.ndarray, color: int) -> mg.Line:
 
 @dataclass
 class Trajectory:
-    """A finished run's samples: times t, configurations q (from results.npz) and the goal."""
+    """A finished run's samples: times t, configurations q (from results.npz) and the goal;
+    for a planned run also the planned configurations (drawn as the planned paths)."""
 
     t: np.ndarray
     q: np.ndarray
     goal: np.ndarray | None = None
+    plan: np.ndarray | None = None
 
     @classmethod
     def load(cls, folder: str | Path) -> Trajectory:
@@ -237,6 +240,12 @@ class RobotScene:
         for shape in self.shapes:
             if shape.moves:
                 target[SHAPES][shape.name].set_transform(shape.pose(index))
+
+    def draw_plan(self, plan: np.ndarray) -> None:
+        """The planned paths of the end effector and of the base (on the floor), thin and pale."""
+        points = np.array([self.trail_points(q) for q in plan])
+        for column, (name, color) in enumerate((("ee", PLAN_EE_COLOR), ("base", PLAN_BASE_COLOR))):
+            self.vis[PLAN][name].set_object(line_geometry(points[:, column], color))
 
     def trail_points(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The end-effector point and the base point on the floor, for configuration q."""

@@ -1,0 +1,155 @@
+"""Tracking a planned whole-body reference (wmm.planning), then settling on the task goal.
+
+The reference gives q_ref(t), v_ref(t), v̇_ref(t) (wmm.planning.reference). The base is a
+unicycle at the axle midpoint P (Ṗ = v1 e_f, φ̇ = v2, eq. 1–4); its pose error in the platform
+frame, e = [e_x, e_y, e_φ] = R(φ)ᵀ(P_ref − P), φ_ref − φ, is steered by Kanayama's law with a
+reversing-safe heading term:
+
+    v1_c = v1_ref cos e_φ + k_x e_x
+    v2_c = v2_ref + k_y v1_ref e_y + (k_φ |v1_ref| + k_φ0) sin e_φ
+
+For the kinematic loop (v = v_c) the function W = ½(e_x² + e_y²) + (1 − cos e_φ)/k_y has
+Ẇ = −k_x e_x² − (k_φ |v1_ref| + k_φ0) sin² e_φ / k_y ≤ 0 for either sign of v1_ref (Kanayama et
+al. 1990 need v1_ref > 0; the |v1_ref| and k_φ0 terms keep W decreasing when the reference
+reverses at a Reeds–Shepp cusp or turns in place), and e_y → 0 while v1_ref ≠ 0 (LaSalle). The
+dynamic loop makes v follow v_c by computed torque on the exact reduced dynamics (wmm.dynamics):
+
+    v̇_des = v̇_ref + K_v (v_c − v)    (base rows; joints: θ̈_ref + K_D(θ̇_ref − θ̇) + K_P(θ_ref − θ))
+    τ = (Sᵀ B)⁻¹ (Sᵀ M S v̇_des + Sᵀ h)
+
+which gives v̇ = v̇_des exactly (v − v_c decays like e^(−K_v t) up to the neglected v̇_c − v̇_ref),
+and joint errors with ë + K_D ė + K_P e = 0. Once the reference has ended and the tracking error
+is below ``settle_error``, the controller hands over to the paper's APF law toward X_d
+(wmm.control.apf, eq. 19) to remove what the base's nonholonomy leaves (e_y at rest): its
+Lyapunov function V = ½ eᵀ K e + ½ vᵀ SᵀMS v decreases from then on (dV/dt = −Ẋᵀ K_D Ẋ).
+
+Safety is not this law's job: the limit QP (wmm.control.limits) filters its torque with the
+torque box, the speed barriers (eq. 4, joint rates), the joint ranges and the distance barriers
+(wmm.control.distance_barrier), whose forward invariance (a CBF argument) keeps every clearance
+above the margin whatever the tracking error. The reference itself clears the obstacles by the
+planning margin and respects the speed limits (wmm.planning.reference).
+
+The monitored function ``lyapunov`` is W + ½ ė_θᵀ ė_θ + ½ e_θᵀ K_P e_θ while tracking (the
+tracking error's energy, not guaranteed monotone with the approximation above) and the APF's V
+after the hand-over.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from wmm.control.apf import APFController
+from wmm.control.controller import Recorder
+from wmm.model.robot import Robot, Terms
+from wmm.planning.reference import Reference
+from wmm.world.proximity import ObstacleDistances
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """Kanayama gains (k_x 1/s, k_y 1/m², k_φ 1/m, k_φ0 1/s), the base velocity loop K_v (1/s)
+    and the joints' PD (K_P 1/s², K_D 1/s)."""
+
+    k_x: float = 1.0
+    k_y: float = 4.0
+    k_phi: float = 2.0
+    k_phi0: float = 0.5
+    K_v: float = 4.0
+    K_P: float = 4.0
+    K_D: float = 4.0
+
+
+def _axle_pose(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
+    c, s = math.cos(q[2]), math.sin(q[2])
+    ox, oy = robot.axle.offset
+    return np.array([q[0] + c * ox - s * oy, q[1] + s * ox + c * oy]), float(q[2])
+
+
+@dataclass
+class TrackingController:
+    """Follow a planned reference, then the APF law to X_d: a simulate Controller."""
+
+    robot: Robot
+    reference: Reference
+    final: APFController
+    gains: TrackingGains = field(default_factory=TrackingGains)
+    settle_error: float = 0.05
+    """m (and rad): tracking error below which the APF takes over after the reference ends."""
+    handed_over: float | None = None
+    """The time of the hand-over to the APF law, once it happened."""
+    distances: ObstacleDistances | None = None
+    """The world's distances, for the ``clearance`` record (None: no obstacles)."""
+    plan: dict[str, Any] = field(default_factory=dict)
+    """What planning found, for summary.json (wmm.scenario.controller)."""
+
+    def error(self, X: np.ndarray) -> np.ndarray:
+        return self.final.error(X)
+
+    def _errors(self, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Base error [e_x, e_y, e_φ], joint error e_θ, and the reference (v_ref, v̇_ref)."""
+        q_ref, v_ref, a_ref = self.reference.at(terms.t)
+        p, phi = _axle_pose(self.robot, terms.q)
+        p_ref, phi_ref = _axle_pose(self.robot, q_ref)
+        c, s = math.cos(phi), math.sin(phi)
+        d = p_ref - p
+        base = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], phi_ref - phi])
+        arm = list(self.robot.arm_indices)
+        return base, q_ref[arm] - terms.q[arm], v_ref, a_ref
+
+    def _tracking(self, terms: Terms) -> bool:
+        if self.handed_over is not None and terms.t >= self.handed_over:
+            return False
+        if terms.t < self.reference.duration:
+            return True
+        base, joints, _, _ = self._errors(terms)
+        if max(np.abs(base).max(), np.abs(joints).max()) < self.settle_error:
+            self.handed_over = terms.t
+            return False
+        return True
+
+    def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
+        if not self._tracking(terms):
+            return self.final.torque(robot, terms)
+        g = self.gains
+        (e_x, e_y, e_phi), e_theta, v_ref, a_ref = self._errors(terms)
+        v1_c = v_ref[0] * math.cos(e_phi) + g.k_x * e_x
+        v2_c = (v_ref[1] + g.k_y * v_ref[0] * e_y
+                + (g.k_phi * abs(v_ref[0]) + g.k_phi0) * math.sin(e_phi))
+        vdot = np.empty(robot.n_reduced)
+        vdot[:2] = a_ref[:2] + g.K_v * (np.array([v1_c, v2_c]) - terms.v[:2])
+        vdot[2:] = a_ref[2:] + g.K_D * (v_ref[2:] - terms.v[2:]) + g.K_P * e_theta
+        generalized = terms.reduced_mass @ vdot + terms.S.T @ terms.h
+        return robot.reduced_input_inverse @ generalized
+
+    def lyapunov(self, terms: Terms) -> float:
+        if not self._tracking(terms):
+            return self.final.lyapunov(terms)
+        g = self.gains
+        (e_x, e_y, e_phi), e_theta, v_ref, _ = self._errors(terms)
+        rate = v_ref[2:] - terms.v[2:]
+        return float(0.5 * (e_x ** 2 + e_y ** 2) + (1 - math.cos(e_phi)) / g.k_y
+                     + 0.5 * rate @ rate + 0.5 * g.K_P * e_theta @ e_theta)
+
+
+    def recorders(self) -> dict[str, Recorder]:
+        """``clearance`` (with obstacles) and ``reference_error``: |P_ref − P| + |θ_ref − θ|."""
+        def reference_error(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float:
+            base, joints, _, _ = self._errors(terms)
+            return float(np.hypot(base[0], base[1]) + np.abs(joints).sum())
+
+        records: dict[str, Recorder] = {"reference_error": reference_error}
+        if self.distances is not None:
+            distances = self.distances
+            records["clearance"] = lambda robot, terms, tau, t: distances.clearance(terms.q, t)
+        return records
+
+    def report(self, robot: Robot, arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
+        """The ``plan`` entry of summary.json."""
+        return {"plan": {**self.plan, "reference_duration_s": self.reference.duration,
+                         "handed_over_s": self.handed_over,
+                         "max_reference_error": float(arrays["reference_error"].max())}}

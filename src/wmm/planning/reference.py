@@ -1,0 +1,124 @@
+"""A planned path as a time-parameterized reference within the speed and torque limits.
+
+Along the path q_k (wmm.planning.roadmap) the reduced coordinates σ advance by
+Δσ_k = [Δs_k, Δφ_k, Δθ_k]: the signed forward travel of the axle midpoint P (its arc length, the
+integral of v1), the heading change (of v2) and the joint changes (of θ̇); v = dσ/dt. With a path
+parameter s (the cumulative index, ds = 1 per segment) and its rate ṡ, v = σ'(s) ṡ and, for the
+reference's own acceleration, v̇ ≈ σ'(s) s̈. The bounds
+
+    |v_i| ≤ f c_i               (speed limits c: V_max, W_max of eq. 4, joint rates; f < 1)
+    |v̇_i| ≤ a_i                 (a_i: what the torque box can give on axis i, below)
+
+become ṡ ≤ ṡ_max,k = min_i f c_i / |σ'_i| per segment and, since v̇ = σ' s̈ + σ'' ṡ² exactly,
+|σ'_i| |s̈| ≤ a_i / 2 and |σ''_i| ṡ² ≤ a_i / 2 (half of each budget for the path's bending); where
+v1 reverses (a Reeds–Shepp cusp) ṡ = 0. The fastest ṡ(s) under these, at rest at both ends, is
+found exactly by the classical forward–backward pass on ṡ² (ṡ²_{k+1} ≤ ṡ²_k + 2 s̈_max,k, in
+both directions). We use this rather than a
+general TOPP solver (toppra) because the limits act on the reduced velocities v, which are not
+the derivatives of any coordinates along the path (v1 is P's arc-length rate): on a known path
+each bound is a scalar bound on ṡ, and the pass is exact for it.
+
+Acceleration bounds. Moving axis i alone at acceleration a needs τ = (SᵀB)⁻¹(SᵀMS e_i a + Sᵀh),
+so with gravity g = (SᵀB)⁻¹ SᵀG held, a_i = min_j (τ_max,j − |g_j|)/|((SᵀB)⁻¹ SᵀMS)_ji|, taken
+at the start and goal configurations and scaled by ``accel_fraction`` (every axis accelerating at
+once shares the torque). The tracking layer (wmm.control.tracking) and the limit QP keep the
+actual motion within the hard limits; this only makes the reference one the robot can follow.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from wmm.model.robot import Robot
+
+
+def _axle_forward(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Signed forward travel of the axle midpoint P between consecutive rows of q."""
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    ox, oy = robot.axle.offset
+    p = np.stack([q[:, 0] + c * ox - s * oy, q[:, 1] + s * ox + c * oy], axis=1)
+    heading = (q[1:, 2] + q[:-1, 2]) / 2
+    return np.diff(p[:, 0]) * np.cos(heading) + np.diff(p[:, 1]) * np.sin(heading)
+
+
+def reduced_steps(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """Δσ_k, (N − 1) × n_reduced: [Δs of P, Δφ, Δθ of the driven joints]."""
+    steps = np.empty((len(q) - 1, robot.n_reduced))
+    steps[:, 0] = _axle_forward(robot, q)
+    steps[:, 1] = np.diff(q[:, 2])
+    steps[:, 2:] = np.diff(q[:, list(robot.arm_indices)], axis=0)
+    return steps
+
+
+def acceleration_bounds(robot: Robot, q: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """a_i (see the module docstring) at configuration q."""
+    S = robot.null_space(q)
+    inverse = robot.reduced_input_inverse
+    hold = np.abs(inverse @ (S.T @ robot.gravity(q)))
+    per_unit = np.abs(inverse @ (S.T @ robot.mass_matrix(q) @ S))
+    spare = np.maximum(torque - hold, 0.0)
+    with np.errstate(divide="ignore"):
+        return np.min(np.where(per_unit > 1e-12, spare[:, None] / per_unit, np.inf), axis=0)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """q_ref(t) along the path, and the reduced reference velocity v_ref(t), acceleration."""
+
+    t: np.ndarray
+    q: np.ndarray
+    sigma: CubicSpline
+    """σ(t): cumulative reduced coordinates; v_ref = σ̇, v̇_ref = σ̈."""
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def at(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_ref, v_ref, v̇_ref) at ``time`` (held at the ends)."""
+        time = min(max(time, 0.0), self.duration)
+        k = int(np.clip(np.searchsorted(self.t, time) - 1, 0, len(self.t) - 2))
+        w = (time - self.t[k]) / (self.t[k + 1] - self.t[k])
+        q = (1 - w) * self.q[k] + w * self.q[k + 1]
+        if time >= self.duration:
+            rest = np.zeros(self.sigma.c.shape[-1])
+            return self.q[-1].copy(), rest, rest.copy()
+        return q, self.sigma(time, 1), self.sigma(time, 2)
+
+
+def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np.ndarray,
+                      speed_fraction: float = 0.8, accel_fraction: float = 0.3) -> Reference:
+    """The fastest reference along the path q within f·speed and the acceleration bounds."""
+    steps = reduced_steps(robot, q)
+    keep = np.abs(steps).max(axis=1) > 1e-12
+    steps, q = steps[keep], np.vstack([q[:1], q[1:][keep]])
+    accel = accel_fraction * np.minimum(acceleration_bounds(robot, q[0], torque),
+                                        acceleration_bounds(robot, q[-1], torque))
+    rate, bend = np.abs(steps), np.abs(np.diff(steps, axis=0))  # |σ'|, |σ''| (per ds = 1)
+    with np.errstate(divide="ignore"):
+        sdot_max = np.min(np.where(rate > 0, speed_fraction * speed / rate, np.inf), axis=1)
+        sddot_max = np.min(np.where(rate > 0, accel / 2 / rate, np.inf), axis=1)
+        curve_max = np.min(np.where(bend > 0, accel / 2 / bend, np.inf), axis=1)
+    n = len(steps)
+    v2 = np.zeros(n + 1)  # ṡ² at the path points; at rest at both ends
+    cap = np.minimum(np.r_[sdot_max, 0.0], np.r_[0.0, sdot_max]) ** 2
+    cap[1:-1] = np.minimum(cap[1:-1], curve_max)  # |σ''| ṡ² ≤ a/2 at the interior points
+    cusp = np.r_[False, steps[1:, 0] * steps[:-1, 0] < 0, False]
+    cap[cusp] = 0.0  # v1 reverses: the robot stops there
+    cap[0] = cap[-1] = 0.0
+    for k in range(n):  # forward: accelerate as allowed
+        v2[k + 1] = min(cap[k + 1], v2[k] + 2 * sddot_max[k])
+    for k in range(n - 1, -1, -1):  # backward: brake in time
+        v2[k] = min(v2[k], v2[k + 1] + 2 * sddot_max[k])
+    sdot = np.sqrt(v2)
+    dt = 2.0 / np.maximum(sdot[:-1] + sdot[1:], 1e-12)
+    t = np.r_[0.0, np.cumsum(dt)]
+    sigma = np.vstack([np.zeros(robot.n_reduced), np.cumsum(steps, axis=0)])
+    spline = CubicSpline(t, sigma, bc_type="clamped")
+    if not math.isfinite(t[-1]):
+        raise ValueError("the path cannot be timed within the limits")
+    return Reference(t, q, spline)
