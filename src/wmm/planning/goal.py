@@ -63,7 +63,8 @@ def goal_configuration(robot: Robot, world: World, X_d: np.ndarray, q_start: np.
         radius = reach * (1.0 if k % 2 == 0 else rng.uniform(0.5, 1.2))
         guess = robot.random_configuration(rng) if k % 3 else q_start.copy()
         guess[:2] = X_d[:2] - radius * np.array([np.cos(angle), np.sin(angle)])
-        guess[robot.wheel_indices] = q_start[robot.wheel_indices]
+        wheels = list(robot.wheel_indices)
+        guess[wheels] = q_start[wheels]
         try:
             q = robot.inverse_task(X_d, {}, guess=guess)
         except InputError:
