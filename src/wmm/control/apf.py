@@ -16,8 +16,11 @@ Sᵀ M S v̇ + Sᵀ(M Ṡ + C S) v = Jᵀ (K e − K_D J v), and (Appendix B, in
 
     V = φ_art + ½ vᵀ Sᵀ M S v,     dV/dt = −Ẋᵀ K_D Ẋ ≤ 0
 
-using the skew-symmetry of d(SᵀMS)/dt − 2 Sᵀ(M Ṡ + C S). V is a Lyapunov function, but
-dV/dt = 0 only says Ẋ = 0: where J is singular that does not force v = 0 (docs/errata.md).
+using the skew-symmetry of d(SᵀMS)/dt − 2 Sᵀ(M Ṡ + C S). V is a Lyapunov function, but the
+rest states (v = 0) are all q with Jᵀ K e = 0, not only the goal: where J is singular
+(θ1 = ±90° for the paper's robot) K e may pull along a direction no joint can move, and some of
+these rest states attract. A potential added to φ_art cannot remove them all (docs/errata.md,
+Appendix B).
 
 Redundancy (more reduced velocities than task coordinates, e.g. TIAGo: J is 4 × 10). The law
 still applies (Sᵀ B is square), but motions in the null space of J are neither driven nor

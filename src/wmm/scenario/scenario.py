@@ -52,7 +52,8 @@ PAPER_START = (1.0, 0.0, 3.732, 0.0)
 PAPER_START_FIXED = {"theta1": 0.0}
 PAPER_GOAL = (3.0, 3.463, 3.0, 30.0)
 PAPER_K = (1.0, 1.0, 1.0, 1.0)
-"""The paper's 'K = K1' is not given; K1 = 1 is near the fastest (see README, 'The gain K')."""
+"""The paper's 'K = K1' is not given; K = I is an assumption. The time to the goal is erratic in
+K = k·I, since the final θ1 depends on the path (README, 'The gain K')."""
 PAPER_KD = (2.0, 2.0, 2.0, 1.0)
 PAPER_T_FINAL = 700.0
 
