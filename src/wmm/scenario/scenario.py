@@ -41,11 +41,11 @@ import numpy as np
 from wmm.control.apf import APFController
 from wmm.control.limits import Limits
 from wmm.control.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
-from wmm.errors import InputError
-from wmm.files.tomlfile import check_sections, read_toml
+from wmm.errors import InputError, shown
+from wmm.files.tomlfile import check_sections, float_array, read_toml
 from wmm.model.robot import Robot
 from wmm.scenario.limits import LIMIT_KEYS, check_start, parse_limits
-from wmm.simulation.simulate import SimulationOptions
+from wmm.simulation.simulate import SimulationOptions, check_budget
 from wmm.world.obstacles import OBSTACLE_KEYS, World, parse_world
 
 PAPER_START = (1.0, 0.0, 3.732, 0.0)
@@ -107,16 +107,11 @@ class Scenario:
 
 
 def _numbers(where: str, value: Any, size: int | None = None) -> np.ndarray:
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        value = [value]
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{where} must be numbers, got {value!r}") from None
-    if array.ndim == 0 or (size is not None and array.shape[0] != size):
-        raise InputError(f"{where} must have {size} numbers, got {value!r}")
+    array = np.atleast_1d(float_array(where, value))
+    if size is not None and array.shape[0] != size:
+        raise InputError(f"{where} must have {size} numbers, got {shown(value)}")
     if not np.all(np.isfinite(array)):
-        raise InputError(f"{where} has NaN or infinite values: {value!r}")
+        raise InputError(f"{where} has NaN or infinite values: {shown(value)}")
     return array
 
 
@@ -146,21 +141,23 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
     fixed = {}
     for name, value in fixed_raw.items():
         if name not in robot.joint_names:
-            raise InputError(f"{origin}: start.fixed names unknown joint '{name}'; joints are "
-                             f"{robot.joint_names}")
+            raise InputError(f"{origin}: start.fixed names unknown joint {shown(name)}; "
+                             f"joints are {robot.joint_names}")
         number = float(_numbers(f"{origin}: start.fixed.{name}", value, 1)[0])
         fixed[name] = math.radians(number) if name in revolute else number
     try:
-        options = SimulationOptions(**sim)
+        options = SimulationOptions(**{"t_final": PAPER_T_FINAL, **sim})
     except TypeError as exc:
         raise InputError(f"{origin}: [simulation] {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{origin}: {exc}") from None
     scenario = Scenario(
         start_X=_task(f"{origin}: start.X", start.get("X", PAPER_START)),
         start_fixed=fixed,
         goal_X=_task(f"{origin}: goal.X", goal.get("X", PAPER_GOAL)),
         K=_gain(f"{origin}: controller.K", control.get("K", PAPER_K)),
         KD=_gain(f"{origin}: controller.KD", control.get("KD", PAPER_KD)),
-        options=options if "t_final" in sim else _with_t_final(options, PAPER_T_FINAL),
+        options=options,
         source=origin,
         limits=parse_limits(raw["limits"], robot, origin) if "limits" in raw else None,
         world=parse_world(raw.get("obstacles", []), origin),
@@ -174,6 +171,11 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
         check_start(scenario.limits, scenario.start_configuration(robot), origin)
     check_world(robot, scenario.world, scenario.start_configuration(robot), scenario.goal_X,
                 origin)
+    try:
+        check_budget(robot, scenario.controller(), scenario.start_configuration(robot),
+                     scenario.options)
+    except InputError as exc:
+        raise InputError(f"{origin}: {exc}") from None
     return scenario
 
 
@@ -216,11 +218,6 @@ def _per_entry(where: str, values: np.ndarray, size: int) -> np.ndarray:
     if values.ndim != 1 or len(values) not in (1, size):
         raise InputError(f"{where} must be one number or {size} numbers")
     return np.broadcast_to(values, (size,)).copy()
-
-
-def _with_t_final(options: SimulationOptions, t_final: float) -> SimulationOptions:
-    values = {f.name: getattr(options, f.name) for f in fields(SimulationOptions)}
-    return SimulationOptions(**{**values, "t_final": t_final})
 
 
 def _check_goal(robot: Robot, goal: np.ndarray, origin: str) -> None:

@@ -1,7 +1,8 @@
 """The closed loop in time: integrating the reduced dynamics under a controller, and reading it.
 
 - :mod:`wmm.simulation.simulate`: ``simulate()`` with DOP853 / RK45 / RK4, the per-sample
-  records, stopping on NaN, divergence, integrator failure or Ctrl-C;
+  records, stopping on NaN, divergence, integrator failure, Ctrl-C or a ``stop`` request;
+- :mod:`wmm.simulation.budget`: samples, steps and memory of a run, counted before it starts;
 - :mod:`wmm.simulation.singularity`: the passages through det J = 0 found in a run.
 
 May import :mod:`wmm.control`, :mod:`wmm.world`, :mod:`wmm.dynamics`, :mod:`wmm.model`,

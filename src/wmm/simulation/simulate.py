@@ -11,11 +11,14 @@ singularity); for a redundant robot (J wider than tall) it is the manipulability
 
 Integrators: scipy's adaptive DOP853 or RK45 (rtol, atol), or classical fixed-step RK4. The run
 stops, keeping every sample so far, on a non-finite or diverging state, on an integrator
-failure, or on Ctrl-C.
+failure, on Ctrl-C (KeyboardInterrupt), or when the ``stop`` callback asks (the CLI's Ctrl-C and
+SIGTERM: status 'interrupted' or 'terminated'). A run too long to hold or to finish is refused
+before it starts (wmm.simulation.budget).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -25,10 +28,22 @@ from scipy.integrate import DOP853, RK45
 
 from wmm.control.controller import Controller, Recorder
 from wmm.dynamics.reduced import reduced_acceleration
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
+from wmm.files.tomlfile import is_number
 from wmm.model.robot import Robot, Terms
+from wmm.simulation.budget import (
+    check_adaptive_evaluations,
+    check_memory,
+    check_rk4_steps,
+    sample_count,
+    spectral_radius,
+)
 
 METHODS = ("DOP853", "RK45", "rk4")
+STOPS = {"interrupted": "interrupted by the user (Ctrl-C)",
+         "terminated": "terminated by a signal (SIGTERM)"}
+"""The statuses a ``stop`` request may end a run with, and their messages."""
+
 
 @dataclass(frozen=True)
 class SimulationOptions:
@@ -46,15 +61,29 @@ class SimulationOptions:
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
-            raise InputError(f"unknown integration method '{self.method}'; use one of {METHODS}")
+            raise InputError(f"unknown integration method {shown(self.method)}; use one of "
+                             f"{METHODS}")
         for name in ("t_final", "rtol", "atol", "sample_dt", "rk4_step", "goal_tolerance",
                      "singularity_threshold", "divergence_bound"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
-                raise InputError(f"simulation.{name} must be a positive number, got {value!r}")
-        per_sample = self.sample_dt / self.rk4_step
-        if self.method == "rk4" and abs(per_sample - round(per_sample)) > 1e-9 * per_sample:
-            raise InputError("simulation.sample_dt must be a whole multiple of simulation.rk4_step")
+            if not (is_number(value) and np.isfinite(value) and value > 0):
+                raise InputError(f"simulation.{name} must be a positive number, got "
+                                 f"{shown(value)}")
+        if self.sample_dt > self.t_final:
+            raise InputError(f"simulation.sample_dt = {self.sample_dt:g} s is longer than "
+                             f"t_final = {self.t_final:g} s: only the start would be recorded")
+        samples = sample_count(self.t_final, self.sample_dt)
+        if self.method == "rk4":
+            per_sample = self.sample_dt / self.rk4_step
+            if abs(per_sample - round(per_sample)) > 1e-9 * per_sample:
+                raise InputError("simulation.sample_dt must be a whole multiple of "
+                                 "simulation.rk4_step")
+            check_rk4_steps(samples, round(per_sample))
+
+    @property
+    def sample_count(self) -> int:
+        """How many samples a run records: len(sample_times()), counted without building it."""
+        return sample_count(self.t_final, self.sample_dt)
 
     def sample_times(self) -> np.ndarray:
         """0, sample_dt, 2 sample_dt, ... up to t_final: where the run is recorded."""
@@ -95,7 +124,7 @@ class SimulationResult:
 
     arrays: dict[str, np.ndarray]
     status: str
-    """'completed', 'diverged' or 'interrupted'."""
+    """'completed', 'diverged', 'interrupted' or 'terminated' (STOPS)."""
     message: str
     rhs_evaluations: int
     wall_time: float
@@ -103,12 +132,15 @@ class SimulationResult:
 
 
 class _Recorder:
-    """Evaluates the records at sample times."""
+    """Evaluates the records at sample times; each sample is one row of all of them, appended
+    whole (an interrupt never leaves the arrays of different lengths)."""
 
     def __init__(self, loop: ClosedLoop, extra: Mapping[str, Recorder],
                  on_sample: Callable[[float, np.ndarray], None] | None):
         self.loop, self.extra, self.on_sample = loop, dict(extra), on_sample
-        self.rows: dict[str, list[np.ndarray | float]] = {}
+        self.rows: list[np.ndarray] = []
+        self.layout: list[tuple[str, tuple[int, ...]]] = []
+        """(name, shape) of each record, in row order."""
 
     def sample(self, t: float, y: np.ndarray) -> None:
         robot, controller = self.loop.robot, self.loop.controller
@@ -127,13 +159,30 @@ class _Recorder:
         }
         for name, record in self.extra.items():
             row[name] = record(robot, terms, tau, t)
-        for name, value in row.items():
-            self.rows.setdefault(name, []).append(np.array(value, dtype=float, copy=True))
+        values = [np.asarray(value, dtype=float) for value in row.values()]
+        if not self.layout:
+            self.layout = [(name, value.shape) for name, value in zip(row, values, strict=True)]
+        self.rows.append(np.concatenate([value.ravel() for value in values]))
         if self.on_sample:
             self.on_sample(t, terms.q)
 
+    @property
+    def floats(self) -> int:
+        """Numbers per sample."""
+        return len(self.rows[0]) if self.rows else 0
+
+    @property
+    def last_time(self) -> float:
+        return float(self.rows[-1][0]) if self.rows else 0.0
+
     def arrays(self) -> dict[str, np.ndarray]:
-        return {name: np.array(values) for name, values in self.rows.items()}
+        table = np.array(self.rows)
+        arrays, start = {}, 0
+        for name, shape in self.layout:
+            size = math.prod(shape)
+            arrays[name] = table[:, start:start + size].reshape(len(table), *shape).copy()
+            start += size
+        return arrays
 
 
 def _check_state(y: np.ndarray, bound: float) -> str | None:
@@ -144,15 +193,36 @@ def _check_state(y: np.ndarray, bound: float) -> str | None:
     return None
 
 
+def check_budget(robot: Robot, controller: Controller, q0: np.ndarray,
+                 options: SimulationOptions) -> None:
+    """Refuse (InputError, with the numbers) a run from rest at q0 that would not fit in memory
+    or, with an adaptive method, not finish (wmm.simulation.budget), before any work: one
+    sample is recorded to count its numbers (a run's recorders add a few more; simulate checks
+    the memory again with them), ∂ẏ/∂y is taken by differences. Call it with a fresh
+    controller: its torque is evaluated."""
+    loop = ClosedLoop(robot, controller)
+    recorder = _Recorder(loop, {}, None)
+    y0 = np.concatenate((q0, np.zeros(robot.n_reduced)))
+    recorder.sample(0.0, y0)
+    check_memory(options.sample_count, recorder.floats)
+    if options.method != "rk4":
+        rho = spectral_radius(lambda y: loop(0.0, y), y0)
+        check_adaptive_evaluations(options.method, options.t_final, rho)
+
+
 def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarray | None = None,
              options: SimulationOptions | None = None,
              progress: Callable[[float, float], None] | None = None,
              recorders: Mapping[str, Recorder] | None = None,
-             on_sample: Callable[[float, np.ndarray], None] | None = None) -> SimulationResult:
+             on_sample: Callable[[float, np.ndarray], None] | None = None,
+             stop: Callable[[], str | None] | None = None) -> SimulationResult:
     """Integrate the closed loop from (q0, v0) over [0, t_final], sampled every sample_dt.
 
     ``progress(t, t_final)`` is called after each step, ``on_sample(t, q)`` after each sample
     (the live viewer streams with it), ``recorders`` add per-sample arrays to the result.
+    ``stop()`` is asked after each step: a status of STOPS ends the run there, with every
+    sample so far. A run whose samples would not fit in memory is refused (InputError) after
+    the first sample, before any step (wmm.simulation.budget).
     """
     options = options or SimulationOptions()
     q0 = np.asarray(q0, dtype=float)
@@ -163,12 +233,14 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         raise InputError("start state has NaN or infinite values")
     loop = ClosedLoop(robot, controller)
     recorder = _Recorder(loop, recorders or {}, on_sample)
-    samples = options.sample_times()
     y0 = np.concatenate((q0, v0))
-    status, message = "completed", f"reached t = {options.t_final:g} s"
+    status, message = "completed", ""
     started = time.perf_counter()
     try:
         recorder.sample(0.0, y0)
+        check_memory(options.sample_count, recorder.floats)
+        samples = options.sample_times()
+        message = f"reached t = {samples[-1]:g} s"
         stepper = _rk4_steps if options.method == "rk4" else _adaptive_steps
         for t, dense, y in stepper(loop, y0, samples, options):
             problem = _check_state(y, options.divergence_bound)
@@ -179,12 +251,18 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
                 recorder.sample(*ts)
             if progress:
                 progress(t, options.t_final)
+            requested = stop() if stop else None
+            if requested:
+                status = requested
+                message = f"{STOPS[requested]} at t = {recorder.last_time:.6g} s"
+                break
     except _IntegratorFailure as failure:
         status, message = "diverged", str(failure)
     except np.linalg.LinAlgError as exc:
         status, message = "diverged", f"stopped: {exc}"
     except KeyboardInterrupt:
-        status, message = "interrupted", "interrupted by the user (Ctrl-C)"
+        status = "interrupted"
+        message = f"{STOPS[status]} at t = {recorder.last_time:.6g} s"
     return SimulationResult(recorder.arrays(), status, message, loop.evaluations,
                             time.perf_counter() - started, options)
 
