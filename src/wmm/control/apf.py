@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmm.dynamics.task_space import task_space_model
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 from wmm.model.robot import Robot, Terms
 
 
@@ -99,7 +99,7 @@ class APFController:
         """
         goal = np.asarray(goal, dtype=float)
         if goal.shape != (4,) or not np.all(np.isfinite(goal)):
-            raise InputError(f"goal must be 4 finite numbers, got {np.asarray(goal).tolist()}")
+            raise InputError(f"goal must be 4 finite numbers, got {shown(goal.tolist())}")
         gain = _psd("posture gain", posture_gain)
         reference = None if posture_reference is None else np.asarray(posture_reference, float)
         if (gain is None) != (reference is None) or (

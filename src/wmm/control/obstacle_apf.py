@@ -30,7 +30,8 @@ from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
 from wmm.control.repulsion import FIRAS
 from wmm.control.vortex import vortex_force
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
+from wmm.files.tomlfile import is_number
 from wmm.model.robot import Robot, Terms
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances, Proximity
@@ -49,10 +50,10 @@ class Planner:
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
-            raise InputError(f"planner.method: unknown method {self.method!r}; use one of "
+            raise InputError(f"planner.method: unknown method {shown(self.method)}; use one of "
                              f"{list(METHODS)}")
-        if not (isinstance(self.vortex, int | float) and np.isfinite(self.vortex)):
-            raise InputError(f"planner.vortex must be a finite number, got {self.vortex!r}")
+        if not (is_number(self.vortex) and np.isfinite(self.vortex)):
+            raise InputError(f"planner.vortex must be a finite number, got {shown(self.vortex)}")
         FIRAS(self.eta, self.rho0)  # validates eta and rho0
 
 

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
+from wmm.files.tomlfile import is_number
 from wmm.world.proximity import Proximity
 
 RHO_FLOOR = 1e-3
@@ -44,8 +45,8 @@ class FIRAS:
     def __post_init__(self) -> None:
         for name in ("eta", "rho0"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
-                raise InputError(f"planner.{name} must be a positive number, got {value!r}")
+            if not (is_number(value) and np.isfinite(value) and value > 0):
+                raise InputError(f"planner.{name} must be a positive number, got {shown(value)}")
 
     def potential(self, rho: float) -> float:
         """φ_rep(ρ)."""

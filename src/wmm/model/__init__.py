@@ -3,6 +3,7 @@
 - :mod:`wmm.model.robot`: :class:`Robot` (M, C, G, A, S, B, task X, J, J̇) and ``load_paper_robot``;
 - :mod:`wmm.model.base`: the differential drive's constraint geometry (S, Ṡ, wheel inputs);
 - :mod:`wmm.model.description`: robot description files (``robots/*.toml``), URDF loading;
+- :mod:`wmm.model.urdf_parser`: the URDF parser's own messages in wmm's one-line errors;
 - :mod:`wmm.model.params`, :mod:`wmm.model.urdfgen`: the paper robot's parameters and URDF;
 - :mod:`wmm.model.inertia`: physical validity of link inertias.
 

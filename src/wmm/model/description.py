@@ -39,6 +39,7 @@ from __future__ import annotations
 import importlib.metadata
 import logging
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,11 +49,13 @@ import pinocchio as pin
 import yourdfpy
 from lxml import etree
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 from wmm.files.data import robots_dir
+from wmm.files.paths import given_path
 from wmm.files.tomlfile import check_sections, read_toml
 from wmm.model.base import DiffDriveBase
 from wmm.model.inertia import check_urdf_inertias
+from wmm.model.urdf_parser import urdf_parsing
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
@@ -80,14 +83,14 @@ def share_dirs() -> list[Path]:
 
 def description_path(name_or_path: str | Path) -> Path:
     """A bundled robot's description (``tiago``, ``paper``) or a TOML file's path."""
-    path = Path(name_or_path)
+    path = given_path(name_or_path, "robot (--robot)")
     if path.suffix == ".toml":
         return path
-    bundled = robots_dir() / f"{name_or_path}.toml"
-    if not bundled.is_file():
-        known = sorted(p.stem for p in robots_dir().glob("*.toml"))
-        raise InputError(f"unknown robot '{name_or_path}'; bundled: {known} (or a .toml path)")
-    return bundled
+    known = sorted(p.stem for p in robots_dir().glob("*.toml"))
+    if path.name not in known or str(path) != path.name:
+        raise InputError(f"unknown robot {shown(str(path))}; bundled: {known} (or a .toml "
+                         "path)")
+    return robots_dir() / f"{path.name}.toml"
 
 
 @dataclass(frozen=True)
@@ -111,26 +114,37 @@ def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
     if not (isinstance(value, list) and all(isinstance(v, str) for v in value)) or (
             size is not None and len(value) != size):
         count = f"{size} " if size else ""
-        raise InputError(f"{where} must be a list of {count}names, got {value!r}")
+        raise InputError(f"{where} must be a list of {count}names, got {shown(value)}")
     return tuple(value)
 
 
 def _positive(where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not (
             math.isfinite(value) and value > 0):
-        raise InputError(f"{where} must be a positive number, got {value!r}")
+        raise InputError(f"{where} must be a positive number, got {shown(value)}")
     return float(value)
 
 
 def resolve_urdf(reference: str, relative_to: Path) -> Path:
-    """``package://NAME/...`` in the share folders, else a path relative to the description."""
+    """``package://NAME/...`` in the share folders, else a path relative to the description.
+
+    A package reference stays inside its package's folder: ``package://NAME/../..`` (or an
+    absolute path after the package name) is refused.
+    """
     if reference.startswith(_PACKAGE):
         rest = reference[len(_PACKAGE):]
+        package = rest.split("/", 1)[0]
+        inside = os.path.normpath(rest)
+        if package in ("", ".", "..") or not inside.startswith(f"{package}/"):
+            raise InputError(f"{shown(reference, quoted=False)}: a package:// reference must "
+                             "name a file inside its package folder (package://NAME/path, no "
+                             "'..' out)")
         for share in share_dirs():
-            if (share / rest).is_file():
-                return share / rest
-        raise InputError(f"{reference}: not found in {[str(d) for d in share_dirs()]}")
-    path = Path(reference)
+            if (share / inside).is_file():
+                return share / inside
+        raise InputError(f"{shown(reference, quoted=False)}: not found in "
+                         f"{[str(d) for d in share_dirs()]}")
+    path = given_path(reference, "robot.urdf")
     return path if path.is_absolute() else relative_to / path
 
 
@@ -146,7 +160,7 @@ def read_description(path: str | Path) -> RobotDescription:
             raise InputError(f"{path}: robot.{key} must be given as a string")
     if base.get("wheels", "locked") not in _WHEELS:
         raise InputError(f"{path}: base.wheels must be one of {list(_WHEELS)}, got "
-                         f"{base['wheels']!r}")
+                         f"{shown(base['wheels'])}")
     values = lock.get("values", {})
     if not isinstance(values, dict) or not all(
             isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
@@ -184,20 +198,25 @@ class LoadedURDF:
 
 def parse_xml(path: Path) -> Any:
     """The URDF's XML tree (lxml)."""
-    if not path.is_file():
-        raise InputError(f"{path}: no such URDF file")
+    path = given_path(path, "URDF file")
     try:
+        if not path.is_file():
+            raise InputError(f"{path}: " + ("is a folder, not a URDF file" if path.is_dir() else
+                                            "no such URDF file"))
         return etree.parse(str(path))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the URDF file ({exc.strerror or exc})") from None
     except etree.XMLSyntaxError as exc:
-        raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
+        cause = shown(str(exc).splitlines()[0], 160, quoted=False)
+        raise InputError(f"{path}: malformed URDF ({cause})") from None
 
 
 def _as_revolute(xml: Any, joints: tuple[str, ...], where: Path) -> None:
     """Rewrite the named continuous joints as revolute ones with unbounded limits (in place)."""
     for name in joints:
-        found = xml.xpath(f"/robot/joint[@name='{name}']")
+        found = xml.xpath("/robot/joint[@name=$name]", name=name)
         if not found:
-            raise InputError(f"{where}: no wheel joint '{name}' in the URDF")
+            raise InputError(f"{where}: no wheel joint {shown(name)} in the URDF")
         joint = found[0]
         if joint.get("type") not in ("continuous", "revolute"):
             raise InputError(f"{where}: wheel joint '{name}' is {joint.get('type')}; wheels as "
@@ -223,14 +242,10 @@ def load_urdf(path: Path, package_dirs: list[Path] | None = None,
     xml = parse_xml(path)
     notes: list[str] = []
     _as_revolute(xml, revolute, path)
-    try:
+    with urdf_parsing(path):
         description = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
         check_urdf_inertias(description, accept_inertia, notes)
         model = pin.buildModelFromXML(etree.tostring(xml, encoding="unicode"))
-    except (ValueError, KeyError, AttributeError, RuntimeError) as exc:
-        if isinstance(exc, InputError):
-            raise
-        raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
     _unbounded_limits(model, revolute)
     dirs = [str(d) for d in (package_dirs or [])]
     geometries = []
@@ -256,11 +271,11 @@ def _unbounded_limits(model: pin.Model, joints: tuple[str, ...]) -> None:
 def _wheel_joints(xml: Any, where: Path, named: tuple[str, str] | None) -> tuple[str, str]:
     if named is not None:
         for name in named:
-            if not xml.xpath(f"/robot/joint[@name='{name}']"):
-                raise InputError(f"{where}: no wheel joint '{name}' in the URDF")
+            if not xml.xpath("/robot/joint[@name=$name]", name=name):
+                raise InputError(f"{where}: no wheel joint {shown(name)} in the URDF")
         return named
-    found = tuple(j.get("name") for j in xml.xpath("/robot/joint")
-                  if "wheel" in j.get("name") and j.get("type") in ("continuous", "revolute"))
+    found = tuple(j.get("name") for j in xml.xpath("/robot/joint") if "wheel" in (
+        j.get("name") or "") and j.get("type") in ("continuous", "revolute"))
     if len(found) != 2:
         raise InputError(f"{where}: name the two wheel joints in [base] wheel_joints "
                          f"(found {len(found)} continuous joints named '*wheel*': {list(found)})")
@@ -268,12 +283,13 @@ def _wheel_joints(xml: Any, where: Path, named: tuple[str, str] | None) -> tuple
 
 
 def _child_link(urdf: LoadedURDF, joint: str) -> str:
-    return str(urdf.xml.xpath(f"/robot/joint[@name='{joint}']/child/@link")[0])
+    return str(urdf.xml.xpath("/robot/joint[@name=$name]/child/@link", name=joint)[0])
 
 
 def _cylinder_radius(urdf: LoadedURDF, link: str) -> float | None:
     for kind in ("collision", "visual"):
-        radii = urdf.xml.xpath(f"/robot/link[@name='{link}']/{kind}/geometry/cylinder/@radius")
+        radii = urdf.xml.xpath(f"/robot/link[@name=$name]/{kind}/geometry/cylinder/@radius",
+                               name=link)
         if radii:
             return float(radii[0])
     return None
@@ -285,7 +301,8 @@ def _lock_list(model: pin.Model, description: RobotDescription,
     names = list(model.names)
     unknown = sorted(set(description.lock_values) - set(names))
     if unknown:
-        raise InputError(f"{description.source}: lock.values names unknown joint(s) {unknown}")
+        raise InputError(f"{description.source}: lock.values names unknown joint(s) "
+                         f"{shown(unknown)}")
     q = pin.neutral(model)
     locked = []
     for index, name in enumerate(names[1:], start=1):
@@ -392,7 +409,7 @@ def build_model(description: RobotDescription) -> BuiltModel:
         planar = description.planar_joints
     if not model.existFrame(description.ee_frame):
         raise InputError(f"{description.source}: unknown end-effector frame "
-                         f"'{description.ee_frame}'")
+                         f"{shown(description.ee_frame)}")
     wheel_links = _right_then_left(model, planar[2], tuple(joint_of))
     wheel_joints = (joint_of[wheel_links[0]], joint_of[wheel_links[1]]) if jointed else None
     if description.track is not None:

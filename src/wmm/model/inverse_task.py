@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 
 if TYPE_CHECKING:
     from wmm.model.robot import Robot
@@ -42,11 +42,11 @@ def inverse_task(robot: Robot, X: np.ndarray, fixed: Mapping[str, float],
     """
     X = np.asarray(X, dtype=float)
     if X.shape != (4,) or not np.all(np.isfinite(X)):
-        raise InputError(f"task position must be 4 finite numbers, got {X.tolist()}")
+        raise InputError(f"task position must be 4 finite numbers, got {shown(X.tolist())}")
     names = robot.joint_names
     unknown = sorted(set(fixed) - set(names))
     if unknown:
-        raise InputError(f"unknown joint(s) {unknown}; joints are {names}")
+        raise InputError(f"unknown joint(s) {shown(unknown)}; joints are {names}")
     free = [i for i, name in enumerate(names)
             if name not in fixed and i != _YAW and i not in robot.wheel_indices]
     lower, upper = robot.model.lowerPositionLimit[free], robot.model.upperPositionLimit[free]

@@ -23,7 +23,7 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 from wmm.files.data import data_dir
 from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import axle_geometry, check_base_joints, is_revolute, wheel_joint_axes
@@ -53,7 +53,7 @@ class Robot:
         self.base = base
         check_base_joints(model, base)
         if not model.existFrame(ee_frame):
-            raise InputError(f"unknown end-effector frame '{ee_frame}'")
+            raise InputError(f"unknown end-effector frame {shown(ee_frame)}")
         self.ee_frame = ee_frame
         self.ee_id = model.getFrameId(ee_frame)
         self.wheel_ids = tuple(self._frame_id(name, "wheel")
@@ -103,7 +103,7 @@ class Robot:
 
     def _frame_id(self, name: str, what: str) -> int:
         if not self.model.existFrame(name):
-            raise InputError(f"unknown {what} frame '{name}'")
+            raise InputError(f"unknown {what} frame {shown(name)}")
         return self.model.getFrameId(name)
 
     def _constant_null_space_rows(self) -> np.ndarray:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from wmm.control.limits import Limits
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 from wmm.model.robot import Robot
 
 PAPER_JOINTS = ("theta1", "theta2")
@@ -76,7 +76,8 @@ def _wheel_joint_limit(robot: Robot, frame: str) -> tuple[float | None, float | 
         return None, None
     from wmm.model.description import parse_xml
 
-    found = parse_xml(robot.urdf_path).xpath(f"/robot/joint[child/@link='{frame}']/limit")
+    found = parse_xml(robot.urdf_path).xpath("/robot/joint[child/@link=$link]/limit",
+                                            link=frame)
     if not found:
         return None, None
     limit = found[0]
@@ -106,7 +107,7 @@ def urdf_limits(robot: Robot) -> URDFLimits:
 
 def _positive(where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise InputError(f"{where} must be a positive number (inf: no limit), got {value!r}")
+        raise InputError(f"{where} must be a positive number (inf: no limit), got {shown(value)}")
     return float(value)
 
 
@@ -115,7 +116,8 @@ def _joint_table(where: str, value: Any, names: Sequence[str]) -> dict[str, Any]
         raise InputError(f"{where} must be a table of joint = value")
     unknown = sorted(set(value) - set(names))
     if unknown:
-        raise InputError(f"{where} names unknown joint '{unknown[0]}'; allowed: {list(names)}")
+        raise InputError(f"{where} names unknown joint {shown(unknown[0])}; allowed: "
+                         f"{list(names)}")
     return value
 
 
@@ -139,7 +141,7 @@ def _ranges(where: str, value: Any, robot: Robot) -> dict[str, tuple[float, floa
             continue
         if not numbers or not all(math.isfinite(x) for x in pair) or not pair[0] < pair[1]:
             raise InputError(f"{where}.{name} must be [lower, upper] with lower < upper "
-                             f"(finite, or [-inf, inf]: none), got {pair!r}")
+                             f"(finite, or [-inf, inf]: none), got {shown(pair)}")
         lo, hi = (math.radians(x) if robot.is_revolute(name) else float(x) for x in pair)
         out[name] = (lo, hi)
     return out
@@ -202,7 +204,7 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
     position = {names.index(name): pair for name, pair in ranges.items() if pair is not None}
     alpha = table["alpha_position"]
     if not isinstance(alpha, list) or len(alpha) != 2:
-        raise InputError(f"{origin}: limits.alpha_position must be [α1, α2], got {alpha!r}")
+        raise InputError(f"{origin}: limits.alpha_position must be [α1, α2], got {shown(alpha)}")
     return Limits(torque, speed, position,
                   _positive(f"{origin}: limits.alpha_speed", table["alpha_speed"]),
                   (_positive(f"{origin}: limits.alpha_position[0]", alpha[0]),

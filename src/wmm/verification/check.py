@@ -37,7 +37,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import pinocchio as pin
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 from wmm.model.base import DiffDriveBase
 from wmm.model.params import SYMBOLS, load_parameters
 from wmm.model.robot import Robot, load_paper_robot
@@ -144,7 +144,7 @@ def _numbers(flag: str, values: list[float] | None, size: int) -> np.ndarray | N
         return None
     array = np.array(values, dtype=float)
     if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise InputError(f"{flag} needs {size} finite numbers, got {values}")
+        raise InputError(f"{flag} needs {size} finite numbers, got {shown(values)}")
     return array
 
 

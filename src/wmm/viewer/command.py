@@ -13,7 +13,10 @@ import numpy as np
 import pinocchio as pin
 
 from wmm.errors import InputError
+from wmm.files.paths import given_path
+from wmm.model.description import parse_xml
 from wmm.model.robot import Robot
+from wmm.model.urdf_parser import urdf_parsing
 from wmm.viewer.live import LiveViewer
 from wmm.viewer.scene import RobotScene, Shape, Trajectory
 from wmm.viewer.server import DEFAULT_PORT, LOCALHOST, MeshcatServer
@@ -21,13 +24,10 @@ from wmm.viewer.server import DEFAULT_PORT, LOCALHOST, MeshcatServer
 
 def urdf_scene(path: str | Path, port: int | None = None) -> tuple[MeshcatServer, RobotScene]:
     """A URDF (any robot, no base description needed) at its neutral pose on a live server."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such URDF file")
-    try:
+    path = given_path(path, "URDF file (--urdf)")
+    parse_xml(path)  # a readable, well-formed XML file, else an InputError saying so
+    with urdf_parsing(path):
         model, _, visual = pin.buildModelsFromUrdf(str(path), str(path.parent))
-    except (ValueError, RuntimeError) as exc:
-        raise InputError(f"{path}: malformed URDF ({str(exc).splitlines()[0]})") from None
     server = MeshcatServer(port)
     scene = RobotScene(model, visual, server.visualizer)
     scene.draw(pin.neutral(model))
@@ -61,7 +61,7 @@ def run_view(args: Any) -> int:
         server.close()
         return 0
     run = Trajectory.load(args.results)
-    robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
+    robot = Robot.from_config(args.robot) if args.robot is not None else load_paper_robot()
     if run.q.shape[1] != robot.nq:
         raise InputError(f"{args.results}: q has {run.q.shape[1]} columns but the robot has "
                          f"{robot.nq} joints (use --robot)")

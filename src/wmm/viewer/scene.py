@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
+import zlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +20,8 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
+from wmm.files.paths import given_path
 from wmm.model.robot import Robot
 
 MAX_FPS = 30.0
@@ -52,7 +55,8 @@ class Shape:
         if len(self.size) != SHAPE_SIZES[self.kind] or not all(
                 math.isfinite(s) and s > 0 for s in self.size):
             raise InputError(f"shape '{self.name}': a {self.kind} needs "
-                             f"{SHAPE_SIZES[self.kind]} positive size value(s), got {self.size}")
+                             f"{SHAPE_SIZES[self.kind]} positive size value(s), got "
+                             f"{shown(self.size)}")
         poses = np.asarray(self.poses, dtype=float)
         if poses.shape[-2:] != (4, 4) or poses.ndim not in (2, 3) or not np.isfinite(poses).all():
             raise InputError(f"shape '{self.name}': poses must be a finite 4×4 or n×4×4 array")
@@ -121,15 +125,24 @@ class Trajectory:
 
     @classmethod
     def load(cls, folder: str | Path) -> Trajectory:
-        """Read results.npz and the goal from summary.json."""
-        folder = Path(folder)
+        """Read results.npz and the goal from summary.json; a missing, truncated or corrupt
+        file, a missing array or a malformed one is an InputError."""
+        folder = given_path(folder, "results folder")
         try:
-            with np.load(folder / "results.npz") as arrays:
-                t, q = arrays["t"], arrays["q"]
-            goal = json.loads((folder / "summary.json").read_text())["goal_X"]
-        except (OSError, KeyError, ValueError) as exc:
-            raise InputError(f"{folder}: not a finished wmm run ({exc})") from None
-        return cls(t, q, np.array(goal, dtype=float))
+            with np.load(folder / "results.npz", allow_pickle=False) as arrays:
+                t, q = np.asarray(arrays["t"], dtype=float), np.asarray(arrays["q"], dtype=float)
+            goal = np.asarray(json.loads((folder / "summary.json").read_bytes())["goal_X"],
+                              dtype=float)
+        except (OSError, KeyError, ValueError, TypeError, EOFError, zipfile.BadZipFile,
+                zlib.error) as exc:
+            reason = shown(str(exc), 120, quoted=False)
+            raise InputError(f"{folder}: not a finished wmm run ({reason})") from None
+        if not (t.ndim == 1 and len(t) and q.ndim == 2 and len(q) == len(t) and goal.shape == (4,)
+                and np.isfinite(t).all() and np.isfinite(q).all() and np.isfinite(goal).all()
+                and np.all(np.diff(t) >= 0)):
+            raise InputError(f"{folder}: not a finished wmm run (t {t.shape}, q {q.shape}, goal_X "
+                             f"{goal.shape}: not a sampled run with finite values)")
+        return cls(t, q, goal)
 
 
 class RobotScene:

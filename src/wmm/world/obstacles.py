@@ -29,7 +29,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
+from wmm.files.tomlfile import float_array
 
 SHAPES = {"sphere": 1, "box": 3, "cylinder": 2}
 """Shape name → number of size values."""
@@ -117,12 +118,9 @@ class World:
 
 
 def _vector(where: str, value: Any, size: int) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{where} must be {size} numbers, got {value!r}") from None
+    array = float_array(where, value)
     if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise InputError(f"{where} must be {size} finite numbers, got {value!r}")
+        raise InputError(f"{where} must be {size} finite numbers, got {shown(value)}")
     return array
 
 
@@ -131,15 +129,16 @@ def _waypoints(where: str, value: Any) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"{where} must be a non-empty list of [t, x, y, z]")
     rows = np.array([_vector(f"{where}[{i}]", row, 4) for i, row in enumerate(value)])
     if np.any(np.diff(rows[:, 0]) <= 0):
-        raise InputError(f"{where} times must increase strictly, got {rows[:, 0].tolist()}")
+        raise InputError(f"{where} times must increase strictly, got {shown(rows[:, 0].tolist())}")
     return rows[:, 0], rows[:, 1:]
 
 
 def parse_obstacle(where: str, raw: dict[str, Any]) -> Obstacle:
     """Validate one ``[[obstacles]]`` table (keys checked by wmm.scenario.scenario)."""
     shape = raw.get("shape")
-    if shape not in SHAPES:
-        raise InputError(f"{where}.shape: unknown shape {shape!r}; use one of {sorted(SHAPES)}")
+    if not isinstance(shape, str) or shape not in SHAPES:
+        raise InputError(f"{where}.shape: unknown shape {shown(shape)}; use one of "
+                         f"{sorted(SHAPES)}")
     if "size" not in raw:
         raise InputError(f"{where}.size is missing")
     size_raw = raw["size"] if isinstance(raw["size"], list) else [raw["size"]]
