@@ -6,20 +6,28 @@
     wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy
     wmm view [RESULTS_DIR | --urdf FILE]         replay a run / show a URDF in the browser
 
-Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, ...) prints
-one line ``wmm: error: ...`` and exits with code 2, before any work starts.
+Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, unusable output
+folder, a run too long to hold, ...) prints one line ``wmm: error: ...`` and exits with code 2,
+before any work starts. A result file that cannot be written (a full disk): one line, exit 1.
+Ctrl-C or SIGTERM during ``wmm simulate`` stops the run, writes every file and exits with 130
+or 143 (see _Signals); before the run, they stop the command at once (same codes).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
-from wmm.errors import InputError
+from wmm.errors import InputError, OutputError, shown
 
 Register = Callable[[Any], None]
 """Adds one subcommand to the parser's subparsers (``sub.add_parser(...)``)."""
@@ -65,16 +73,79 @@ def _paragraph(summary: dict, out: Path) -> str:
     )
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C where the command is not in a run."""
+
+
+EXIT_CODES = {"interrupted": 130, "terminated": 143}
+"""Exit codes of a run stopped by Ctrl-C (128 + SIGINT) or SIGTERM (128 + SIGTERM)."""
+_STATUS: dict[int, str] = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
+_SIGNAL_NAMES: dict[int, str] = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}
+
+
+class _Signals:
+    """Ctrl-C (SIGINT) and SIGTERM during ``wmm simulate``.
+
+    Outside :meth:`during_run` they stop the command at once (KeyboardInterrupt or _Terminated:
+    nothing has been written yet). During the run they are requests, never exceptions: the
+    first ends the simulation at its next step (``stop``: status 'interrupted' or 'terminated')
+    and every file is then written in full; a signal while the files are written only prints
+    that they are being finished (so no file is cut short and no traceback appears; kill -9
+    stops at once, and the atomic writes still leave no half-written file).
+    """
+
+    def __init__(self) -> None:
+        self.requested: str | None = None
+        self._deferring = False
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> _Signals:
+        if threading.current_thread() is threading.main_thread():
+            for number in _STATUS:
+                self._previous[number] = signal.signal(number, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+
+    def _handle(self, number: int, frame: FrameType | None) -> None:
+        if not self._deferring:
+            raise _Terminated if number == signal.SIGTERM else KeyboardInterrupt
+        self.requested = self.requested or _STATUS[number]
+        line = f"wmm: {_SIGNAL_NAMES[number]}: stopping once every result file is written\n"
+        os.write(2, (("\n" if os.isatty(2) else "") + line).encode())  # print may be mid-write
+
+    def stop(self) -> str | None:
+        """The status the run was asked to end with, if any (simulate's ``stop``)."""
+        return self.requested
+
+    @contextmanager
+    def during_run(self) -> Iterator[None]:
+        self._deferring = True
+        try:
+            yield
+        finally:
+            self._deferring = False
+
+
 def run_simulate(args: argparse.Namespace) -> int:
     """``wmm simulate``: validate, simulate, write results and plots, print a summary."""
+    with _Signals() as signals:
+        return _simulate(args, signals)
+
+
+def _simulate(args: argparse.Namespace, signals: _Signals) -> int:
+    from wmm.files.paths import check_output_folder
     from wmm.model.robot import Robot, load_paper_robot
-    from wmm.run import run_scenario
+    from wmm.run import output_files, run_scenario
     from wmm.scenario.scenario import load_scenario
     from wmm.simulation.singularity import SingularityPassage
     from wmm.viewer.command import close_live, live_from_args
     from wmm.viewer.obstacles import obstacle_shapes
 
-    robot = Robot.from_config(args.robot) if args.robot else load_paper_robot()
+    check_output_folder(args.out, output_files(not args.no_replay), "output folder (--out)")
+    robot = Robot.from_config(args.robot) if args.robot is not None else load_paper_robot()
     for note in robot.notes:
         print(f"robot: {note}")
     scenario = load_scenario(args.scenario, robot)
@@ -84,13 +155,15 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"Simulating {scenario.source} for {scenario.options.t_final:g} s "
           f"({scenario.options.method}) ...", flush=True)
     try:
-        run = run_scenario(robot, scenario, args.out, replay=not args.no_replay,
-                           progress=_ProgressBar(sys.stderr.isatty()), on_sample=viewer)
+        with signals.during_run():
+            run = run_scenario(robot, scenario, args.out, replay=not args.no_replay,
+                               progress=_ProgressBar(sys.stderr.isatty()), on_sample=viewer,
+                               stop=signals.stop)
     except BaseException:
         close_live(viewer)
         raise
-    interrupted = run.result.status == "interrupted"  # the client may be mid-request then
-    close_live(viewer, None if interrupted else run.result.arrays["q"][-1])
+    stopped = run.result.status in EXIT_CODES  # the client may be mid-request then
+    close_live(viewer, None if stopped else run.result.arrays["q"][-1])
     summary = run.summary
     if run.replay is not None:
         print(f"Replay: {run.replay} (open it in a browser; it plays offline).")
@@ -107,13 +180,15 @@ def run_simulate(args: argparse.Namespace) -> int:
               f"needed in {report['qp']['slack_evaluations']} (summary.json 'limits').")
     for passage in summary["singularity_passages"]:
         print("  " + SingularityPassage(**passage).describe(robot.joint_names))
-    return 0 if run.result.status != "interrupted" else 130
+    return EXIT_CODES.get(run.result.status, 0)
 
 
 def run_urdf(args: argparse.Namespace) -> int:
     """``wmm urdf``: generate the paper robot's URDF from a parameter file."""
+    from wmm.files.paths import check_output_file
     from wmm.model.urdfgen import write_paper_urdf
 
+    check_output_file(args.output, "URDF file (-o)")
     print(f"wrote {write_paper_urdf(args.params, args.output)}")
     return 0
 
@@ -155,7 +230,8 @@ COMMANDS: list[Register] = [_register_simulate, _register_urdf, _register_check,
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
-        raise InputError(message)
+        # argparse echoes the offending argument, however long
+        raise InputError(shown(message, 300, quoted=False))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -168,13 +244,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: run a subcommand; bad input → one line on stderr and exit code 2."""
+    """Entry point: run a subcommand. Exit codes: 0 done; 1 a result file could not be written;
+    2 bad input; 130 Ctrl-C, 143 SIGTERM (one line on stderr for each failure)."""
     try:
         args = build_parser().parse_args(argv)
         return int(args.run(args))
     except InputError as exc:
         print(f"wmm: error: {exc}", file=sys.stderr)
         return 2
+    except OutputError as exc:
+        print(f"wmm: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:
+        number = signal.SIGTERM if isinstance(exc, _Terminated) else signal.SIGINT
+        print(f"wmm: {_STATUS[number]} ({_SIGNAL_NAMES[number]})", file=sys.stderr)
+        return EXIT_CODES[_STATUS[number]]
 
 
 if __name__ == "__main__":

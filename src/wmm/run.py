@@ -9,7 +9,8 @@ The controller stack a scenario asks for, innermost first:
    obstacles) distance barriers (wmm.control.limits, wmm.control.distance_barrier).
 
 Every run records the lateral tyre force ``lam`` (wmm.dynamics.kkt) and writes results.npz,
-results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one folder.
+results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one folder: the files
+of output_files(), each atomically (a failed write raises wmm.errors.OutputError naming the file).
 """
 
 from __future__ import annotations
@@ -23,11 +24,25 @@ import numpy as np
 
 from wmm.control.controller import Controller, Recorder
 from wmm.dynamics.kkt import lateral_force
+from wmm.errors import OutputError
+from wmm.files.paths import check_output_folder
 from wmm.model.robot import Robot
 from wmm.output.plots import write_lateral_force, write_plots
 from wmm.output.results import write_results
 from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
+
+RESULT_FILES = ("results.npz", "results.csv", "summary.json", "wheel_torques.png",
+                "link_torques.png", "task.png", "lyapunov.png", "top_view.png",
+                "lateral_force.png")
+"""The files every run writes into its folder (wmm.output.results, wmm.output.plots), in the
+order written; then REPLAY_FILE (wmm.viewer.replay) unless asked not to."""
+REPLAY_FILE = "replay.html"
+
+
+def output_files(replay: bool = True) -> tuple[str, ...]:
+    """The names a run writes into its folder (checked before the run, wmm.files.paths)."""
+    return (*RESULT_FILES, REPLAY_FILE) if replay else RESULT_FILES
 
 
 @dataclass
@@ -79,23 +94,35 @@ class Run:
 
 def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool = True,
                  progress: Callable[[float, float], None] | None = None,
-                 on_sample: Callable[[float, np.ndarray], None] | None = None) -> Run:
-    """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file)."""
-    out = Path(out)
+                 on_sample: Callable[[float, np.ndarray], None] | None = None,
+                 stop: Callable[[], str | None] | None = None) -> Run:
+    """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file).
+
+    ``out`` is checked first (wmm.files.paths.check_output_folder); ``stop`` ends the run early
+    (wmm.simulation.simulate), the files are written all the same.
+    """
+    out = check_output_folder(out, output_files(replay))
     stack = controller_stack(robot, scenario)
     result = simulate(robot, stack.controller, scenario.start_configuration(robot),
                       options=scenario.options, progress=progress, on_sample=on_sample,
-                      recorders=stack.recorders)
-    summary = write_results(out, robot, result, scenario.goal_X,
-                            stack.report(robot, result.arrays))
-    write_plots(out, robot, result.arrays, scenario.goal_X)
-    write_lateral_force(out, result.arrays)
-    path = None
-    if replay:
-        from wmm.viewer import Trajectory, write_replay
-        from wmm.viewer.obstacles import obstacle_shapes
+                      recorders=stack.recorders, stop=stop)
+    try:
+        summary = write_results(out, robot, result, scenario.goal_X,
+                                stack.report(robot, result.arrays))
+        write_plots(out, robot, result.arrays, scenario.goal_X)
+        write_lateral_force(out, result.arrays)
+        path = None
+        if replay:
+            from wmm.viewer import Trajectory, write_replay
+            from wmm.viewer.obstacles import obstacle_shapes
 
-        a = result.arrays
-        path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),
-                            obstacle_shapes(scenario.world, a["t"]))
+            a = result.arrays
+            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X),
+                                obstacle_shapes(scenario.world, a["t"]))
+    except OutputError as exc:
+        names = output_files(replay)
+        failed = Path(exc.path).name
+        done = names[:names.index(failed)] if failed in names else ()
+        raise OutputError(f"{exc}; written before it: {', '.join(done) or 'none'}, the other "
+                          "files are untouched", exc.path) from None
     return Run(result, summary, path)

@@ -6,7 +6,6 @@ t, q, v, X, tau, V, detJ, residual, wheel_speed, plus any recorder's (lam, clear
 
 from __future__ import annotations
 
-import io
 import json
 from pathlib import Path
 from typing import IO, Any
@@ -97,12 +96,14 @@ def write_results(out: str | Path, robot: Robot, result: SimulationResult,
     def npz(f: IO[bytes]) -> None:
         np.savez(f, allow_pickle=False, **arrays)
 
+    def csv(f: IO[bytes]) -> None:  # streamed: a long run's text is never held in memory
+        table = np.column_stack([values.reshape(len(arrays["t"]), -1)
+                                 for values in arrays.values()])
+        np.savetxt(f, table, delimiter=",", header=",".join(column_names(robot, arrays)),
+                   comments="", fmt="%.10g", encoding="utf-8")
+
     write_atomic(out / "results.npz", npz)
-    table = np.column_stack([values.reshape(len(arrays["t"]), -1) for values in arrays.values()])
-    text = io.StringIO()
-    np.savetxt(text, table, delimiter=",", header=",".join(column_names(robot, arrays)),
-               comments="", fmt="%.10g")
-    write_text_atomic(out / "results.csv", text.getvalue())
+    write_atomic(out / "results.csv", csv)
     summary = {**summarize(robot, result, goal), **(extra or {})}
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
