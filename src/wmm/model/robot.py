@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from wmm.errors import InputError, shown
 from wmm.files.data import data_dir
+from wmm.files.paths import given_path
 from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import axle_geometry, check_base_joints, is_revolute, wheel_joint_axes
 from wmm.model.inverse_task import inverse_task
@@ -83,7 +84,7 @@ class Robot:
         wheel joints of ``base`` as revolute ones, see wmm.model.description.load_urdf)."""
         from wmm.model.description import load_urdf
 
-        urdf = load_urdf(Path(path), revolute=base.wheel_joints or ())
+        urdf = load_urdf(given_path(path, "URDF file"), revolute=base.wheel_joints or ())
         robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
         robot.notes = tuple(urdf.notes)
         return robot

@@ -7,8 +7,8 @@
   STAGNATION_SPEED for STAGNATION_WINDOW seconds while the end effector is farther than the
   goal tolerance from the goal.
 - outcome, in this order: "collided" (any ρ ≤ 0, never reported as success), then the
-  simulator's "diverged"/"interrupted", "succeeded" (within tolerance to the end), "stagnated"
-  (stagnant over the last window), else "unfinished" (still moving at t_final).
+  simulator's "diverged"/"interrupted"/"terminated", "succeeded" (within tolerance to the end),
+  "stagnated" (stagnant over the last window), else "unfinished" (still moving at t_final).
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ def stagnation_time(arrays: dict[str, np.ndarray], goal: np.ndarray,
 
 def outcome(status: str, arrays: dict[str, np.ndarray], goal: np.ndarray, tolerance: float,
             reached: bool) -> str:
-    """'collided', 'diverged', 'interrupted', 'succeeded', 'stagnated' or 'unfinished'."""
+    """'collided', 'diverged', 'interrupted', 'terminated', 'succeeded', 'stagnated' or
+    'unfinished'."""
     if "clearance" in arrays and arrays["clearance"].min() <= 0:
         return "collided"
     if status != "completed":
