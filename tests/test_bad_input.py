@@ -355,6 +355,32 @@ def test_a_full_disk_is_one_line_and_keeps_the_previous_files(finished_run: Path
     assert sorted(p.name for p in out.iterdir()) == sorted(RESULT_FILES)  # no .tmp left
 
 
+@pytest.fixture
+def tiny_tmpfs(tmp_path: Path):
+    """A 64 KiB tmpfs (root only): a real disk that fills up."""
+    mount = tmp_path / "tiny"
+    mount.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs",
+                                            str(mount)], capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=True)
+
+
+def test_a_really_full_disk(tiny_tmpfs: Path, tmp_path: Path, capsys) -> None:
+    out = tiny_tmpfs / "out"
+    assert main(["simulate", _file(tmp_path, "s.toml", SHORT), "--out", str(out),
+                 "--no-replay"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"wmm: error: could not write {out}/") and err.count("\n") == 1
+    assert "(No space left on device): no half-written file was left" in err
+    failed = err.split(f"could not write {out}/")[1].split(" ")[0]
+    written = sorted(p.name for p in out.iterdir())
+    assert written == sorted(RESULT_FILES[:RESULT_FILES.index(failed)])  # and no .tmp file
+
+
 # ---- URDFs the parser refuses, package:// --------------------------------------------------------
 
 def test_the_urdf_parsers_own_message_is_the_cause(tmp_path: Path, capfd) -> None:

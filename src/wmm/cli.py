@@ -106,8 +106,8 @@ class _Signals:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        for number, handler in self._previous.items():
-            signal.signal(number, handler)
+        for number, handler in self._previous.items():  # None: installed outside Python
+            signal.signal(number, signal.SIG_DFL if handler is None else handler)
 
     def _handle(self, number: int, frame: FrameType | None) -> None:
         if not self._deferring:
@@ -162,7 +162,7 @@ def _simulate(args: argparse.Namespace, signals: _Signals) -> int:
     except BaseException:
         close_live(viewer)
         raise
-    stopped = run.result.status in EXIT_CODES  # the client may be mid-request then
+    stopped = run.result.status in EXIT_CODES  # by a signal: close without a last pose
     close_live(viewer, None if stopped else run.result.arrays["q"][-1])
     summary = run.summary
     if run.replay is not None:
