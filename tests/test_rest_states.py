@@ -203,7 +203,7 @@ def test_k2_run_swings_past_the_family_and_joint_damping_ends_it(robot: wmm.Robo
     non-increasing to 1e-9 V(0)."""
     scenario = parse_scenario({"controller": {"K": [2.0] * 4}}, robot)
     q0 = scenario.start_configuration(robot)
-    a = simulate(robot, scenario.controller(), q0, options=scenario.options).arrays
+    a = simulate(robot, scenario.apf(), q0, options=scenario.options).arrays
     assert time_to_goal(a["t"], a["X"], scenario.goal_X, 0.01) is None
     theta1, theta2 = a["q"][:, 3], a["q"][:, 4]
     error = np.linalg.norm(a["X"][:, :3] - scenario.goal_X[:3], axis=1)
@@ -214,7 +214,7 @@ def test_k2_run_swings_past_the_family_and_joint_damping_ends_it(robot: wmm.Robo
         assert 0.19 < error[i] < 0.22
         assert error[i] == pytest.approx(abs(1 / math.sin(theta2[i]) - 2), rel=0.05)
     damped = parse_scenario({"controller": {"K": [2.0] * 4, "joint_damping": 2.0}}, robot)
-    a = simulate(robot, damped.controller(), q0, options=damped.options).arrays
+    a = simulate(robot, damped.apf(), q0, options=damped.options).arrays
     reached = time_to_goal(a["t"], a["X"], damped.goal_X, 0.01)
     assert reached is not None and reached < 300
     assert np.diff(a["V"]).max() <= 1e-9 * a["V"][0]

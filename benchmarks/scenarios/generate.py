@@ -1,4 +1,5 @@
-"""Write the seeded random obstacle worlds random_00.toml ... random_19.toml next to this file.
+"""Write the seeded obstacle worlds: random_00 ... random_19.toml next to this file, and the 200
+room worlds rooms/room_000 ... room_199.toml.
 
 Each world: the paper's start pose, a random goal ahead (x_A ∈ [4.5, 7], y_A ∈ [−2, 2],
 z_A ∈ [2.6, 3.6], φ ∈ [−30°, 30°]) and 3–6 obstacles (spheres, boxes, vertical cylinders;
@@ -6,6 +7,12 @@ one world in four has one moving at constant velocity) between them. An obstacle
 only if the scenario still validates (start and goal outside every obstacle) and it stands
 at least 1 m (horizontally) from the start base and from the goal. Seeded: reruns write the
 same files.
+
+Room worlds look like rooms (ROOM_TYPES, in turn): a full-height wall with a 1.0–1.6 m doorway;
+a 1.4–2.2 m corridor to the goal; a shelf beside the goal and a table; clutter (4–8 random
+obstacles); 1–3 pedestrians (cylinders of 0.25 m, 1.8 m tall) crossing at 0.3–1.0 m/s. Each has
+a random goal ahead (x_A ∈ [5, 7]) and 150 s to reach it; a layout that does not validate (the
+start or the goal inside an obstacle) is drawn again.
 
 Usage: python benchmarks/scenarios/generate.py
 """
@@ -63,8 +70,8 @@ def _obstacle(rng: np.random.Generator, moving: bool) -> dict:
     return {"shape": shape, **{k: np.round(v, 3).tolist() for k, v in entry.items()}}
 
 
-def _toml(goal: list[float], obstacles: list[dict]) -> str:
-    text = COMMON + f"\n[goal]\nX = {json.dumps(goal)}\n"
+def _toml(goal: list[float], obstacles: list[dict], common: str = COMMON) -> str:
+    text = common + f"\n[goal]\nX = {json.dumps(goal)}\n"
     for entry in obstacles:
         text += "\n[[obstacles]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in entry.items())
     return text
@@ -91,10 +98,98 @@ def world(robot: wmm.Robot, seed: int) -> str:
         _toml(goal, obstacles)
 
 
+ROOM_TYPES = ("doorway", "corridor", "shelf", "clutter", "pedestrians")
+ROOMS = 200
+WALL_HEIGHT = 4.5
+"""m: walls and shelves of rooms stand on the floor and reach above the arm."""
+ROOM_COMMON = COMMON.replace("t_final = 60.0", "t_final = 150.0")
+
+
+def _box(centre: list[float], size: list[float], yaw: float = 0.0) -> dict:
+    entry = {"shape": "box", "size": size, "position": [centre[0], centre[1], GROUND + size[2] / 2]}
+    if yaw:
+        entry["yaw"] = yaw
+    return {k: (np.round(v, 3).tolist() if isinstance(v, list) else round(v, 3))
+            for k, v in entry.items()}
+
+
+def _wall_with_door(rng: np.random.Generator, x: float) -> list[dict]:
+    """A full-height wall across y ∈ [−5, 5] at x, with one doorway 1.0–1.6 m wide."""
+    width, centre = rng.uniform(1.0, 1.6), rng.uniform(-2.0, 2.0)
+    low, high = centre - width / 2, centre + width / 2
+    return [_box([x, (-5.0 + low) / 2], [0.2, low + 5.0, WALL_HEIGHT]),
+            _box([x, (high + 5.0) / 2], [0.2, 5.0 - high, WALL_HEIGHT])]
+
+
+def _pedestrian(rng: np.random.Generator) -> dict:
+    """A person (cylinder r 0.25 m, 1.8 m) crossing y at 0.3–1.0 m/s, passing the robot's
+    straight line at 2–20 s."""
+    speed, side = rng.uniform(0.3, 1.0), float(rng.choice([-1.0, 1.0]))
+    x, crossing = rng.uniform(1.5, 5.5), rng.uniform(2.0, 20.0)
+    start_y, end_y = -side * speed * crossing, side * 6.0
+    return {"shape": "cylinder", "size": [0.25, 1.8],
+            "waypoints": [[round(x, 3), round(start_y, 3), GROUND + 0.9],
+                          [round(x, 3), round(end_y, 3), GROUND + 0.9]],
+            "times": [0.0, round((end_y - start_y) / (side * speed), 3)]}
+
+
+def room(robot: wmm.Robot, seed: int) -> str:
+    """The TOML text of room world ``seed``: its kind is ROOM_TYPES[seed % 5]."""
+    rng = np.random.default_rng(1000 + seed)
+    kind = ROOM_TYPES[seed % len(ROOM_TYPES)]
+    goal = [round(rng.uniform(5.0, 7.0), 3), round(rng.uniform(-1.5, 1.5), 3),
+            round(rng.uniform(2.6, 3.6), 3), round(rng.uniform(-30.0, 30.0), 1)]
+    fixed: list[dict] = []
+    if kind == "doorway":
+        fixed = _wall_with_door(rng, rng.uniform(2.5, 3.5))
+    elif kind == "corridor":
+        width = rng.uniform(1.4, 2.2)
+        goal[1] = round(rng.uniform(-0.2, 0.2), 3)
+        fixed = [_box([3.0, side * (width / 2 + 0.1)], [3.6, 0.2, WALL_HEIGHT])
+                 for side in (-1.0, 1.0)]
+    elif kind == "shelf":
+        height = rng.uniform(1.5, 2.5)
+        side = float(rng.choice([-1.0, 1.0]))
+        fixed = [_box([goal[0], goal[1] + side * rng.uniform(0.45, 0.7)], [1.2, 0.4, height]),
+                 _box([rng.uniform(3.0, 4.0), -side * rng.uniform(1.0, 2.0)],
+                      [0.8, 0.8, rng.uniform(0.7, 1.0)])]  # a table on the other side
+    extra = {"doorway": 1, "corridor": 0, "shelf": 2, "clutter": int(rng.integers(4, 9)),
+             "pedestrians": 2}[kind]
+    walkers = [_pedestrian(rng) for _ in range(int(rng.integers(1, 4)))] \
+        if kind == "pedestrians" else []
+    obstacles = [*fixed, *walkers]
+    if not _valid(robot, goal, obstacles):
+        return room(robot, seed + ROOMS)  # a new draw for a layout that does not validate
+    tries = 0
+    while extra and tries < 200:
+        tries += 1
+        candidate = _obstacle(rng, False)
+        centre = np.array(candidate["position"][:2])
+        if min(np.linalg.norm(centre), np.linalg.norm(centre - goal[:2])) < 1.2:
+            continue
+        if _valid(robot, goal, [*obstacles, candidate]):
+            obstacles.append(candidate)
+            extra -= 1
+    return (f"# room world {seed}: {kind} (benchmarks/scenarios/generate.py)\n"
+            + _toml(goal, obstacles, ROOM_COMMON))
+
+
+def _valid(robot: wmm.Robot, goal: list[float], obstacles: list[dict]) -> bool:
+    try:
+        parse_scenario(tomllib.loads(_toml(goal, obstacles, ROOM_COMMON)), robot, "gen")
+    except InputError:
+        return False
+    return True
+
+
 def main() -> None:
     robot = wmm.load_paper_robot()
     for seed in range(20):
         (HERE / f"random_{seed:02d}.toml").write_text(world(robot, seed))
+    rooms = HERE / "rooms"
+    rooms.mkdir(exist_ok=True)
+    for seed in range(ROOMS):
+        (rooms / f"room_{seed:03d}.toml").write_text(room(robot, seed))
 
 
 if __name__ == "__main__":

@@ -1,9 +1,10 @@
 """A scenario, run end to end: its controller, the simulation and every output file.
 
 The controller is the one the scenario asks for (Scenario.controller: the APF law, obstacle
-repulsion, the limit QP, wmm.scenario.controller). Every run records the constraint forces
-``lam`` (wmm.dynamics.kkt) and writes results.npz, results.csv, summary.json, the figures, and
-replay.html (wmm.viewer) into one folder.
+repulsion, the limit QP, or a plan and its tracking; wmm.scenario.controller). Every run records
+the constraint forces ``lam`` (wmm.dynamics.kkt) and writes results.npz, results.csv,
+summary.json, the figures, and replay.html (wmm.viewer) into one folder: the files of
+output_files(), each atomically (a failed write raises wmm.errors.OutputError naming the file).
 """
 
 from __future__ import annotations
@@ -16,13 +17,26 @@ from typing import Any
 import numpy as np
 
 from wmm.control.controller import controller_report
+from wmm.errors import OutputError
+from wmm.files.paths import check_output_folder
 from wmm.model.robot import Robot
-from wmm.output.plots import write_plots
+from wmm.output.plots import FIGURES, write_plots
 from wmm.output.results import write_no_path, write_results
 from wmm.planning.roadmap import NoPath
 from wmm.scenario.controller import planned_path
 from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
+
+RESULT_FILES = ("results.npz", "results.csv", "summary.json",
+                *(f"{name}.png" for name in FIGURES))
+"""The files every run writes into its folder (wmm.output.results, wmm.output.plots), in the
+order written; then REPLAY_FILE (wmm.viewer.replay) unless asked not to."""
+REPLAY_FILE = "replay.html"
+
+
+def output_files(replay: bool = True) -> tuple[str, ...]:
+    """The names a run writes into its folder (checked before the run, wmm.files.paths)."""
+    return (*RESULT_FILES, REPLAY_FILE) if replay else RESULT_FILES
 
 
 @dataclass
@@ -38,30 +52,43 @@ class Run:
 def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool = True,
                  progress: Callable[[float, float], None] | None = None,
                  on_sample: Callable[[float, np.ndarray], None] | None = None,
-                 announce: Callable[[str], None] | None = None) -> Run:
-    """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file);
-    ``announce(message)`` is told when the simulation ends and the files are being written."""
-    out = Path(out)
+                 announce: Callable[[str], None] | None = None,
+                 stop: Callable[[], str | None] | None = None) -> Run:
+    """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file).
+
+    ``out`` is checked first (wmm.files.paths.check_output_folder); ``stop`` ends the run early
+    (wmm.simulation.simulate), the files are written all the same; ``announce(message)`` is
+    told when the simulation ends and the files are being written.
+    """
+    out = check_output_folder(out, output_files(replay))
     try:
         controller = scenario.controller(robot)
     except NoPath as exc:
         return Run(None, write_no_path(out, scenario.goal_X, str(exc)), None)
     result = simulate(robot, controller, scenario.start_configuration(robot),
-                      options=scenario.options, progress=progress, on_sample=on_sample)
+                      options=scenario.options, progress=progress, on_sample=on_sample,
+                      stop=stop)
     if announce is not None:
         announce("writing results, plots"
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
-    summary = write_results(out, robot, result, scenario.goal_X,
-                            controller_report(controller, robot, result.arrays))
-    write_plots(out, robot, result.arrays, scenario.goal_X,
-                scenario.options.singularity_threshold)
-    path = None
-    if replay:
-        from wmm.viewer import Trajectory, write_replay
-        from wmm.viewer.obstacles import obstacle_shapes
+    try:
+        summary = write_results(out, robot, result, scenario.goal_X,
+                                controller_report(controller, robot, result.arrays))
+        write_plots(out, robot, result.arrays, scenario.goal_X,
+                    scenario.options.singularity_threshold)
+        path = None
+        if replay:
+            from wmm.viewer import Trajectory, write_replay
+            from wmm.viewer.obstacles import obstacle_shapes
 
-        a = result.arrays
-        path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
-                                                   planned_path(controller)),
-                            obstacle_shapes(scenario.world, a["t"]))
+            a = result.arrays
+            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
+                                                       planned_path(controller)),
+                                obstacle_shapes(scenario.world, a["t"]))
+    except OutputError as exc:
+        names = output_files(replay)
+        failed = Path(exc.path).name
+        done = names[:names.index(failed)] if failed in names else ()
+        raise OutputError(f"{exc}; written before it: {', '.join(done) or 'none'}, the other "
+                          "files are untouched", exc.path) from None
     return Run(result, summary, path)

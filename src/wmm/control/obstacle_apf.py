@@ -31,7 +31,8 @@ from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
 from wmm.control.repulsion import FIRAS
 from wmm.control.vortex import vortex_force
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
+from wmm.files.tomlfile import is_number
 from wmm.model.robot import Robot, Terms
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances, Proximity
@@ -61,16 +62,15 @@ class Planner:
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
-            raise InputError(f"planner.method: unknown method {self.method!r}; use one of "
+            raise InputError(f"planner.method: unknown method {shown(self.method)}; use one of "
                              f"{list(METHODS)}")
-        if not (isinstance(self.vortex, int | float) and np.isfinite(self.vortex)):
-            raise InputError(f"planner.vortex must be a finite number, got {self.vortex!r}")
+        if not (is_number(self.vortex) and np.isfinite(self.vortex)):
+            raise InputError(f"planner.vortex must be a finite number, got {shown(self.vortex)}")
         for name in ("plan_time", "margin", "turning_radius", "speed_fraction",
                      "accel_fraction"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not (
-                    math.isfinite(value) and value > 0):
-                raise InputError(f"planner.{name} must be a positive number, got {value!r}")
+            if not (is_number(value) and math.isfinite(value) and value > 0):
+                raise InputError(f"planner.{name} must be a positive number, got {shown(value)}")
         for name in ("speed_fraction", "accel_fraction"):
             if getattr(self, name) > 1:
                 raise InputError(f"planner.{name} must be at most 1, got {getattr(self, name)}")

@@ -24,8 +24,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 from wmm.files.data import data_dir
+from wmm.files.paths import given_path
 from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import axle_geometry, check_base_joints, is_revolute, wheel_joint_axes
 from wmm.model.inverse_task import inverse_task
@@ -62,7 +63,7 @@ class Robot:
         self.base = base
         check_base_joints(model, base)
         if not model.existFrame(ee_frame):
-            raise InputError(f"unknown end-effector frame '{ee_frame}'")
+            raise InputError(f"unknown end-effector frame {shown(ee_frame)}")
         self.ee_frame = ee_frame
         self.ee_id = model.getFrameId(ee_frame)
         self.wheel_ids = tuple(self._frame_id(name, "wheel")
@@ -98,7 +99,7 @@ class Robot:
         wheel joints of ``base`` as revolute ones, see wmm.model.description.load_urdf)."""
         from wmm.model.description import load_urdf
 
-        urdf = load_urdf(Path(path), revolute=base.wheel_joints or ())
+        urdf = load_urdf(given_path(path, "URDF file"), revolute=base.wheel_joints or ())
         robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
         robot.notes = tuple(urdf.notes)
         return robot
@@ -120,7 +121,7 @@ class Robot:
 
     def _frame_id(self, name: str, what: str) -> int:
         if not self.model.existFrame(name):
-            raise InputError(f"unknown {what} frame '{name}'")
+            raise InputError(f"unknown {what} frame {shown(name)}")
         return self.model.getFrameId(name)
 
     def _constant_null_space_rows(self) -> np.ndarray:

@@ -42,12 +42,13 @@ from wmm.control.apf import APFController
 from wmm.control.controller import Controller
 from wmm.control.limits import Limits
 from wmm.control.obstacle_apf import PLANNER_KEYS, Planner, check_world, parse_planner
-from wmm.errors import InputError
+from wmm.errors import InputError, shown
 from wmm.files.data import robots_dir
-from wmm.files.tomlfile import check_sections, read_toml
+from wmm.files.paths import given_path
+from wmm.files.tomlfile import check_sections, float_array, read_toml
 from wmm.model.robot import Robot
 from wmm.scenario.limits import LIMIT_KEYS, check_start, parse_limits
-from wmm.simulation.simulate import SimulationOptions
+from wmm.simulation.simulate import SimulationOptions, check_budget
 from wmm.world.obstacles import OBSTACLE_KEYS, World, parse_world
 
 PAPER_START = (1.0, 0.0, 3.732, 0.0)
@@ -119,16 +120,11 @@ class Scenario:
 
 
 def _numbers(where: str, value: Any, size: int | None = None) -> np.ndarray:
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        value = [value]
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{where} must be numbers, got {value!r}") from None
-    if array.ndim == 0 or (size is not None and array.shape[0] != size):
-        raise InputError(f"{where} must have {size} numbers, got {value!r}")
+    array = np.atleast_1d(float_array(where, value))
+    if size is not None and array.shape[0] != size:
+        raise InputError(f"{where} must have {size} numbers, got {shown(value)}")
     if not np.all(np.isfinite(array)):
-        raise InputError(f"{where} has NaN or infinite values: {value!r}")
+        raise InputError(f"{where} has NaN or infinite values: {shown(value)}")
     return array
 
 
@@ -158,14 +154,16 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
     fixed = {}
     for name, value in fixed_raw.items():
         if name not in robot.joint_names:
-            raise InputError(f"{origin}: start.fixed names unknown joint '{name}'; joints are "
-                             f"{robot.joint_names}")
+            raise InputError(f"{origin}: start.fixed names unknown joint {shown(name)}; "
+                             f"joints are {robot.joint_names}")
         number = float(_numbers(f"{origin}: start.fixed.{name}", value, 1)[0])
         fixed[name] = math.radians(number) if name in revolute else number
     try:
         options = SimulationOptions(**sim)
     except TypeError as exc:
         raise InputError(f"{origin}: [simulation] {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{origin}: {exc}") from None
     scenario = Scenario(
         start_X=_task(f"{origin}: start.X", start.get("X", PAPER_START)),
         start_fixed=fixed,
@@ -186,6 +184,11 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
         check_start(robot, scenario.limits, scenario.start_configuration(robot), origin)
     check_world(robot, scenario.world, scenario.start_configuration(robot), scenario.goal_X,
                 origin)
+    try:
+        check_budget(robot, scenario.apf(), scenario.start_configuration(robot),
+                     scenario.options)
+    except InputError as exc:
+        raise InputError(f"{origin}: {exc}") from None
     return scenario
 
 
@@ -256,7 +259,7 @@ def bundled_scenarios() -> dict[str, Path]:
 
 def scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file's path, or a bundled scenario's name (``tiago_reach``)."""
-    path = Path(name_or_path)
+    path = given_path(name_or_path, "scenario file")
     if path.suffix == ".toml" or path.exists():
         return path
     bundled = bundled_scenarios()
