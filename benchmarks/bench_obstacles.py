@@ -1,19 +1,32 @@
-"""Obstacle benchmark: every planner on every world in benchmarks/scenarios/.
+"""Obstacle benchmark: every planner on every world in benchmarks/scenarios/ (and rooms/).
 
-For each scenario file and each planner ("apf", "vortex"; the file's [planner] gains, the method
-overridden) one closed-loop run, plus a reference "blind": the paper's APF ignoring the obstacles
-(clearance still measured against them: what the obstacles cost, and whether the straight path
-collides). Per run: the outcome (wmm.world.outcome), the minimum clearance, the time to goal, the
-final position error, the peak |τ| of the wheels and of the arm, and the wall time. Prints
-``name=value`` lines per run and per planner (success rate over all worlds, over the random worlds
-and over the traps), then a Markdown table (the one in docs/obstacles.md). Runs on two processes.
+Suites: ``classic`` — the 20 seeded random worlds and the 5 traps (random_*.toml, trap_*.toml);
+``rooms`` — the 200 room worlds (rooms/room_*.toml: doorways, corridors, shelves, clutter,
+pedestrians; generate.py). Planners: "blind" (the paper's APF ignoring the obstacles, clearance
+still measured: what the obstacles cost), "apf", "vortex" (wmm.control.obstacle_apf) and "plan"
+(the global plan tracked inside the limit QP, wmm.scenario.controller); each run is the
+scenario's own controller, ``Scenario.controller``.
 
-Usage: python benchmarks/bench_obstacles.py [--only PATTERN]
+Every run lasts at least T_FINAL = 150 s. Honest accounting: every run is sampled at every integrator step (sample_dt = rk4_step), so the
+minimum clearance, the peak torques and speeds are taken over every step; a run counts as a
+limit violation when any input, speed or joint position exceeds the robot's default limits
+(wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6 at any step — whichever planner
+ran. Success is the
+outcome "succeeded" (wmm.world.outcome: never after a collision) without a limit violation.
+
+Prints ``name=value`` lines per run and per planner (success over each suite and kind), then a
+Markdown table, then the last lines ``plan_success=``, ``plan_collisions=`` and
+``plan_limit_violations=`` (over every world run).
+
+Usage: python benchmarks/bench_obstacles.py [--suite classic|rooms|all] [--only GLOB]
+       [--planners blind,apf,vortex,plan] [--every N] [--workers N]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import time
 import tomllib
 from multiprocessing import Pool
 from pathlib import Path
@@ -21,79 +34,129 @@ from pathlib import Path
 import numpy as np
 
 import wmm
-from wmm.control.obstacle_apf import METHODS, ObstacleAPFController
+from wmm.control.limits import violations
 from wmm.output.results import summarize
+from wmm.planning.roadmap import NoPath
+from wmm.scenario.controller import scenario_controller
+from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.world.proximity import ObstacleDistances
 
 SCENARIOS = Path(__file__).parent / "scenarios"
-PLANNERS = ("blind", *METHODS)
+SUITES = {"classic": ["random_*.toml", "trap_*.toml"], "rooms": ["rooms/room_*.toml"]}
+PLANNERS = ("blind", "apf", "vortex", "plan")
+T_FINAL = 150.0
+"""s at least, for every planner: within the speed limits (V_max = 0.25 m/s) the classic worlds'
+60 s do not cover their paths."""
+EXCESS = 1e-6
+"""Above this excess (N m, m/s, rad/s) a run counts as a limit violation."""
 
 
 def run(job: tuple[str, str]) -> dict:
-    """One (scenario file, method) run → its row."""
+    """One (scenario file, planner) run → its row."""
     path, method = Path(job[0]), job[1]
     robot = wmm.load_paper_robot()
     raw = tomllib.loads(path.read_text())
     raw.setdefault("planner", {})["method"] = "apf" if method == "blind" else method
     scenario = parse_scenario(raw, robot, path.name)
+    scenario = dataclasses.replace(scenario, options=dataclasses.replace(
+        scenario.options, sample_dt=scenario.options.rk4_step,  # every step is a sample
+        t_final=max(scenario.options.t_final, T_FINAL)))
     q0 = scenario.start_configuration(robot)
-    if method == "blind":
-        distances = ObstacleDistances(robot, scenario.world)
-        result = simulate(robot, scenario.apf(), q0, options=scenario.options,
-                          recorders={"clearance": lambda robot, terms, tau, t:
-                                     distances.clearance(terms.q, t)})
-    else:
-        controller = ObstacleAPFController.create(robot, scenario.world, scenario.planner,
-                                                  scenario.apf())
-        result = simulate(robot, controller, q0, options=scenario.options,
-                          recorders=controller.recorders())
+    row = {"scenario": path.stem, "kind": _kind(path), "method": method, "planning": None}
+    started = time.perf_counter()
+    distances = ObstacleDistances(robot, scenario.world)
+    try:
+        controller = scenario.apf() if method == "blind" else scenario_controller(robot, scenario)
+    except NoPath:
+        return {**row, "outcome": "no_path", "clearance": None, "time_to_goal": None,
+                "error": None, "tau_wheels": None, "tau_arm": None, "speed": None,
+                "violation": False, "wall": time.perf_counter() - started}
+    plan = getattr(getattr(controller, "nominal", None), "plan", None)
+    result = simulate(robot, controller, q0, options=scenario.options,
+                      recorders={"clearance": lambda robot, terms, tau, t:
+                                 distances.clearance(terms.q, t)})
     summary = summarize(robot, result, scenario.goal_X)
-    tau = np.abs(result.arrays["tau"]).max(axis=0)
-    return {"scenario": path.stem, "method": method, "outcome": summary["outcome"],
-            "clearance": summary["min_clearance_m"], "time_to_goal": summary["time_to_goal_s"],
-            "error": summary["final_position_error_m"], "tau_wheels": float(tau[:2].max()),
-            "tau_arm": float(tau[2:].max()), "wall": result.wall_time}
+    a = result.arrays
+    excess = violations(robot, parse_limits({}, robot), a)
+    worst = max((v for k, v in excess.items() if k != "distance_margin"), default=0.0)
+    tau = np.abs(a["tau"]).max(axis=0)
+    return {**row, "outcome": summary["outcome"], "clearance": summary["min_clearance_m"],
+            "time_to_goal": summary["time_to_goal_s"], "error": summary["final_position_error_m"],
+            "tau_wheels": float(tau[:2].max()), "tau_arm": float(tau[2:].max()),
+            "speed": float(np.abs(a["v"][:, 0]).max()), "violation": worst > EXCESS,
+            "planning": None if plan is None else plan["planning_time_s"],
+            "wall": time.perf_counter() - started}
 
 
-def _table(rows: list[dict]) -> str:
+def _kind(path: Path) -> str:
+    first = path.read_text().splitlines()[0]
+    return first.split(": ")[-1].split(" ")[0] if path.stem.startswith("room_") else \
+        path.stem.split("_")[0]
+
+
+def success(row: dict) -> bool:
+    return row["outcome"] == "succeeded" and not row["violation"]
+
+
+def _cell(value: float | None, digits: int) -> str:
+    return "—" if value is None else f"{value:.{digits}f}"
+
+
+def _table(rows: list[dict], planners: list[str]) -> str:
     by = {(r["scenario"], r["method"]): r for r in rows}
-    head = ("| world | planner | outcome | min clearance (m) | t goal (s) | final error (m) "
-            "| peak τ wheels / arm (N m) | wall (s) |")
-    lines = [head, "|" + "---|" * 8]
+    lines = ["| world | planner | outcome | limits | min clearance (m) | t goal (s) | "
+             "final error (m) | peak τ wheels / arm (N m) | peak v1 (m/s) | plan (s) | wall (s) |",
+             "|" + "---|" * 11]
     for name in sorted({r["scenario"] for r in rows}):
-        for m in PLANNERS:
+        for m in planners:
             r = by[name, m]
-            t = "—" if r["time_to_goal"] is None else f"{r['time_to_goal']:.1f}"
-            lines.append(f"| {name} | {m} | {r['outcome']} | {r['clearance']:.3f} | {t} | "
-                         f"{r['error']:.3f} | {r['tau_wheels']:.0f} / {r['tau_arm']:.0f} | "
-                         f"{r['wall']:.1f} |")
+            lines.append(
+                f"| {name} | {m} | {r['outcome']} | {'EXCEEDED' if r['violation'] else 'held'} "
+                f"| {_cell(r['clearance'], 3)} | {_cell(r['time_to_goal'], 1)} | "
+                f"{_cell(r['error'], 3)} | {_cell(r['tau_wheels'], 1)} / "
+                f"{_cell(r['tau_arm'], 1)} | {_cell(r['speed'], 2)} | "
+                f"{_cell(r['planning'], 2)} | {r['wall']:.0f} |")
     return "\n".join(lines)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--only", default="*", help="glob of scenario names (default: all)")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", choices=[*SUITES, "all"], default="all")
+    parser.add_argument("--only", default="*", help="glob of world names (default: all)")
+    parser.add_argument("--planners", default=",".join(PLANNERS))
+    parser.add_argument("--every", type=int, default=1, help="every N-th world of the suite")
+    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    files = sorted(SCENARIOS.glob(f"{args.only}.toml"))
-    with Pool(2) as pool:
-        rows = pool.map(run, [(str(f), m) for f in files for m in PLANNERS], chunksize=1)
+    planners = args.planners.split(",")
+    patterns = [p for s in (SUITES if args.suite == "all" else [args.suite]) for p in SUITES[s]]
+    files = [f for p in patterns for f in sorted(SCENARIOS.glob(p)) if f.match(f"{args.only}.toml")]
+    files = files[::args.every]
+    with Pool(args.workers) as pool:
+        rows = pool.map(run, [(str(f), m) for f in files for m in planners], chunksize=1)
     for r in rows:
         prefix = f"{r['scenario']}.{r['method']}"
         print(f"{prefix}.outcome={r['outcome']}")
-        print(f"{prefix}.min_clearance_m={r['clearance']:.4f}")
+        print(f"{prefix}.limits={'exceeded' if r['violation'] else 'held'}")
+        print(f"{prefix}.min_clearance_m={r['clearance']}")
         print(f"{prefix}.time_to_goal_s={r['time_to_goal']}")
-        print(f"{prefix}.wall_s={r['wall']:.2f}")
-    for m in PLANNERS:
-        for group, prefix in (("all", ""), ("random", "random_"), ("traps", "trap_")):
-            mine = [r for r in rows if r["method"] == m and r["scenario"].startswith(prefix)]
-            if mine:
-                wins = sum(r["outcome"] == "succeeded" for r in mine)
-                print(f"{m}.success_rate.{group}={wins}/{len(mine)}")
-        print(f"{m}.collisions={sum(r['outcome'] == 'collided' for r in rows if r['method'] == m)}")
+    for m in planners:
+        mine = [r for r in rows if r["method"] == m]
+        for kind in sorted({r["kind"] for r in mine}):
+            group = [r for r in mine if r["kind"] == kind]
+            print(f"{m}.success.{kind}={sum(map(success, group))}/{len(group)}")
+        print(f"{m}.success.all={sum(map(success, mine))}/{len(mine)}")
+        print(f"{m}.collisions={sum(r['outcome'] == 'collided' for r in mine)}")
+        print(f"{m}.limit_violations={sum(r['violation'] for r in mine)}")
     print()
-    print(_table(rows))
+    print(_table(rows, planners))
+    print()
+    plan = [r for r in rows if r["method"] == "plan"]
+    if plan:
+        print(f"plan_success={sum(map(success, plan)) / len(plan):.3f}")
+        print(f"plan_collisions={sum(r['outcome'] == 'collided' for r in plan)}")
+        print(f"plan_limit_violations={sum(r['violation'] for r in plan)}")
 
 
 if __name__ == "__main__":

@@ -106,11 +106,11 @@ ROOM_COMMON = COMMON.replace("t_final = 60.0", "t_final = 150.0")
 
 
 def _box(centre: list[float], size: list[float], yaw: float = 0.0) -> dict:
-    entry = {"shape": "box", "size": size, "position": [centre[0], centre[1], GROUND + size[2] / 2]}
+    entry: dict = {"shape": "box", "size": np.round(size, 3).tolist(),
+                   "position": np.round([centre[0], centre[1], GROUND + size[2] / 2], 3).tolist()}
     if yaw:
-        entry["yaw"] = yaw
-    return {k: (np.round(v, 3).tolist() if isinstance(v, list) else round(v, 3))
-            for k, v in entry.items()}
+        entry["yaw"] = round(yaw, 3)
+    return entry
 
 
 def _wall_with_door(rng: np.random.Generator, x: float) -> list[dict]:
@@ -127,10 +127,11 @@ def _pedestrian(rng: np.random.Generator) -> dict:
     speed, side = rng.uniform(0.3, 1.0), float(rng.choice([-1.0, 1.0]))
     x, crossing = rng.uniform(1.5, 5.5), rng.uniform(2.0, 20.0)
     start_y, end_y = -side * speed * crossing, side * 6.0
+    duration = round((end_y - start_y) / (side * speed), 3)
+    z = round(GROUND + 0.9, 3)
     return {"shape": "cylinder", "size": [0.25, 1.8],
-            "waypoints": [[round(x, 3), round(start_y, 3), GROUND + 0.9],
-                          [round(x, 3), round(end_y, 3), GROUND + 0.9]],
-            "times": [0.0, round((end_y - start_y) / (side * speed), 3)]}
+            "waypoints": [[0.0, round(x, 3), round(start_y, 3), z],
+                          [duration, round(x, 3), round(end_y, 3), z]]}
 
 
 def room(robot: wmm.Robot, seed: int) -> str:
@@ -158,8 +159,8 @@ def room(robot: wmm.Robot, seed: int) -> str:
     walkers = [_pedestrian(rng) for _ in range(int(rng.integers(1, 4)))] \
         if kind == "pedestrians" else []
     obstacles = [*fixed, *walkers]
-    if not _valid(robot, goal, obstacles):
-        return room(robot, seed + ROOMS)  # a new draw for a layout that does not validate
+    if not _valid(robot, goal, obstacles):  # a new draw for a layout that does not validate
+        return room(robot, seed + len(ROOM_TYPES) * ROOMS)
     tries = 0
     while extra and tries < 200:
         tries += 1
