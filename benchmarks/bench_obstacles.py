@@ -7,12 +7,12 @@ still measured: what the obstacles cost), "apf", "vortex" (wmm.control.obstacle_
 (the global plan tracked inside the limit QP, wmm.scenario.controller); each run is the
 scenario's own controller, ``Scenario.controller``.
 
-Every run lasts at least T_FINAL = 150 s. Honest accounting: every run is sampled at every integrator step (sample_dt = rk4_step), so the
-minimum clearance, the peak torques and speeds are taken over every step; a run counts as a
-limit violation when any input, speed or joint position exceeds the robot's default limits
-(wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6 at any step — whichever planner
-ran. Success is the
-outcome "succeeded" (wmm.world.outcome: never after a collision) without a limit violation.
+Every run lasts at least T_FINAL = 150 s. Honest accounting: every run is sampled at every
+integrator step (sample_dt = rk4_step), so the minimum clearance, the peak torques and speeds are
+taken over every step; a run counts as a limit violation when any input, speed or joint position
+exceeds the robot's default limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6
+at any step — whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never
+after a collision) without a limit violation.
 
 Prints ``name=value`` lines per run and per planner (success over each suite and kind), then a
 Markdown table, then the last lines ``plan_success=``, ``plan_collisions=`` and

@@ -1,7 +1,7 @@
 """The simulator on the paper's scenario, its integrators, and how runs end.
 
-Tolerances: V may rise between samples only by integration error, bounded here by 1e-9 J
-(V starts at 8.40 J with K = I; DOP853 at rtol 1e-9); the constraint residual |A q̇| by 1e-13 m/s (it is
+Tolerances: V may rise between samples only by integration error, bounded here by 1e-9 J (V starts
+at 8.40 J with K = I; DOP853 at rtol 1e-9); the constraint residual |A q̇| by 1e-13 m/s (it is
 round-off: q̇ = S v satisfies A q̇ = 0 identically).
 """
 

@@ -10,13 +10,15 @@ reference's own acceleration, v̇ ≈ σ'(s) s̈. The bounds
     |v̇_i| ≤ a_i                 (a_i: what the torque box can give on axis i, below)
 
 become ṡ ≤ ṡ_max,k = min_i f c_i / |σ'_i| per segment and, since v̇ = σ' s̈ + σ'' ṡ² exactly,
-|σ'_i| |s̈| ≤ a_i / 2 and |σ''_i| ṡ² ≤ a_i / 2 (half of each budget for the path's bending); where
-v1 reverses (a Reeds–Shepp cusp) ṡ = 0. The fastest ṡ(s) under these, at rest at both ends, is
-found exactly by the classical forward–backward pass on ṡ² (ṡ²_{k+1} ≤ ṡ²_k + 2 s̈_max,k, in
-both directions). We use this rather than a
-general TOPP solver (toppra) because the limits act on the reduced velocities v, which are not
-the derivatives of any coordinates along the path (v1 is P's arc-length rate): on a known path
-each bound is a scalar bound on ṡ, and the pass is exact for it.
+|σ'_i| |s̈| ≤ a_i / 2 and |σ''_i| ṡ² ≤ a_i / 2 (half of each budget for the path's bending);
+where v1 reverses (a Reeds–Shepp cusp) ṡ = 0. The fastest ṡ(s) under these, at rest at both
+ends, is found exactly by the classical forward–backward pass on ṡ² (ṡ²_{k+1} ≤ ṡ²_k + 2 s̈_max,k,
+in both directions). The reference is the clamped cubic spline σ(t) through the timed points;
+where its acceleration overshoots a_i (near the profile's switches) the whole law is slowed
+uniformly, t → λt, which divides v̇ by λ² exactly. We use this rather than a general TOPP solver
+(toppra) because the limits act on the reduced velocities v, which are not the derivatives of any
+coordinates along the path (v1 is P's arc-length rate): on a known path each bound is a scalar
+bound on ṡ, and the pass is exact for it.
 
 Acceleration bounds. Moving axis i alone at acceleration a needs τ = (SᵀB)⁻¹(SᵀMS e_i a + Sᵀh),
 so with gravity g = (SᵀB)⁻¹ SᵀG held, a_i = min_j (τ_max,j − |g_j|)/|((SᵀB)⁻¹ SᵀMS)_ji|, taken
@@ -117,8 +119,17 @@ def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np
     sdot = np.sqrt(v2)
     dt = 2.0 / np.maximum(sdot[:-1] + sdot[1:], 1e-12)
     t = np.r_[0.0, np.cumsum(dt)]
-    sigma = np.vstack([np.zeros(robot.n_reduced), np.cumsum(steps, axis=0)])
-    spline = CubicSpline(t, sigma, bc_type="clamped")
     if not math.isfinite(t[-1]):
         raise ValueError("the path cannot be timed within the limits")
+    sigma = np.vstack([np.zeros(robot.n_reduced), np.cumsum(steps, axis=0)])
+    spline = CubicSpline(t, sigma, bc_type="clamped")
+    # The spline's v̇ overshoots the bang-bang profile near its switches: slow the whole law
+    # uniformly, t → λ t (v → v/λ, v̇ → v̇/λ², exact for a cubic spline with clamped ends),
+    # with λ² the worst ratio |v̇_i| / a_i at the knots and mid-knots.
+    probe = np.sort(np.r_[t, (t[1:] + t[:-1]) / 2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = float(np.nanmax(np.abs(spline(probe, 2)) / accel))
+    if ratio > 1.0:
+        t = t * math.sqrt(ratio)
+        spline = CubicSpline(t, sigma, bc_type="clamped")
     return Reference(t, q, spline)

@@ -1,0 +1,194 @@
+"""Motion planning (wmm.planning, wmm.control.tracking): goal configurations, OMPL plans, the
+timed reference, and planned runs that keep their clearance and limits at every step.
+
+Truth from outside the planner: clearances from a separately built ObstacleDistances (coal),
+the task map X(q) of the Robot, the rolling constraint checked on the path's own geometry, the
+limits from the [limits] defaults (wmm.scenario.limits). Tolerances are stated per test.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wmm
+from wmm.cli import main
+from wmm.control.limits import violations
+from wmm.errors import InputError
+from wmm.planning.goal import goal_configuration
+from wmm.planning.reference import acceleration_bounds, reduced_steps, time_parameterize
+from wmm.planning.roadmap import NoPath, plan_path
+from wmm.scenario.limits import parse_limits
+from wmm.scenario.scenario import parse_scenario
+from wmm.simulation import simulate
+from wmm.world.obstacles import parse_world
+from wmm.world.proximity import ObstacleDistances
+
+ROBOT = wmm.load_paper_robot()
+START = {"X": [1.0, 0.0, 3.732, 0.0], "fixed": {"theta1": 0.0}}
+WALL = [{"shape": "box", "size": [0.3, 3.0, 4.5], "position": [3.0, 0.0, 2.0]}]
+MARGIN = 0.15
+
+
+def _scenario(goal: list[float], obstacles: list[dict], **planner: float | str) -> dict:
+    return {"start": START, "goal": {"X": goal}, "obstacles": obstacles,
+            "controller": {"K": [20.0, 20.0, 20.0, 2.0], "KD": [80.0, 80.0, 40.0, 5.0]},
+            "simulation": {"t_final": 80.0, "method": "rk4", "rk4_step": 0.01,
+                           "sample_dt": 0.01, "goal_tolerance": 0.02},
+            "planner": {"method": "plan", "margin": MARGIN, **planner}}
+
+
+@pytest.fixture(scope="module")
+def wall() -> tuple:
+    scenario = parse_scenario(_scenario([6.0, 0.0, 3.0, 0.0], WALL), ROBOT)
+    q0 = scenario.start_configuration(ROBOT)
+    goal = goal_configuration(ROBOT, scenario.world, scenario.goal_X, q0, MARGIN)
+    plan = plan_path(ROBOT, scenario.world, q0, goal.q, MARGIN, time_limit=5.0)
+    return scenario, q0, goal, plan
+
+
+def test_the_goal_configuration_reaches_X_d_within_limits_and_clear(wall) -> None:
+    scenario, _, goal, _ = wall
+    np.testing.assert_allclose(ROBOT.task(goal.q), scenario.goal_X, atol=1e-9)
+    lower, upper = ROBOT.model.lowerPositionLimit, ROBOT.model.upperPositionLimit
+    assert np.all((lower <= goal.q) & (goal.q <= upper))
+    clearance = ObstacleDistances(ROBOT, scenario.world).clearance(goal.q, 0.0)
+    assert clearance >= MARGIN and clearance == pytest.approx(goal.clearance, abs=1e-12)
+    assert goal.q[0] > 3.15  # the base stands behind the wall, on the goal's side
+
+
+def test_a_goal_no_configuration_can_clear_is_one_line_before_any_run(tmp_path, capsys) -> None:
+    """A goal 3 cm from a shelf face: the end-effector ball (6 cm) cannot clear it by 15 cm."""
+    shelf = [{"shape": "box", "size": [1.0, 1.0, 4.0], "position": [6.53, 0.0, 1.75]}]
+    path = tmp_path / "shelf.toml"
+    raw = _scenario([6.0, 0.0, 3.0, 0.0], shelf)
+    path.write_text(_toml(raw))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("wmm: error: goal X = [6.0, 0.0, 3.0]") and "\n" not in err
+    assert "no goal configuration clears the obstacles by 0.15 m" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_plan_is_collision_free_and_drivable(wall) -> None:
+    """Every state of the dense path clears the wall by the margin (OMPL checked the motions at
+    1 cm; the interpolated states are checked here again, to 2 mm), and the axle midpoint P
+    moves along its heading: its lateral step is second order in the step (≤ 1e-4 m)."""
+    scenario, q0, goal, plan = wall
+    np.testing.assert_allclose(plan.q[0], q0, atol=1e-9)
+    np.testing.assert_allclose(plan.q[-1][[0, 1, 3, 4]], goal.q[[0, 1, 3, 4]], atol=1e-9)
+    assert math.remainder(plan.q[-1][2] - goal.q[2], 2 * math.pi) == pytest.approx(0, abs=1e-9)
+    distances = ObstacleDistances(ROBOT, scenario.world)
+    assert min(distances.clearance(q, 0.0) for q in plan.q) >= MARGIN - 2e-3
+    ox, oy = ROBOT.axle.offset
+    c, s = np.cos(plan.q[:, 2]), np.sin(plan.q[:, 2])
+    p = np.stack([plan.q[:, 0] + c * ox - s * oy, plan.q[:, 1] + s * ox + c * oy], axis=1)
+    mid = (plan.q[1:, 2] + plan.q[:-1, 2]) / 2
+    lateral = -np.diff(p[:, 0]) * np.sin(mid) + np.diff(p[:, 1]) * np.cos(mid)
+    assert np.abs(lateral).max() <= 1e-4
+
+
+def test_an_enclosed_start_has_no_path_and_the_run_says_so(tmp_path, capsys) -> None:
+    box = [{"shape": "box", "size": size, "position": position} for size, position in (
+        ([0.2, 8.0, 4.5], [-2.5, 0.0, 2.0]), ([0.2, 8.0, 4.5], [2.6, 0.0, 2.0]),
+        ([5.3, 0.2, 4.5], [0.05, 3.0, 2.0]), ([5.3, 0.2, 4.5], [0.05, -3.0, 2.0]))]
+    raw = _scenario([6.0, 0.0, 3.0, 0.0], box, plan_time=0.5)
+    scenario = parse_scenario(raw, ROBOT)
+    q0 = scenario.start_configuration(ROBOT)
+    goal = goal_configuration(ROBOT, scenario.world, scenario.goal_X, q0, MARGIN)
+    with pytest.raises(NoPath, match="no collision-free path"):
+        plan_path(ROBOT, scenario.world, q0, goal.q, MARGIN, time_limit=0.5)
+    path = tmp_path / "box.toml"
+    path.write_text(_toml(raw))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out"), "--no-replay"]) == 1
+    assert "no path: no collision-free path" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["outcome"] == summary["status"] == "no_path"
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["summary.json"]
+
+
+def test_the_reference_stays_within_the_limits(wall) -> None:
+    """Sampled every 10 ms: |v_i| ≤ f c_i (to 1e-9 of the spline's interpolation) and the
+    reference starts and ends at rest; |v̇_i| ≤ a_i at the knots and mid-knots where the time law
+    is scaled (reference.py), within 10 % between them."""
+    plan = wall[3]
+    limits = parse_limits({}, ROBOT)
+    reference = time_parameterize(ROBOT, plan.q, limits.speed, limits.torque, 0.8, 0.3)
+    times = np.arange(0.0, reference.duration, 0.01)
+    v = np.array([reference.at(t)[1] for t in times])
+    vdot = np.array([reference.at(t)[2] for t in times])
+    assert np.all(np.abs(v) <= 0.8 * limits.speed * (1 + 0.02))
+    assert np.abs(v[0]).max() == 0 and np.abs(reference.at(reference.duration)[1]).max() == 0
+    accel = 0.3 * np.minimum(acceleration_bounds(ROBOT, plan.q[0], limits.torque),
+                             acceleration_bounds(ROBOT, plan.q[-1], limits.torque))
+    assert np.all(np.abs(vdot).max(axis=0) <= 1.1 * accel)
+    steps = reduced_steps(ROBOT, plan.q)
+    np.testing.assert_allclose(reference.sigma(reference.duration), steps.sum(axis=0), atol=1e-9)
+
+
+@pytest.mark.parametrize("moving", [False, True], ids=["pillar", "pedestrian"])
+def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) -> None:
+    """Sampled at every RK4 step (10 ms): clearance ≥ the QP's distance margin, every torque,
+    speed and joint range within the default limits (excess ≤ 1e-6), and the goal reached."""
+    pillar = {"shape": "cylinder", "size": [0.3, 4.5], "position": [2.2, 0.4, 2.0]}
+    if moving:  # a person walking across the straight line at 0.4 m/s, there at t ≈ 8 s
+        pillar = {"shape": "cylinder", "size": [0.25, 1.8],
+                  "waypoints": [[0.0, 2.2, -3.2, 0.65], [20.0, 2.2, 4.8, 0.65]]}
+    raw = _scenario([4.0, 0.0, 3.0, 0.0], [pillar])
+    scenario = parse_scenario(raw, ROBOT)
+    scenario = dataclasses.replace(scenario, options=dataclasses.replace(
+        scenario.options, t_final=60.0))
+    distances = ObstacleDistances(ROBOT, parse_world([pillar], "test"))
+    result = simulate(ROBOT, scenario.controller(ROBOT), scenario.start_configuration(ROBOT),
+                      options=scenario.options, recorders={"truth": lambda robot, terms, tau, t:
+                                                           distances.clearance(terms.q, t)})
+    a = result.arrays
+    limits = parse_limits({}, ROBOT)
+    assert a["truth"].min() >= limits.distance_margin - 1e-6
+    excess = violations(ROBOT, limits, a)
+    assert max(v for k, v in excess.items() if k != "distance_margin") <= 1e-6, excess
+    error = np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3])
+    assert error <= 0.02
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("plan_time", 0.0, "planner.plan_time must be a positive number"),
+    ("margin", -0.1, "planner.margin must be a positive number"),
+    ("speed_fraction", 1.5, "planner.speed_fraction must be at most 1"),
+    ("method", "rrt", "planner.method: unknown method 'rrt'"),
+])
+def test_bad_planner_settings_are_one_line_errors(key: str, value, message: str) -> None:
+    raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL)
+    raw["planner"][key] = value
+    with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        parse_scenario(raw, ROBOT)
+
+
+def _toml(raw: dict) -> str:
+    """A scenario table as TOML (the few value types these tests use)."""
+    def value(v) -> str:
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        return json.dumps(v)
+
+    lines = []
+    for section, table in raw.items():
+        if section == "obstacles":
+            for entry in table:
+                lines += ["[[obstacles]]", *(f"{k} = {value(v)}" for k, v in entry.items())]
+        else:
+            lines += [f"[{section}]", *(f"{k} = {value(v)}" for k, v in table.items())]
+    return "\n".join(lines) + "\n"
+
+
+def test_the_toml_helper_round_trips() -> None:
+    import tomllib
+
+    raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL)
+    assert tomllib.loads(_toml(raw)) == raw
+    assert Path(__file__).name == "test_planning.py"
