@@ -192,3 +192,22 @@ def test_the_toml_helper_round_trips() -> None:
     raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL)
     assert tomllib.loads(_toml(raw)) == raw
     assert Path(__file__).name == "test_planning.py"
+
+
+def test_the_fast_validity_check_agrees_with_the_distances() -> None:
+    """clear(q, t, margin) (coal collisions with a security margin) ⇔ clearance(q, t) ≥ margin,
+    on random configurations of TIAGo near a pillar (65 body-obstacle pairs)."""
+    tiago = wmm.Robot.from_config("tiago")
+    world = parse_world([{"shape": "cylinder", "size": [0.15, 1.0],
+                          "position": [0.3, 0.2, 0.5]}], "test")
+    distances = ObstacleDistances(tiago, world)
+    rng = np.random.default_rng(1)
+    verdicts = []
+    for _ in range(200):
+        q = tiago.random_configuration(rng)
+        q[:2] *= 0.05
+        clearance = distances.clearance(q, 0.0)
+        if abs(clearance - 0.1) > 1e-6:  # away from the boundary, where round-off decides
+            verdicts.append((distances.clear(q, 0.0, 0.1), clearance >= 0.1))
+    assert all(fast == slow for fast, slow in verdicts)
+    assert 20 < sum(slow for _, slow in verdicts) < len(verdicts) - 20  # both kinds occur

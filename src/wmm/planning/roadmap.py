@@ -109,7 +109,7 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     def valid(state: object) -> bool:
         nonlocal checks
         checks += 1
-        return distances is None or distances.clearance(configuration(state), time) >= margin
+        return distances is None or distances.clear(configuration(state), time, margin)
 
     def fill(state: object, q: np.ndarray) -> None:
         pose, angles = state[0], state[1]  # type: ignore[index]

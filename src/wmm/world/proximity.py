@@ -94,6 +94,7 @@ class ObstacleDistances:
             request.gjk_tolerance = GJK_TOLERANCE
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
+        self._margin: float | None = None
 
     def _place_obstacles(self, t: float) -> None:
         if self._time == t:
@@ -120,6 +121,19 @@ class ObstacleDistances:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
         self._update(q, t)
         return np.array([result.min_distance for result in self.geometry_data.distanceResults])
+
+    def clear(self, q: np.ndarray, t: float, margin: float) -> bool:
+        """Whether every pair is at least ``margin`` apart at (q, t): coal's collision test with
+        that security margin, stopping at the first pair closer than it (much cheaper than
+        every distance; the planners' validity check)."""
+        self._place_obstacles(t)
+        if margin != self._margin:
+            for request in self.geometry_data.collisionRequests:
+                request.security_margin = margin
+            self._margin = margin
+        self._state = None  # the placements move to q; the distances cached are another state's
+        return not pin.computeCollisions(self.model, self.data, self.geometry,
+                                         self.geometry_data, q, True)
 
     def clearance(self, q: np.ndarray, t: float) -> float:
         """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
