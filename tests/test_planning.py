@@ -211,3 +211,23 @@ def test_the_fast_validity_check_agrees_with_the_distances() -> None:
             verdicts.append((distances.clear(q, 0.0, 0.1), clearance >= 0.1))
     assert all(fast == slow for fast, slow in verdicts)
     assert 20 < sum(slow for _, slow in verdicts) < len(verdicts) - 20  # both kinds occur
+
+
+def test_every_run_flags_what_exceeds_the_robots_limits(tmp_path, capsys) -> None:
+    """The paper's APF without [limits] commands more than the paper robot's motors give
+    (PAPER_LIMITS: 2 N m per wheel): summary.json says by how much, from the recorded τ; a run
+    inside the limit QP exceeds nothing."""
+    from wmm.scenario.limits import PAPER_LIMITS
+
+    short = tmp_path / "short.toml"
+    short.write_text("[simulation]\nt_final = 30.0\n")
+    assert main(["simulate", str(short), "--out", str(tmp_path / "apf"), "--no-replay"]) == 0
+    assert "EXCEEDED  the robot's limits at a sample: tau_r by" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "apf" / "summary.json").read_text())
+    tau = np.load(tmp_path / "apf" / "results.npz")["tau"]
+    wheel = PAPER_LIMITS["torque"][0]
+    assert summary["limits_exceeded"]["tau_r"] == pytest.approx(np.abs(tau[:, 0]).max() - wheel,
+                                                                 abs=1e-12)
+    short.write_text("[simulation]\nt_final = 30.0\n[limits]\n")
+    assert main(["simulate", str(short), "--out", str(tmp_path / "qp"), "--no-replay"]) == 0
+    assert json.loads((tmp_path / "qp" / "summary.json").read_text())["limits_exceeded"] == {}

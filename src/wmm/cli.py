@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import signal
 import sys
@@ -65,6 +66,16 @@ def _torque_unit(robot: Robot, input_name: str) -> str:
     return "N m" if joint in ("r", "l") or robot.is_revolute(joint) else "N"
 
 
+def _excess(robot: Robot, name: str, value: float) -> str:
+    """An excess from summary.json 'limits_exceeded' in printed units (angles in degrees)."""
+    if name.startswith("tau_"):
+        return f"{value:.3g} {_torque_unit(robot, name)}"
+    joint = name.removeprefix("rate_").removesuffix("_range")
+    angular = name == "v2" or (joint in robot.joint_names and robot.is_revolute(joint))
+    unit = ("°" if angular else " m") + ("/s" if not name.endswith("_range") else "")
+    return f"{math.degrees(value) if angular else value:.3g}{unit}"
+
+
 def summary_lines(summary: dict[str, Any], robot: Robot, out: Path) -> list[str]:
     """The run in a few aligned lines (the terminal's view of summary.json)."""
     reached = summary["time_to_goal_s"]
@@ -95,6 +106,12 @@ def summary_lines(summary: dict[str, Any], robot: Robot, out: Path) -> list[str]
                                 f"active in {report['qp']['solves']} of "
                                 f"{report['qp']['evaluations']} evaluations, slack in "
                                 f"{report['qp']['slack_evaluations']}"))
+    exceeded = summary.get("limits_exceeded")
+    if exceeded:
+        worst = ", ".join(f"{name} by {_excess(robot, name, value)}"
+                          for name, value in exceeded.items())
+        lines.append(("EXCEEDED", f"the robot's limits at a sample: {worst} (summary.json "
+                                  "'limits_exceeded'; a [limits] section holds them)"))
     lines.append(("cost", f"{summary['rhs_evaluations']} right-hand-side evaluations, "
                           f"{summary['wall_time_s']:.1f} s"))
     width = max(len(label) for label, _ in lines)

@@ -17,13 +17,15 @@ from typing import Any
 import numpy as np
 
 from wmm.control.controller import controller_report
-from wmm.errors import OutputError
+from wmm.control.limits import violations
+from wmm.errors import InputError, OutputError
 from wmm.files.paths import check_output_folder
 from wmm.model.robot import Robot
 from wmm.output.plots import FIGURES, write_plots
 from wmm.output.results import write_no_path, write_results
 from wmm.planning.roadmap import NoPath
 from wmm.scenario.controller import planned_path
+from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import Scenario
 from wmm.simulation.simulate import SimulationResult, simulate
 
@@ -37,6 +39,25 @@ REPLAY_FILE = "replay.html"
 def output_files(replay: bool = True) -> tuple[str, ...]:
     """The names a run writes into its folder (checked before the run, wmm.files.paths)."""
     return (*RESULT_FILES, REPLAY_FILE) if replay else RESULT_FILES
+
+
+EXCESS_TOLERANCE = 1e-6
+"""Excess over a limit (N m, N, m/s, rad/s, m, rad) below which it counts as held."""
+
+
+def limit_excess(robot: Robot, scenario: Scenario, arrays: dict[str, np.ndarray]
+                 ) -> dict[str, Any]:
+    """``limits_exceeded`` for summary.json: every torque, speed or joint range of the robot's
+    limits (the scenario's [limits], else the defaults: wmm.scenario.limits) that the run went
+    beyond at a sample, with the worst excess — whichever controller ran, so a command no motor
+    gives is never reported silently. None when the robot's URDF states no limits."""
+    try:
+        limits = scenario.limits if scenario.limits is not None else parse_limits({}, robot)
+    except InputError:
+        return {"limits_exceeded": None}
+    excess = violations(robot, limits, arrays)
+    return {"limits_exceeded": {name: value for name, value in excess.items()
+                                if value > EXCESS_TOLERANCE and name != "distance_margin"}}
 
 
 @dataclass
@@ -73,7 +94,8 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
-                                controller_report(controller, robot, result.arrays))
+                                {**controller_report(controller, robot, result.arrays),
+                                 **limit_excess(robot, scenario, result.arrays)})
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None
