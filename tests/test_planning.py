@@ -231,3 +231,24 @@ def test_every_run_flags_what_exceeds_the_robots_limits(tmp_path, capsys) -> Non
     short.write_text("[simulation]\nt_final = 30.0\n[limits]\n")
     assert main(["simulate", str(short), "--out", str(tmp_path / "qp"), "--no-replay"]) == 0
     assert json.loads((tmp_path / "qp" / "summary.json").read_text())["limits_exceeded"] == {}
+
+
+def test_tiago_plans_and_arrives_within_its_own_limits() -> None:
+    """TIAGo (URDF limits, 8 driven joints): the tiago_reach goal, planned and tracked."""
+    import tomllib
+
+    from wmm.files.data import robots_dir
+
+    tiago = wmm.Robot.from_config("tiago")
+    raw = tomllib.loads((robots_dir() / "scenarios" / "tiago_reach.toml").read_text())
+    raw.pop("robot")
+    raw["planner"] = {"method": "plan", "plan_time": 2.0}
+    raw["simulation"] = {"t_final": 30.0, "method": "rk4", "rk4_step": 0.01, "sample_dt": 0.01}
+    raw["controller"].update(K=[20.0, 20.0, 20.0, 2.0], KD=[40.0, 40.0, 40.0, 5.0])
+    scenario = parse_scenario(raw, tiago)
+    result = simulate(tiago, scenario.controller(tiago), scenario.start_configuration(tiago),
+                      options=scenario.options)
+    a = result.arrays
+    assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 1e-3
+    excess = violations(tiago, parse_limits({}, tiago), a)
+    assert max(excess.values()) <= 1e-6, excess
