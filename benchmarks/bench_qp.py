@@ -8,11 +8,10 @@ the previous one as in a simulation. Prints ``name=value`` lines:
   the baseline;
 * ``limited_rhs_over_rhs``: one RHS with the LimitedController at those states;
 * ``qp_over_rhs``: the QP step's extra cost (limited RHS − APF RHS) in APF RHS evaluations;
-* ``proxsuite_over_rhs``: proxsuite's update + solve alone, warm-started as wmm.control.limits does
-  (COLD_START_WITH_PREVIOUS_RESULT: previous primal-dual point, proximal parameters reset), in
-  RHS evaluations; ``proxsuite_cold_over_rhs`` without a guess (NO_INITIAL_GUESS) and
-  ``proxsuite_keep_mu_over_rhs`` keeping the proximal parameters too
-  (WARM_START_WITH_PREVIOUS_RESULT);
+* ``solver_over_rhs``: the active-set solve alone (wmm.control.active_set), warm-started from
+  the previous state's active set as in a simulation, in RHS evaluations;
+* ``qp_us`` and ``qp_over_aba``: the QP step's extra cost in microseconds and in ``pin.aba``
+  calls (``aba_us``, timed in this run);
 * ``inactive_overhead_over_rhs``: the extra cost where τ_nom is feasible (build rows + check);
 * ``rhs_evals_<method>_<rtol>_{plain,limited}`` and ``wall_s_...``: full 700 s runs, showing
   what the piecewise-smooth QP solution does to the adaptive integrator.
@@ -27,7 +26,7 @@ import timeit
 from dataclasses import replace
 
 import numpy as np
-from proxsuite import proxqp
+import pinocchio as pin
 
 import wmm
 from wmm.control.limits import LimitedController, limit_qp
@@ -64,30 +63,33 @@ def main() -> None:
 
     plain_loop = ClosedLoop(robot, nominal)
     limited_loop = ClosedLoop(robot, LimitedController(nominal, robot, limits))
-    rhs = per_state(lambda y: plain_loop(0.0, y), active)
-    limited_rhs = per_state(lambda y: limited_loop(0.0, y), active)
-    inactive_plain = per_state(lambda y: plain_loop(0.0, y), inactive)
-    inactive_limited = per_state(lambda y: limited_loop(0.0, y), inactive)
+    rhs, limited_rhs, inactive_plain, inactive_limited = np.inf, np.inf, np.inf, np.inf
+    for _ in range(5):  # alternating, so that a change of the machine's load hits both
+        rhs = min(rhs, per_state(lambda y: plain_loop(0.0, y), active, 1))
+        limited_rhs = min(limited_rhs, per_state(lambda y: limited_loop(0.0, y), active, 1))
+        inactive_plain = min(inactive_plain, per_state(lambda y: plain_loop(0.0, y), inactive, 1))
+        inactive_limited = min(inactive_limited,
+                               per_state(lambda y: limited_loop(0.0, y), inactive, 1))
 
     solver = LimitedController(nominal, robot, limits)
     problems = []
     for y in active:
         terms = plain_loop.state_terms(0.0, y)
         problems.append((limit_qp(robot, terms, solver.barriers), nominal.torque(robot, terms)))
-    warm = per_state(lambda pair: solver._solve_qp(*pair), problems)
-    timings = {}
-    for guess in ("NO_INITIAL_GUESS", "WARM_START_WITH_PREVIOUS_RESULT"):
-        solver._qp.settings.initial_guess = getattr(proxqp.InitialGuess, guess)
-        timings[guess] = per_state(lambda pair: solver._solve_qp(*pair), problems)
+    solve = per_state(lambda pair: solver._solve_qp(*pair), problems)
+    q, qdot = y_all[0, :robot.nq], robot.null_space(y_all[0, :robot.nq]) @ y_all[0, robot.nq:]
+    model, data = robot.model, robot.model.createData()
+    aba = best_of(lambda: pin.aba(model, data, q, qdot, qdot), 20000, 7)
 
     print(f"active_states={len(active)}")
     print(f"inactive_states={len(inactive)}")
+    print(f"aba_us={aba * 1e6:.3f}")
     print(f"rhs_us={rhs * 1e6:.2f}")
     print(f"limited_rhs_over_rhs={limited_rhs / rhs:.3f}")
     print(f"qp_over_rhs={(limited_rhs - rhs) / rhs:.3f}")
-    print(f"proxsuite_over_rhs={warm / rhs:.3f}")
-    print(f"proxsuite_cold_over_rhs={timings['NO_INITIAL_GUESS'] / rhs:.3f}")
-    print(f"proxsuite_keep_mu_over_rhs={timings['WARM_START_WITH_PREVIOUS_RESULT'] / rhs:.3f}")
+    print(f"qp_us={(limited_rhs - rhs) * 1e6:.2f}")
+    print(f"qp_over_aba={(limited_rhs - rhs) / aba:.2f}")
+    print(f"solver_over_rhs={solve / rhs:.3f}")
     print(f"inactive_overhead_over_rhs={(inactive_limited - inactive_plain) / inactive_plain:.3f}")
 
     for method, rtol in (("DOP853", 1e-9), ("RK45", 1e-6)):

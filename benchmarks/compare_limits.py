@@ -110,7 +110,7 @@ def main() -> None:
             stats = controller.statistics
             footer += (f"\n{name}: the QP ran in {stats.solves} of {stats.evaluations} torque "
                       f"evaluations; slack needed in {stats.slack_evaluations} (max "
-                      f"{stats.max_slack:.1e}); proxsuite failures {stats.failures}.")
+                      f"{stats.max_slack:.1e}); solver failures {stats.failures}.")
     print(footer)
 
 

@@ -5,12 +5,12 @@
   null-space terms for redundant robots;
 - :mod:`wmm.control.repulsion`, :mod:`wmm.control.vortex`, :mod:`wmm.control.obstacle_apf`:
   FIRAS repulsion on the whole body, the vortex escape field, and the obstacle controller;
-- :mod:`wmm.control.limits`, :mod:`wmm.control.distance_barrier`: the limit QP (proxsuite) with
-  its speed, joint-range and distance barriers.
+- :mod:`wmm.control.limits`, :mod:`wmm.control.distance_barrier`: the limit QP with its speed,
+  joint-range and distance barriers; :mod:`wmm.control.active_set`: its exact QP solver (numba).
 
 May import :mod:`wmm.world`, :mod:`wmm.dynamics`, :mod:`wmm.model` and :mod:`wmm.files`
 (docs/architecture.md). Only the light names are re-exported here; the QP and the obstacle
-terms (proxsuite, coal) are imported from their modules, on the path that needs them.
+terms (numba, coal) are imported from their modules, on the path that needs them.
 """
 
 from wmm.control.apf import APFController

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -53,12 +54,17 @@ class SpeedBarrier:
     def size(self) -> int:
         return 2 * int(np.isfinite(self.bounds).sum())
 
-    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+    @cached_property
+    def _rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The bounded coordinates, their bounds, and the constant rows [−e_k; e_k]."""
         index = np.flatnonzero(np.isfinite(self.bounds))
         unit = np.eye(len(self.bounds))[index]
-        c, v = self.bounds[index], terms.v[index]
-        return (np.vstack((-unit, unit)),
-                self.alpha * np.concatenate((c - v, c + v)))
+        return index, self.bounds[index], np.concatenate((-unit, unit))
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+        index, c, a = self._rows
+        v = terms.v[index]
+        return a, self.alpha * np.concatenate((c - v, c + v))
 
 
 @dataclass(frozen=True)
@@ -77,12 +83,14 @@ class PositionBarrier:
 
 def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
     """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``."""
+    no_rate = np.zeros(2 * len(index))
+    no_rate.flags.writeable = False
 
     def measure(robot: Robot, terms: Terms
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         rows, drift = terms.S[index], robot.null_space_rate(terms.q, terms.v)[index]
         q = terms.q[index]
-        return (np.concatenate((q - lower, upper - q)), np.vstack((rows, -rows)),
-                np.concatenate((drift, -drift)), np.zeros(2 * len(index)))
+        return (np.concatenate((q - lower, upper - q)), np.concatenate((rows, -rows)),
+                np.concatenate((drift, -drift)), no_rate)
 
     return measure

@@ -23,9 +23,10 @@ hard problem is feasible with multipliers below ρ, so a nonzero slack flags a r
 (counted in ``QPStatistics``); ε δᵀδ only makes the Hessian definite.
 
 If τ_nom already satisfies every row it is the unique optimum (cost 0) and is returned as is,
-without a solve: the limited loop equals the nominal one away from the constraints. Otherwise
-proxsuite's dense ProxQP solves it, initialized once, then updated and warm-started from
-the previous solution.
+without a solve: the limited loop equals the nominal one away from the constraints. Otherwise a
+dense primal active-set method solves it exactly (wmm.control.active_set, compiled with
+numba), warm-started from the previous step's active set: one KKT solve while the active set
+does not change.
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from proxsuite import proxqp
 
 from wmm.control.barriers import Barrier, PositionBarrier, SpeedBarrier, joint_range_measure
 from wmm.control.controller import Controller, Recorder, controller_recorders, controller_report
@@ -44,14 +44,10 @@ from wmm.model.robot import Robot, Terms
 
 SLACK_TOLERANCE = 1e-7
 """A slack above this (in N m, rows normalized) counts as a violated barrier."""
-QP_TOLERANCE = 1e-10
-"""proxsuite's absolute tolerance (eps_rel = 0)."""
-_ACTIVE = 1e-9
-"""A constraint whose proxsuite multiplier exceeds this is taken as active when polishing."""
-_FEASIBLE = 1e-12
-"""Relative round-off allowed when verifying a polished solution."""
 _EPSILON = 1e-6
 """Quadratic weight on the slack, relative to ρ, making the Hessian definite."""
+_MAX_ITERATIONS = 200
+"""Active-set iterations before a solve counts as failed (each adds or drops one row)."""
 
 
 @dataclass(frozen=True)
@@ -91,7 +87,8 @@ class QPStatistics:
     """Evaluations where some slack exceeded SLACK_TOLERANCE: a barrier could not be held."""
     max_slack: float = 0.0
     failures: int = 0
-    """Solves proxsuite did not report as solved (the returned τ is still clipped to the box)."""
+    """Solves that did not reach the optimum (iteration cap, singular KKT matrix): the returned
+    τ is then the last feasible iterate, within the torque box."""
 
     def as_dict(self) -> dict[str, float | int]:
         """For summary.json."""
@@ -109,16 +106,16 @@ class LimitQP:
 
 def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP:
     """W = (SᵀB)ᵀ (SᵀMS)⁻¹ SᵀB and the barrier rows a v̇ + b ≥ 0 as â τ ≥ b̂, ‖â_k‖ = 1."""
-    reduced_input = robot.reduced_input_matrix()
-    P = solve_spd(terms.reduced_mass, reduced_input)
-    vdot0 = -solve_spd(terms.reduced_mass, terms.S.T @ terms.h)
-    W = reduced_input.T @ P
-    n = robot.n_reduced
+    reduced_input, n = robot.reduced_input, robot.n_reduced
     rows = [barrier.rows(robot, terms) for barrier in barriers]
-    a = np.vstack([r[0] for r in rows]) if rows else np.zeros((0, n))
+    a = np.concatenate([r[0] for r in rows]) if rows else np.zeros((0, n))
     b = np.concatenate([r[1] for r in rows]) if rows else np.zeros(0)
+    # P = (SᵀMS)⁻¹ SᵀB and v̇₀ = −(SᵀMS)⁻¹ Sᵀh from one Cholesky solve
+    solved = solve_spd(terms.reduced_mass, np.column_stack((reduced_input, terms.S.T @ terms.h)))
+    P, vdot0 = solved[:, :n], -solved[:, n]
+    W = reduced_input.T @ P
     A = a @ P
-    scale = np.linalg.norm(A, axis=1)
+    scale = np.sqrt(np.einsum("ij,ij->i", A, A))
     scale[scale == 0.0] = 1.0
     return LimitQP(0.5 * (W + W.T), A / scale[:, None], -(b + a @ vdot0) / scale)
 
@@ -130,7 +127,7 @@ class Solution:
     tau: np.ndarray
     slack: np.ndarray
     solved: bool
-    """False if proxsuite did not report success."""
+    """False if the active-set solver did not reach the optimum."""
     active: bool
     """Whether τ_nom was infeasible, so that the QP ran."""
 
@@ -147,22 +144,23 @@ class LimitedController:
         self._last_terms: Terms | None = None
         n, p = robot.n_reduced, sum(b.size for b in self.barriers)
         self._n, self._p = n, p
-        self._qp = proxqp.dense.QP(n + p, 0, p, True)
-        self._qp.settings.eps_abs, self._qp.settings.eps_rel = QP_TOLERANCE, 0.0
-        # warm start: the previous primal-dual solution with the proximal parameters reset
-        # (keeping them too, WARM_START_WITH_PREVIOUS_RESULT, took ~20x more iterations
-        # on the paper's run; benchmarks/bench_qp.py)
-        self._qp.settings.initial_guess = proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
-        self._initialized = False
-        self._lower_box = np.concatenate((-limits.torque, np.zeros(p)))
-        self._upper_box = np.concatenate((limits.torque, np.full(p, np.inf)))
-        self._upper = np.full(p, np.inf)
+        # x = [τ, δ]; rows: barriers [Â I] x ≥ b̂, slacks δ ≥ 0, the box ±τ ≥ −τ_max
         self._H = np.zeros((n + p, n + p))
         self._H[n:, n:] = _EPSILON * limits.slack_penalty * np.eye(p)
-        self._C = np.zeros((p, n + p))
-        self._C[:, n:] = np.eye(p)
         self._g = np.zeros(n + p)
         self._g[n:] = limits.slack_penalty
+        self._G = np.zeros((2 * p + 2 * n, n + p))
+        self._G[:p, n:] = self._G[p:2 * p, n:] = np.eye(p)
+        self._G[2 * p:2 * p + n, :n], self._G[2 * p + n:, :n] = np.eye(n), -np.eye(n)
+        self._low = np.concatenate((np.zeros(2 * p), -limits.torque, -limits.torque))
+        from wmm.control import active_set  # numba: imported where a QP is built
+
+        self._solver = active_set
+        self._previous = np.zeros(2 * p + 2 * n, dtype=np.int64)
+        self._working = np.zeros_like(self._previous)
+        self._start, self._x = np.zeros(n + p), np.zeros(n + p)
+        self._no_slack = np.zeros(p)
+        self._no_slack.flags.writeable = False
 
     def error(self, X: np.ndarray) -> np.ndarray:
         """The nominal controller's task error."""
@@ -182,9 +180,9 @@ class LimitedController:
             return self.last
         tau_nominal = self.nominal.torque(robot, terms)
         problem = limit_qp(robot, terms, self.barriers)
-        if (np.all(np.abs(tau_nominal) <= self.limits.torque)
-                and np.all(problem.A @ tau_nominal >= problem.b)):
-            solution = Solution(tau_nominal, np.zeros(self._p), True, False)
+        if ((np.abs(tau_nominal) <= self.limits.torque).all()
+                and (problem.A @ tau_nominal >= problem.b).all()):
+            solution = Solution(tau_nominal, self._no_slack, True, False)
         else:
             solution = self._solve_qp(problem, tau_nominal)
         self._record(solution)
@@ -213,56 +211,25 @@ class LimitedController:
         }}
 
     def _solve_qp(self, problem: LimitQP, tau_nominal: np.ndarray) -> Solution:
-        n = self._n
+        """The QP in x = [τ, δ] by the active-set method (wmm.control.active_set), from the
+        previous working set, else from τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0)."""
+        n, p, torque = self._n, self._p, self.limits.torque
         self._H[:n, :n] = problem.W
         self._g[:n] = -problem.W @ tau_nominal
-        self._C[:, :n] = problem.A
-        if self._initialized:
-            self._qp.update(H=self._H, g=self._g, C=self._C, l=problem.b, u=self._upper,
-                            l_box=self._lower_box, u_box=self._upper_box)
-        else:
-            self._qp.init(self._H, self._g, None, None, self._C, problem.b, self._upper,
-                          self._lower_box, self._upper_box)
-            self._initialized = True
-        self._qp.solve()
-        solved = self._qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
-        x = self._polish(problem.b) if solved else None
-        if x is None:
-            x = self._qp.results.x
-        tau = np.clip(x[:n], -self.limits.torque, self.limits.torque)
-        return Solution(tau, np.maximum(x[n:], 0.0), bool(solved), True)
-
-    def _polish(self, lower: np.ndarray) -> np.ndarray | None:
-        """The exact optimum on proxsuite's active set, if it verifies (else None).
-
-        Rows with a nonzero multiplier z are held as equalities and the KKT system
-        H x + g + G_aᵀ μ = 0, G_a x = bound is solved directly; the answer is kept only if it
-        is primal feasible and μ has the signs of an optimum. This removes proxsuite's
-        ~eps_abs noise, so that within one active set the RHS is smooth to round-off.
-        """
-        n_var = self._n + self._p
-        G = np.vstack((self._C, np.eye(n_var)))
-        low = np.concatenate((lower, self._lower_box))
-        high = np.concatenate((self._upper, self._upper_box))
-        z = self._qp.results.z
-        upper_active = z > _ACTIVE
-        active = upper_active | (z < -_ACTIVE)
-        k = int(active.sum())
-        kkt = np.zeros((n_var + k, n_var + k))
-        kkt[:n_var, :n_var] = self._H
-        kkt[:n_var, n_var:] = G[active].T
-        kkt[n_var:, :n_var] = G[active]
-        rhs = np.concatenate((-self._g, np.where(upper_active, high, low)[active]))
-        try:
-            solution = np.linalg.solve(kkt, rhs)
-        except np.linalg.LinAlgError:
-            return None
-        x, mu = solution[:n_var], solution[n_var:]
-        Gx = G @ x
-        slack_ok = np.all(Gx >= low - _FEASIBLE * (1 + np.abs(low)))
-        upper_ok = np.all(Gx <= high + _FEASIBLE * (1 + np.abs(high)))
-        signs_ok = np.all(np.where(upper_active[active], mu, -mu) >= -_FEASIBLE)
-        return x if slack_ok and upper_ok and signs_ok else None
+        self._G[:p, :n] = problem.A
+        self._low[:p] = problem.b
+        tau = np.minimum(np.maximum(tau_nominal, -torque), torque)
+        slack = problem.b - problem.A @ tau
+        self._start[:n], self._start[n:] = tau, np.maximum(slack, 0.0)
+        working = self._working
+        working[:p], working[p:2 * p] = slack > 0, slack <= 0
+        working[2 * p:2 * p + n], working[2 * p + n:] = tau == -torque, tau == torque
+        status, _ = self._solver.solve(self._H, self._g, self._G, self._low, self._previous,
+                                       self._start, working, self._x, _MAX_ITERATIONS)
+        self._previous[:] = working
+        x = self._x
+        return Solution(np.minimum(np.maximum(x[:n], -torque), torque), np.maximum(x[n:], 0.0),
+                        status == self._solver.SOLVED, True)
 
     def _record(self, solution: Solution) -> None:
         stats = self.statistics
