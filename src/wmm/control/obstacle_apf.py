@@ -130,13 +130,23 @@ class ObstacleAPFController:
         """The pairs within the influence distance ρ0, at the state's time."""
         return self.distances.proximities(terms.q, terms.t, within=self.firas.rho0)
 
-    def reduced_force(self, terms: Terms) -> np.ndarray:
-        """u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep + u_vortex."""
-        near, size = self.proximities(terms), len(terms.v)
-        force = self.apf.reduced_force(terms) + self.firas.reduced_force(near, size)
+    def obstacle_force(self, q: np.ndarray, t: float, size: int) -> np.ndarray:
+        """u_rep + u_vortex at (q, t), (n−1,)."""
+        near = self.distances.proximities(q, t, within=self.firas.rho0)
+        force = self.firas.reduced_force(near, size)
         if self.vortex_gain:
             force += vortex_force(self.firas, self.vortex_gain, near, size)
         return force
+
+    def obstacle_potential(self, q: np.ndarray, t: float) -> float:
+        """Σ φ_rep at (q, t)."""
+        return self.firas.total_potential(
+            self.distances.proximities(q, t, within=self.firas.rho0))
+
+    def reduced_force(self, terms: Terms) -> np.ndarray:
+        """u = Sᵀ G + Jᵀ (K e − K_D Ẋ) + u_rep + u_vortex."""
+        return self.apf.reduced_force(terms) + self.obstacle_force(terms.q, terms.t,
+                                                                   len(terms.v))
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
         """τ = (Sᵀ B)⁻¹ u."""
@@ -144,7 +154,7 @@ class ObstacleAPFController:
 
     def lyapunov(self, terms: Terms) -> float:
         """V = φ_art + Σ φ_rep + ½ vᵀ Sᵀ M S v."""
-        return self.apf.lyapunov(terms) + self.firas.total_potential(self.proximities(terms))
+        return self.apf.lyapunov(terms) + self.obstacle_potential(terms.q, terms.t)
 
     def recorders(self) -> dict[str, Recorder]:
         """``clearance``: the minimum signed distance to any obstacle at the true sample time."""

@@ -77,6 +77,8 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
         "singularity_passages": [vars(p) for p in passages],
         "rhs_evaluations": result.rhs_evaluations,
         "wall_time_s": result.wall_time,
+        "cpu_time_s": result.cpu_time,
+        "simulation_path": result.path,
         "outcome": outcome(result.status, a, goal, options.goal_tolerance,
                            time_to_goal(a["t"], a["X"], goal, options.goal_tolerance) is not None),
         "stagnation_time_s": stagnation_time(a, goal, options.goal_tolerance),

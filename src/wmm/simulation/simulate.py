@@ -9,9 +9,9 @@ The record ``detJ`` is det J for a square J (the paper's robot: its sign shows c
 singularity); for a redundant robot (J wider than tall) it is the manipulability
 √det(J Jᵀ) ≥ 0, which vanishes at the same singularities (rank J < 4).
 
-Integrators: scipy's adaptive DOP853 or RK45 (rtol, atol), or classical fixed-step RK4. The run
-stops, keeping every sample so far, on a non-finite or diverging state, on an integrator
-failure, on Ctrl-C (KeyboardInterrupt), or when the ``stop`` callback asks (the CLI's Ctrl-C and
+Integrators: scipy's adaptive DOP853 (its step arithmetic compiled, wmm.simulation.dop853) or
+RK45 (rtol, atol), or classical fixed-step RK4. The run stops, keeping every sample so far, on a
+non-finite or diverging state, on an integrator failure, on Ctrl-C (KeyboardInterrupt), or when the ``stop`` callback asks (the CLI's Ctrl-C and
 SIGTERM: status 'interrupted' or 'terminated'). A run too long to hold or to finish is refused
 before it starts (wmm.simulation.budget).
 """
@@ -22,9 +22,10 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
-from scipy.integrate import DOP853, RK45
+from scipy.integrate import DOP853, RK45, OdeSolver
 
 from wmm.control.controller import Controller, Recorder, controller_recorders
 from wmm.dynamics.kkt import lateral_force
@@ -39,6 +40,9 @@ from wmm.simulation.budget import (
     sample_count,
     spectral_radius,
 )
+
+if TYPE_CHECKING:
+    from wmm.simulation.compiled import CompiledLoop
 
 METHODS = ("DOP853", "RK45", "rk4")
 STOPS = {"interrupted": "interrupted by the user (Ctrl-C)",
@@ -100,7 +104,10 @@ def task_jacobian_measure(J: np.ndarray) -> float:
 
 
 class ClosedLoop:
-    """The closed-loop right-hand side y ↦ ẏ, counting its evaluations."""
+    """The closed-loop right-hand side y ↦ ẏ, counting its evaluations: the readable path,
+    for any controller (the compiled one, wmm.simulation.compiled, is tested against it)."""
+
+    path = "readable"
 
     def __init__(self, robot: Robot, controller: Controller):
         self.robot, self.controller = robot, controller
@@ -131,67 +138,127 @@ class SimulationResult:
     rhs_evaluations: int
     wall_time: float
     options: SimulationOptions = field(default_factory=SimulationOptions)
+    path: str = "readable"
+    """Which closed loop ran: 'compiled' (wmm.simulation.compiled: the APF law with its
+    options, obstacle repulsion) or 'readable' (ClosedLoop: any other controller)."""
+    cpu_time: float = 0.0
+    """CPU seconds of the process spent in simulate() (integration and records)."""
 
     def __repr__(self) -> str:
         t = self.arrays.get("t", np.zeros(0))
         span = f"t = {t[0]:g} to {t[-1]:g} s" if len(t) else "no samples"
         return (f"SimulationResult(status={self.status!r}, {len(t)} samples, {span}, "
-                f"{self.rhs_evaluations} RHS evaluations, {self.wall_time:.2f} s wall, "
+                f"{self.rhs_evaluations} RHS evaluations ({self.path}), "
+                f"{self.wall_time:.2f} s wall, "
                 f"records: {', '.join(self.arrays)})")
 
 
 class _Recorder:
-    """Evaluates the records at sample times; each sample is one row of all of them, appended
-    whole (an interrupt never leaves the arrays of different lengths)."""
+    """Evaluates the records at sample times; each sample is recorded whole (an interrupt never
+    leaves the arrays of different lengths).
 
-    def __init__(self, loop: ClosedLoop, extra: Mapping[str, Recorder],
+    t and y = [q, v] go into arrays grown as needed. On the compiled loop one kernel call per
+    sample gives the standard records and λ, as one row of a table (CompiledLoop.record); only
+    other recorders (a controller's ``clearance``, the caller's) get the readable Terms. On the
+    readable loop every record of a sample is one row."""
+
+    def __init__(self, loop: ClosedLoop | CompiledLoop, extra: Mapping[str, Recorder],
                  on_sample: Callable[[float, np.ndarray], None] | None):
-        self.loop, self.extra, self.on_sample = loop, dict(extra), on_sample
+        self.loop, self.on_sample = loop, on_sample
+        self.extra = dict(extra)
+        self.fast = cast("CompiledLoop", loop) if loop.path == "compiled" else None
+        self.readable = cast(ClosedLoop, loop)
+        if self.fast and self.extra.get("lam") is lateral_force:
+            del self.extra["lam"]  # the kernel's λ
+        self.count = 0
+        size = loop.robot.nq + loop.robot.n_reduced
+        self.t, self.y = np.zeros(0), np.zeros((0, size))
+        self.table = np.zeros((0, self.fast.record_width if self.fast else 0))
         self.rows: list[np.ndarray] = []
         self.layout: list[tuple[str, tuple[int, ...]]] = []
-        """(name, shape) of each record, in row order."""
+        """(name, shape) of each record of ``rows``, in row order."""
 
-    def sample(self, t: float, y: np.ndarray) -> None:
-        robot, controller = self.loop.robot, self.loop.controller
-        terms = self.loop.state_terms(t, y)
+    def _reserve(self, n: int) -> None:
+        """Room for n more samples (capacity doubled as needed)."""
+        needed = self.count + n
+        if needed <= len(self.t):
+            return
+        capacity = max(needed, 2 * len(self.t))
+        for name in ("t", "y", "table"):
+            old = getattr(self, name)
+            grown = np.empty((capacity, *old.shape[1:]))
+            grown[:self.count] = old[:self.count]
+            setattr(self, name, grown)
+
+    def record(self, times: np.ndarray, states: np.ndarray) -> None:
+        """Record the samples y = states[j] at times[j]."""
+        loop, start, n = self.loop, self.count, len(times)
+        self._reserve(n)
+        self.t[start:start + n], self.y[start:start + n] = times, states
+        if self.fast:
+            self.fast.record(times, self.y, self.table, start)
+            if not (self.extra or self.on_sample):
+                self.count += n
+                return
+        for j, t in enumerate(times.tolist()):
+            y = self.y[start + j]
+            if not self.fast:
+                self._append(self._readable(self.readable, t, y))
+            elif self.extra:
+                tau = self.table[start + j, 4:4 + loop.robot.n_reduced].copy()
+                self._append(self._extra(self.fast.state_terms(t, y), tau, t))
+            self.count += 1
+            if self.on_sample:
+                self.on_sample(t, y[:loop.robot.nq])
+
+    def _readable(self, loop: ClosedLoop, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
+        robot, controller = loop.robot, loop.controller
+        terms = loop.state_terms(t, y)
         tau = controller.torque(robot, terms)
-        row: dict[str, np.ndarray | float] = {
-            "t": t,
-            "q": terms.q,
-            "v": terms.v,
+        return {
             "X": terms.X,
             "tau": tau,
-            "V": controller.lyapunov(terms),
-            "detJ": task_jacobian_measure(terms.J),
-            "residual": float(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max()),
+            "V": np.asarray(controller.lyapunov(terms)),
+            "detJ": np.asarray(task_jacobian_measure(terms.J)),
+            "residual": np.asarray(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max()),
             "wheel_speed": robot.wheel_speeds(terms.q, terms.v),
+            **self._extra(terms, tau, t),
         }
-        for name, record in self.extra.items():
-            row[name] = record(robot, terms, tau, t)
+
+    def _extra(self, terms: Terms, tau: np.ndarray, t: float) -> dict[str, np.ndarray]:
+        return {name: np.asarray(record(self.loop.robot, terms, tau, t), dtype=float)
+                for name, record in self.extra.items()}
+
+    def _append(self, row: dict[str, np.ndarray]) -> None:
         values = [np.asarray(value, dtype=float) for value in row.values()]
         if not self.layout:
             self.layout = [(name, value.shape) for name, value in zip(row, values, strict=True)]
-        self.rows.append(np.concatenate([value.ravel() for value in values]))
-        if self.on_sample:
-            self.on_sample(t, terms.q)
+        if values:
+            self.rows.append(np.concatenate([value.ravel() for value in values]))
 
     @property
     def floats(self) -> int:
         """Numbers per sample."""
-        return len(self.rows[0]) if self.rows else 0
+        return (1 + self.y.shape[1] + self.table.shape[1]
+                + (len(self.rows[0]) if self.rows else 0))
 
     @property
     def last_time(self) -> float:
-        return float(self.rows[-1][0]) if self.rows else 0.0
+        return float(self.t[self.count - 1]) if self.count else 0.0
 
     def arrays(self) -> dict[str, np.ndarray]:
-        table = np.array(self.rows)
-        arrays, start = {}, 0
+        n, nq = self.count, self.loop.robot.nq
+        out = {"t": self.t[:n].copy(), "q": self.y[:n, :nq].copy(), "v": self.y[:n, nq:].copy()}
+        if self.fast:
+            out.update({name: values.copy() for name, values in
+                        self.fast.split(self.table[:n]).items()})
+        table = np.array(self.rows[:n]) if self.layout else np.zeros((n, 0))
+        start = 0
         for name, shape in self.layout:
             size = math.prod(shape)
-            arrays[name] = table[:, start:start + size].reshape(len(table), *shape).copy()
+            out[name] = table[:, start:start + size].reshape(n, *shape).copy()
             start += size
-        return arrays
+        return out
 
 
 def _check_state(y: np.ndarray, bound: float) -> str | None:
@@ -212,7 +279,7 @@ def check_budget(robot: Robot, controller: Controller, q0: np.ndarray,
     loop = ClosedLoop(robot, controller)
     recorder = _Recorder(loop, {}, None)
     y0 = np.concatenate((q0, np.zeros(robot.n_reduced)))
-    recorder.sample(0.0, y0)
+    recorder.record(np.zeros(1), y0[None])
     check_memory(options.sample_count, recorder.floats)
     if options.method != "rk4":
         rho = spectral_radius(lambda y: loop(0.0, y), y0)
@@ -224,7 +291,8 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
              progress: Callable[[float, float], None] | None = None,
              recorders: Mapping[str, Recorder] | None = None,
              on_sample: Callable[[float, np.ndarray], None] | None = None,
-             stop: Callable[[], str | None] | None = None) -> SimulationResult:
+             stop: Callable[[], str | None] | None = None,
+             compiled: bool = True) -> SimulationResult:
     """Integrate the closed loop from (q0, v0) over [0, t_final], sampled every sample_dt.
 
     ``progress(t, t_final)`` is called after each step, ``on_sample(t, q)`` after each sample
@@ -234,6 +302,11 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     ``stop()`` is asked after each step: a status of STOPS ends the run there, with every
     sample so far. A run whose samples would not fit in memory is refused (InputError) after
     the first sample, before any step (wmm.simulation.budget).
+
+    The closed loop runs compiled (wmm.simulation.compiled) where the kernel knows the
+    controller, else on the readable ClosedLoop, and DOP853 has its step arithmetic compiled
+    (wmm.simulation.dop853); ``compiled=False`` runs the readable loop under scipy's DOP853.
+    ``SimulationResult.path`` says which loop ran.
     """
     options = options or SimulationOptions()
     q0 = np.asarray(q0, dtype=float)
@@ -242,25 +315,31 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         raise InputError(f"start state must have {robot.nq} + {robot.n_reduced} values")
     if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(v0))):
         raise InputError("start state has NaN or infinite values")
-    loop = ClosedLoop(robot, controller)
+    started, cpu_started = time.perf_counter(), time.process_time()
+    loop: ClosedLoop | CompiledLoop | None = None
+    if compiled:
+        from wmm.simulation.compiled import compiled_loop
+
+        loop = compiled_loop(robot, controller)
+    if loop is None:
+        loop = ClosedLoop(robot, controller)
     records = {"lam": lateral_force, **controller_recorders(controller), **(recorders or {})}
     recorder = _Recorder(loop, records, on_sample)
     y0 = np.concatenate((q0, v0))
     status, message = "completed", ""
-    started = time.perf_counter()
     try:
-        recorder.sample(0.0, y0)
+        recorder.record(np.zeros(1), y0[None])
         check_memory(options.sample_count, recorder.floats)
         samples = options.sample_times()
         message = f"reached t = {samples[-1]:g} s"
-        stepper = _rk4_steps if options.method == "rk4" else _adaptive_steps
-        for t, dense, y in stepper(loop, y0, samples, options):
+        steps = (_rk4_steps(loop, y0, samples, options) if options.method == "rk4"
+                 else _adaptive_steps(loop, y0, samples, options, compiled))
+        for t, times, states, y in steps:
             problem = _check_state(y, options.divergence_bound)
             if problem:
                 status, message = "diverged", f"stopped at t = {t:.6g} s: {problem}"
                 break
-            for ts in dense:
-                recorder.sample(*ts)
+            recorder.record(times, states)
             if progress:
                 progress(t, options.t_final)
             requested = stop() if stop else None
@@ -275,32 +354,41 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     except KeyboardInterrupt:
         status = "interrupted"
         message = f"{STOPS[status]} at t = {recorder.last_time:.6g} s"
-    return SimulationResult(recorder.arrays(), status, message, loop.evaluations,
-                            time.perf_counter() - started, options)
+    arrays = recorder.arrays()
+    return SimulationResult(arrays, status, message, loop.evaluations,
+                            time.perf_counter() - started, options, loop.path,
+                            time.process_time() - cpu_started)
 
 
 class _IntegratorFailure(RuntimeError):
     pass
 
 
-def _adaptive_steps(loop: ClosedLoop, y0: np.ndarray, samples: np.ndarray,
-                    options: SimulationOptions):
-    """Yield (t, [(t_sample, y_sample), ...], y) after each accepted adaptive step."""
-    solver_type = DOP853 if options.method == "DOP853" else RK45
+def _adaptive_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndarray,
+                    options: SimulationOptions, compiled: bool):
+    """Yield (t, sample times, their states (rows), y) after each accepted adaptive step
+    (DOP853: scipy's, its step arithmetic compiled unless ``compiled`` is False)."""
+    solver_type: type[OdeSolver] = RK45
+    if options.method == "DOP853":
+        solver_type = DOP853
+        if compiled:
+            from wmm.simulation.dop853 import CompiledDOP853
+
+            solver_type = CompiledDOP853
     solver = solver_type(loop, 0.0, y0, samples[-1], rtol=options.rtol, atol=options.atol)
     next_sample = 1
     while solver.status == "running":
         message = solver.step()
         if solver.status == "failed":
             raise _IntegratorFailure(f"stopped at t = {solver.t:.6g} s: {message}")
-        dense = solver.dense_output()
         stop = int(np.searchsorted(samples, solver.t, side="right"))
-        batch = [(float(ts), dense(ts)) for ts in samples[next_sample:stop]]
+        times = samples[next_sample:stop]
+        states = solver.dense_output()(times).T if len(times) else np.zeros((0, len(y0)))
         next_sample = stop
-        yield solver.t, batch, solver.y
+        yield solver.t, times, states, solver.y
 
 
-def _rk4_steps(loop: ClosedLoop, y0: np.ndarray, samples: np.ndarray,
+def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndarray,
                options: SimulationOptions):
     """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it)."""
     per_sample = round(options.sample_dt / options.rk4_step)
@@ -313,4 +401,4 @@ def _rk4_steps(loop: ClosedLoop, y0: np.ndarray, samples: np.ndarray,
             k3 = loop(t + h / 2, y + h / 2 * k2)
             k4 = loop(t + h, y + h * k3)
             y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        yield samples[index], [(float(samples[index]), y)], y
+        yield samples[index], samples[index:index + 1], y[None], y
