@@ -11,9 +11,10 @@ singularity); for a redundant robot (J wider than tall) it is the manipulability
 
 Integrators: scipy's adaptive DOP853 (its step arithmetic compiled, wmm.simulation.dop853) or
 RK45 (rtol, atol), or classical fixed-step RK4. The run stops, keeping every sample so far, on a
-non-finite or diverging state, on an integrator failure, on Ctrl-C (KeyboardInterrupt), or when the ``stop`` callback asks (the CLI's Ctrl-C and
-SIGTERM: status 'interrupted' or 'terminated'). A run too long to hold or to finish is refused
-before it starts (wmm.simulation.budget).
+non-finite or diverging state, on an integrator failure, on Ctrl-C (KeyboardInterrupt), or when
+the ``stop`` callback asks (the CLI's Ctrl-C and SIGTERM: status 'interrupted' or
+'terminated'). A run too long to hold or to finish is refused before it starts
+(wmm.simulation.budget).
 """
 
 from __future__ import annotations
