@@ -141,8 +141,7 @@ def run_costs(robot: wmm.Robot, scenario: Scenario) -> None:
     assert loop is not None
 
     def record_all() -> None:
-        _Recorder(loop, {"lam": lateral_force}, None, len(states)).record(best.arrays["t"],
-                                                                        states)
+        _Recorder(loop, {"lam": lateral_force}, None).record(best.arrays["t"], states)
 
     print(f"record_us_per_sample={best_of(record_all, 1, 3) / len(states) * 1e6:.2f}")
 
