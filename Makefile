@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e ".[dev]"
+	$(BIN)/python -c "import wmm.run; wmm.run.warm_caches()"  # compile the numba kernels once
 	touch $(STAMP)
 
 simulate: $(STAMP)

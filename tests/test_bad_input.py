@@ -241,6 +241,8 @@ def test_the_memory_estimate_bounds_what_a_run_holds(robot: wmm.Robot) -> None:
     """Measured by tracemalloc: the arrays returned (8 bytes a number) ≤ the peak ≤ estimate."""
     scenario = load_scenario(None, robot)
     options = SimulationOptions(t_final=20.0, sample_dt=0.002)
+    simulate(robot, scenario.apf(), scenario.start_configuration(robot),  # compile (numba) first:
+             options=SimulationOptions(t_final=0.1))  # a one-time cost, not the run's memory
     tracemalloc.start()
     result = simulate(robot, scenario.apf(), scenario.start_configuration(robot),
                       options=options)

@@ -114,3 +114,17 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
         raise OutputError(f"{exc}; written before it: {', '.join(done) or 'none'}, the other "
                           "files are untouched", exc.path) from None
     return Run(result, summary, path)
+
+
+def warm_caches() -> None:
+    """Compile and cache the numba kernels once (the compiled closed loop, its DOP853 and the
+    limit QP's active-set solver) with two short paper runs, so that the first ``wmm simulate``
+    loads them (~0.2 s) instead of compiling (8–14 s). The Makefile's install step calls it."""
+    from wmm.model.robot import load_paper_robot
+    from wmm.scenario.scenario import parse_scenario
+
+    robot = load_paper_robot()
+    for raw in ({"simulation": {"t_final": 0.2}}, {"simulation": {"t_final": 0.2}, "limits": {}}):
+        scenario = parse_scenario(raw, robot, "cache warm-up")
+        simulate(robot, scenario.controller(robot), scenario.start_configuration(robot),
+                 options=scenario.options)
