@@ -133,14 +133,15 @@ def main() -> None:
     patterns = [p for s in (SUITES if args.suite == "all" else [args.suite]) for p in SUITES[s]]
     files = [f for p in patterns for f in sorted(SCENARIOS.glob(p)) if f.match(f"{args.only}.toml")]
     files = files[::args.every]
-    with Pool(args.workers) as pool:
-        rows = pool.map(run, [(str(f), m) for f in files for m in planners], chunksize=1)
-    for r in rows:
-        prefix = f"{r['scenario']}.{r['method']}"
-        print(f"{prefix}.outcome={r['outcome']}")
-        print(f"{prefix}.limits={'exceeded' if r['violation'] else 'held'}")
-        print(f"{prefix}.min_clearance_m={r['clearance']}")
-        print(f"{prefix}.time_to_goal_s={r['time_to_goal']}")
+    rows = []
+    with Pool(args.workers) as pool:  # each run's lines as soon as it ends
+        for r in pool.imap_unordered(run, [(str(f), m) for f in files for m in planners]):
+            rows.append(r)
+            prefix = f"{r['scenario']}.{r['method']}"
+            print(f"{prefix}.outcome={r['outcome']}")
+            print(f"{prefix}.limits={'exceeded' if r['violation'] else 'held'}")
+            print(f"{prefix}.min_clearance_m={r['clearance']}")
+            print(f"{prefix}.time_to_goal_s={r['time_to_goal']}", flush=True)
     for m in planners:
         mine = [r for r in rows if r["method"] == m]
         for kind in sorted({r["kind"] for r in mine}):
