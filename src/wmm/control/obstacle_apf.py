@@ -21,7 +21,6 @@ simulator at every right-hand-side evaluation), so any integrator handles them e
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -32,7 +31,7 @@ from wmm.control.controller import Recorder
 from wmm.control.repulsion import FIRAS
 from wmm.control.vortex import vortex_force
 from wmm.errors import InputError, shown
-from wmm.files.tomlfile import is_number
+from wmm.files.tomlfile import check_positive, is_number
 from wmm.model.robot import Robot, Terms
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances, Proximity
@@ -66,11 +65,8 @@ class Planner:
                              f"{list(METHODS)}")
         if not (is_number(self.vortex) and np.isfinite(self.vortex)):
             raise InputError(f"planner.vortex must be a finite number, got {shown(self.vortex)}")
-        for name in ("plan_time", "margin", "turning_radius", "speed_fraction",
-                     "accel_fraction"):
-            value = getattr(self, name)
-            if not (is_number(value) and math.isfinite(value) and value > 0):
-                raise InputError(f"planner.{name} must be a positive number, got {shown(value)}")
+        check_positive("planner", self, ("plan_time", "margin", "turning_radius",
+                                         "speed_fraction", "accel_fraction"))
         for name in ("speed_fraction", "accel_fraction"):
             if getattr(self, name) > 1:
                 raise InputError(f"planner.{name} must be at most 1, got {getattr(self, name)}")

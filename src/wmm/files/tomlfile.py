@@ -77,6 +77,15 @@ def is_number(value: Any) -> bool:
         value, bool)
 
 
+def check_positive(section: str, table: Any, names: Collection[str]) -> None:
+    """Each attribute ``names`` of ``table`` is a finite positive number, else an InputError
+    naming ``section.name`` (the validation of a section's dataclass)."""
+    for name in names:
+        value = getattr(table, name)
+        if not (is_number(value) and np.isfinite(value) and value > 0):
+            raise InputError(f"{section}.{name} must be a positive number, got {shown(value)}")
+
+
 def float_array(where: str, value: Any) -> np.ndarray:
     """A number or (nested) list of numbers as a float array; anything else — a boolean, a
     string, a table, a ragged list — is an InputError naming ``where``. (Tuples and numeric

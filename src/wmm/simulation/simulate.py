@@ -32,7 +32,7 @@ from wmm.control.controller import Controller, Recorder, controller_recorders
 from wmm.dynamics.kkt import lateral_force
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.errors import InputError, shown
-from wmm.files.tomlfile import is_number
+from wmm.files.tomlfile import check_positive
 from wmm.model.robot import Robot, Terms
 from wmm.simulation.budget import (
     check_adaptive_evaluations,
@@ -70,12 +70,9 @@ class SimulationOptions:
         if self.method not in METHODS:
             raise InputError(f"unknown integration method {shown(self.method)}; use one of "
                              f"{METHODS}")
-        for name in ("t_final", "rtol", "atol", "sample_dt", "rk4_step", "goal_tolerance",
-                     "singularity_threshold", "divergence_bound"):
-            value = getattr(self, name)
-            if not (is_number(value) and np.isfinite(value) and value > 0):
-                raise InputError(f"simulation.{name} must be a positive number, got "
-                                 f"{shown(value)}")
+        check_positive("simulation", self, ("t_final", "rtol", "atol", "sample_dt", "rk4_step",
+                                            "goal_tolerance", "singularity_threshold",
+                                            "divergence_bound"))
         if self.sample_dt > self.t_final:
             raise InputError(f"simulation.sample_dt = {self.sample_dt:g} s is longer than "
                              f"t_final = {self.t_final:g} s: only the start would be recorded")
