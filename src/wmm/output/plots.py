@@ -55,17 +55,24 @@ def _time_axes(rows: int, height: float) -> tuple[Figure, list[Axes]]:
     return fig, list(axes[:, 0])
 
 
-def wheel_torques(arrays: dict[str, np.ndarray],
-                  passages: Sequence[SingularityPassage] = ()) -> Figure:
-    """τ_r and τ_l against time."""
+def _curves(t: np.ndarray, columns: np.ndarray, labels: Sequence[str], ylabel: str, title: str,
+            passages: Sequence[SingularityPassage]) -> Figure:
+    """Several time series on one axis, passages shaded, legend outside."""
     fig, (ax,) = _time_axes(1, 3.4)
-    for column, label in zip(arrays["tau"][:, :2].T, ("τ_r (right)", "τ_l (left)"), strict=True):
-        ax.plot(arrays["t"], column, label=label)
+    for column, label in zip(columns.T, labels, strict=True):
+        ax.plot(t, column, label=label)
     _mark_passages(ax, passages, label=True)
-    ax.set(ylabel="torque (N m)", title="Wheel torques")
+    ax.set(ylabel=ylabel, title=title)
     ax.grid(alpha=0.3)
     _outside_legend(ax)
     return fig
+
+
+def wheel_torques(arrays: dict[str, np.ndarray],
+                  passages: Sequence[SingularityPassage] = ()) -> Figure:
+    """τ_r and τ_l against time."""
+    return _curves(arrays["t"], arrays["tau"][:, :2], ("τ_r (right)", "τ_l (left)"),
+                   "torque (N m)", "Wheel torques", passages)
 
 
 def joint_unit(robot: Robot, joint: str) -> str:
@@ -140,16 +147,10 @@ def top_view(arrays: dict[str, np.ndarray], goal: np.ndarray) -> Figure:
 def lateral_force(arrays: dict[str, np.ndarray],
                   passages: Sequence[SingularityPassage] = ()) -> Figure:
     """λ(t): the tyres' lateral force, and with wheels as joints the two rolling forces."""
-    fig, (ax,) = _time_axes(1, 3.4)
     lam = arrays["lam"].reshape(len(arrays["t"]), -1)
-    for column, label in zip(lam.T, ("λ lateral", "λ right wheel", "λ left wheel"),
-                             strict=False):
-        ax.plot(arrays["t"], column, label=label)
-    _mark_passages(ax, passages, label=True)
-    ax.set(ylabel="constraint force λ (N)", title="Constraint forces of eq. (9)")
-    ax.grid(alpha=0.3)
-    _outside_legend(ax)
-    return fig
+    labels = ("λ lateral", "λ right wheel", "λ left wheel")[:lam.shape[1]]
+    return _curves(arrays["t"], lam, labels, "constraint force λ (N)",
+                   "Constraint forces of eq. (9)", passages)
 
 
 def figures(robot: Robot, arrays: dict[str, np.ndarray], goal: np.ndarray,
