@@ -8,6 +8,7 @@ of a continuous-time barrier; the torque box is enforced exactly).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -190,7 +191,7 @@ def test_distance_rows_of_the_end_effector_sphere_are_exact():
     drift = nᵀ J̇v (Pinocchio's classical acceleration of the ee frame: a second route)."""
     scenario = parse_scenario({"limits": {}, "obstacles": OBSTACLE}, ROBOT)
     distances = ObstacleDistances(ROBOT, scenario.world)
-    measure = DistanceMeasure(distances, 0.05)
+    measure = DistanceMeasure(distances, 0.05, buffer=1e3)  # every pair within reach
     ee = next(k for k, (body, _) in enumerate(distances.pairs)
           if distances.body_names[body] == "ee")
     centre = np.array(OBSTACLE[0]["position"])
@@ -203,6 +204,40 @@ def test_distance_rows_of_the_end_effector_sphere_are_exact():
         assert np.allclose(dh[ee], n @ terms.J[:3], atol=ROW_TOL)
         assert abs(drift[ee] - n @ ROBOT.task_drift(terms.q, terms.v)[:3]) <= ROW_TOL
         assert rate[ee] == 0.0
+
+
+ROOM = [{"shape": "box", "size": [0.2, 3.0, 3.0], "position": [2.5, -2.0, 1.5]},
+        {"shape": "cylinder", "size": [0.3, 1.0], "position": [0.5, 1.6, 0.5]},
+        {"shape": "sphere", "size": [0.25], "position": [1.75, 2.2, 2.4],
+         "velocity": [-0.5, 0.0, 0.0]}]
+"""A wall, a column and a moving ball: near and far pairs at random states."""
+
+
+def test_distance_rows_left_out_are_far_from_the_safe_sets_boundary():
+    """Broad phase (wmm.control.distance_barrier): the rows computed equal those of the
+    measure that computes every pair (≤ 1e-10); every pair left out has, by its true distance
+    and rate, ψ₁ = ρ̇ + α₁ (ρ − margin) ≥ α₁ δ."""
+    scenario = parse_scenario({"obstacles": ROOM}, ROBOT)
+    distances = ObstacleDistances(ROBOT, scenario.world)
+    broad = DistanceMeasure(distances, 0.05, alpha=1.0, buffer=0.1)
+    every = DistanceMeasure(ObstacleDistances(ROBOT, scenario.world), 0.05, buffer=1e3)
+    left_out = 0
+    for terms in _states(30, 5):
+        terms = dataclasses.replace(terms, t=float(terms.v[0] + 0.3) * 5)  # 0 to 3 s
+        h, dh, drift, rate = broad(ROBOT, terms)
+        h_all, dh_all, drift_all, rate_all = every(ROBOT, terms)
+        near = np.any(dh != 0.0, axis=1)
+        assert np.allclose(h[near], h_all[near], atol=ROW_TOL, rtol=0)
+        assert np.allclose(dh[near], dh_all[near], atol=ROW_TOL, rtol=0)
+        assert np.allclose(drift[near], drift_all[near], atol=ROW_TOL, rtol=0)
+        assert np.allclose(rate[near], rate_all[near], atol=ROW_TOL, rtol=0)
+        far = ~near
+        psi1 = dh_all[far] @ terms.v + rate_all[far] + 1.0 * h_all[far]
+        assert np.all(psi1 >= 1.0 * 0.1 - ROW_TOL)
+        assert np.all(h[far] <= h_all[far] + ROW_TOL)  # the zero rows' h is a lower bound
+        left_out += int(far.sum())
+    assert 0 < left_out < 30 * broad.size  # both kinds occurred
+    assert every.rows_computed == 30 * every.size
 
 
 def test_distance_barrier_keeps_the_margin_where_the_plain_apf_collides():

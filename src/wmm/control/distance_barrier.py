@@ -17,9 +17,23 @@ Hessian term ṅᵀ(ċ − ṗ_o) ≥ 0, so dropping it under-estimates ḧ and 
 conservative (exact for the sign of safety). For the platform box and link cylinders, the
 witness slides over the surfaces and the term has no sign: there the barrier is an
 approximation (it also inherits ρ's gradient jumps on box–box pairs, wmm.world.proximity).
+
+Broad phase: rows only for the pairs that can matter. A pair whose closing speed is at most c
+(|ρ̇| ≤ c) and whose distance is ρ ≥ margin + c/α₁ + δ has ψ₁ = ḣ + α₁ h ≥ −c + α₁ (c/α₁ + δ)
+= α₁ δ > 0: it is inside the HOCBF's safe set {h ≥ 0, ψ₁ ≥ 0} and away from its boundary,
+and while that holds h(t) ≥ h(t₀) e^(−α₁ (t − t₀)) > 0. Such a pair's row is left out (a zero
+row, never active); when the pair comes closer it enters with ψ₁ ≥ α₁ δ and its row keeps
+ψ₁ ≥ 0 from then on, so the safe set stays forward invariant as with every row. The bound c at
+the current state: a point of body b (on joint j, within the radius R_b of the joint's origin)
+moves at most ‖v_j‖ + ‖ω_j‖ R_b, the obstacle at ‖ṗ_o‖. The pairs within their reach
+margin + c/α₁ + δ are found by coal's collision test with that security margin per pair
+(wmm.world.proximity ``closer_than``), and only their distances are computed. δ (``buffer``)
+covers the change of c between two evaluations of the rows.
 """
 
 from __future__ import annotations
+
+import math
 
 import coal
 import numpy as np
@@ -47,28 +61,59 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]))
 
 
-class DistanceMeasure:
-    """(h, ∂h/∂q·S, drift) for every pair of ``distances``, obstacles seen at ``terms.t``."""
+def _body_radius(geometry: pin.GeometryObject) -> float:
+    """R_b: the radius about its parent joint's origin within which the body lies."""
+    shape = geometry.geometry
+    shape.computeLocalAABB()
+    centre = geometry.placement.act(np.asarray(shape.aabb_center, dtype=float))
+    return float(np.linalg.norm(centre) + shape.aabb_radius)
 
-    def __init__(self, distances: ObstacleDistances, margin: float):
-        self.distances, self.margin = distances, margin
+
+class DistanceMeasure:
+    """(h, ∂h/∂q·S, drift, rate) for every pair of ``distances``, obstacles seen at
+    ``terms.t``; the pairs beyond their reach (module docstring) get zero rows with h their
+    reach − margin, a lower bound of their h."""
+
+    def __init__(self, distances: ObstacleDistances, margin: float, alpha: float = 1.0,
+                 buffer: float = 0.1):
+        self.distances, self.margin, self.alpha, self.buffer = distances, margin, alpha, buffer
         self.size = len(distances.pairs)
         self._data = distances.model.createData()
-        geometry = distances.geometry
-        self._joints = [geometry.geometryObjects[body].parentJoint for body, _ in distances.pairs]
-        self._sphere = [isinstance(geometry.geometryObjects[body].geometry, coal.Sphere)
+        objects = distances.geometry.geometryObjects
+        self._joints = [objects[body].parentJoint for body, _ in distances.pairs]
+        self._sphere = [isinstance(objects[body].geometry, coal.Sphere)
                         for body, _ in distances.pairs]
+        self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
+        self._moving_joints = sorted(set(self._joints))
+        self._joint_of_pair = np.searchsorted(self._moving_joints, self._joints)
+        self._obstacle_of_pair = np.array([k for _, k in distances.pairs])
+        self.rows_computed = 0
+        """How many pairs' rows were computed (the rest were left out), over every call."""
+
+    def reach(self, terms: Terms) -> np.ndarray:
+        """margin + c/α₁ + δ per pair at this state (after the forward kinematics)."""
+        twists = [self._data.v[j] for j in self._moving_joints]
+        linear = np.array([math.hypot(*twist.linear) for twist in twists])
+        angular = np.array([math.hypot(*twist.angular) for twist in twists])
+        obstacles = np.array([math.hypot(*o.velocity(terms.t))
+                              for o in self.distances.world.obstacles])
+        speed = (linear[self._joint_of_pair] + angular[self._joint_of_pair] * self._radius
+                 + obstacles[self._obstacle_of_pair])
+        return self.margin + speed / self.alpha + self.buffer
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        near = self.distances.proximities(terms.q, terms.t)
         pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot,
                               robot.null_space_rate(terms.q, terms.v))
+        reach = self.reach(terms)
+        near = self.distances.closer_than(terms.q, terms.t, reach)
+        self.rows_computed += len(near)
         placements = self.distances.geometry_data.oMg
-        h, drift, rate = np.empty(self.size), np.empty(self.size), np.empty(self.size)
-        dh = np.empty((self.size, len(terms.v)))
-        for k, (pair, proximity) in enumerate(zip(self.distances.pairs, near, strict=True)):
-            point = (placements[pair[0]].translation if self._sphere[k]
+        h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)
+        dh = np.zeros((self.size, len(terms.v)))
+        for k, proximity in zip(near, self.distances.proximities(terms.q, terms.t, pairs=near),
+                                strict=True):
+            point = (placements[self.distances.pairs[k][0]].translation if self._sphere[k]
                      else proximity.body_point)
             h[k] = proximity.distance - self.margin
             dh[k] = proximity.gradient
@@ -79,5 +124,5 @@ class DistanceMeasure:
 
 def distance_barrier(distances: ObstacleDistances, limits: Limits) -> PositionBarrier:
     """The HOCBF rows ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0 for h = ρ − limits.distance_margin."""
-    measure = DistanceMeasure(distances, limits.distance_margin)
+    measure = DistanceMeasure(distances, limits.distance_margin, limits.alpha_position[0])
     return PositionBarrier(measure, measure.size, limits.alpha_position)

@@ -94,6 +94,7 @@ class ObstacleDistances:
             request.gjk_tolerance = GJK_TOLERANCE
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
+        self._measured = False
         self._margin: float | None = None
 
     def _place_obstacles(self, t: float) -> None:
@@ -105,17 +106,35 @@ class ObstacleDistances:
                     obstacle.placement(t)
         self._time = t
 
-    def _update(self, q: np.ndarray, t: float) -> None:
-        """Kinematics, joint Jacobians and every pair's distance at (q, t), once per state
-        (the obstacle controller and the distance barriers ask at the same state)."""
+    def _place(self, q: np.ndarray, t: float) -> None:
+        """Kinematics, joint Jacobians and every body's placement at (q, t), once per state."""
         state = (t, q.tobytes())
         if state == self._state:
             return
         self._place_obstacles(t)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
-        pin.computeDistances(self.geometry, self.geometry_data)
-        self._state = state
+        self._state, self._measured = state, False
+
+    def _update(self, q: np.ndarray, t: float) -> None:
+        """Every pair's distance at (q, t), once per state (the obstacle controller and the
+        distance barriers ask at the same state)."""
+        self._place(q, t)
+        if not self._measured:
+            pin.computeDistances(self.geometry, self.geometry_data)
+            self._measured = True
+
+    def closer_than(self, q: np.ndarray, t: float, reach: np.ndarray) -> list[int]:
+        """The pairs k (indices into ``pairs``) with ρ_k < reach[k] at (q, t): coal's collision
+        test with a security margin per pair (bounding volumes first), far cheaper than the
+        distances; then only these pairs' distances are computed (``proximities(pairs=...)``)."""
+        self._place(q, t)
+        for request, margin in zip(self.geometry_data.collisionRequests, reach, strict=True):
+            request.security_margin = float(margin)
+        self._margin = None
+        pin.computeCollisions(self.geometry, self.geometry_data, False)
+        return [k for k, result in enumerate(self.geometry_data.collisionResults)
+                if result.isCollision()]
 
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
@@ -139,24 +158,33 @@ class ObstacleDistances:
         """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
         return float(self.distances(q, t).min(initial=np.inf))
 
-    def proximities(self, q: np.ndarray, t: float, within: float = np.inf) -> list[Proximity]:
-        """Every pair with ρ < ``within``, with witness points, normal, Jacobians and rate."""
-        self._update(q, t)
+    def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
+                    pairs: list[int] | None = None) -> list[Proximity]:
+        """Every pair with ρ < ``within`` (or only the pairs listed, whatever their distance),
+        with witness points, normal, Jacobians and rate."""
+        if pairs is None:
+            self._update(q, t)
+            results = list(enumerate(self.geometry_data.distanceResults))
+        else:
+            self._place(q, t)
+            results = [(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+                       for k in pairs]
         S = self.robot.null_space(q)
         out = []
-        for (body, k), result in zip(self.pairs, self.geometry_data.distanceResults,
-                                     strict=True):
+        for k, result in results:
             if result.min_distance >= within:
                 continue
+            body, obstacle_index = self.pairs[k]
             normal = -np.asarray(result.normal)
             point = np.asarray(result.getNearestPoint1())
             joint = self.geometry.geometryObjects[body].parentJoint
             jacobian = pin.getJointJacobian(self.model, self.data, joint, _WORLD)
             lever = point - self.data.oMi[joint].translation
             point_jacobian = (jacobian[:3] - _skew(lever) @ jacobian[3:]) @ S
-            obstacle = self.world.obstacles[k]
-            out.append(Proximity(self.body_names[body], k, float(result.min_distance), normal,
-                                 point, np.asarray(result.getNearestPoint2()), point_jacobian,
+            obstacle = self.world.obstacles[obstacle_index]
+            out.append(Proximity(self.body_names[body], obstacle_index,
+                                 float(result.min_distance), normal, point,
+                                 np.asarray(result.getNearestPoint2()), point_jacobian,
                                  normal @ point_jacobian,
                                  float(-normal @ obstacle.velocity(t))))
         return out
