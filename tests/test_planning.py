@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import wmm
@@ -23,6 +24,7 @@ from wmm.errors import InputError
 from wmm.planning.goal import goal_configuration
 from wmm.planning.reference import acceleration_bounds, reduced_steps, time_parameterize
 from wmm.planning.roadmap import NoPath, plan_path
+from wmm.planning.shortcut import Rates
 from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation import simulate
@@ -93,6 +95,51 @@ def test_the_plan_is_collision_free_and_drivable(wall) -> None:
     assert np.abs(lateral).max() <= 1e-4
 
 
+LIMITS = parse_limits({}, ROBOT)
+RATES = Rates(0.8 * LIMITS.speed[0], 0.8 * LIMITS.speed[1], 0.8 * LIMITS.speed[2:],
+              0.3 * float(acceleration_bounds(ROBOT, pin.neutral(ROBOT.model), LIMITS.torque)[0]))
+
+
+def _axle_points(q: np.ndarray) -> np.ndarray:
+    ox, oy = ROBOT.axle.offset
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    return np.stack([q[:, 0] + c * ox - s * oy, q[:, 1] + s * ox + c * oy], axis=1)
+
+
+def test_turn_drive_turn_legs_are_drivable_clear_and_faster(wall) -> None:
+    """The shortcut plan (wmm.planning.shortcut) is made only of turns in place (P fixed to
+    1e-12 m) and straight drives along the heading (φ fixed to 1e-12 rad, P's lateral step
+    ≤ 1e-12 m); it clears the wall by the margin (to 2 mm, a separate ObstacleDistances); it
+    ends where the Reeds–Shepp plan ends; and its timed reference is shorter."""
+    scenario, q0, goal, winding = wall
+    plan = plan_path(ROBOT, scenario.world, q0, goal.q, MARGIN, time_limit=5.0, rates=RATES)
+    np.testing.assert_allclose(plan.q[0], q0, atol=1e-9)
+    np.testing.assert_allclose(plan.q[-1][[0, 1, 3, 4]], goal.q[[0, 1, 3, 4]], atol=1e-9)
+    assert math.remainder(plan.q[-1][2] - goal.q[2], 2 * math.pi) == pytest.approx(0, abs=1e-9)
+    p = _axle_points(plan.q)
+    moved, turned = np.hypot(*np.diff(p, axis=0).T), np.abs(np.diff(plan.q[:, 2]))
+    assert np.all((moved <= 1e-12) | (turned <= 1e-12))
+    mid = plan.q[1:, 2]
+    lateral = -np.diff(p[:, 0]) * np.sin(mid) + np.diff(p[:, 1]) * np.cos(mid)
+    assert np.abs(lateral[turned <= 1e-12]).max() <= 1e-12
+    distances = ObstacleDistances(ROBOT, scenario.world)
+    assert min(distances.clearance(q, 0.0) for q in plan.q) >= MARGIN - 2e-3
+    timed = [time_parameterize(ROBOT, path.q, LIMITS.speed, LIMITS.torque).duration
+             for path in (plan, winding)]
+    assert plan.legs is not None and timed[0] < timed[1]
+
+
+def test_in_free_space_the_plan_is_one_leg() -> None:
+    """No obstacle: every shortcut is valid, and the fastest polyline is one turn–drive–turn."""
+    scenario = parse_scenario(_scenario([6.0, 2.0, 3.0, 30.0], []), ROBOT)
+    q0 = scenario.start_configuration(ROBOT)
+    goal = goal_configuration(ROBOT, scenario.world, scenario.goal_X, q0, MARGIN)
+    plan = plan_path(ROBOT, scenario.world, q0, goal.q, MARGIN, time_limit=1.0, rates=RATES)
+    assert plan.legs == 1
+    p = _axle_points(plan.q)
+    np.testing.assert_allclose(p[-1], _axle_points(goal.q[None])[0], atol=1e-9)
+
+
 def test_an_enclosed_start_has_no_path_and_the_run_says_so(tmp_path, capsys) -> None:
     box = [{"shape": "box", "size": size, "position": position} for size, position in (
         ([0.2, 8.0, 4.5], [-2.5, 0.0, 2.0]), ([0.2, 8.0, 4.5], [2.6, 0.0, 2.0]),
@@ -113,22 +160,31 @@ def test_an_enclosed_start_has_no_path_and_the_run_says_so(tmp_path, capsys) -> 
 
 
 def test_the_reference_stays_within_the_limits(wall) -> None:
-    """Sampled every 10 ms: |v_i| ≤ f c_i (to 1e-9 of the spline's interpolation) and the
-    reference starts and ends at rest; |v̇_i| ≤ a_i at the knots and mid-knots where the time law
-    is scaled (reference.py), within 10 % between them."""
+    """Sampled every 10 ms and at every knot's neighbourhood: |v_i| ≤ f c_i and |v̇_i| ≤ a_i
+    (to 1e-9, the profile is exact, reference.py); at rest at both ends; the velocity
+    integrates to the path (σ(T) = ΣΔσ, and the trapezoid rule of v_ref at the knots agrees
+    with σ(t) to 1e-9)."""
     plan = wall[3]
     limits = parse_limits({}, ROBOT)
     reference = time_parameterize(ROBOT, plan.q, limits.speed, limits.torque, 0.8, 0.3)
-    times = np.arange(0.0, reference.duration, 0.01)
+    knots = reference.t[1:-1]
+    times = np.sort(np.r_[np.arange(0.0, reference.duration, 0.01), knots - 1e-9, knots + 1e-9])
     v = np.array([reference.at(t)[1] for t in times])
     vdot = np.array([reference.at(t)[2] for t in times])
-    assert np.all(np.abs(v) <= 0.8 * limits.speed * (1 + 0.02))
+    assert np.all(np.abs(v) <= 0.8 * limits.speed * (1 + 1e-9))
     assert np.abs(v[0]).max() == 0 and np.abs(reference.at(reference.duration)[1]).max() == 0
     accel = 0.3 * np.minimum(acceleration_bounds(ROBOT, plan.q[0], limits.torque),
                              acceleration_bounds(ROBOT, plan.q[-1], limits.torque))
-    assert np.all(np.abs(vdot).max(axis=0) <= 1.1 * accel)
+    assert np.all(np.abs(vdot).max(axis=0) <= accel * (1 + 1e-9))
     steps = reduced_steps(ROBOT, plan.q)
-    np.testing.assert_allclose(reference.sigma(reference.duration), steps.sum(axis=0), atol=1e-9)
+    np.testing.assert_allclose(reference.travelled(reference.duration), steps.sum(axis=0),
+                               atol=1e-9)
+    end = min(reference.duration, 20.0)  # v is linear between knots: the trapezoid is exact
+    inner = reference.t[(reference.t > 0) & (reference.t < end)]
+    fine = np.sort(np.r_[0.0, inner - 1e-12, inner + 1e-12, end])
+    speeds = np.array([reference.at(t)[1] for t in fine])
+    integral = np.sum((speeds[1:] + speeds[:-1]) / 2 * np.diff(fine)[:, None], axis=0)
+    np.testing.assert_allclose(integral, reference.travelled(end), atol=1e-9)
 
 
 @pytest.mark.parametrize("moving", [False, True], ids=["pillar", "pedestrian"])

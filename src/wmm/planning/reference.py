@@ -13,12 +13,18 @@ become ṡ ≤ ṡ_max,k = min_i f c_i / |σ'_i| per segment and, since v̇ = σ
 |σ'_i| |s̈| ≤ a_i / 2 and |σ''_i| ṡ² ≤ a_i / 2 (half of each budget for the path's bending);
 where v1 reverses (a Reeds–Shepp cusp) ṡ = 0. The fastest ṡ(s) under these, at rest at both
 ends, is found exactly by the classical forward–backward pass on ṡ² (ṡ²_{k+1} ≤ ṡ²_k + 2 s̈_max,k,
-in both directions). The reference is the clamped cubic spline σ(t) through the timed points;
-where its acceleration overshoots a_i (near the profile's switches) the whole law is slowed
-uniformly, t → λt, which divides v̇ by λ² exactly. We use this rather than a general TOPP solver
-(toppra) because the limits act on the reduced velocities v, which are not the derivatives of any
-coordinates along the path (v1 is P's arc-length rate): on a known path each bound is a scalar
-bound on ṡ, and the pass is exact for it.
+in both directions). The reference is that profile itself: on segment k, between the knots t_k
+and t_{k+1}, s̈ is the constant s̈_k = (ṡ²_{k+1} − ṡ²_k)/2, so with τ = t − t_k
+
+    s − k = ṡ_k τ + ½ s̈_k τ²,   σ = σ_k + Δσ_k (s − k),   v = Δσ_k (ṡ_k + s̈_k τ),   v̇ = Δσ_k s̈_k
+
+and the bounds hold exactly at every instant (|v̇_i| = |Δσ_ki| |s̈_k| ≤ a_i/2). The direction of v
+changes at the knots (the path is a polyline of 1 cm steps) by Δσ_{k+1} − Δσ_k, the discrete
+σ'' whose share of the budget is the bending bound above; a cubic spline through the knots would
+smooth those corners but overshoots the acceleration bounds near the profile's switches. We use
+this rather than a general TOPP solver (toppra) because the limits act on the reduced velocities
+v, which are not the derivatives of any coordinates along the path (v1 is P's arc-length rate):
+on a known path each bound is a scalar bound on ṡ, and the pass is exact for it.
 
 Acceleration bounds. Moving axis i alone at acceleration a needs τ = (SᵀB)⁻¹(SᵀMS e_i a + Sᵀh),
 so with gravity g = (SᵀB)⁻¹ SᵀG held, a_i = min_j (τ_max,j − |g_j|)/|((SᵀB)⁻¹ SᵀMS)_ji|, taken
@@ -33,9 +39,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from wmm.model.robot import Robot
+
+ROUNDING = 1e-12
+"""m: P's travel below this is rounding (a turn in place moves C about P, not P)."""
 
 
 def _axle_forward(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -44,7 +52,8 @@ def _axle_forward(robot: Robot, q: np.ndarray) -> np.ndarray:
     ox, oy = robot.axle.offset
     p = np.stack([q[:, 0] + c * ox - s * oy, q[:, 1] + s * ox + c * oy], axis=1)
     heading = (q[1:, 2] + q[:-1, 2]) / 2
-    return np.diff(p[:, 0]) * np.cos(heading) + np.diff(p[:, 1]) * np.sin(heading)
+    forward = np.diff(p[:, 0]) * np.cos(heading) + np.diff(p[:, 1]) * np.sin(heading)
+    return np.where(np.abs(forward) > ROUNDING, forward, 0.0)  # a turn in place: exactly 0
 
 
 def reduced_steps(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -72,24 +81,40 @@ class Reference:
     """q_ref(t) along the path, and the reduced reference velocity v_ref(t), acceleration."""
 
     t: np.ndarray
+    """Knot times t_k (N,)."""
     q: np.ndarray
-    sigma: CubicSpline
-    """σ(t): cumulative reduced coordinates; v_ref = σ̇, v̇_ref = σ̈."""
+    """Path configurations q_k (N, nq)."""
+    steps: np.ndarray
+    """Δσ_k (N − 1, n_reduced)."""
+    sdot: np.ndarray
+    """ṡ at the knots (N,)."""
 
     @property
     def duration(self) -> float:
         return float(self.t[-1])
 
+    def _segment(self, time: float) -> tuple[int, float, float, float]:
+        """(k, τ, ṡ_k, s̈_k) at ``time`` within [0, duration]."""
+        k = int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, len(self.t) - 2))
+        return (k, time - self.t[k], float(self.sdot[k]),
+                0.5 * float(self.sdot[k + 1] ** 2 - self.sdot[k] ** 2))
+
     def at(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_ref, v_ref, v̇_ref) at ``time`` (held at the ends)."""
-        time = min(max(time, 0.0), self.duration)
-        k = int(np.clip(np.searchsorted(self.t, time) - 1, 0, len(self.t) - 2))
-        w = (time - self.t[k]) / (self.t[k + 1] - self.t[k])
-        q = (1 - w) * self.q[k] + w * self.q[k + 1]
         if time >= self.duration:
-            rest = np.zeros(self.sigma.c.shape[-1])
+            rest = np.zeros(self.steps.shape[1])
             return self.q[-1].copy(), rest, rest.copy()
-        return q, self.sigma(time, 1), self.sigma(time, 2)
+        k, tau, sdot, sddot = self._segment(max(time, 0.0))
+        fraction = min(max(sdot * tau + 0.5 * sddot * tau ** 2, 0.0), 1.0)
+        q = self.q[k] + fraction * (self.q[k + 1] - self.q[k])
+        return q, self.steps[k] * (sdot + sddot * tau), self.steps[k] * sddot
+
+    def travelled(self, time: float) -> np.ndarray:
+        """σ(t): the reduced coordinates travelled since t = 0 (∫ v_ref dt)."""
+        time = min(max(time, 0.0), self.duration)
+        k, tau, sdot, sddot = self._segment(time)
+        fraction = min(max(sdot * tau + 0.5 * sddot * tau ** 2, 0.0), 1.0)
+        return self.steps[:k].sum(axis=0) + fraction * self.steps[k]
 
 
 def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np.ndarray,
@@ -121,15 +146,4 @@ def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np
     t = np.r_[0.0, np.cumsum(dt)]
     if not math.isfinite(t[-1]):
         raise ValueError("the path cannot be timed within the limits")
-    sigma = np.vstack([np.zeros(robot.n_reduced), np.cumsum(steps, axis=0)])
-    spline = CubicSpline(t, sigma, bc_type="clamped")
-    # The spline's v̇ overshoots the bang-bang profile near its switches: slow the whole law
-    # uniformly, t → λ t (v → v/λ, v̇ → v̇/λ², exact for a cubic spline with clamped ends),
-    # with λ² the worst ratio |v̇_i| / a_i at the knots and mid-knots.
-    probe = np.sort(np.r_[t, (t[1:] + t[:-1]) / 2])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = float(np.nanmax(np.abs(spline(probe, 2)) / accel))
-    if ratio > 1.0:
-        t = t * math.sqrt(ratio)
-        spline = CubicSpline(t, sigma, bc_type="clamped")
-    return Reference(t, q, spline)
+    return Reference(t, q, steps, sdot)

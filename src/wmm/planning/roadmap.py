@@ -15,21 +15,30 @@ current time when the path is blocked, see wmm.control.tracking). OMPL checks th
 a resolution of ``resolution`` (m or rad in its metric), then the path is shortcut and smoothed
 (``simplifySolution``) and interpolated densely. Planning time is bounded by ``time_limit``;
 no path within it is :class:`NoPath`, never a crash.
+
+Reeds–Shepp paths of a small radius wind (each tree edge keeps its random end headings), so
+with the reference's rates given the path is then made a turn–drive–turn polyline and shortcut
+for time (wmm.planning.shortcut): a differential drive turns in place, so this is drivable too,
+and every leg and turn is checked with the same validity.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from time import perf_counter
 
 import numpy as np
 
 from wmm.model.robot import Robot
+from wmm.planning.shortcut import Polyline, Rates, Shortcutter, polyline_from_path, shortcut
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances
 
 WORKSPACE_MARGIN = 3.0
 """m added around start, goal and obstacles for the base's bounds."""
+TRIES = 6
+"""With rates: plans (new random trees) made within the time limit, the fastest kept."""
 
 
 class NoPath(RuntimeError):
@@ -43,6 +52,8 @@ class Plan:
     q: np.ndarray
     planning_time: float
     checks: int
+    legs: int | None = None
+    """Turn–drive–turn legs after shortcutting (None: the Reeds–Shepp path is kept)."""
 
 
 def _axle(robot: Robot, q: np.ndarray) -> tuple[float, float]:
@@ -61,8 +72,11 @@ def _base(robot: Robot, px: float, py: float, phi: float) -> tuple[float, float]
 
 def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarray,
               margin: float, time_limit: float, time: float = 0.0, turning_radius: float = 0.2,
-              resolution: float = 0.01, seed: int = 0) -> Plan:
-    """The plan from q_start to q_goal (see the module docstring); raises NoPath."""
+              resolution: float = 0.01, seed: int = 0, rates: Rates | None = None,
+              shortcuts: int = 300) -> Plan:
+    """The plan from q_start to q_goal (see the module docstring); raises NoPath.
+    With ``rates``, the path is made turn–drive–turn legs and shortcut ``shortcuts`` times, and
+    up to TRIES plans are made within ``time_limit``, the one of least estimated time kept."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -123,20 +137,80 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     information.setStateValidityCheckingResolution(
         resolution / max(space.getMaximumExtent(), 1e-9))
     information.setup()
-    setup = og.SimpleSetup(information)
     start, goal = space.allocState(), space.allocState()
     fill(start, np.asarray(q_start, dtype=float))
     fill(goal, np.asarray(q_goal, dtype=float))
-    setup.setStartAndGoalStates(start, goal)
-    setup.setPlanner(og.RRTConnect(information))
-    solved = setup.solve(time_limit)
-    if not solved or not setup.haveExactSolutionPath():
-        raise NoPath(f"no collision-free path with margin {margin:g} m found in "
-                     f"{time_limit:g} s ({checks} validity checks)")
-    setup.simplifySolution(time_limit)
-    path = setup.getSolutionPath()
-    length = path.length()
-    path.interpolate(max(2, math.ceil(length / resolution) + 1))
-    q = np.array([configuration(path.getState(i)) for i in range(path.getStateCount())])
-    q[:, 2] = np.unwrap(q[:, 2])
-    return Plan(q, float(setup.getLastPlanComputationTime()), checks)
+    started = perf_counter()
+    best: tuple[float, np.ndarray, int | None] | None = None
+    for _ in range(TRIES if rates is not None else 1):
+        remaining = time_limit - (perf_counter() - started)
+        if best is not None and remaining <= 0:
+            break
+        setup = og.SimpleSetup(information)
+        setup.setStartAndGoalStates(start, goal)
+        setup.setPlanner(og.RRTConnect(information))
+        if not setup.solve(max(remaining, 1e-3)) or not setup.haveExactSolutionPath():
+            if best is not None:
+                break
+            raise NoPath(f"no collision-free path with margin {margin:g} m found in "
+                         f"{time_limit:g} s ({checks} validity checks)")
+        setup.simplifySolution(max(time_limit - (perf_counter() - started), 1e-3))
+        path = setup.getSolutionPath()
+        path.interpolate(max(2, math.ceil(path.length() / resolution) + 1))
+        q = np.array([configuration(path.getState(i)) for i in range(path.getStateCount())])
+        q[:, 2] = np.unwrap(q[:, 2])
+        if rates is None:
+            return Plan(q, perf_counter() - started, checks)
+        estimate, legs, dense = _turn_drive_turn(robot, q, distances, time, margin, resolution,
+                                                 rates, shortcuts, seed)
+        if best is None or estimate < best[0]:
+            best = (estimate, dense, legs)
+    assert best is not None
+    return Plan(best[1], perf_counter() - started, checks, best[2])
+
+
+def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> float:
+    """Largest horizontal distance of a body point from P at q (what a turn in place sweeps)."""
+    if distances is None:
+        return 1.0
+    distances.clear(q, 0.0, 0.0)  # places the bodies at q
+    p = np.array(_axle(robot, q))
+    radii = []
+    for placement, body in zip(distances.geometry_data.oMg, distances.geometry.geometryObjects,
+                               strict=True):
+        if body.parentJoint == 0:
+            continue  # an obstacle
+        body.geometry.computeLocalAABB()
+        centre = placement.act(np.asarray(body.geometry.aabb_center, dtype=float))
+        radii.append(np.hypot(*(centre[:2] - p)) + body.geometry.aabb_radius)
+    return float(max(radii))
+
+
+def _turn_drive_turn(robot: Robot, q: np.ndarray, distances: ObstacleDistances | None,
+                     time: float, margin: float, resolution: float, rates: Rates,
+                     shortcuts: int, seed: int) -> tuple[float, int | None, np.ndarray]:
+    """The shortcut turn–drive–turn polyline of the path q: its estimated time, its number of
+    legs and its dense configurations; (the estimate, None, q) if q cannot be made one (a
+    Reeds–Shepp step whose turn in place would graze the margin)."""
+    arm = list(robot.arm_indices)
+    template = q[0].copy()
+
+    def configuration(p: np.ndarray, heading: float, joints: np.ndarray) -> np.ndarray:
+        state = template.copy()
+        state[0], state[1] = _base(robot, float(p[0]), float(p[1]), heading)
+        state[2], state[arm] = heading, joints
+        return state
+
+    def valid(state: np.ndarray) -> bool:
+        return distances is None or distances.clear(state, time, margin)
+
+    reach = max(_reach(distances, robot, state) for state in q[::max(1, len(q) // 20)])
+    cutter = Shortcutter(valid, configuration, reach, resolution)
+    points = np.array([_axle(robot, state) for state in q])
+    try:
+        line = polyline_from_path(cutter, points, q[:, arm], q[:, 2], spacing=0.25)
+    except ValueError:
+        path = Polyline(points, q[:, arm], q[:, 2], float(q[0, 2]), float(q[-1, 2]))
+        return path.duration(rates), None, q
+    line = shortcut(cutter, line, rates, shortcuts, np.random.default_rng(seed))
+    return line.duration(rates), len(line.points) - 1, np.array(cutter.dense(line))

@@ -38,8 +38,9 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     from wmm.control.limits import LimitedController
     from wmm.control.tracking import TrackingController
     from wmm.planning.goal import goal_configuration
-    from wmm.planning.reference import time_parameterize
+    from wmm.planning.reference import acceleration_bounds, time_parameterize
     from wmm.planning.roadmap import plan_path
+    from wmm.planning.shortcut import Rates
     from wmm.scenario.limits import parse_limits
     from wmm.world.proximity import ObstacleDistances
 
@@ -47,14 +48,17 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     limits = scenario.limits if scenario.limits is not None else parse_limits({}, robot)
     q0 = scenario.start_configuration(robot)
     goal = goal_configuration(robot, world, scenario.goal_X, q0, planner.margin)
+    speed = planner.speed_fraction * limits.speed
+    rates = Rates(speed[0], speed[1], speed[2:], planner.accel_fraction * float(
+        acceleration_bounds(robot, q0, limits.torque)[0]))
     plan = plan_path(robot, world, q0, goal.q, planner.margin, planner.plan_time,
-                     turning_radius=planner.turning_radius)
+                     turning_radius=planner.turning_radius, rates=rates)
     reference = time_parameterize(robot, plan.q, limits.speed, limits.torque,
                                   planner.speed_fraction, planner.accel_fraction)
     distances = ObstacleDistances(robot, world) if world.obstacles else None
     tracking = TrackingController(robot, reference, scenario.apf(), distances=distances, plan={
         "planning_time_s": plan.planning_time, "validity_checks": plan.checks,
-        "path_points": len(plan.q), "goal_configuration": goal.q.tolist(),
+        "path_points": len(plan.q), "path_legs": plan.legs, "goal_configuration": goal.q.tolist(),
         "goal_clearance_m": goal.clearance, "margin_m": planner.margin})
     barriers = [] if distances is None else [distance_barrier(distances, limits)]
     return LimitedController(tracking, robot, limits, barriers)

@@ -1,0 +1,232 @@
+"""Turn–drive–turn paths: the planned path made a polyline of the axle midpoint, then shortcut.
+
+A differential drive moves its axle midpoint P only along its heading (the rolling constraint,
+eq. 1) and can turn in place (v1 = 0, v2 ≠ 0). So between two configurations a = (P_a, θ_a) and
+b = (P_b, θ_b) it can always turn in place at P_a to face P_b (or away from it, then driving
+backwards: v1 < 0), drive straight to P_b while the joints move from θ_a to θ_b, and turn in
+place at P_b. A path is then a list of vertices (P_k, θ_k): the headings are those of the legs,
+free at every vertex but the start and the goal, whose headings are kept.
+
+Each leg faces forward or backward: the facing nearer the heading the planner's path had at
+the leg's first vertex (so the polyline of the path itself faces as the path did), and every
+turn in place is the shorter way round; the last turn goes to the goal's heading. Its time,
+within the reference's limits (wmm.planning.reference: f·V_max, f·W_max, f·joint rates), is
+estimated as
+
+    T = Σ_legs max(|ΔP|/V, max_i |Δθ_i|/Θ_i) + Σ_turns |Δφ|/W + n_stops · t_stop
+
+with a stop (the robot halts to turn in place, or at a vertex the leg leaves) costing
+t_stop = V / a (braking and starting again at the acceleration a). The polyline starts from
+the planner's collision-free path (wmm.planning.roadmap) sampled every ``spacing`` metres; legs
+or turns that are not valid are split at the original path's points in between, until valid
+(the original path is, so this ends). Then random shortcuts: vertices i < j are joined by one
+leg when the polyline's estimated time decreases and every new leg and turn is valid, checked
+densely (``resolution`` in metres of travel for a leg; for a turn, the angle that moves the
+farthest body point ``resolution``). The result is densified for the timing pass.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+Valid = Callable[[np.ndarray], bool]
+"""Whether a configuration q (rows of the plan's layout) is collision-free with the margin."""
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class Rates:
+    """The reference's limits for the estimate: V (m/s), W (rad/s), joint rates Θ (rad/s),
+    the base's acceleration a (m/s²)."""
+
+    forward: float
+    turn: float
+    joints: np.ndarray
+    acceleration: float
+
+    @property
+    def stop(self) -> float:
+        return self.forward / self.acceleration
+
+
+@dataclass
+class Polyline:
+    """Vertices (P_k, θ_k) between a start heading and a goal heading."""
+
+    points: np.ndarray
+    """P_k, (n, 2)."""
+    joints: np.ndarray
+    """θ_k, (n, number of driven joints)."""
+    hints: np.ndarray
+    """The heading the planner's path had at each vertex (n,): it picks each leg's facing."""
+    start_heading: float
+    goal_heading: float
+
+    def subset(self, keep: np.ndarray) -> Polyline:
+        return Polyline(self.points[keep], self.joints[keep], self.hints[keep],
+                        self.start_heading, self.goal_heading)
+
+    def headings(self) -> list[float]:
+        """Each leg's heading, unwrapped so that each turn is the shorter way round."""
+        out, previous = [], self.start_heading
+        for a, b, hint in zip(self.points[:-1], self.points[1:], self.hints[:-1], strict=True):
+            d = b - a
+            if np.hypot(*d) > 1e-9:
+                ahead = math.atan2(d[1], d[0])
+                facing = ahead if abs(_wrap(ahead - hint)) <= math.pi / 2 else ahead + math.pi
+                previous = previous + _wrap(facing - previous)
+            out.append(previous)
+        return out
+
+    def turns(self) -> list[tuple[float, float]]:
+        """(from, to) heading at every vertex (unwrapped: to − from is the turn in place)."""
+        legs = self.headings()
+        before = [self.start_heading, *legs]
+        after = [*legs, legs[-1] + _wrap(self.goal_heading - legs[-1]) if legs
+                 else self.goal_heading]
+        return list(zip(before, after, strict=True))
+
+    def duration(self, rates: Rates) -> float:
+        """The estimate T of the module docstring."""
+        lengths = np.hypot(*np.diff(self.points, axis=0).T)
+        joint = np.abs(np.diff(self.joints, axis=0)) / rates.joints
+        legs = np.maximum(lengths / rates.forward, joint.max(axis=1, initial=0.0))
+        turning = np.array([abs(b - a) for a, b in self.turns()])
+        stops = np.count_nonzero(turning > 1e-6) + len(lengths)
+        return float(legs.sum() + turning.sum() / rates.turn + stops * rates.stop)
+
+
+class Shortcutter:
+    """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
+
+    def __init__(self, valid: Valid, to_configuration: Callable[[np.ndarray, float, np.ndarray],
+                                                                np.ndarray],
+                 body_radius: float, resolution: float):
+        self.valid, self.configuration = valid, to_configuration
+        self.angle_step = resolution / max(body_radius, resolution)
+        self.resolution = resolution
+        self._cache: dict[tuple[str, bytes], bool] = {}
+
+    def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
+            jb: np.ndarray) -> list[np.ndarray]:
+        """Configurations along a leg (P from a to b at a fixed heading, joints ja → jb)."""
+        steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
+                                     np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
+        return [self.configuration(a + (b - a) * w, heading, ja + (jb - ja) * w)
+                for w in np.linspace(0.0, 1.0, steps + 1)]
+
+    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray
+             ) -> list[np.ndarray]:
+        steps = max(1, math.ceil(abs(end - start) / self.angle_step))
+        return [self.configuration(p, h, joints) for h in np.linspace(start, end, steps + 1)]
+
+    def clear(self, states: Callable[..., list[np.ndarray]], *motion: Any) -> bool:
+        """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
+        (every 8th first), cached by the motion's numbers."""
+        tag = (states.__name__, np.hstack(motion).tobytes())
+        if tag not in self._cache:
+            made = states(*motion)
+            self._cache[tag] = all(self.valid(q) for q in [*made[::8], *made])
+        return self._cache[tag]
+
+    def polyline_clear(self, line: Polyline) -> list[int]:
+        """Indices k of the legs k → k+1 that are not valid, with the turns at their ends."""
+        bad = []
+        headings, turns = line.headings(), line.turns()
+        for k, heading in enumerate(headings):
+            a, b, ja, jb = line.points[k], line.points[k + 1], line.joints[k], line.joints[k + 1]
+            ok = self.clear(self.leg, a, b, heading, ja, jb) and all(
+                self.clear(self.turn, line.points[v], *turns[v], line.joints[v])
+                for v in (k, k + 1))
+            if not ok:
+                bad.append(k)
+        return bad
+
+    def dense(self, line: Polyline) -> list[np.ndarray]:
+        """The whole path, densely: turn, leg, turn, ..., turn."""
+        headings, turns = line.headings(), line.turns()
+        out: list[np.ndarray] = []
+        for k in range(len(line.points)):
+            turn = self.turn(line.points[k], *turns[k], line.joints[k])
+            out += turn[1:] if out else turn
+            if k < len(headings):
+                out += self.leg(line.points[k], line.points[k + 1], headings[k],
+                                line.joints[k], line.joints[k + 1])[1:]
+        return out
+
+
+def polyline_from_path(shortcutter: Shortcutter, points: np.ndarray, joints: np.ndarray,
+                       headings: np.ndarray, spacing: float) -> Polyline:
+    """The path's points every ``spacing`` m of travel, split where a leg or turn is invalid."""
+    travel = np.r_[0.0, np.cumsum(np.hypot(*np.diff(points, axis=0).T)
+                                  + np.abs(np.diff(joints, axis=0)).sum(axis=1))]
+    chosen = sorted(set(np.searchsorted(travel, np.arange(0.0, travel[-1], spacing)).tolist())
+                    | {0, len(points) - 1})
+    for _ in range(len(points)):
+        line = Polyline(points[chosen], joints[chosen], headings[chosen], float(headings[0]),
+                        float(headings[-1]))
+        bad = shortcutter.polyline_clear(line)
+        if not bad:
+            return line
+        split = set(chosen)
+        for k in bad:
+            lo, hi = chosen[k], chosen[k + 1]
+            if hi - lo > 1:
+                split.add((lo + hi) // 2)
+            elif k > 0 and chosen[k] - chosen[k - 1] > 1:  # adjacent points: split a neighbour
+                split.add((chosen[k - 1] + chosen[k]) // 2)
+        if split == set(chosen):
+            break
+        chosen = sorted(split)
+    raise ValueError("the planned path could not be turned into valid turn–drive–turn legs")
+
+
+def _point_on(line: Polyline, leg: int, w: float) -> Polyline:
+    """A one-vertex polyline at fraction w of the leg ``leg`` (its hint: the leg's heading)."""
+    heading = line.headings()[leg]
+    a, b = leg, leg + 1
+    return Polyline(line.points[a] + w * (line.points[b] - line.points[a])[None],
+                    line.joints[a] + w * (line.joints[b] - line.joints[a])[None],
+                    np.array([heading]), line.start_heading, line.goal_heading)
+
+
+def _join(*parts: Polyline) -> Polyline:
+    first = parts[0]
+    return Polyline(np.vstack([p.points for p in parts]), np.vstack([p.joints for p in parts]),
+                    np.concatenate([p.hints for p in parts]), first.start_heading,
+                    first.goal_heading)
+
+
+def shortcut(shortcutter: Shortcutter, line: Polyline, rates: Rates, attempts: int,
+             rng: np.random.Generator) -> Polyline:
+    """Random shortcuts that shorten the estimated time and stay valid (module docstring):
+    half join two vertices, half two points inside legs (new vertices there)."""
+    best = line.duration(rates)
+    for attempt in range(attempts):
+        n = len(line.points)
+        if attempt % 2:  # between two points inside legs i < j
+            i, j = sorted(rng.choice(n - 1, size=2, replace=n - 1 < 2))
+            if j <= i:
+                continue
+            u, w = rng.uniform(0.0, 1.0, 2)
+            candidate = _join(line.subset(np.r_[0:i + 1]), _point_on(line, i, u),
+                              _point_on(line, j, w), line.subset(np.r_[j + 1:n]))
+        else:  # between two vertices i < j − 1
+            if n <= 2:
+                continue
+            i, j = sorted(rng.choice(n, size=2, replace=False))
+            if j - i < 2:
+                continue
+            candidate = line.subset(np.r_[0:i + 1, j:n])
+        time = candidate.duration(rates)
+        if time < best - 1e-9 and not shortcutter.polyline_clear(candidate):
+            line, best = candidate, time
+    return line
