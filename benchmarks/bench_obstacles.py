@@ -7,11 +7,11 @@ still measured: what the obstacles cost), "apf", "vortex" (wmm.control.obstacle_
 (the global plan tracked inside the limit QP, wmm.scenario.controller); each run is the
 scenario's own controller, ``Scenario.controller``.
 
-Every run lasts at least T_FINAL = 150 s. Honest accounting: every run is sampled at every
-integrator step (sample_dt = rk4_step), so the minimum clearance, the peak torques and speeds are
-taken over every step; a run counts as a limit violation when any input, speed or joint position
-exceeds the robot's default limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6
-at any step — whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never
+Every run lasts at least T_FINAL = 150 s. Honest accounting: the minimum clearance, the peak
+torques and speeds are taken over every integrator step (SimulationResult.extremes); a run
+counts as a limit violation when any input, speed or joint position exceeds the robot's default
+limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6 at any step —
+whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never
 after a collision) without a limit violation.
 
 Prints ``name=value`` lines per run and per planner (success over each suite and kind), then a
@@ -61,8 +61,7 @@ def run(job: tuple[str, str]) -> dict:
     raw.setdefault("planner", {})["method"] = "apf" if method == "blind" else method
     scenario = parse_scenario(raw, robot, path.name)
     scenario = dataclasses.replace(scenario, options=dataclasses.replace(
-        scenario.options, sample_dt=scenario.options.rk4_step,  # every step is a sample
-        t_final=max(scenario.options.t_final, T_FINAL)))
+        scenario.options, t_final=max(scenario.options.t_final, T_FINAL)))
     q0 = scenario.start_configuration(robot)
     row = {"scenario": path.stem, "kind": _kind(path), "method": method, "planning": None}
     started = time.perf_counter()
@@ -78,14 +77,14 @@ def run(job: tuple[str, str]) -> dict:
                       recorders={"clearance": lambda robot, terms, tau, t:
                                  distances.clearance(terms.q, t)})
     summary = summarize(robot, result, scenario.goal_X)
-    a = result.arrays
-    excess = violations(robot, parse_limits({}, robot), a)
+    extremes = result.extremes
+    excess = violations(robot, parse_limits({}, robot), extremes)
     worst = max((v for k, v in excess.items() if k != "distance_margin"), default=0.0)
-    tau = np.abs(a["tau"]).max(axis=0)
+    tau = np.abs(extremes["tau"]).max(axis=0)
     return {**row, "outcome": summary["outcome"], "clearance": summary["min_clearance_m"],
             "time_to_goal": summary["time_to_goal_s"], "error": summary["final_position_error_m"],
             "tau_wheels": float(tau[:2].max()), "tau_arm": float(tau[2:].max()),
-            "speed": float(np.abs(a["v"][:, 0]).max()), "violation": worst > EXCESS,
+            "speed": float(np.abs(extremes["v"][:, 0]).max()), "violation": worst > EXCESS,
             "planning": None if plan is None else plan["planning_time_s"],
             "wall": time.perf_counter() - started}
 

@@ -38,7 +38,9 @@ def test_simulate_writes_results_summary_and_plots(tmp_path: Path, capsys) -> No
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["t_end"] == 20.0
     assert set(summary["max_abs_tau"]) == {"tau_r", "tau_l", "tau_theta1", "tau_theta2"}
-    assert summary["max_abs_tau"]["tau_theta2"] == pytest.approx(np.abs(tau[:, 3]).max())
+    # over every integrator step (tests/test_simulate.py), so at least the samples' peak
+    assert summary["max_abs_tau"]["tau_theta2"] >= np.abs(tau[:, 3]).max()
+    assert summary["extremes_over"].startswith("every integrator step")
     assert {"final_task_error", "final_q", "time_to_goal_s", "singularity_passages"} <= set(summary)
     assert PLOTS <= {p.name for p in out.iterdir()}
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]

@@ -252,7 +252,7 @@ def test_cli_simulate_with_obstacles_writes_clearance_and_outcome(tmp_path: Path
     summary = json.loads((out / "summary.json").read_text())
     clearance = np.load(out / "results.npz")["clearance"]
     assert summary["outcome"] == "succeeded" and 0 < clearance.min() < 0.5
-    assert summary["min_clearance_m"] == clearance.min()
+    assert 0 < summary["min_clearance_m"] <= clearance.min()  # over every step, not the samples
     assert "outcome succeeded" in done.stdout
     scenario_file.write_text(CLI_SCENARIO.replace("size = 0.3", "size = -0.3"))
     bad = subprocess.run([sys.executable, "-m", "wmm.cli", "simulate", str(scenario_file),

@@ -77,6 +77,27 @@ def test_rk4_agrees_with_dop853(robot: wmm.Robot) -> None:
     assert np.abs(adaptive.arrays["q"] - fixed.arrays["q"]).max() < 1e-7
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "readable"])
+def test_extremes_are_taken_over_every_step(robot: wmm.Robot, compiled: bool) -> None:
+    """RK4 sampled every 25 steps: SimulationResult.extremes equal the minima and maxima of the
+    same run sampled at every step (the same steps, so to 1e-12), and they exceed the sparse
+    samples' peak torque (the samples miss the peak)."""
+    scenario = load_scenario(None, robot)
+    q0 = scenario.start_configuration(robot)
+    dense = replace(scenario.options, t_final=4.0, method="rk4", rk4_step=0.004,
+                    sample_dt=0.004)
+    every = simulate(robot, scenario.apf(), q0, options=dense, compiled=compiled)
+    sparse = simulate(robot, scenario.apf(), q0, options=replace(dense, sample_dt=0.1),
+                      compiled=compiled)
+    assert sparse.steps == every.steps == 1000
+    for name, values in every.arrays.items():
+        truth = np.stack((values.min(axis=0), values.max(axis=0)))
+        np.testing.assert_allclose(sparse.extremes[name], truth, atol=1e-12, rtol=0,
+                                   err_msg=name)
+    peak = np.abs(sparse.extremes["tau"]).max(axis=0)
+    assert np.any(peak > np.abs(sparse.arrays["tau"]).max(axis=0) + 1e-6)
+
+
 class _ExplodingController:
     """Wraps a controller; returns NaN torques (or raises Ctrl-C) after ``calls`` calls."""
 

@@ -49,8 +49,9 @@ def limit_excess(robot: Robot, scenario: Scenario, arrays: dict[str, np.ndarray]
                  ) -> dict[str, Any]:
     """``limits_exceeded`` for summary.json: every torque, speed or joint range of the robot's
     limits (the scenario's [limits], else the defaults: wmm.scenario.limits) that the run went
-    beyond at a sample, with the worst excess — whichever controller ran, so a command no motor
-    gives is never reported silently. None when the robot's URDF states no limits."""
+    beyond at any integrator step (``arrays``: the run's extremes), with the worst excess —
+    whichever controller ran, so a command no motor gives is never reported silently. None
+    when the robot's URDF states no limits."""
     try:
         limits = scenario.limits if scenario.limits is not None else parse_limits({}, robot)
     except InputError:
@@ -74,18 +75,23 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
                  progress: Callable[[float, float], None] | None = None,
                  on_sample: Callable[[float, np.ndarray], None] | None = None,
                  announce: Callable[[str], None] | None = None,
-                 stop: Callable[[], str | None] | None = None) -> Run:
+                 stop: Callable[[], str | None] | None = None,
+                 on_plan: Callable[[np.ndarray], None] | None = None) -> Run:
     """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file).
 
     ``out`` is checked first (wmm.files.paths.check_output_folder); ``stop`` ends the run early
     (wmm.simulation.simulate), the files are written all the same; ``announce(message)`` is
-    told when the simulation ends and the files are being written.
+    told when the simulation ends and the files are being written; ``on_plan(q_k)`` is given
+    a planned run's path before it starts (the live view draws it).
     """
     out = check_output_folder(out, output_files(replay))
     try:
         controller = scenario.controller(robot)
     except NoPath as exc:
         return Run(None, write_no_path(out, scenario.goal_X, str(exc)), None)
+    plan = planned_path(controller)
+    if plan is not None and on_plan is not None:
+        on_plan(plan)
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options, progress=progress, on_sample=on_sample,
                       stop=stop)
@@ -94,8 +100,9 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
-                                {**controller_report(controller, robot, result.arrays),
-                                 **limit_excess(robot, scenario, result.arrays)})
+                                {**controller_report(controller, robot, result.arrays,
+                                                     result.extremes),
+                                 **limit_excess(robot, scenario, result.extremes)})
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None
@@ -104,8 +111,7 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
             from wmm.viewer.obstacles import obstacle_shapes
 
             a = result.arrays
-            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
-                                                       planned_path(controller)),
+            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X, plan),
                                 obstacle_shapes(scenario.world, a["t"]))
     except OutputError as exc:
         names = output_files(replay)

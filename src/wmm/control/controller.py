@@ -7,8 +7,10 @@ controllers wrapping a nominal one.
 
 Two optional methods let a controller carry its own bookkeeping: ``recorders()`` returns extra
 per-sample records (``Recorder`` functions f(robot, terms, τ, t), e.g. the obstacle clearance),
-which ``simulate`` adds to the result; ``report(robot, arrays)`` returns entries for
-summary.json (e.g. the limit QP's statistics). A wrapping controller passes its nominal's on.
+which ``simulate`` adds to the result; ``report(robot, arrays, extremes)`` returns entries for
+summary.json (e.g. the limit QP's statistics) from the sampled arrays and the extremes over every
+integrator step (SimulationResult.extremes: rows [min, max] per record). A wrapping controller
+passes its nominal's on.
 """
 
 from __future__ import annotations
@@ -46,8 +48,11 @@ def controller_recorders(controller: Controller) -> dict[str, Recorder]:
     return dict(offer()) if offer is not None else {}
 
 
-def controller_report(controller: Controller, robot: Robot,
-                      arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
-    """The controller's entries for summary.json (its optional ``report()``), else none."""
+def controller_report(controller: Controller, robot: Robot, arrays: Mapping[str, np.ndarray],
+                      extremes: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
+    """The controller's entries for summary.json (its optional ``report()``), else none.
+    Without ``extremes`` the samples stand for them."""
     report = getattr(controller, "report", None)
-    return dict(report(robot, arrays)) if report is not None else {}
+    if report is None:
+        return {}
+    return dict(report(robot, arrays, arrays if extremes is None else extremes))

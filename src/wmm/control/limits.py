@@ -196,16 +196,17 @@ class LimitedController:
                 "qp_slack": lambda robot, terms, tau, t: float(
                     self.solve(robot, terms).slack.max(initial=0.0))}
 
-    def report(self, robot: Robot, arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
-        """The ``limits`` entry of summary.json: the bounds (SI), worst excess, QP counts (and
-        the nominal controller's entries)."""
+    def report(self, robot: Robot, arrays: Mapping[str, np.ndarray],
+               extremes: Mapping[str, np.ndarray]) -> dict[str, Any]:
+        """The ``limits`` entry of summary.json: the bounds (SI), worst excess over every step,
+        QP counts (and the nominal controller's entries)."""
         limits = self.limits
         slack = arrays.get("qp_slack", np.zeros(1))
-        return {**controller_report(self.nominal, robot, arrays), "limits": {
+        return {**controller_report(self.nominal, robot, arrays, extremes), "limits": {
             "torque": limits.torque.tolist(),
             "speed": [float(c) if np.isfinite(c) else None for c in limits.speed],
             "position": {robot.joint_names[j]: list(r) for j, r in limits.position.items()},
-            "max_violation": violations(robot, limits, arrays),
+            "max_violation": violations(robot, limits, extremes),
             "slack_samples": int((slack > SLACK_TOLERANCE).sum()),
             "qp": self.statistics.as_dict(),
         }}
@@ -242,7 +243,8 @@ class LimitedController:
 
 
 def violations(robot: Robot, limits: Limits, arrays: Mapping[str, np.ndarray]) -> dict[str, float]:
-    """The worst excess over each limit along a sampled run (0 where it held)."""
+    """The worst excess over each limit along a run (0 where it held): ``arrays`` are the
+    samples, or the extremes over every step (rows [min, max], SimulationResult.extremes)."""
     tau_names = ["tau_r", "tau_l", *(f"tau_{name}" for name in robot.arm_joint_names)]
     speed_names = ["v1", "v2", *(f"rate_{name}" for name in robot.arm_joint_names)]
     out: dict[str, float] = {}

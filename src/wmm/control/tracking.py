@@ -148,8 +148,9 @@ class TrackingController:
             records["clearance"] = lambda robot, terms, tau, t: distances.clearance(terms.q, t)
         return records
 
-    def report(self, robot: Robot, arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
-        """The ``plan`` entry of summary.json."""
+    def report(self, robot: Robot, arrays: Mapping[str, np.ndarray],
+               extremes: Mapping[str, np.ndarray]) -> dict[str, Any]:
+        """The ``plan`` entry of summary.json (the reference error's maximum over every step)."""
         return {"plan": {**self.plan, "reference_duration_s": self.reference.duration,
                          "handed_over_s": self.handed_over,
-                         "max_reference_error": float(arrays["reference_error"].max())}}
+                         "max_reference_error": float(extremes["reference_error"].max())}}

@@ -54,8 +54,9 @@ def time_to_goal(t: np.ndarray, X: np.ndarray, goal: np.ndarray, tolerance: floa
 
 def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[str, Any]:
     """The summary.json content."""
-    a, options = result.arrays, result.options
+    a, options, extremes = result.arrays, result.options, result.extremes or result.arrays
     error = goal - a["X"][-1]
+    clearance = float(extremes["clearance"].min()) if "clearance" in extremes else None
     passages = singularity_passages(a["t"], a["detJ"], a["q"], options.singularity_threshold)
     tau_names = column_names(robot, {"tau": a["tau"]})
     return {
@@ -68,11 +69,13 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
         "final_q": dict(zip(robot.joint_names, map(float, a["q"][-1]), strict=True)),
         "goal_tolerance_m": options.goal_tolerance,
         "time_to_goal_s": time_to_goal(a["t"], a["X"], goal, options.goal_tolerance),
-        "max_abs_tau": dict(zip(tau_names, map(float, np.abs(a["tau"]).max(axis=0)), strict=True)),
-        "max_abs": {name: float(np.abs(values).max()) for name, values in a.items()
+        "max_abs_tau": dict(zip(tau_names, map(float, np.abs(extremes["tau"]).max(axis=0)),
+                                strict=True)),
+        "max_abs": {name: float(np.abs(values).max()) for name, values in extremes.items()
                     if name not in CORE_ARRAYS},
+        "extremes_over": f"every integrator step ({result.steps}) and every sample",
         "max_lyapunov_increase": float(np.diff(a["V"]).max(initial=0.0)),
-        "max_constraint_residual": float(a["residual"].max()),
+        "max_constraint_residual": float(extremes["residual"].max()),
         "singularity_threshold": options.singularity_threshold,
         "singularity_passages": [vars(p) for p in passages],
         "rhs_evaluations": result.rhs_evaluations,
@@ -80,9 +83,10 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
         "cpu_time_s": result.cpu_time,
         "simulation_path": result.path,
         "outcome": outcome(result.status, a, goal, options.goal_tolerance,
-                           time_to_goal(a["t"], a["X"], goal, options.goal_tolerance) is not None),
+                           time_to_goal(a["t"], a["X"], goal, options.goal_tolerance) is not None,
+                           clearance),
         "stagnation_time_s": stagnation_time(a, goal, options.goal_tolerance),
-        "min_clearance_m": float(a["clearance"].min()) if "clearance" in a else None,
+        "min_clearance_m": clearance,
     }
 
 

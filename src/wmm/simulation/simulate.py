@@ -15,6 +15,13 @@ non-finite or diverging state, on an integrator failure, on Ctrl-C (KeyboardInte
 the ``stop`` callback asks (the CLI's Ctrl-C and SIGTERM: status 'interrupted' or
 'terminated'). A run too long to hold or to finish is refused before it starts
 (wmm.simulation.budget).
+
+Extremes over every step. The records are kept at the samples, but a peak torque, speed or
+constraint force, or a closest approach, can fall between two samples. So every integrator
+step's end state (RK4: every step; DOP853/RK45: every accepted step) is recorded too, in
+chunks, and folded into ``SimulationResult.extremes``: per record, its smallest and largest
+value over every step and every sample. Between two steps (RK4's h, or an adaptive step) a
+record is not seen; those steps are what the integrator's own error control resolves.
 """
 
 from __future__ import annotations
@@ -141,6 +148,11 @@ class SimulationResult:
     options, obstacle repulsion) or 'readable' (ClosedLoop: any other controller)."""
     cpu_time: float = 0.0
     """CPU seconds of the process spent in simulate() (integration and records)."""
+    extremes: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per record, rows [minimum, maximum] over every integrator step and every sample (the
+    module docstring); the same names and trailing shapes as ``arrays``."""
+    steps: int = 0
+    """Integrator steps taken."""
 
     def __repr__(self) -> str:
         t = self.arrays.get("t", np.zeros(0))
@@ -259,6 +271,49 @@ class _Recorder:
         return out
 
 
+class _StepExtremes:
+    """Every step's end state recorded in chunks by a second _Recorder (the same records as
+    the samples), folded into per-record minima and maxima."""
+
+    CHUNK = 256
+
+    def __init__(self, loop: ClosedLoop | CompiledLoop, extra: Mapping[str, Recorder]):
+        self.scratch = _Recorder(loop, extra, None)
+        self.times: list[float] = []
+        self.states: list[np.ndarray] = []
+        self.low: dict[str, np.ndarray] = {}
+        self.high: dict[str, np.ndarray] = {}
+
+    def add(self, t: float, y: np.ndarray) -> None:
+        self.times.append(t)
+        self.states.append(np.array(y))
+        if len(self.times) >= self.CHUNK:
+            self.flush()
+
+    def fold(self, arrays: Mapping[str, np.ndarray]) -> None:
+        """Fold these recorded arrays (rows: samples or steps) into the extremes."""
+        for name, values in arrays.items():
+            if len(values) == 0:
+                continue
+            low, high = values.min(axis=0), values.max(axis=0)
+            self.low[name] = np.minimum(self.low.get(name, low), low)
+            self.high[name] = np.maximum(self.high.get(name, high), high)
+
+    def flush(self) -> None:
+        if not self.times:
+            return
+        scratch = self.scratch
+        scratch.count = 0
+        scratch.rows.clear()
+        scratch.record(np.array(self.times), np.array(self.states))
+        self.fold(scratch.arrays())
+        self.times.clear()
+        self.states.clear()
+
+    def result(self) -> dict[str, np.ndarray]:
+        return {name: np.stack((self.low[name], self.high[name])) for name in self.low}
+
+
 def _check_state(y: np.ndarray, bound: float) -> str | None:
     if not np.all(np.isfinite(y)):
         return "the state became NaN or infinite"
@@ -323,8 +378,10 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         loop = ClosedLoop(robot, controller)
     records = {"lam": lateral_force, **controller_recorders(controller), **(recorders or {})}
     recorder = _Recorder(loop, records, on_sample)
+    extremes = _StepExtremes(loop, records)
     y0 = np.concatenate((q0, v0))
     status, message = "completed", ""
+    steps_taken = 0
     try:
         recorder.record(np.zeros(1), y0[None])
         check_memory(options.sample_count, recorder.floats)
@@ -337,7 +394,10 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
             if problem:
                 status, message = "diverged", f"stopped at t = {t:.6g} s: {problem}"
                 break
+            steps_taken += 1
             recorder.record(times, states)
+            if not (len(times) and times[-1] == t):  # a step between samples
+                extremes.add(t, y)
             if progress:
                 progress(t, options.t_final)
             requested = stop() if stop else None
@@ -353,9 +413,14 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         status = "interrupted"
         message = f"{STOPS[status]} at t = {recorder.last_time:.6g} s"
     arrays = recorder.arrays()
+    try:
+        extremes.flush()
+    except (KeyboardInterrupt, np.linalg.LinAlgError):
+        pass  # the steps not yet folded are lost to the extremes, never the samples
+    extremes.fold(arrays)
     return SimulationResult(arrays, status, message, loop.evaluations,
                             time.perf_counter() - started, options, loop.path,
-                            time.process_time() - cpu_started)
+                            time.process_time() - cpu_started, extremes.result(), steps_taken)
 
 
 class _IntegratorFailure(RuntimeError):
@@ -388,9 +453,11 @@ def _adaptive_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np
 
 def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndarray,
                options: SimulationOptions):
-    """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it)."""
+    """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it).
+    Yields after every step, with the sample when the step ends on one."""
     per_sample = round(options.sample_dt / options.rk4_step)
     h, y = options.rk4_step, y0.copy()
+    no_time, no_state = np.zeros(0), np.zeros((0, len(y0)))
     for index in range(1, len(samples)):
         for step in range(per_sample):
             t = samples[index - 1] + step * h
@@ -399,4 +466,6 @@ def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndar
             k3 = loop(t + h / 2, y + h / 2 * k2)
             k4 = loop(t + h, y + h * k3)
             y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if step < per_sample - 1:
+                yield t + h, no_time, no_state, y
         yield samples[index], samples[index:index + 1], y[None], y

@@ -1,8 +1,8 @@
 """Safety accounting of a run: clearance, stagnation and the outcome in summary.json.
 
-- clearance(t_k) = min over (body, obstacle) pairs of the signed distance ρ at each sample
-  (recorded by the obstacle controller, wmm.control.obstacle_apf); ρ ≤ 0 at any sample is a
-  collision. It is sampled every simulation.sample_dt: a contact shorter than that can go unseen.
+- clearance = min over (body, obstacle) pairs of the signed distance ρ (recorded by the
+  obstacle controllers), taken at every integrator step (SimulationResult.extremes); ρ ≤ 0 at
+  any step is a collision. A contact shorter than one step can go unseen.
 - Stagnation (a local minimum of the potential): the reduced speed ‖v‖ stays below
   STAGNATION_SPEED for STAGNATION_WINDOW seconds while the end effector is farther than the
   goal tolerance from the goal.
@@ -43,10 +43,12 @@ def stagnation_time(arrays: dict[str, np.ndarray], goal: np.ndarray,
 
 
 def outcome(status: str, arrays: dict[str, np.ndarray], goal: np.ndarray, tolerance: float,
-            reached: bool) -> str:
+            reached: bool, min_clearance: float | None = None) -> str:
     """'collided', 'diverged', 'interrupted', 'terminated', 'succeeded', 'stagnated' or
-    'unfinished'."""
-    if "clearance" in arrays and arrays["clearance"].min() <= 0:
+    'unfinished'. ``min_clearance``: over every step (default: the samples')."""
+    if min_clearance is None and "clearance" in arrays:
+        min_clearance = float(arrays["clearance"].min())
+    if min_clearance is not None and min_clearance <= 0:
         return "collided"
     if status != "completed":
         return status
