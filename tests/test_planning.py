@@ -187,6 +187,38 @@ def test_the_reference_stays_within_the_limits(wall) -> None:
     np.testing.assert_allclose(integral, reference.travelled(end), atol=1e-9)
 
 
+def test_the_reference_waits_for_a_crossing_pedestrian() -> None:
+    """A person crossing the robot's way at x = 1.5 m at t = 6 s (wmm.planning.waiting): the
+    reference without waits comes closer to them than the margin at some 10 ms instant; the
+    planned one waits, clears them by the margin less what both move in a 50 ms check step
+    (≤ 0.5 m/s × 0.05 s + 0.3 m/s × 0.05 s = 0.04 m) at every 10 ms instant (a separate
+    ObstacleDistances), and keeps the timing's bounds (|v| ≤ f c, |v̇| ≤ a to 1e-9)."""
+    person = {"shape": "cylinder", "size": [0.25, 1.8],
+              "waypoints": [[0.0, 1.5, -3.0, 0.65], [12.0, 1.5, 3.0, 0.65]]}
+    scenario = parse_scenario(_scenario([5.0, 0.0, 3.0, 0.0], [person]), ROBOT)
+    controller = scenario.controller(ROBOT)
+    tracking = controller.nominal
+    assert tracking.plan["waits"], tracking.plan
+    distances = ObstacleDistances(ROBOT, parse_world([person], "test"))
+
+    def closest(reference) -> float:
+        times = np.arange(0.0, reference.duration, 0.01)
+        return min(distances.clearance(reference.at(t)[0], t) for t in times)
+
+    waited = tracking.reference
+    plain = time_parameterize(ROBOT, waited.q[np.r_[True, np.any(waited.steps != 0, axis=1)]],
+                              LIMITS.speed, LIMITS.torque)
+    assert closest(plain) < MARGIN
+    assert closest(waited) >= MARGIN - 0.04
+    times = np.arange(0.0, waited.duration, 0.01)
+    v = np.array([waited.at(t)[1] for t in times])
+    vdot = np.array([waited.at(t)[2] for t in times])
+    accel = 0.3 * np.minimum(acceleration_bounds(ROBOT, waited.q[0], LIMITS.torque),
+                             acceleration_bounds(ROBOT, waited.q[-1], LIMITS.torque))
+    assert np.all(np.abs(v) <= 0.8 * LIMITS.speed * (1 + 1e-9))
+    assert np.all(np.abs(vdot) <= accel * (1 + 1e-9))
+
+
 @pytest.mark.parametrize("moving", [False, True], ids=["pillar", "pedestrian"])
 def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) -> None:
     """Sampled at every RK4 step (10 ms): clearance ≥ the QP's distance margin, every torque,

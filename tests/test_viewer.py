@@ -133,3 +133,27 @@ def test_shapes_are_checked_and_drawn(robot):
 def test_cli_rejects_bad_viewer_input(argv, message, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_the_live_view_draws_a_planned_runs_path(robot, tmp_path):
+    """run_scenario hands a planned run's path to ``on_plan`` before it starts — the same path
+    replay.html draws — and LiveViewer.draw_plan puts it in the scene (the plan node's lines)."""
+    from wmm.run import run_scenario
+    from wmm.scenario.scenario import parse_scenario
+
+    scenario = parse_scenario({
+        "goal": {"X": [3.0, 1.0, 3.0, 20.0]}, "planner": {"method": "plan"},
+        "simulation": {"t_final": 2.0, "method": "rk4", "rk4_step": 0.01, "sample_dt": 0.1}},
+        robot)
+    drawn = []
+    viewer = wv.LiveViewer(robot, scenario.start_configuration(robot))
+    try:
+        objects = viewer.server.visualizer.static_html().count("fetch(")  # one per object
+        run = run_scenario(robot, scenario, tmp_path / "out", replay=False,
+                           on_plan=lambda plan: (drawn.append(plan), viewer.draw_plan(plan)))
+        added = viewer.server.visualizer.static_html().count("fetch(") - objects
+    finally:
+        viewer.close()
+    assert len(drawn) == 1 and run.summary["plan"]["path_points"] == len(drawn[0])
+    np.testing.assert_allclose(drawn[0][0], scenario.start_configuration(robot), atol=1e-9)
+    assert added == 2  # the end effector's and the base's planned paths

@@ -223,7 +223,8 @@ def _simulate(args: argparse.Namespace, signals: _Signals) -> int:
         with signals.during_run():
             run = run_scenario(robot, scenario, args.out, replay=not args.no_replay,
                                progress=progress, on_sample=viewer, announce=writing,
-                               stop=signals.stop)
+                               stop=signals.stop,
+                               on_plan=None if viewer is None else viewer.draw_plan)
     except BaseException:
         progress.close()
         close_live(viewer)

@@ -36,6 +36,7 @@ actual motion within the hard limits; this only makes the reference one the robo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +110,20 @@ class Reference:
         q = self.q[k] + fraction * (self.q[k + 1] - self.q[k])
         return q, self.steps[k] * (sdot + sddot * tau), self.steps[k] * sddot
 
+    def waiting(self, knot: int, delay: float) -> Reference:
+        """This reference with a wait of ``delay`` s at ``knot`` (where ṡ = 0: a stop of the
+        timing pass), as a segment of zero length: q held, v = v̇ = 0."""
+        if self.sdot[knot] != 0.0:
+            raise ValueError(f"knot {knot} is not a stop of the reference")
+        t = np.r_[self.t[:knot + 1], self.t[knot:] + delay]
+        return Reference(t, np.insert(self.q, knot, self.q[knot], axis=0),
+                         np.insert(self.steps, knot, 0.0, axis=0),
+                         np.insert(self.sdot, knot, 0.0))
+
+    def knot_at(self, time: float) -> int:
+        """The last knot at or before ``time``."""
+        return int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, len(self.t) - 1))
+
     def travelled(self, time: float) -> np.ndarray:
         """σ(t): the reduced coordinates travelled since t = 0 (∫ v_ref dt)."""
         time = min(max(time, 0.0), self.duration)
@@ -118,8 +133,11 @@ class Reference:
 
 
 def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np.ndarray,
-                      speed_fraction: float = 0.8, accel_fraction: float = 0.3) -> Reference:
-    """The fastest reference along the path q within f·speed and the acceleration bounds."""
+                      speed_fraction: float = 0.8, accel_fraction: float = 0.3,
+                      stops: Sequence[int] = ()) -> Reference:
+    """The fastest reference along the path q within f·speed and the acceleration bounds, at
+    rest at the knots ``stops`` too (indices into q once its zero steps are dropped: into the
+    returned Reference.q)."""
     steps = reduced_steps(robot, q)
     keep = np.abs(steps).max(axis=1) > 1e-12
     steps, q = steps[keep], np.vstack([q[:1], q[1:][keep]])
@@ -137,6 +155,7 @@ def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np
     cusp = np.r_[False, steps[1:, 0] * steps[:-1, 0] < 0, False]
     cap[cusp] = 0.0  # v1 reverses: the robot stops there
     cap[0] = cap[-1] = 0.0
+    cap[list(stops)] = 0.0
     for k in range(n):  # forward: accelerate as allowed
         v2[k + 1] = min(cap[k + 1], v2[k] + 2 * sddot_max[k])
     for k in range(n - 1, -1, -1):  # backward: brake in time

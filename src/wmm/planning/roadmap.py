@@ -76,7 +76,8 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
               shortcuts: int = 300) -> Plan:
     """The plan from q_start to q_goal (see the module docstring); raises NoPath.
     With ``rates``, the path is made turn–drive–turn legs and shortcut ``shortcuts`` times, and
-    up to TRIES plans are made within ``time_limit``, the one of least estimated time kept."""
+    up to TRIES plans are made within ``time_limit``, the one of least estimated time kept
+    (the first is shortcut in full; the others only while time is left)."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -142,7 +143,7 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     fill(goal, np.asarray(q_goal, dtype=float))
     started = perf_counter()
     best: tuple[float, np.ndarray, int | None] | None = None
-    for _ in range(TRIES if rates is not None else 1):
+    for attempt in range(TRIES if rates is not None else 1):
         remaining = time_limit - (perf_counter() - started)
         if best is not None and remaining <= 0:
             break
@@ -161,8 +162,9 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
         q[:, 2] = np.unwrap(q[:, 2])
         if rates is None:
             return Plan(q, perf_counter() - started, checks)
+        deadline = math.inf if attempt == 0 else started + time_limit  # the first: in full
         estimate, legs, dense = _turn_drive_turn(robot, q, distances, time, margin, resolution,
-                                                 rates, shortcuts, seed)
+                                                 rates, shortcuts, seed, deadline)
         if best is None or estimate < best[0]:
             best = (estimate, dense, legs)
     assert best is not None
@@ -188,7 +190,8 @@ def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> 
 
 def _turn_drive_turn(robot: Robot, q: np.ndarray, distances: ObstacleDistances | None,
                      time: float, margin: float, resolution: float, rates: Rates,
-                     shortcuts: int, seed: int) -> tuple[float, int | None, np.ndarray]:
+                     shortcuts: int, seed: int, deadline: float
+                     ) -> tuple[float, int | None, np.ndarray]:
     """The shortcut turn–drive–turn polyline of the path q: its estimated time, its number of
     legs and its dense configurations; (the estimate, None, q) if q cannot be made one (a
     Reeds–Shepp step whose turn in place would graze the margin)."""
@@ -212,5 +215,5 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, distances: ObstacleDistances |
     except ValueError:
         path = Polyline(points, q[:, arm], q[:, 2], float(q[0, 2]), float(q[-1, 2]))
         return path.duration(rates), None, q
-    line = shortcut(cutter, line, rates, shortcuts, np.random.default_rng(seed))
+    line = shortcut(cutter, line, rates, shortcuts, np.random.default_rng(seed), deadline)
     return line.duration(rates), len(line.points) - 1, np.array(cutter.dense(line))

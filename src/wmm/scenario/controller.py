@@ -21,7 +21,8 @@ travels with it (``recorders()``, ``report()``), so ``simulate`` needs nothing e
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from functools import partial
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,28 +39,45 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     from wmm.control.limits import LimitedController
     from wmm.control.tracking import TrackingController
     from wmm.planning.goal import goal_configuration
-    from wmm.planning.reference import acceleration_bounds, time_parameterize
+    from wmm.planning.reference import Reference, acceleration_bounds, time_parameterize
     from wmm.planning.roadmap import plan_path
     from wmm.planning.shortcut import Rates
+    from wmm.planning.waiting import Blocked, wait_for_moving
     from wmm.scenario.limits import parse_limits
+    from wmm.world.obstacles import World
     from wmm.world.proximity import ObstacleDistances
 
     planner, world = scenario.planner, scenario.world
     limits = scenario.limits if scenario.limits is not None else parse_limits({}, robot)
     q0 = scenario.start_configuration(robot)
-    goal = goal_configuration(robot, world, scenario.goal_X, q0, planner.margin)
+    resting = world.at_rest()
+    goal = goal_configuration(robot, resting, scenario.goal_X, q0, planner.margin)
     speed = planner.speed_fraction * limits.speed
     rates = Rates(speed[0], speed[1], speed[2:], planner.accel_fraction * float(
         acceleration_bounds(robot, q0, limits.torque)[0]))
-    plan = plan_path(robot, world, q0, goal.q, planner.margin, planner.plan_time,
+    plan = plan_path(robot, resting, q0, goal.q, planner.margin, planner.plan_time,
                      turning_radius=planner.turning_radius, rates=rates)
-    reference = time_parameterize(robot, plan.q, limits.speed, limits.torque,
-                                  planner.speed_fraction, planner.accel_fraction)
+
+    def timed(path: np.ndarray, stops: list[int]) -> Reference:
+        return time_parameterize(robot, path, limits.speed, limits.torque,
+                                 planner.speed_fraction, planner.accel_fraction, stops)
+
+    reference = timed(plan.q, [])
+    waiting: dict[str, Any] = {}
+    if world.moving:  # the knots of reference.q: its zero steps are already dropped
+        moving = ObstacleDistances(robot, World(tuple(o for o in world.obstacles if o.moving)))
+        retime = partial(timed, reference.q)
+        try:
+            reference, waits = wait_for_moving(reference, retime, moving, planner.margin)
+            waiting = {"waits": [[t, wait] for t, wait in waits]}
+        except Blocked as exc:
+            waiting = {"waits": None, "waits_message": str(exc)}
     distances = ObstacleDistances(robot, world) if world.obstacles else None
     tracking = TrackingController(robot, reference, scenario.apf(), distances=distances, plan={
         "planning_time_s": plan.planning_time, "validity_checks": plan.checks,
-        "path_points": len(plan.q), "path_legs": plan.legs, "goal_configuration": goal.q.tolist(),
-        "goal_clearance_m": goal.clearance, "margin_m": planner.margin})
+        "path_points": len(plan.q), "path_legs": plan.legs, **waiting,
+        "goal_configuration": goal.q.tolist(), "goal_clearance_m": goal.clearance,
+        "margin_m": planner.margin})
     barriers = [] if distances is None else [distance_barrier(distances, limits)]
     return LimitedController(tracking, robot, limits, barriers)
 

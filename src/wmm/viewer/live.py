@@ -90,6 +90,10 @@ class LiveViewer:
         for trail in self._trails:
             trail.flush()
 
+    def draw_plan(self, plan: np.ndarray) -> None:
+        """Draw a planned run's path (configurations q_k) before it runs, as replay.html does."""
+        self.scene.draw_plan(plan)
+
     def replay(self, run: Trajectory) -> None:
         """Stream a finished run at the viewer's speed."""
         for t, q in zip(run.t, run.q, strict=True):

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import coal
@@ -108,6 +108,13 @@ class World:
     def moving(self) -> bool:
         """Whether any obstacle moves."""
         return any(obstacle.moving for obstacle in self.obstacles)
+
+    def at_rest(self) -> World:
+        """The static world met once every motion is over: each waypoint obstacle held at its
+        last waypoint; one with a constant velocity w moves away for good and is left out."""
+        return World(tuple(
+            replace(o, times=o.times[-1:], points=o.points[-1:]) for o in self.obstacles
+            if not np.any(o.drift)))
 
     def obstacle_containing(self, point: np.ndarray) -> int | None:
         """The index of an obstacle containing ``point`` at t = 0 or at its rest time."""
