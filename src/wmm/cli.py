@@ -6,6 +6,8 @@
     wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy
     wmm view [RESULTS_DIR | --urdf FILE]         replay a run / show a URDF in the browser
     wmm list                                     the bundled robots and scenarios
+    wmm sweep SWEEP.toml --out DIR               many runs on a Dask cluster (docs/sweeps.md)
+              [--workers N | --scheduler ADDRESS] [--run-folders]
 
 Every command takes -v (diagnostics) and -q (warnings and errors only); ``wmm --version``.
 
@@ -13,7 +15,8 @@ Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, u
 folder, a run too long to hold, ...) prints one line ``wmm: error: ...`` and exits with code 2,
 before any work starts. A result file that cannot be written (a full disk): one line, exit 1.
 Ctrl-C or SIGTERM during ``wmm simulate`` stops the run, writes every file and exits with 130
-or 143 (see _Signals); before the run, they stop the command at once (same codes).
+or 143 (see _Signals); before the run, they stop the command at once (same codes). During
+``wmm sweep`` they end the sweep, keeping every finished run in its table (same codes).
 """
 
 from __future__ import annotations
@@ -267,19 +270,12 @@ def _register_simulate(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run_simulate)
 
 
-def _first_comment(path: Path) -> str:
-    """The first comment line of a TOML file (its one-line description)."""
-    for line in path.read_text().splitlines():
-        if line.startswith("#"):
-            return line.lstrip("# ").rstrip()
-    return ""
-
-
 def run_list(args: argparse.Namespace) -> int:
     """``wmm list``: the bundled robot descriptions and scenarios, one line each."""
     import tomllib
 
     from wmm.files.data import robots_dir
+    from wmm.files.tomlfile import first_comment
     from wmm.scenario.scenario import bundled_scenarios
 
     robots = sorted(robots_dir().glob("*.toml"))
@@ -292,7 +288,7 @@ def run_list(args: argparse.Namespace) -> int:
     print("Scenarios (wmm simulate NAME; each names its robot):")
     for name, path in scenarios.items():
         robot = tomllib.loads(path.read_text()).get("robot", {}).get("description", "paper")
-        print(f"  {name:<{width}}  robot {robot}: {_first_comment(path)}")
+        print(f"  {name:<{width}}  robot {robot}: {first_comment(path)}")
     return 0
 
 
@@ -355,8 +351,38 @@ def _register_view(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_view)
 
 
+def _run_sweep(args: argparse.Namespace) -> int:
+    """``wmm sweep`` (wmm.sweep.command), with Ctrl-C and SIGTERM as for ``wmm simulate``."""
+    from wmm.sweep.command import sweep_command
+
+    with _Signals() as signals:
+        return EXIT_CODES.get(sweep_command(args, signals.during_run, signals.stop,
+                                            _printer(args.quiet)), 0)
+
+
+def _positive_count(text: str) -> int:
+    if not (text.strip().isdigit() and int(text) > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {shown(text)}")
+    return int(text)
+
+
+def _register_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="many runs over axes of a scenario, on a Dask cluster")
+    p.add_argument("sweep", help="sweep TOML file (docs/sweeps.md)")
+    p.add_argument("--out", required=True,
+                   help="output folder: runs.parquet, runs.csv, plots (rerun to resume)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_positive_count,
+                       help="worker processes of the local cluster (default: the cores)")
+    where.add_argument("--scheduler", help="address of a running Dask scheduler "
+                       "(tcp://host:8786) instead of a local cluster")
+    p.add_argument("--run-folders", action="store_true", help="also write each run's "
+                   "results.npz, results.csv and summary.json into OUT/runs/<run_id>/")
+    p.set_defaults(run=_run_sweep)
+
+
 COMMANDS: list[Register] = [_register_simulate, _register_list, _register_urdf, _register_check,
-                            _register_view]
+                            _register_view, _register_sweep]
 
 
 class _Parser(argparse.ArgumentParser):

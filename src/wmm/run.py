@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from wmm.control.controller import controller_report
+from wmm.control.controller import Controller, controller_report
 from wmm.control.limits import violations
 from wmm.errors import InputError, OutputError
 from wmm.files.paths import check_output_folder
@@ -60,6 +60,14 @@ def limit_excess(robot: Robot, scenario: Scenario, arrays: dict[str, np.ndarray]
                                 if value > EXCESS_TOLERANCE and name != "distance_margin"}}
 
 
+def summary_extras(robot: Robot, scenario: Scenario, controller: Controller,
+                   arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """What summary.json adds to wmm.output.results.summarize: the controller's report
+    (limit QP statistics, plan) and the limits exceeded (:func:`limit_excess`)."""
+    return {**controller_report(controller, robot, arrays),
+            **limit_excess(robot, scenario, arrays)}
+
+
 @dataclass
 class Run:
     """A finished run: the simulation result and its summary.json content."""
@@ -94,8 +102,7 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
-                                {**controller_report(controller, robot, result.arrays),
-                                 **limit_excess(robot, scenario, result.arrays)})
+                                summary_extras(robot, scenario, controller, result.arrays))
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None

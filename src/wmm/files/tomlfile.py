@@ -53,6 +53,14 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         raise InputError(f"{path}: not valid TOML (nested too deeply)") from None
 
 
+def first_comment(path: str | Path) -> str:
+    """The first comment line of a TOML file (its one-line description), "" if none."""
+    for line in Path(path).read_text().splitlines():
+        if line.startswith("#"):
+            return line.lstrip("# ").rstrip()
+    return ""
+
+
 def check_sections(raw: Mapping[str, Any], sections: Mapping[str, Collection[str]],
                    origin: str, arrays: Collection[str] = ()) -> None:
     """Every section of ``raw`` is known, a table (or array of tables), with known keys."""

@@ -114,7 +114,12 @@ def write_results(out: str | Path, robot: Robot, result: SimulationResult,
 def write_no_path(out: str | Path, goal: np.ndarray, message: str) -> dict[str, Any]:
     """summary.json of a planned run that never started: no path was found (outcome
     ``no_path``); no arrays are written."""
-    summary = {"status": "no_path", "outcome": "no_path", "message": message,
-               "goal_X": [float(x) for x in goal]}
+    summary = no_path_summary(goal, message)
     write_text_atomic(Path(out) / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def no_path_summary(goal: np.ndarray, message: str) -> dict[str, Any]:
+    """The summary of a planned run that never started (outcome ``no_path``)."""
+    return {"status": "no_path", "outcome": "no_path", "message": message,
+            "goal_X": [float(x) for x in goal]}
