@@ -148,7 +148,8 @@ def _get_key(tables: dict[str, Any], key: str) -> Any:
 
 
 def _range(where: str, spec: Any) -> list[float | int]:
-    """[start, stop, step], stop included (within 1e-9 of a step); integers stay integers."""
+    """[start, stop, step], stop included (within 1e-9 of a step), floats to 12 significant
+    digits; integers stay integers."""
     if not (isinstance(spec, list) and len(spec) == 3 and all(map(is_number, spec))):
         raise InputError(f"{where}: range must be [start, stop, step], got {shown(spec)}")
     start, stop, step = spec
@@ -159,7 +160,7 @@ def _range(where: str, spec: Any) -> list[float | int]:
         raise InputError(f"{where}: range {shown(spec)} has {count} values (at most {MAX_RUNS})")
     if all(isinstance(x, int) for x in spec):
         return [start + i * step for i in range(count)]
-    return [round(float(start + i * step), 12) for i in range(count)]
+    return [float(f"{start + i * step:.12g}") for i in range(count)]  # no 0.30000000000000004
 
 
 def _values(where: str, table: dict[str, Any]) -> list[Any]:

@@ -120,8 +120,7 @@ def time_figure(table: pd.DataFrame, sweep: Sweep) -> Figure:
         ax.set_ylim(0, top * 1.06)
         ax.set_xlabel(axis.name)
         ax.set_ylabel("time to goal (s)")
-        handles, labels = ax.get_legend_handles_labels()
-        if handles:
+        if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[0].set_title(f"{sweep.title}: time to the goal tolerance")
     return fig
@@ -130,7 +129,7 @@ def time_figure(table: pd.DataFrame, sweep: Sweep) -> Figure:
 def heat_map_figure(table: pd.DataFrame, sweep: Sweep) -> Figure:
     rows_axis, columns_axis = sweep.axes
     share = np.full((len(rows_axis.values), len(columns_axis.values)), np.nan)
-    fig, ax = plt.subplots(figsize=(1.0 + 0.9 * share.shape[1], 1.0 + 0.6 * share.shape[0]),
+    fig, ax = plt.subplots(figsize=(2.5 + 0.9 * share.shape[1], 2.0 + 0.5 * share.shape[0]),
                            layout="constrained")
     for i, first in enumerate(_groups(table, rows_axis)):
         for j, cell in enumerate(_groups(first, columns_axis)):

@@ -61,7 +61,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         return
     count = workers if workers is not None else os.cpu_count() or 1
     with LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
         yield client
 
 

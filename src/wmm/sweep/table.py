@@ -26,11 +26,13 @@ def _cell(value: Any) -> Any:
 
 
 def frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
-    """The rows as a DataFrame, by index in the sweep; missing fields are empty (NaN / None)."""
+    """The rows as a DataFrame, by index in the sweep, the columns in the order they first
+    appear in that order (the same table whichever order the runs finished in); missing fields
+    are empty (NaN / None)."""
     import pandas as pd
 
-    table = pd.DataFrame([{name: _cell(value) for name, value in row.items()} for row in rows])
-    return table.sort_values("index", kind="stable").reset_index(drop=True) if rows else table
+    ordered = sorted(rows, key=lambda row: row["index"])
+    return pd.DataFrame([{name: _cell(value) for name, value in row.items()} for row in ordered])
 
 
 def write_table(out: Path, rows: list[dict[str, Any]]) -> pd.DataFrame:
