@@ -16,6 +16,7 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import Any
 
+from wmm.errors import InputError
 from wmm.files.paths import check_output_folder
 from wmm.sweep.file import load_sweep
 from wmm.sweep.plots import SWEEP_FIGURES, write_sweep_plots
@@ -65,6 +66,11 @@ def report_lines(report: SweepReport, seconds: float) -> list[str]:
 def sweep_command(args: argparse.Namespace, during_run: Callable[[], AbstractContextManager[Any]],
                   stop: Callable[[], str | None], say: Callable[[str], None]) -> str:
     """Run ``wmm sweep``; return how it ended ('completed', 'interrupted', 'terminated')."""
+    from importlib.util import find_spec
+
+    missing = [name for name in ("distributed", "pandas", "pyarrow") if find_spec(name) is None]
+    if missing:
+        raise InputError(f"wmm sweep needs {', '.join(missing)}: pip install 'wmm[sweep]'")
     out = check_output_folder(args.out, (*TABLE_FILES, *(f"{n}.png" for n in SWEEP_FIGURES)),
                               "output folder (--out)")
     sweep, _ = load_sweep(args.sweep)
@@ -72,10 +78,12 @@ def sweep_command(args: argparse.Namespace, during_run: Callable[[], AbstractCon
         f"{sweep.combine} of {', '.join(f'{a.name} ({len(a.values)})' for a in sweep.axes)}")
     if not args.verbose:
         for name in _DASK_LOGGERS:
-            logging.getLogger(name).setLevel(logging.ERROR)
-    with open_client(args.workers, args.scheduler) as client:
-        where = args.scheduler or f"a local cluster of {len(client.scheduler_info()['workers'])}"
-        say(f"  on {where} worker process(es); table and plots in {out}/")
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+    with open_client(args.workers, args.scheduler,
+                     logging.WARNING if args.verbose else logging.CRITICAL) as client:
+        count = len(client.scheduler_info()["workers"])
+        where = (f"the scheduler {args.scheduler}" if args.scheduler else "a local cluster")
+        say(f"  on {where}, {count} worker(s) now; table and plots in {out}/")
         bar = _RunBar(len(sweep.runs), not args.quiet)
         started = time.perf_counter()
         try:

@@ -101,17 +101,24 @@ def time_figure(table: pd.DataFrame, sweep: Sweep) -> Figure:
     finite = _times(table)[np.isfinite(_times(table))]
     top = float(finite.max()) * 1.08 if len(finite) else 1.0
     for ax, axis in zip(axes, sweep.axes, strict=True):
+        labelled: set[str] = set()
+
+        def once(label: str, labelled: set[str] = labelled) -> str | None:
+            """The legend label, on the first artist that has it only."""
+            first = label not in labelled
+            labelled.add(label)
+            return label if first else None
+
         for k, group in enumerate(_groups(table, axis)):
             times = _times(group)
             reached = np.isfinite(times)
-            ax.plot(np.full(reached.sum(), k), times[reached], "o", color="tab:blue",
-                    alpha=0.6, ms=4, label="time to the goal" if k == 0 else None)
             if reached.any():
+                ax.plot(np.full(reached.sum(), k), times[reached], "o", color="tab:blue",
+                        alpha=0.6, ms=4, label=once("time to the goal"))
                 ax.hlines(np.median(times[reached]), k - 0.3, k + 0.3, color="black",
-                          label="median" if k == 0 else None)
+                          label=once("median"))
             if (~reached).any():
-                ax.plot(k, top, "x", color="tab:red", ms=7,
-                        label="not reached (count)" if k == 0 else None)
+                ax.plot(k, top, "x", color="tab:red", ms=7, label=once("not reached (count)"))
                 ax.annotate(str(int((~reached).sum())), (k + 0.12, top), fontsize=7,
                             color="tab:red", va="center")
         ax.set_xticks(range(len(axis.values)), [_label(v) for v in axis.values],

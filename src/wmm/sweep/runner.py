@@ -21,6 +21,7 @@ path is the same for both, and for an in-process cluster (``LocalCluster(process
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -39,14 +40,17 @@ if TYPE_CHECKING:
 
 FLUSH_SECONDS = 2.0
 """The table is rewritten at most this often while the sweep runs (and always at its end)."""
-POLL_SECONDS = 0.2
-"""How often ``stop()`` is asked while no run finishes."""
+POLL_SECONDS = 0.02
+"""How often finished runs are looked for and ``stop()`` is asked (s)."""
 
 
 @contextmanager
-def open_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
+def open_client(workers: int | None = None, scheduler: str | None = None,
+                worker_logs: int = logging.CRITICAL) -> Iterator[Client]:
     """A Dask client: on the scheduler at ``scheduler`` (tcp://host:8786), else on a new
-    LocalCluster of ``workers`` processes (default: the cores), closed on exit."""
+    LocalCluster of ``workers`` processes (default: the cores), closed on exit; its workers
+    log only from the level ``worker_logs`` on (by default not the heartbeats that fail while
+    the cluster shuts down: a lost run is a row of the table anyway)."""
     import os
 
     from distributed import Client, LocalCluster
@@ -61,7 +65,8 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         return
     count = workers if workers is not None else os.cpu_count() or 1
     with LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+                      dashboard_address="127.0.0.1:0", silence_logs=worker_logs) as cluster, \
+            Client(cluster) as client:
         yield client
 
 
@@ -124,20 +129,19 @@ def _collect(futures: dict[Future, RunSpec], rows: list[dict[str, Any]],
              progress: Callable[[int, int], None] | None, stop: Callable[[], str | None] | None,
              on_row: Callable[[dict[str, Any]], None] | None, out: Path, skipped: int) -> str:
     """Gather the rows as the runs finish; return 'completed' or the status ``stop()`` gave."""
-    from distributed import wait
+    from distributed import as_completed
 
-    pending, written, total = set(futures), time.monotonic(), skipped + len(futures)
+    finished, written, total = as_completed(futures), time.monotonic(), skipped + len(futures)
     if progress is not None:
         progress(len(rows), total)
-    while pending:
+    while not finished.is_empty():
         requested = stop() if stop is not None else None
         if requested:
             return requested
-        try:
-            done, pending = wait(pending, timeout=POLL_SECONDS, return_when="FIRST_COMPLETED")
-        except TimeoutError:
+        if not finished.has_ready():
+            time.sleep(POLL_SECONDS)
             continue
-        for future in done:
+        for future in finished.next_batch(block=False):
             row = future.result() if future.status == "finished" else _lost_row(
                 futures[future], future)
             rows.append(row)
