@@ -14,9 +14,11 @@ exceeds the robot's default limits (wmm.scenario.limits, the paper's PAPER_LIMIT
 at any step — whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never
 after a collision) without a limit violation.
 
-Prints ``name=value`` lines per run and per planner (success over each suite and kind), then a
-Markdown table, then the last lines ``plan_success=``, ``plan_collisions=`` and
-``plan_limit_violations=`` (over every world run).
+Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer
+(wmm.sweep.runner: open_client, Tasks). Prints ``name=value`` lines per run and per planner
+(success over each suite and kind), ``suite_wall_s`` (the wall time of all runs, the cluster's
+start included), then a Markdown table, then the last lines ``plan_success=``,
+``plan_collisions=`` and ``plan_limit_violations=`` (over every world run).
 
 Usage: python benchmarks/bench_obstacles.py [--suite classic|rooms|all] [--only GLOB]
        [--planners blind,apf,vortex,plan] [--every N] [--workers N]
@@ -28,7 +30,6 @@ import argparse
 import dataclasses
 import time
 import tomllib
-from multiprocessing import Pool
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ from wmm.scenario.controller import scenario_controller
 from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
+from wmm.sweep.runner import Tasks, open_client
 from wmm.world.proximity import ObstacleDistances
 
 SCENARIOS = Path(__file__).parent / "scenarios"
@@ -134,8 +136,10 @@ def main() -> None:
     files = [f for p in patterns for f in sorted(SCENARIOS.glob(p)) if f.match(f"{args.only}.toml")]
     files = files[::args.every]
     rows = []
-    with Pool(args.workers) as pool:  # each run's lines as soon as it ends
-        for r in pool.imap_unordered(run, [(str(f), m) for f in files for m in planners]):
+    started = time.perf_counter()
+    with open_client(args.workers) as client, Tasks(  # the sweep layer's Dask cluster
+            client, run, [(str(f), m) for f in files for m in planners]) as tasks:
+        for _, r in tasks.results():  # each run's lines as soon as it ends
             rows.append(r)
             prefix = f"{r['scenario']}.{r['method']}"
             print(f"{prefix}.outcome={r['outcome']}")
@@ -150,6 +154,7 @@ def main() -> None:
         print(f"{m}.success.all={sum(map(success, mine))}/{len(mine)}")
         print(f"{m}.collisions={sum(r['outcome'] == 'collided' for r in mine)}")
         print(f"{m}.limit_violations={sum(r['violation'] for r in mine)}")
+    print(f"suite_wall_s={time.perf_counter() - started:.1f}")
     print()
     print(_table(rows, planners))
     print()

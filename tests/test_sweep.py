@@ -216,6 +216,21 @@ def test_stop_keeps_finished_rows_and_resume_completes(tmp_path: Path, in_proces
     assert sorted(pd.read_parquet(tmp_path / "out" / "runs.parquet")["index"]) == list(range(6))
 
 
+def test_keyboard_interrupt_keeps_finished_rows(tmp_path: Path, in_process) -> None:
+    sweep, _ = load_sweep(_sweep_file(tmp_path, [0.5, 0.7, 1.0, 1.5]))
+    seen: list[dict] = []
+
+    def interrupt_at_the_second(row: dict) -> None:
+        seen.append(row)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sweep, tmp_path / "out", in_process, on_row=interrupt_at_the_second)
+    table = pd.read_parquet(tmp_path / "out" / "runs.parquet")
+    assert sorted(table["run_id"]) == sorted(row["run_id"] for row in seen)
+
+
 def test_a_failing_run_is_a_row_and_the_sweep_goes_on(tmp_path: Path, in_process) -> None:
     sweep, _ = load_sweep(_sweep_file(tmp_path, [0.5, 1.0, 2.0]))
     out = tmp_path / "out"

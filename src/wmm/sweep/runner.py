@@ -5,7 +5,8 @@ each; N = the cores by default), or the scheduler at an address (``dask schedule
 ``dask worker``, dask-jobqueue: docs/sweeps.md). :func:`run_sweep` takes any Client — the code
 path is the same for both, and for an in-process cluster (``LocalCluster(processes=False)``).
 
-- Each run is one task (``wmm.sweep.task.execute``) keyed by its hash; a task that raises is
+- Each run is one task (``wmm.sweep.task.execute``, submitted through :class:`Tasks`) keyed by
+  its hash; a task that raises is
   retried ``Sweep.retries`` times (the run itself catches its errors: a failed run is a row), and
   the scheduler reschedules the tasks of a worker that is lost. A run the cluster gives up on
   (``KilledWorker``: it killed its workers ``distributed.scheduler.allowed-failures`` times) is
@@ -23,7 +24,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -92,9 +93,61 @@ def pending_runs(sweep: Sweep, rows: list[dict[str, Any]], out: Path) -> list[Ru
     return [run for run in sweep.runs if run.run_id not in done]
 
 
-def _lost_row(run: RunSpec, future: Future) -> dict[str, Any]:
-    return {**row_head(run), "error": error_text(future.exception()),
-            "failed_by": FAILED_BY_CLUSTER}
+class Tasks:
+    """``function(item, *args)`` for every item, as Dask tasks on ``client``; :meth:`results`
+    yields (item, value) as they finish. Used by :func:`run_sweep` and by any batch of runs
+    (benchmarks/bench_obstacles.py).
+
+    A task that raises is retried ``retries`` times; one that still fails (or that the cluster
+    gave up on: ``KilledWorker``) gives ``lost(item, exception)`` as its value, or raises when
+    ``lost`` is None. ``keys`` names the tasks (default: Dask's, unique per submission).
+    """
+
+    def __init__(self, client: Client, function: Callable[..., Any], items: Sequence[Any],
+                 args: tuple[Any, ...] = (), retries: int = 0,
+                 keys: Callable[[Any], str] | None = None,
+                 lost: Callable[[Any, BaseException], Any] | None = None):
+        self.client, self.lost = client, lost
+        self.futures: dict[Future, Any] = {
+            client.submit(function, item, *args, pure=False, retries=retries,
+                          **({"key": keys(item)} if keys else {})): item for item in items}
+        self.status = "completed"
+        """'completed', or the status ``stop()`` gave when :meth:`results` ended early."""
+
+    def results(self, stop: Callable[[], str | None] | None = None) -> Iterator[tuple[Any, Any]]:
+        """(item, value) as each task finishes; ``stop()`` is asked every POLL_SECONDS: a
+        status ends the iteration (and is kept in :attr:`status`)."""
+        from distributed import as_completed
+
+        finished = as_completed(self.futures)
+        while not finished.is_empty():
+            requested = stop() if stop is not None else None
+            if requested:
+                self.status = requested
+                return
+            if not finished.has_ready():
+                time.sleep(POLL_SECONDS)
+                continue
+            for future in finished.next_batch(block=False):
+                item = self.futures[future]
+                if future.status == "finished" or self.lost is None:
+                    yield item, future.result()
+                else:
+                    yield item, self.lost(item, future.exception())
+
+    def cancel(self) -> None:
+        """Cancel the tasks not finished yet."""
+        self.client.cancel(list(self.futures))
+
+    def __enter__(self) -> Tasks:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.cancel()
+
+
+def _lost_row(run: RunSpec, exception: BaseException) -> dict[str, Any]:
+    return {**row_head(run), "error": error_text(exception), "failed_by": FAILED_BY_CLUSTER}
 
 
 def run_sweep(sweep: Sweep, out: str | Path, client: Client,
@@ -111,45 +164,25 @@ def run_sweep(sweep: Sweep, out: str | Path, client: Client,
     out = check_output_folder(out, TABLE_FILES)
     previous = read_rows(out)
     todo = pending_runs(sweep, previous, out)
-    lost = {run.run_id for run in todo}
-    rows = [row for row in previous if row["run_id"] not in lost]
-    skipped = len(rows)
+    rerun = {run.run_id for run in todo}
+    rows = [row for row in previous if row["run_id"] not in rerun]
+    skipped, total = len(rows), len(rows) + len(todo)
     folder = str((out / "runs").resolve()) if run_folders else None
-    futures = {client.submit(execute, run, folder, key=f"wmm-run-{run.run_id}", pure=False,
-                             retries=sweep.retries): run for run in todo}
+    written = time.monotonic()
     try:
-        status = _collect(futures, rows, progress, stop, on_row, out, skipped)
+        with Tasks(client, execute, todo, (folder,), sweep.retries,
+                   lambda run: f"wmm-run-{run.run_id}", _lost_row) as tasks:
+            if progress is not None:
+                progress(len(rows), total)
+            for _, row in tasks.results(stop):
+                rows.append(row)
+                if on_row is not None:
+                    on_row(row)
+                if progress is not None:
+                    progress(len(rows), total)
+                if time.monotonic() - written > FLUSH_SECONDS:
+                    write_table(out, rows)
+                    written = time.monotonic()
     finally:
-        client.cancel(list(futures))
         write_table(out, rows)
-    return SweepReport(rows, len(rows) - skipped, skipped, status)
-
-
-def _collect(futures: dict[Future, RunSpec], rows: list[dict[str, Any]],
-             progress: Callable[[int, int], None] | None, stop: Callable[[], str | None] | None,
-             on_row: Callable[[dict[str, Any]], None] | None, out: Path, skipped: int) -> str:
-    """Gather the rows as the runs finish; return 'completed' or the status ``stop()`` gave."""
-    from distributed import as_completed
-
-    finished, written, total = as_completed(futures), time.monotonic(), skipped + len(futures)
-    if progress is not None:
-        progress(len(rows), total)
-    while not finished.is_empty():
-        requested = stop() if stop is not None else None
-        if requested:
-            return requested
-        if not finished.has_ready():
-            time.sleep(POLL_SECONDS)
-            continue
-        for future in finished.next_batch(block=False):
-            row = future.result() if future.status == "finished" else _lost_row(
-                futures[future], future)
-            rows.append(row)
-            if on_row is not None:
-                on_row(row)
-        if progress is not None:
-            progress(len(rows), total)
-        if time.monotonic() - written > FLUSH_SECONDS:
-            write_table(out, rows)
-            written = time.monotonic()
-    return "completed"
+    return SweepReport(rows, len(rows) - skipped, skipped, tasks.status)
