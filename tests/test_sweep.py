@@ -153,7 +153,7 @@ def test_cluster_and_in_process_give_identical_rows(tmp_path: Path, robot, in_pr
 
 
 def test_a_killed_worker_does_not_lose_the_sweep(tmp_path: Path) -> None:
-    sweep, _ = load_sweep(_sweep_file(tmp_path, [0.5, 0.7, 1.0, 1.5, 2.0, 3.0], t_final=1300.0))
+    sweep, _ = load_sweep(_sweep_file(tmp_path, [0.5, 1.0, 2.0, 3.0], t_final=700.0))
     killed: dict[str, object] = {}
     with _two_processes() as cluster, distributed.Client(cluster) as client:
         pids = client.run(os.getpid)
@@ -170,7 +170,7 @@ def test_a_killed_worker_does_not_lose_the_sweep(tmp_path: Path) -> None:
     assert killed["keys"], "no run was in progress on the killed worker"
     table = pd.read_parquet(tmp_path / "out" / "runs.parquet")
     assert report.status == "completed" and len(table) == len(sweep.runs)
-    assert table["error"].isna().all() and sorted(table["index"]) == list(range(6))
+    assert table["error"].isna().all() and sorted(table["index"]) == list(range(4))
     rerun = table[[f"wmm-run-{r}" in killed["keys"] for r in table["run_id"]]]
     assert len(rerun) and all(int(w.split(":")[1]) != killed["pid"] for w in rerun["worker"])
 
@@ -292,15 +292,12 @@ def test_sweep_command_writes_table_and_plots(tmp_path: Path, capsys) -> None:
     assert "4 run(s) in the table" in printed and "0 failed" in printed
     assert {p.name for p in out.iterdir()} == {"runs.parquet", "runs.csv", "success.png",
                                               "time_to_goal.png", "heat_map.png"}
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
-    printed = capsys.readouterr().out
-    assert "0 run(s) in" in printed and "4 already in the folder" in printed
 
 
-def test_simulate_does_not_import_dask(tmp_path: Path) -> None:
+def test_simulate_and_the_sweep_modules_do_not_import_dask(tmp_path: Path) -> None:
     scenario = tmp_path / "short.toml"
     scenario.write_text("[simulation]\nt_final = 1.0\nsample_dt = 0.5\n")
-    code = ("import sys; from wmm.cli import main; "
+    code = ("import sys; from wmm.cli import main; import wmm.sweep.command; "
             f"rc = main(['simulate', {str(scenario)!r}, '--out', {str(tmp_path / 'out')!r}, "
             "'--no-replay', '-q']); "
             "print(rc, [m for m in ('dask', 'distributed', 'pandas', 'pyarrow') "

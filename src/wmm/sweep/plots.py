@@ -20,6 +20,9 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import matplotlib
+
+matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
