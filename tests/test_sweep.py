@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -229,6 +230,28 @@ def test_keyboard_interrupt_keeps_finished_rows(tmp_path: Path, in_process) -> N
         run_sweep(sweep, tmp_path / "out", in_process, on_row=interrupt_at_the_second)
     table = pd.read_parquet(tmp_path / "out" / "runs.parquet")
     assert sorted(table["run_id"]) == sorted(row["run_id"] for row in seen)
+
+
+def test_ctrl_c_on_the_command_keeps_finished_rows(tmp_path: Path) -> None:
+    path = _sweep_file(tmp_path, [round(0.5 + 0.1 * i, 1) for i in range(40)], t_final=700.0)
+    out = tmp_path / "out"
+    command = subprocess.Popen([sys.executable, "-m", "wmm.cli", "sweep", str(path), "--out",
+                                str(out), "--workers", "1"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        for _ in range(1200):  # the first table: after FLUSH_SECONDS with finished runs
+            if (out / "runs.parquet").exists() or command.poll() is not None:
+                break
+            time.sleep(0.1)
+        command.send_signal(signal.SIGINT)
+        stdout, stderr = command.communicate(timeout=120)
+    finally:
+        command.kill()
+    assert command.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted:" in stdout
+    table = pd.read_parquet(out / "runs.parquet")
+    assert 1 <= len(table) < 40 and table["error"].isna().all()
+    assert f"{len(table)} run(s) in the table" in stdout
 
 
 def test_a_failing_run_is_a_row_and_the_sweep_goes_on(tmp_path: Path, in_process) -> None:

@@ -118,7 +118,12 @@ class Sweep:
 
 def run_id(robot: str | None, scenario: dict[str, Any]) -> str:
     """The hash of a run: SHA-256 (16 hex digits) of its robot and resolved scenario tables."""
-    text = json.dumps({"robot": robot, "scenario": scenario}, sort_keys=True, allow_nan=False)
+    try:
+        text = json.dumps({"robot": robot, "scenario": scenario}, sort_keys=True,
+                          allow_nan=False)
+    except (TypeError, ValueError) as exc:  # a TOML date, a NaN the scenario did not check
+        raise InputError(f"a run's scenario holds a value that is not a number, string, list "
+                         f"or table ({exc})") from None
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -261,7 +266,8 @@ def _robot_spec(name: Any, folder: Path, scenario: Path | None) -> str | None:
     """The robot as a worker loads it: a bundled name, an absolute description path, or None
     (the paper's); from [sweep] robot, else the scenario's [robot] description."""
     if name is None:
-        return scenario_robot(scenario) if scenario is not None else None
+        name = scenario_robot(scenario) if scenario is not None else None
+        return str(Path(name).resolve()) if name is not None and name.endswith(".toml") else name
     if not isinstance(name, str) or not name:
         raise InputError(f"[sweep] robot must be a robot name or a description TOML, got "
                          f"{shown(name)}")

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from wmm.model.robot import Robot
-from wmm.output.results import no_path_summary, summarize, write_results
+from wmm.output.results import no_path_summary, summarize, write_no_path, write_results
 from wmm.planning.roadmap import NoPath
 from wmm.run import summary_extras
 from wmm.scenario.scenario import parse_scenario
@@ -85,6 +85,8 @@ def _summary(spec: RunSpec, folder: str | None) -> dict[str, Any]:
     try:
         controller = scenario.controller(robot)
     except NoPath as exc:
+        if folder is not None:
+            return write_no_path(Path(folder) / spec.run_id, scenario.goal_X, str(exc))
         return no_path_summary(scenario.goal_X, str(exc))
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options)
