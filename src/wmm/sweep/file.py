@@ -274,6 +274,37 @@ def _robot_spec(name: Any, folder: Path, scenario: Path | None) -> str | None:
     return str((folder / name).resolve()) if name.endswith(".toml") else name
 
 
+def _resolve(index: int, choice: tuple[int, ...], axes: Sequence[Axis], base: dict[str, Any],
+             origin: str, fixed: dict[str, Any], robot: Robot, robot_spec: str | None,
+             source: str) -> RunSpec:
+    """Run ``index``: the value ``choice[k]`` of each axis k applied to the base scenario (in
+    the order of the module docstring), then parsed against the robot (an InputError naming
+    the run and its axis values)."""
+    picked = list(zip(axes, choice, strict=True))
+    where = f"{source}: run {index} (" + ", ".join(
+        f"{a.name} = {shown(a.values[i], 30)}" for a, i in picked) + ")"
+    tables, run_origin = copy.deepcopy(base), origin
+    for axis, i in picked:
+        if axis.key == SCENARIO_AXIS:
+            run_origin, tables = axis.settings[i][0], copy.deepcopy(axis.settings[i][1])
+    tables.pop("robot", None)
+    for key, value in fixed.items():
+        set_key(tables, key, copy.deepcopy(value), f"{source}: [sweep] set")
+    for axis, i in picked:
+        if axis.key not in (SCENARIO_AXIS, SEED_AXIS):
+            set_key(tables, axis.key, copy.deepcopy(axis.settings[i]), where)
+    for axis, i in picked:
+        if axis.key == SEED_AXIS:
+            _perturbed(tables, axis, axis.settings[i], where)
+    parse_scenario(copy.deepcopy(tables), robot, where)
+    try:
+        identity = run_id(robot_spec, tables)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    return RunSpec(index, identity, robot_spec, tables,
+                   {a.name: a.values[i] for a, i in picked}, run_origin)
+
+
 def load_robot(spec: str | None) -> Robot:
     """The robot of a RunSpec (wmm.model)."""
     return load_paper_robot() if spec is None else Robot.from_config(spec)
@@ -319,27 +350,8 @@ def load_sweep(path: str | Path) -> tuple[Sweep, Robot]:
         base_path = scenario_path(robot.default_scenario)
     base = read_toml(base_path, "scenario file") if base_path is not None else {}
     origin = str(base_path) if base_path is not None else "the paper's scenario (§5)"
-    runs = []
-    for index, choice in enumerate(_combinations(axes, combine, str(path))):
-        where = f"{path}: run {index} (" + ", ".join(
-            f"{a.name} = {shown(a.values[i], 30)}" for a, i in zip(axes, choice, strict=True)) + ")"
-        tables, run_origin = copy.deepcopy(base), origin
-        for axis, i in zip(axes, choice, strict=True):
-            if axis.key == SCENARIO_AXIS:
-                run_origin, tables = axis.settings[i][0], copy.deepcopy(axis.settings[i][1])
-        tables.pop("robot", None)
-        for key, value in fixed.items():
-            set_key(tables, key, copy.deepcopy(value), f"{path}: [sweep] set")
-        for axis, i in zip(axes, choice, strict=True):
-            if axis.key not in (SCENARIO_AXIS, SEED_AXIS):
-                set_key(tables, axis.key, copy.deepcopy(axis.settings[i]), where)
-        for axis, i in zip(axes, choice, strict=True):
-            if axis.key == SEED_AXIS:
-                _perturbed(tables, axis, axis.settings[i], where)
-        parse_scenario(copy.deepcopy(tables), robot, where)
-        runs.append(RunSpec(index, run_id(robot_spec, tables), robot_spec, tables,
-                            {a.name: a.values[i] for a, i in zip(axes, choice, strict=True)},
-                            run_origin))
+    runs = [_resolve(index, choice, axes, base, origin, fixed, robot, robot_spec, str(path))
+            for index, choice in enumerate(_combinations(axes, combine, str(path)))]
     seen: dict[str, int] = {}
     for run in runs:
         if run.run_id in seen:
