@@ -270,6 +270,28 @@ def test_a_failing_run_is_a_row_and_the_sweep_goes_on(tmp_path: Path, in_process
         assert summary["final_position_error_m"] == table.loc[k, "final_position_error_m"]
 
 
+def test_plots_show_the_shares_and_times_of_the_table(tmp_path: Path) -> None:
+    from wmm.sweep.plots import heat_map_figure, success_figure, time_figure
+    from wmm.sweep.table import frame
+
+    path = tmp_path / "grid.toml"
+    path.write_text(GAINS.format(values=[1.0, 2.0], t_final=20.0) +
+                    '[[axis]]\nkey = "simulation.rtol"\nvalues = [1e-9, 1e-8]\n')
+    sweep, _ = load_sweep(path)
+    cells = [("succeeded", True, 10.0), ("succeeded", False, 30.0), ("unfinished", False, None),
+             ("succeeded", True, 20.0)]  # (k, rtol) = (1, 1e-9), (1, 1e-8), (2, 1e-9), (2, 1e-8)
+    table = frame([{"index": run.index, "run_id": run.run_id, **run.axes, "outcome": outcome,
+                    "success": held, "time_to_goal_s": t}
+                   for run, (outcome, held, t) in zip(sweep.runs, cells, strict=True)])
+    bars = [p.get_height() for p in success_figure(table, sweep).axes[0].patches]
+    assert bars == [1.0, 0.5, 0.5, 0.5]  # k = 1, 2 reached; k = 1, 2 within the limits
+    medians = [line.get_segments()[0][0][1]
+               for line in time_figure(table, sweep).axes[0].collections]
+    assert medians == [20.0, 20.0]  # k = 1: median(10, 30); k = 2: the one run that arrived
+    image = heat_map_figure(table, sweep).axes[0].images[0].get_array()
+    assert np.array_equal(image, [[1.0, 1.0], [0.0, 1.0]])
+
+
 @pytest.mark.parametrize(("axis", "message"), [
     ('key = "controller.Kx"\nvalues = [1.0]', "unknown key controller.Kx"),
     ('key = "controller.K"\nvalues = []', "values must be a non-empty list"),

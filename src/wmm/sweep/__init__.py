@@ -6,10 +6,11 @@
 - :mod:`wmm.sweep.runner`: the runs as dask.distributed tasks (a LocalCluster, or a scheduler
   by its address), resume, retries, Ctrl-C;
 - :mod:`wmm.sweep.table`: runs.parquet and runs.csv, written atomically;
-- :mod:`wmm.sweep.plots`: success per axis value, time-to-goal distributions, a 2-D heat map.
+- :mod:`wmm.sweep.plots`: success per axis value, time-to-goal distributions, a 2-D heat map;
+- :mod:`wmm.sweep.command`: ``wmm sweep`` (its arguments are registered in wmm.cli).
 
 May import :mod:`wmm.run` and everything below it (docs/architecture.md). Dask, pandas and
-pyarrow are imported only inside the functions that need them (runner, table, plots), so
+pyarrow are imported only inside the functions that need them (runner, table), so
 importing this package, like ``wmm simulate``, does not load them.
 """
 

@@ -111,10 +111,6 @@ class Sweep:
     runs: tuple[RunSpec, ...]
     retries: int
 
-    @property
-    def axis_names(self) -> list[str]:
-        return [axis.name for axis in self.axes]
-
 
 def run_id(robot: str | None, scenario: dict[str, Any]) -> str:
     """The hash of a run: SHA-256 (16 hex digits) of its robot and resolved scenario tables."""
