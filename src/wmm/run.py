@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from wmm.control.controller import controller_report
+from wmm.control.controller import Controller, controller_report
 from wmm.control.limits import violations
 from wmm.errors import InputError, OutputError
 from wmm.files.paths import check_output_folder
@@ -61,6 +61,14 @@ def limit_excess(robot: Robot, scenario: Scenario, arrays: dict[str, np.ndarray]
                                 if value > EXCESS_TOLERANCE and name != "distance_margin"}}
 
 
+def summary_extras(robot: Robot, scenario: Scenario, controller: Controller,
+                   result: SimulationResult) -> dict[str, Any]:
+    """What summary.json adds to wmm.output.results.summarize: the controller's report
+    (limit QP statistics, plan) and the limits exceeded over every step (:func:`limit_excess`)."""
+    return {**controller_report(controller, robot, result.arrays, result.extremes),
+            **limit_excess(robot, scenario, result.extremes)}
+
+
 @dataclass
 class Run:
     """A finished run: the simulation result and its summary.json content."""
@@ -100,9 +108,7 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
-                                {**controller_report(controller, robot, result.arrays,
-                                                     result.extremes),
-                                 **limit_excess(robot, scenario, result.extremes)})
+                                summary_extras(robot, scenario, controller, result))
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None
