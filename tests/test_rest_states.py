@@ -19,8 +19,10 @@ import pytest
 
 import wmm
 from wmm.control.apf import APFController
+from wmm.control.limits import violations
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.output.results import time_to_goal
+from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import SimulationOptions, simulate
 
@@ -225,3 +227,21 @@ def test_errata_cite_these_tests() -> None:
     for name, item in globals().items():
         if name.startswith("test_") and callable(item) and name != "test_errata_cite_these_tests":
             assert name in text, name
+
+
+def test_a_planned_k2_run_chooses_theta1_and_does_not_linger(robot: wmm.Robot) -> None:
+    """The rest states of item 2a need θ1 = ±90°; `[planner] method = "plan"` chooses the goal
+    configuration (wmm.planning.goal: well conditioned, σ_min(J) ≥ half the best candidate's)
+    and tracks it. With K = 2·I — whose APF run lingers near θ1 = 90° from 80 s to 480 s and
+    never holds 1 cm (the test above) — it holds 1 cm of the goal within 60 s, θ1 staying
+    within 60° of 0 all along, every default limit held at every step."""
+    scenario = parse_scenario({"controller": {"K": [2.0] * 4}, "planner": {"method": "plan"},
+                               "simulation": {"t_final": 60.0}}, robot)
+    result = simulate(robot, scenario.controller(robot), scenario.start_configuration(robot),
+                      options=scenario.options)
+    a = result.arrays
+    reached = time_to_goal(a["t"], a["X"], scenario.goal_X, 0.01)
+    assert reached is not None and reached < 60.0
+    assert np.abs(result.extremes["q"][:, 3]).max() < math.radians(60.0)
+    excess = violations(robot, parse_limits({}, robot), result.extremes)
+    assert max(excess.values()) <= 1e-6, excess

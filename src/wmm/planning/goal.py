@@ -11,6 +11,14 @@ A, at every angle; each candidate is kept when
   every obstacle by at least ``margin``, the obstacles placed where they are at ``arrival``
   (moving ones: the time the robot is expected there),
 - it is not singular: σ_min(J(q)) ≥ ``min_singular_value`` (the final approach uses J),
+- it is well conditioned: σ_min(J(q)) ≥ WELL_CONDITIONED × the largest σ_min among those kept.
+  The APF law settles the last centimetres (wmm.control.tracking), and near a singular goal
+  configuration — for the paper's robot θ1 = ±90°, det J = l2² c2² cos θ1 — the goal circle meets
+  a family of rest states off the goal (docs/errata.md, Appendix B): no potential term removes
+  them, but choosing θ1 does. Near a regular point of the goal circle (J invertible) the APF's
+  closed loop, SᵀMS v̇ + (Coriolis) = Jᵀ(K e − K_D Ẋ) at rest-compensated gravity, linearizes to
+  a damped spring in X with one zero mode along the circle: the circle is a normally attracting
+  manifold of rest states there, so a hand-over close to it ends on it, i.e. at X_d,
 
 and the kept one minimizes the base's travel from the start plus the arm's joint travel, less a
 reward for clearance up to ``margin`` + 0.5 m. No candidate is a one-line InputError before any
@@ -30,6 +38,8 @@ from wmm.world.proximity import ObstacleDistances
 
 CLEARANCE_REWARD = 2.0
 """m of base travel traded for 1 m of clearance (up to 0.5 m above the margin)."""
+WELL_CONDITIONED = 0.5
+"""Candidates with σ_min(J) below this share of the best one's are not chosen."""
 
 
 @dataclass(frozen=True)
@@ -56,8 +66,7 @@ def goal_configuration(robot: Robot, world: World, X_d: np.ndarray, q_start: np.
     X_d = np.asarray(X_d, dtype=float)
     distances = ObstacleDistances(robot, world) if world.obstacles else None
     reach = max(_reach(robot, q_start), 0.05)
-    best: tuple[float, np.ndarray, float] | None = None
-    kept = 0
+    kept: list[tuple[float, np.ndarray, float, float]] = []  # (score, q, clearance, σ_min)
     for k in range(candidates):
         angle = 2 * np.pi * k / candidates
         radius = reach * (1.0 if k % 2 == 0 else rng.uniform(0.5, 1.2))
@@ -73,14 +82,14 @@ def goal_configuration(robot: Robot, world: World, X_d: np.ndarray, q_start: np.
         sigma = np.linalg.svd(robot.task_jacobian(q), compute_uv=False).min()
         if clearance < margin or sigma < min_singular_value:
             continue
-        kept += 1
         arm = list(robot.arm_indices)
         travel = float(np.hypot(*(q[:2] - q_start[:2])) + np.abs(q[arm] - q_start[arm]).sum())
-        score = travel - CLEARANCE_REWARD * min(clearance - margin, 0.5)
-        if best is None or score < best[0]:
-            best = (score, q, clearance)
-    if best is None:
+        kept.append((travel - CLEARANCE_REWARD * min(clearance - margin, 0.5), q, clearance,
+                     sigma))
+    if not kept:
         raise InputError(f"goal X = {np.round(X_d[:3], 4).tolist()} (φ {np.degrees(X_d[3]):.4g}°):"
                          f" no goal configuration clears the obstacles by {margin:g} m within "
                          f"the joint limits ({candidates} candidates tried)")
-    return GoalConfiguration(best[1], float(best[2]), candidates, kept)
+    conditioned = WELL_CONDITIONED * max(sigma for *_, sigma in kept)
+    best = min((c for c in kept if c[3] >= conditioned), key=lambda c: c[0])
+    return GoalConfiguration(best[1], float(best[2]), candidates, len(kept))
