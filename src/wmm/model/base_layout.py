@@ -101,3 +101,50 @@ def wheel_joint_axes(model: pin.Model, data: pin.Data, base: DiffDriveBase,
         indices.append(joint.idx_v)
         signs.append(math.copysign(1.0, along[1]))
     return tuple(indices), tuple(signs)
+
+
+AXIS_TOLERANCE = 1e-6
+"""How far a wheel joint's axis may be off the axle and still be taken as the axle: 1 − |cos δ|
+(δ ≤ 0.081°). URDFs written with rpy="-1.57 0 0" for −π/2 are off by δ = 0.046° (1 − cos δ =
+3.2e-7)."""
+
+
+def align_wheel_axes(model: pin.Model, yaw_joint: str, wheel_joints: tuple[str, ...]) -> list[str]:
+    """Turn each wheel joint whose axis is within AXIS_TOLERANCE of the platform's y axis onto
+    it exactly (its placement rotated by the smallest rotation that does it, in place), with a
+    note of the deviation; a joint further off is left for :func:`wheel_joint_axes` to refuse."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    axle = data.oMi[model.getJointId(yaw_joint)].rotation[:, 1]
+    notes = []
+    for name in wheel_joints:
+        joint_id = model.getJointId(name)
+        axis = pin.getJointJacobian(model, data, joint_id, _WORLD)[3:, model.joints[joint_id].idx_v]
+        cosine = float(axis @ axle)
+        if cosine == math.copysign(1.0, cosine) or 1.0 - abs(cosine) > AXIS_TOLERANCE:
+            continue
+        target = math.copysign(1.0, cosine) * axle
+        turn = np.cross(axis, target)
+        rotation = pin.exp3(turn / np.linalg.norm(turn) * math.atan2(np.linalg.norm(turn),
+                                                                      float(axis @ target)))
+        parent = data.oMi[model.parents[joint_id]].rotation
+        placement = model.jointPlacements[joint_id]
+        placement.rotation = parent.T @ rotation @ parent @ placement.rotation
+        model.jointPlacements[joint_id] = placement
+        notes.append(f"wheel joint '{name}' turns {math.degrees(math.acos(abs(cosine))):.3g}° "
+                     "off the axle (rounded angles in the URDF); aligned with it")
+    return notes
+
+
+def floor_height(model: pin.Model, wheel_frames: tuple[int, ...], radius: float) -> float:
+    """The floor's z (world) at the neutral pose: the wheel centres' height less the radius.
+
+    The wheels must stand on one level floor: their centres at the same height (1e-6 m)."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    heights = [float(data.oMf[frame].translation[2]) for frame in wheel_frames]
+    if max(heights) - min(heights) > 1e-6:
+        names = [model.frames[frame].name for frame in wheel_frames]
+        raise InputError(f"the wheels {names} are at different heights {heights} m; they must "
+                         "stand on one level floor")
+    return sum(heights) / len(heights) - radius

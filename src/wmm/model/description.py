@@ -37,6 +37,7 @@ logged.
 from __future__ import annotations
 
 import importlib.metadata
+import io
 import logging
 import math
 import os
@@ -54,14 +55,19 @@ from wmm.files.data import robots_dir
 from wmm.files.paths import given_path
 from wmm.files.tomlfile import check_sections, read_toml
 from wmm.model.base import DiffDriveBase
+from wmm.model.base_layout import align_wheel_axes, floor_height
 from wmm.model.inertia import check_urdf_inertias
+from wmm.model.joint_roles import (BASE_KINDS, check_differential, passive_joints, passive_note,
+                                  wheel_candidates)
+from wmm.model.mount import MOUNT_KEYS, Mount, add_prefix, compose, read_mounts
 from wmm.model.urdf_parser import urdf_parsing
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
 _SECTIONS = {"robot": {"urdf", "ee_frame", "scenario"},
-             "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels"},
-             "lock": {"prefixes", "values"}, "inertia": {"accept"}}
+             "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels",
+                      "kind"},
+             "lock": {"prefixes", "values"}, "inertia": {"accept"}, "mount": MOUNT_KEYS}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
            ("phi", pin.JointModelRZ, math.pi))
 """The added base joints: name, type, symmetric position limit (the paper URDF's limits)."""
@@ -110,6 +116,9 @@ class RobotDescription:
     accept_inertia: frozenset[str] = frozenset()
     scenario: str | None = None
     """The default scenario: a bundled scenario's name or a path (relative to the file)."""
+    mounts: tuple[Mount, ...] = ()
+    """Parts composed onto the base URDF (wmm.model.mount), in order."""
+    base_kind: str = "differential"
 
 
 def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
@@ -154,7 +163,7 @@ def read_description(path: str | Path) -> RobotDescription:
     """Read and validate a description TOML (unknown keys and wrong types are InputErrors)."""
     path = Path(path)
     raw = read_toml(path, "robot description")
-    check_sections(raw, _SECTIONS, str(path))
+    check_sections(raw, _SECTIONS, str(path), arrays=("mount",))
     robot, base = raw.get("robot", {}), raw.get("base", {})
     lock, inertia = raw.get("lock", {}), raw.get("inertia", {})
     for key in ("urdf", "ee_frame"):
@@ -162,6 +171,9 @@ def read_description(path: str | Path) -> RobotDescription:
             raise InputError(f"{path}: robot.{key} must be given as a string")
     if not isinstance(robot.get("scenario", ""), str):
         raise InputError(f"{path}: robot.scenario must be a scenario name or path (a string)")
+    if base.get("kind", "differential") not in BASE_KINDS:
+        raise InputError(f"{path}: base.kind must be one of {list(BASE_KINDS)}, got "
+                         f"{shown(base['kind'])}")
     if base.get("wheels", "locked") not in _WHEELS:
         raise InputError(f"{path}: base.wheels must be one of {list(_WHEELS)}, got "
                          f"{shown(base['wheels'])}")
@@ -187,6 +199,9 @@ def read_description(path: str | Path) -> RobotDescription:
         accept_inertia=frozenset(_names(f"{path}: inertia.accept", inertia.get("accept", []))),
         scenario=_scenario_reference(robot["scenario"], path.parent) if "scenario" in robot
         else None,
+        mounts=read_mounts(raw.get("mount", []), str(path),
+                           lambda reference: resolve_urdf(reference, path.parent)),
+        base_kind=base.get("kind", "differential"),
     )
 
 
@@ -243,26 +258,34 @@ def _as_revolute(xml: Any, joints: tuple[str, ...], where: Path) -> None:
 
 def load_urdf(path: Path, package_dirs: list[Path] | None = None,
               accept_inertia: frozenset[str] = frozenset(),
-              revolute: tuple[str, ...] = ()) -> LoadedURDF:
+              revolute: tuple[str, ...] = (), prefix: str = "") -> LoadedURDF:
     """Parse a URDF, check its inertias, build its model and geometries.
 
     The ``revolute`` joints (wheel joints kept in the model) get one coordinate each: if
-    continuous, they are built as revolute joints with limits ±inf. A mesh that cannot be found
-    does not stop the load: the robot comes without visuals (or collisions), and a note says so.
+    continuous, they are built as revolute joints with limits ±inf. Mimic joints stay mimic
+    joints (no coordinate of their own: q_m = multiplier · q_leader + offset). A ``prefix`` is
+    put in front of every link and joint name first (wmm.model.mount; ``accept_inertia`` then
+    names prefixed links). A mesh that cannot be found does not stop the load: the robot comes
+    without visuals (or collisions), and a note says so.
     """
     xml = parse_xml(path)
     notes: list[str] = []
+    add_prefix(xml, prefix)
     _as_revolute(xml, revolute, path)
+    text = etree.tostring(xml, encoding="unicode")
     with urdf_parsing(path):
-        description = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+        description = yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=False,
+                                         load_meshes=False)
         check_urdf_inertias(description, accept_inertia, notes)
-        model = pin.buildModelFromXML(etree.tostring(xml, encoding="unicode"))
+        model = pin.buildModelFromXML(text, mimic=True)
     _unbounded_limits(model, revolute)
     dirs = [str(d) for d in (package_dirs or [])]
     geometries = []
     for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
         try:
-            geometries.append(pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=dirs))
+            geometries.append(pin.buildGeomFromUrdfString(model, text, kind, package_dirs=dirs)
+                              if prefix else
+                              pin.buildGeomFromUrdf(model, str(path), kind, package_dirs=dirs))
         except ValueError as exc:
             geometries.append(None)
             notes.append(f"no {str(kind).split('.')[-1].lower()} geometry: "
@@ -279,14 +302,16 @@ def _unbounded_limits(model: pin.Model, joints: tuple[str, ...]) -> None:
     model.lowerPositionLimit, model.upperPositionLimit = lower, upper
 
 
-def _wheel_joints(xml: Any, where: Path, named: tuple[str, str] | None) -> tuple[str, str]:
+def _wheel_joints(xml: Any, where: Path, named: tuple[str, str] | None,
+                  passive: dict[str, str]) -> tuple[str, str]:
     if named is not None:
         for name in named:
             if not xml.xpath("/robot/joint[@name=$name]", name=name):
                 raise InputError(f"{where}: no wheel joint {shown(name)} in the URDF")
         return named
-    found = tuple(j.get("name") for j in xml.xpath("/robot/joint") if "wheel" in (
-        j.get("name") or "") and j.get("type") in ("continuous", "revolute"))
+    found = wheel_candidates(xml, passive)
+    if len(found) > 2:
+        check_differential(xml, (), passive, where)
     if len(found) != 2:
         raise InputError(f"{where}: name the two wheel joints in [base] wheel_joints "
                          f"(found {len(found)} continuous joints named '*wheel*': {list(found)})")
@@ -306,20 +331,37 @@ def _cylinder_radius(urdf: LoadedURDF, link: str) -> float | None:
     return None
 
 
-def _lock_list(model: pin.Model, description: RobotDescription,
-               wheels: tuple[str, ...]) -> tuple[list[int], np.ndarray]:
-    """Joint ids to lock (``wheels`` among them) and the configuration they are locked at."""
+def _mimic_leaders(xmls: list[Any]) -> dict[str, str]:
+    """Each mimic joint of the URDFs and the joint it follows."""
+    return {str(joint.get("name")): str(joint.xpath("mimic/@joint")[0]) for xml in xmls
+            for joint in xml.xpath("/robot/joint[mimic]")}
+
+
+def _lock_list(model: pin.Model, description: RobotDescription, wheels: tuple[str, ...],
+               passive: dict[str, str], mimics: dict[str, str]) -> tuple[list[int], np.ndarray]:
+    """Joint ids to lock (``wheels`` and the ``passive`` joints among them; a mimic joint with
+    its leader) and the configuration they are locked at."""
     names = list(model.names)
     unknown = sorted(set(description.lock_values) - set(names))
     if unknown:
         raise InputError(f"{description.source}: lock.values names unknown joint(s) "
                          f"{shown(unknown)}")
+
+    def chosen(name: str) -> bool:
+        return name in wheels or name in passive or name in description.lock_values or (
+            name.startswith(description.lock_prefixes))
+
     q = pin.neutral(model)
     locked = []
     for index, name in enumerate(names[1:], start=1):
         joint = model.joints[index]
-        if name in wheels or name in description.lock_values or name.startswith(
-                description.lock_prefixes):
+        if name in mimics and chosen(name) != chosen(mimics[name]):
+            raise InputError(f"{description.source}: joint '{name}' mimics '{mimics[name]}': "
+                             "lock both or neither")
+        if name in mimics:
+            if chosen(name):
+                locked.append(index)  # it follows its leader's locked value
+        elif chosen(name):
             locked.append(index)
             value = description.lock_values.get(name, 0.0)
             if joint.nq == 2:  # continuous: (cos, sin)
@@ -347,12 +389,11 @@ def _planar_base() -> tuple[pin.Model, int]:
 
 
 def _append_geometry(base: pin.Model, model: pin.Model, geometry: pin.GeometryModel | None,
-                     frame: int) -> pin.GeometryModel | None:
+                     frame: int, placement: pin.SE3) -> pin.GeometryModel | None:
     """The geometry of ``model`` once appended to ``base`` at ``frame`` (pin.appendModel)."""
     if geometry is None:
         return None
-    return pin.appendModel(base, model, pin.GeometryModel(), geometry, frame,
-                           pin.SE3.Identity())[1]
+    return pin.appendModel(base, model, pin.GeometryModel(), geometry, frame, placement)[1]
 
 
 def _set_track(model: pin.Model, frames: tuple[str, str], joints: tuple[str, str] | None,
@@ -396,45 +437,50 @@ class BuiltModel:
 
 def build_model(description: RobotDescription) -> BuiltModel:
     """The locked model with its planar base, its base description, and the notes."""
-    wheels = _wheel_joints(parse_xml(description.urdf), description.urdf,
-                           description.wheel_joints)
+    xml = parse_xml(description.urdf)
+    passive = passive_joints(xml, description.wheel_joints or ())
+    wheels = _wheel_joints(xml, description.urdf, description.wheel_joints, passive)
+    check_differential(xml, wheels, passive, description.urdf)
     jointed = description.wheels_as_joints
     urdf = load_urdf(description.urdf, share_dirs(), description.accept_inertia,
                      revolute=wheels if jointed else ())
     notes = urdf.notes
     joint_of = {_child_link(urdf, joint): joint for joint in wheels}
-    locked, q_lock = _lock_list(urdf.model, description, () if jointed else wheels)
-    geometries = [g for g in (urdf.visual, urdf.collision) if g is not None]
-    model, reduced = pin.buildReducedModel(urdf.model, geometries, locked, q_lock)
+    full, geometries, xmls = _compose_mounts(urdf, description, passive, notes)
+    if passive:
+        notes.append(passive_note(passive))
+    locked, q_lock = _lock_list(full, description, () if jointed else wheels, passive,
+                                _mimic_leaders(xmls))
+    model, reduced = pin.buildReducedModel(full, [g for g in geometries if g is not None],
+                                           locked, q_lock)
     reduced_geometries = list(reduced)
-    visual = reduced_geometries.pop(0) if urdf.visual is not None else None
-    collision = reduced_geometries.pop(0) if urdf.collision is not None else None
+    visual, collision = (None if g is None else reduced_geometries.pop(0) for g in geometries)
+    wheel_links = _right_then_left(model, description.planar_joints and
+                                   description.planar_joints[2], tuple(joint_of))
+    radius = _wheel_radius(urdf, description, wheel_links[0], notes)
+    floor = floor_height(model, tuple(model.getFrameId(link) for link in wheel_links), radius)
     if description.planar_joints is None:
+        root = pin.SE3(np.eye(3), np.array([0.0, 0.0, -floor]))
         base_model, phi_frame = _planar_base()
-        visual = _append_geometry(base_model, model, visual, phi_frame)
-        collision = _append_geometry(base_model, model, collision, phi_frame)
-        model = pin.appendModel(base_model, model, phi_frame, pin.SE3.Identity())
+        visual = _append_geometry(base_model, model, visual, phi_frame, root)
+        collision = _append_geometry(base_model, model, collision, phi_frame, root)
+        model = pin.appendModel(base_model, model, phi_frame, root)
         planar: tuple[str, ...] = tuple(name for name, _, _ in _PLANAR)
-        notes.append("planar base x, y, phi added ahead of the URDF's root")
+        notes.append("planar base x, y, phi added ahead of the URDF's root, the root "
+                     f"{0.0 - floor:.6g} m above the floor (the wheel contacts): z = 0 is the floor")
     else:
         planar = description.planar_joints
+        notes.append(f"the floor (the wheel contacts) is at z = {floor:.6g} m of the URDF's "
+                     "frame; z_A is measured from the URDF's origin")
     if not model.existFrame(description.ee_frame):
         raise InputError(f"{description.source}: unknown end-effector frame "
                          f"{shown(description.ee_frame)}")
-    wheel_links = _right_then_left(model, planar[2], tuple(joint_of))
     wheel_joints = (joint_of[wheel_links[0]], joint_of[wheel_links[1]]) if jointed else None
+    if wheel_joints:
+        notes += align_wheel_axes(model, planar[2], wheel_joints)
     if description.track is not None:
         _set_track(model, wheel_links, wheel_joints, description.track, description.source)
         notes.append(f"track {description.track:g} m (override)")
-    radius = description.wheel_radius
-    if radius is None:
-        radius = _cylinder_radius(urdf, wheel_links[0])
-        if radius is None:
-            raise InputError(f"{description.source}: wheel link '{wheel_links[0]}' has no "
-                             "cylinder; give base.wheel_radius")
-        notes.append(f"wheel radius {radius:g} m (cylinder of {wheel_links[0]})")
-    else:
-        notes.append(f"wheel radius {radius:g} m (override)")
     wheel_note = (f"the wheels {list(wheels)} are joints (rolling constraints, m = 3)"
                   if jointed else f"the wheels {list(wheels)} among them")
     notes.append(f"locked {len(locked)} joints: prefixes {list(description.lock_prefixes)}, "
@@ -445,11 +491,47 @@ def build_model(description: RobotDescription) -> BuiltModel:
     return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)
 
 
-def _right_then_left(model: pin.Model, yaw_joint: str, links: tuple[str, ...]) -> tuple[str, str]:
-    """Order the wheel frames by their side in the platform frame (right: −y)."""
+def _compose_mounts(urdf: LoadedURDF, description: RobotDescription, passive: dict[str, str],
+                    notes: list[str]) -> tuple[pin.Model, list[pin.GeometryModel | None],
+                                               list[Any]]:
+    """The base URDF's model with every ``[[mount]]`` composed on (wmm.model.mount), its visual
+    and collision geometries, and the XML trees (base first); the mounts' passive joints are
+    added to ``passive``, their notes to ``notes``."""
+    model, geometries, xmls = urdf.model, [urdf.visual, urdf.collision], [urdf.xml]
+    for mount in description.mounts:
+        part = load_urdf(mount.urdf, share_dirs(), description.accept_inertia,
+                         prefix=mount.prefix)
+        model, geometries = compose(model, geometries, part.model,
+                                    [part.visual, part.collision], mount, description.source)
+        passive.update(passive_joints(part.xml, ()))
+        xmls.append(part.xml)
+        notes += [f"{mount.urdf.name}: {note}" for note in part.notes]
+        notes.append(f"mounted {mount.urdf.name} on {mount.parent} (prefix "
+                     f"{shown(mount.prefix)}, {part.model.nq} coordinates)")
+    return model, geometries, xmls
+
+
+def _wheel_radius(urdf: LoadedURDF, description: RobotDescription, link: str,
+                  notes: list[str]) -> float:
+    """The override, else the radius of the wheel link's cylinder (noted)."""
+    if description.wheel_radius is not None:
+        notes.append(f"wheel radius {description.wheel_radius:g} m (override)")
+        return description.wheel_radius
+    radius = _cylinder_radius(urdf, link)
+    if radius is None:
+        raise InputError(f"{description.source}: wheel link '{link}' has no cylinder; give "
+                         "base.wheel_radius")
+    notes.append(f"wheel radius {radius:g} m (cylinder of {link})")
+    return radius
+
+
+def _right_then_left(model: pin.Model, yaw_joint: str | None,
+                     links: tuple[str, ...]) -> tuple[str, str]:
+    """Order the wheel frames by their side in the platform frame (right: −y); no yaw joint:
+    the model's root frame is the platform's."""
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
-    yaw = data.oMi[model.getJointId(yaw_joint)]
+    yaw = data.oMi[model.getJointId(yaw_joint)] if yaw_joint else pin.SE3.Identity()
     lateral = [yaw.actInv(data.oMf[model.getFrameId(link)]).translation[1] for link in links]
     ordered = sorted(zip(lateral, links, strict=True))
     return ordered[0][1], ordered[1][1]

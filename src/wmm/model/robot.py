@@ -28,7 +28,8 @@ from wmm.errors import InputError, shown
 from wmm.files.data import data_dir
 from wmm.files.paths import given_path
 from wmm.model.base import DiffDriveBase
-from wmm.model.base_layout import axle_geometry, check_base_joints, is_revolute, wheel_joint_axes
+from wmm.model.base_layout import (axle_geometry, check_base_joints, floor_height, is_revolute,
+                                   wheel_joint_axes)
 from wmm.model.inverse_task import inverse_task
 from wmm.model.params import load_parameters
 from wmm.model.terms import Terms
@@ -73,6 +74,9 @@ class Robot:
                                                                 self.wheel_ids)
         """Positions of ψ_r, ψ_l in q and the signs σ_w of their axes along e_l (wmm.model.base);
         empty for massless wheels."""
+        self.floor_height = floor_height(model, self.wheel_ids, self.axle.wheel_radius)
+        """The floor's z in world coordinates (the wheel contacts): 0 for a description's robot
+        whose planar base wmm added; z_A = X[2] is measured from z = 0 (wmm.model.description)."""
         self.arm_indices = tuple(i for i in range(3, self.nv) if i not in self.wheel_indices)
         """Positions in q of the joints driven directly: θ = q[arm_indices], θ̇ = v[2:]."""
         self._null_space_template = self._constant_null_space_rows()
@@ -176,8 +180,10 @@ class Robot:
 
     @property
     def joint_names(self) -> list[str]:
-        """The names of the joints, in the order of q."""
-        return list(self.model.names)[1:]
+        """The names of the joints, in the order of q (mimic joints, which have no coordinate of
+        their own, left out)."""
+        return [name for name, joint in zip(self.model.names[1:], self.model.joints[1:],
+                                            strict=True) if joint.nq > 0]
 
     @property
     def arm_joint_names(self) -> list[str]:

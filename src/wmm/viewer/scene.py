@@ -152,24 +152,26 @@ class RobotScene:
     """The robot and its drawings on one meshcat visualizer.
 
     ``ee_frame`` and ``platform_joint`` (Pinocchio ids) enable the trails and the heading
-    arrow; :meth:`of` takes them from a :class:`Robot`.
+    arrow; :meth:`of` takes them from a :class:`Robot`. ``floor``: the floor's height
+    (``Robot.floor_height``, from the wheel contacts); None: the lowest visual point at q0.
     """
 
     def __init__(self, model: pin.Model, visual_model: pin.GeometryModel,
                  visualizer: meshcat.Visualizer, ee_frame: int | None = None,
-                 platform_joint: int | None = None):
+                 platform_joint: int | None = None, floor: float | None = None):
         self.model, self.vis = model, visualizer[ROOT]
         self.ee_frame, self.platform_joint = ee_frame, platform_joint
         self.pin_viz = MeshcatVisualizer(model, None, visual_model)
         self.pin_viz.initViewer(viewer=self.vis)
         self.pin_viz.loadViewerModel(rootNodeName=ROBOT)
         self.shapes: list[Shape] = []
-        self.floor = 0.0
+        self.floor = 0.0 if floor is None else floor
+        self._floor_given = floor is not None
 
     @classmethod
     def of(cls, robot: Robot, visualizer: meshcat.Visualizer) -> RobotScene:
         return cls(robot.model, robot.visual_model, visualizer, robot.ee_id,
-                   robot.model.getJointId(robot.base.yaw_joint))
+                   robot.model.getJointId(robot.base.yaw_joint), robot.floor_height)
 
     # -- geometry of a configuration --
 
@@ -205,7 +207,8 @@ class RobotScene:
         """Draw the static elements, place everything at q0 and point the camera at the
         robot, the goal and ``frame`` (extra points to keep in view)."""
         corners = self.geometry_corners(q0)
-        self.floor = float(corners[:, 2].min())
+        if not self._floor_given:  # a bare URDF: its lowest visual point
+            self.floor = float(corners[:, 2].min())
         points = [corners]
         if goal is not None:
             self.draw_goal(goal)
