@@ -57,8 +57,13 @@ from wmm.files.tomlfile import check_sections, read_toml
 from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import align_wheel_axes, floor_height
 from wmm.model.inertia import check_urdf_inertias
-from wmm.model.joint_roles import (BASE_KINDS, check_differential, passive_joints, passive_note,
-                                  wheel_candidates)
+from wmm.model.joint_roles import (
+    BASE_KINDS,
+    check_differential,
+    passive_joints,
+    passive_note,
+    wheel_candidates,
+)
 from wmm.model.mount import MOUNT_KEYS, Mount, add_prefix, compose, read_mounts
 from wmm.model.urdf_parser import urdf_parsing
 
@@ -467,7 +472,8 @@ def build_model(description: RobotDescription) -> BuiltModel:
         model = pin.appendModel(base_model, model, phi_frame, root)
         planar: tuple[str, ...] = tuple(name for name, _, _ in _PLANAR)
         notes.append("planar base x, y, phi added ahead of the URDF's root, the root "
-                     f"{0.0 - floor:.6g} m above the floor (the wheel contacts): z = 0 is the floor")
+                     f"{0.0 - floor:.6g} m above the floor (the wheel contacts): z = 0 is the "
+                     "floor")
     else:
         planar = description.planar_joints
         notes.append(f"the floor (the wheel contacts) is at z = {floor:.6g} m of the URDF's "

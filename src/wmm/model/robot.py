@@ -28,8 +28,13 @@ from wmm.errors import InputError, shown
 from wmm.files.data import data_dir
 from wmm.files.paths import given_path
 from wmm.model.base import DiffDriveBase
-from wmm.model.base_layout import (axle_geometry, check_base_joints, floor_height, is_revolute,
-                                   wheel_joint_axes)
+from wmm.model.base_layout import (
+    axle_geometry,
+    check_base_joints,
+    floor_height,
+    is_revolute,
+    wheel_joint_axes,
+)
 from wmm.model.inverse_task import inverse_task
 from wmm.model.params import load_parameters
 from wmm.model.terms import Terms
