@@ -67,8 +67,12 @@ def tiago_wheels() -> wmm.Robot:
     return wmm.Robot.from_config("tiago_wheels")
 
 
-@pytest.fixture(scope="module", params=["paper", "tiago"])
+@pytest.fixture(scope="module", params=["paper", "tiago", "rover_panda"])
 def jointed(request, paper_jointed: wmm.Robot, tiago_wheels: wmm.Robot) -> wmm.Robot:
+    """The wheels-as-joints robots: generated, TIAGo, and composed ([[mount]], its wheel axes
+    aligned from rpy="-1.57 0 0")."""
+    if request.param == "rover_panda":
+        return wmm.Robot.from_config("rover_panda")
     return paper_jointed if request.param == "paper" else tiago_wheels
 
 
