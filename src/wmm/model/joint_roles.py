@@ -64,7 +64,7 @@ def check_differential(xml: Any, driven: tuple[str, ...], passive: dict[str, str
     others = [name for name in wheel_candidates(xml, passive) if name not in driven]
     if others:
         raise InputError(f"{where}: the URDF has {len(driven) + len(others)} driven wheel "
-                         f"joints {shown([*driven, *others])}; a differential drive has two "
+                         f"joints {shown([*driven, *others], 200)}; a differential drive has two "
                          "(casters are recognised by 'caster' in their names, unactuated "
                          "wheels by a missing <transmission>)")
 
