@@ -64,9 +64,9 @@ class _Progress:
 
 
 def _torque_unit(robot: Robot, input_name: str) -> str:
-    """N m for the wheels (tau_r, tau_l) and revolute joints, N for a prismatic joint."""
+    """N m for the wheels (tau_r, tau_l, ...) and revolute joints, N for a prismatic joint."""
     joint = input_name.removeprefix("tau_")
-    return "N m" if joint in ("r", "l") or robot.is_revolute(joint) else "N"
+    return "N m" if joint in robot.wheel_names or robot.is_revolute(joint) else "N"
 
 
 def _excess(robot: Robot, name: str, value: float) -> str:
@@ -96,7 +96,8 @@ def summary_lines(summary: dict[str, Any], robot: Robot, out: Path) -> list[str]
         ("Lyapunov", "never increased between samples" if increase <= 0
          else f"rose by at most {increase:.2e} between samples"),
         ("rolling", f"|A q̇| ≤ {summary['max_constraint_residual']:.1e} m/s; peak |λ| "
-                    f"{summary['max_abs']['lam']:.3g} N (lateral_force.png)"),
+                    f"{summary['max_abs']['lam']:.3g} N (lateral_force.png)"
+         if robot.n_constraints else "no rolling constraint (omnidirectional base, m = 0)"),
         ("singular", f"{len(passages)} passage(s) near det J = 0, "
                      f"{sum(p['crossed'] for p in passages)} crossing"),
     ]

@@ -72,6 +72,11 @@ class DiffDriveBase:
     left_wheel_frame: str = "left_wheel"
     wheel_joints: tuple[str, str] | None = None
 
+    @property
+    def wheel_frames(self) -> tuple[str, str]:
+        """The wheel frames, right then left."""
+        return self.right_wheel_frame, self.left_wheel_frame
+
 
 @dataclass(frozen=True)
 class AxleGeometry:

@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from wmm.errors import InputError
 from wmm.model.base import AxleGeometry, DiffDriveBase
+from wmm.model.omni_base import OmniBase
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -30,7 +31,7 @@ def is_revolute(model: pin.Model, joint: str) -> bool:
     return "Revolute" in short or short[-2:] in ("RX", "RY", "RZ")
 
 
-def check_base_joints(model: pin.Model, base: DiffDriveBase) -> None:
+def check_base_joints(model: pin.Model, base: DiffDriveBase | OmniBase) -> None:
     """x, y, φ are the model's first three joints: prismatic x, prismatic y, revolute z."""
     names = (base.x_joint, base.y_joint, base.yaw_joint)
     expected = (("PX", (1, 0, 0)), ("PY", (0, 1, 0)), ("RZ", (0, 0, 1)))
@@ -68,7 +69,7 @@ def axle_geometry(model: pin.Model, data: pin.Data, base: DiffDriveBase,
     return AxleGeometry((float(middle[0]), float(middle[1])), float(-axle[1] / 2), radius)
 
 
-def wheel_joint_axes(model: pin.Model, data: pin.Data, base: DiffDriveBase,
+def wheel_joint_axes(model: pin.Model, data: pin.Data, base: DiffDriveBase | OmniBase,
                      wheel_ids: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[float, ...]]:
     """Wheel joints: one coordinate each, carrying their wheel frame on the joint axis,
     the axis along the platform's y axis (σ = ±1)."""

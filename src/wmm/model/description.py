@@ -53,7 +53,7 @@ from lxml import etree
 from wmm.errors import InputError, shown
 from wmm.files.data import robots_dir
 from wmm.files.paths import given_path
-from wmm.files.tomlfile import check_sections, read_toml
+from wmm.files.tomlfile import check_sections, float_array, read_toml
 from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import align_wheel_axes, floor_height
 from wmm.model.inertia import check_urdf_inertias
@@ -65,13 +65,14 @@ from wmm.model.joint_roles import (
     wheel_candidates,
 )
 from wmm.model.mount import MOUNT_KEYS, Mount, add_prefix, compose, read_mounts
+from wmm.model.omni_base import OmniBase
 from wmm.model.urdf_parser import urdf_parsing
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
 _SECTIONS = {"robot": {"urdf", "ee_frame", "scenario"},
              "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels",
-                      "kind"},
+                      "kind", "roller_angles"},
              "lock": {"prefixes", "values"}, "inertia": {"accept"}, "mount": MOUNT_KEYS}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
            ("phi", pin.JointModelRZ, math.pi))
@@ -111,7 +112,7 @@ class RobotDescription:
     source: Path
     urdf: Path
     ee_frame: str
-    wheel_joints: tuple[str, str] | None
+    wheel_joints: tuple[str, ...] | None
     planar_joints: tuple[str, str, str] | None
     wheel_radius: float | None
     track: float | None
@@ -124,6 +125,8 @@ class RobotDescription:
     mounts: tuple[Mount, ...] = ()
     """Parts composed onto the base URDF (wmm.model.mount), in order."""
     base_kind: str = "differential"
+    roller_angles: tuple[float, ...] | None = None
+    """Radians, one per wheel joint (omnidirectional bases; None: the standard mecanum layout)."""
 
 
 def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
@@ -179,6 +182,12 @@ def read_description(path: str | Path) -> RobotDescription:
     if base.get("kind", "differential") not in BASE_KINDS:
         raise InputError(f"{path}: base.kind must be one of {list(BASE_KINDS)}, got "
                          f"{shown(base['kind'])}")
+    omni = base.get("kind") == "omnidirectional"
+    if omni and (base.get("wheels") == "joints" or "track" in base):
+        raise InputError(f"{path}: an omnidirectional base takes no base.wheels = 'joints' or "
+                         "base.track (its wheels are locked rollers, placed by the URDF)")
+    if not omni and "roller_angles" in base:
+        raise InputError(f"{path}: base.roller_angles is for base.kind = 'omnidirectional'")
     if base.get("wheels", "locked") not in _WHEELS:
         raise InputError(f"{path}: base.wheels must be one of {list(_WHEELS)}, got "
                          f"{shown(base['wheels'])}")
@@ -191,8 +200,8 @@ def read_description(path: str | Path) -> RobotDescription:
         source=path,
         urdf=resolve_urdf(robot["urdf"], path.parent),
         ee_frame=robot["ee_frame"],
-        wheel_joints=(_names(f"{path}: base.wheel_joints", base["wheel_joints"], 2)  # type: ignore[arg-type]
-                      if "wheel_joints" in base else None),
+        wheel_joints=(_names(f"{path}: base.wheel_joints", base["wheel_joints"],
+                             None if omni else 2) if "wheel_joints" in base else None),
         planar_joints=(_names(f"{path}: base.planar_joints", base["planar_joints"], 3)  # type: ignore[arg-type]
                        if "planar_joints" in base else None),
         wheel_radius=(_positive(f"{path}: base.wheel_radius", base["wheel_radius"])
@@ -207,7 +216,21 @@ def read_description(path: str | Path) -> RobotDescription:
         mounts=read_mounts(raw.get("mount", []), str(path),
                            lambda reference: resolve_urdf(reference, path.parent)),
         base_kind=base.get("kind", "differential"),
+        roller_angles=_roller_angles(path, base, omni),
     )
+
+
+def _roller_angles(path: Path, base: dict[str, Any], omni: bool) -> tuple[float, ...] | None:
+    """base.roller_angles (degrees) in radians: one per wheel joint, which must be named."""
+    if "roller_angles" not in base:
+        return None
+    angles = float_array(f"{path}: base.roller_angles", base["roller_angles"])
+    named = base.get("wheel_joints")
+    if angles.ndim != 1 or not isinstance(named, list) or len(angles) != len(named) or not (
+            np.isfinite(angles).all()):
+        raise InputError(f"{path}: base.roller_angles must be one finite angle (degrees) per "
+                         "joint of base.wheel_joints (name them)")
+    return tuple(math.radians(a) for a in angles)
 
 
 def _scenario_reference(reference: str, relative_to: Path) -> str:
@@ -307,20 +330,27 @@ def _unbounded_limits(model: pin.Model, joints: tuple[str, ...]) -> None:
     model.lowerPositionLimit, model.upperPositionLimit = lower, upper
 
 
-def _wheel_joints(xml: Any, where: Path, named: tuple[str, str] | None,
-                  passive: dict[str, str]) -> tuple[str, str]:
+def _wheel_joints(xml: Any, where: Path, named: tuple[str, ...] | None,
+                  passive: dict[str, str], kind: str) -> tuple[str, ...]:
+    """The driven wheel joints: the named ones, else the non-passive joints named "*wheel*";
+    a differential drive has two, an omnidirectional base at least three."""
     if named is not None:
         for name in named:
             if not xml.xpath("/robot/joint[@name=$name]", name=name):
                 raise InputError(f"{where}: no wheel joint {shown(name)} in the URDF")
         return named
     found = wheel_candidates(xml, passive)
+    if kind == "omnidirectional":
+        if len(found) < 3:
+            raise InputError(f"{where}: an omnidirectional base needs at least three wheels; "
+                             f"found {len(found)} joints named '*wheel*': {list(found)}")
+        return found
     if len(found) > 2:
         check_differential(xml, (), passive, where)
     if len(found) != 2:
         raise InputError(f"{where}: name the two wheel joints in [base] wheel_joints "
                          f"(found {len(found)} continuous joints named '*wheel*': {list(found)})")
-    return found[0], found[1]
+    return found
 
 
 def _child_link(urdf: LoadedURDF, joint: str) -> str:
@@ -432,7 +462,7 @@ class BuiltModel:
     """What Robot's constructor needs, and what was found on the way."""
 
     model: pin.Model
-    base: DiffDriveBase
+    base: DiffDriveBase | OmniBase
     ee_frame: str
     visual: pin.GeometryModel | None
     collision: pin.GeometryModel | None
@@ -444,8 +474,11 @@ def build_model(description: RobotDescription) -> BuiltModel:
     """The locked model with its planar base, its base description, and the notes."""
     xml = parse_xml(description.urdf)
     passive = passive_joints(xml, description.wheel_joints or ())
-    wheels = _wheel_joints(xml, description.urdf, description.wheel_joints, passive)
-    check_differential(xml, wheels, passive, description.urdf)
+    omni = description.base_kind == "omnidirectional"
+    wheels = _wheel_joints(xml, description.urdf, description.wheel_joints, passive,
+                           description.base_kind)
+    if not omni:
+        check_differential(xml, wheels, passive, description.urdf)
     jointed = description.wheels_as_joints
     urdf = load_urdf(description.urdf, share_dirs(), description.accept_inertia,
                      revolute=wheels if jointed else ())
@@ -460,8 +493,8 @@ def build_model(description: RobotDescription) -> BuiltModel:
                                            locked, q_lock)
     reduced_geometries = list(reduced)
     visual, collision = (None if g is None else reduced_geometries.pop(0) for g in geometries)
-    wheel_links = _right_then_left(model, description.planar_joints and
-                                   description.planar_joints[2], tuple(joint_of))
+    wheel_links = tuple(joint_of) if omni else _right_then_left(
+        model, description.planar_joints and description.planar_joints[2], tuple(joint_of))
     radius = _wheel_radius(urdf, description, wheel_links[0], notes)
     floor = floor_height(model, tuple(model.getFrameId(link) for link in wheel_links), radius)
     if description.planar_joints is None:
@@ -485,15 +518,18 @@ def build_model(description: RobotDescription) -> BuiltModel:
     if wheel_joints:
         notes += align_wheel_axes(model, planar[2], wheel_joints)
     if description.track is not None:
-        _set_track(model, wheel_links, wheel_joints, description.track, description.source)
+        _set_track(model, (wheel_links[0], wheel_links[1]), wheel_joints, description.track,
+                   description.source)
         notes.append(f"track {description.track:g} m (override)")
     wheel_note = (f"the wheels {list(wheels)} are joints (rolling constraints, m = 3)"
                   if jointed else f"the wheels {list(wheels)} among them")
     notes.append(f"locked {len(locked)} joints: prefixes {list(description.lock_prefixes)}, "
                  f"values {list(description.lock_values)}; {wheel_note}")
-    base = DiffDriveBase(radius, x_joint=planar[0], y_joint=planar[1], yaw_joint=planar[2],
-                         right_wheel_frame=wheel_links[0], left_wheel_frame=wheel_links[1],
-                         wheel_joints=wheel_joints)
+    base: DiffDriveBase | OmniBase = (
+        OmniBase(radius, wheel_links, description.roller_angles, *planar[:3]) if omni else
+        DiffDriveBase(radius, x_joint=planar[0], y_joint=planar[1], yaw_joint=planar[2],
+                      right_wheel_frame=wheel_links[0], left_wheel_frame=wheel_links[1],
+                      wheel_joints=wheel_joints))
     return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)
 
 

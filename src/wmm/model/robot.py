@@ -19,7 +19,7 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
@@ -36,6 +36,7 @@ from wmm.model.base_layout import (
     wheel_joint_axes,
 )
 from wmm.model.inverse_task import inverse_task
+from wmm.model.omni_base import OmniBase
 from wmm.model.params import load_parameters
 from wmm.model.terms import Terms
 
@@ -51,7 +52,7 @@ class Robot:
     size is an :class:`~wmm.errors.InputError`. Angles are in radians (README, "Units").
     """
 
-    def __init__(self, model: pin.Model, base: DiffDriveBase, ee_frame: str,
+    def __init__(self, model: pin.Model, base: DiffDriveBase | OmniBase, ee_frame: str,
                  visual_model: pin.GeometryModel | None = None,
                  collision_model: pin.GeometryModel | None = None,
                  params: Mapping[str, float] | None = None, urdf_path: Path | None = None):
@@ -72,9 +73,10 @@ class Robot:
             raise InputError(f"unknown end-effector frame {shown(ee_frame)}")
         self.ee_frame = ee_frame
         self.ee_id = model.getFrameId(ee_frame)
-        self.wheel_ids = tuple(self._frame_id(name, "wheel")
-                               for name in (base.right_wheel_frame, base.left_wheel_frame))
-        self.axle = axle_geometry(model, self.data, base, self.wheel_ids)
+        self.wheel_ids = tuple(self._frame_id(name, "wheel") for name in base.wheel_frames)
+        self.axle: Any = self._base_geometry()
+        """The base's constraint geometry: S's base block, Ṡ, Sᵀ B's wheel block
+        (wmm.model.base.AxleGeometry; wmm.model.omni_base.OmniGeometry)."""
         self.wheel_indices, self.wheel_signs = wheel_joint_axes(model, self.data, base,
                                                                 self.wheel_ids)
         """Positions of ψ_r, ψ_l in q and the signs σ_w of their axes along e_l (wmm.model.base);
@@ -86,12 +88,33 @@ class Robot:
         """Positions in q of the joints driven directly: θ = q[arm_indices], θ̇ = v[2:]."""
         self._null_space_template = self._constant_null_space_rows()
         self._reduced_input = self._reduced_input_matrix()
-        self._reduced_input_inverse = np.linalg.inv(self._reduced_input)
+        self._reduced_input_inverse = (
+            np.linalg.inv(self._reduced_input) if self.n_inputs == self.n_reduced
+            else np.linalg.pinv(self._reduced_input))  # more wheels than base velocities
         self._reduced_input_inverse.flags.writeable = False
         self._reduced_input.flags.writeable = False
-        derived = {"d": -self.axle.offset[0], "r": self.axle.wheel_radius,
-                   "R": 2 * self.axle.half_track, "g": float(np.linalg.norm(model.gravity.linear))}
+        derived = {**self._base_params(), "g": float(np.linalg.norm(model.gravity.linear))}
         self.params: Mapping[str, float] = MappingProxyType({**derived, **(params or {})})
+
+    base_kind = "differential"
+    """The base's kind (a description's ``[base] kind``)."""
+    base_columns = 2
+    """The base's reduced velocities at the head of v: v1, v2 (φ̇ = v[base_columns − 1])."""
+    base_velocity_names: tuple[str, ...] = ("v1", "v2")
+    """Their names (result columns)."""
+
+    def _base_geometry(self) -> Any:
+        return axle_geometry(self.model, self.data, cast(DiffDriveBase, self.base),
+                             self.wheel_ids)
+
+    def _base_params(self) -> dict[str, float]:
+        return {"d": -self.axle.offset[0], "r": self.axle.wheel_radius,
+                "R": 2 * self.axle.half_track}
+
+    @property
+    def wheel_names(self) -> tuple[str, ...]:
+        """The driven wheels, in the order of τ's first entries (τ_r, τ_l)."""
+        return ("r", "l")
 
     def __repr__(self) -> str:
         wheels = "wheel joints" if self.wheel_indices else "massless wheels"
@@ -120,13 +143,21 @@ class Robot:
 
         description = read_description(description_path(path))
         built = build_model(description)
+        if description.base_kind == "omnidirectional":
+            from wmm.model.omni_robot import OmniRobot
+
+            cls = OmniRobot
         robot = cls(built.model, built.base, built.ee_frame, built.visual, built.collision,
                     urdf_path=built.urdf_path)
-        robot.notes = (*built.notes, f"track {robot.params['R']:g} m, axle offset "
-                       f"{robot.axle.offset} m from C (wheel frames)")
+        robot.notes = (*built.notes, robot._geometry_note())
         robot.name, robot.default_scenario = description.source.stem, description.scenario
         log_notes(Path(path), list(robot.notes))
         return robot
+
+    def _geometry_note(self) -> str:
+        """What the wheel frames gave (for ``notes``)."""
+        return (f"track {self.params['R']:g} m, axle offset {self.axle.offset} m from C "
+                "(wheel frames)")
 
     def _frame_id(self, name: str, what: str) -> int:
         if not self.model.existFrame(name):
@@ -140,12 +171,15 @@ class Robot:
         for column, (index, sign) in enumerate(zip(self.wheel_indices, self.wheel_signs,
                                                    strict=True)):
             S[index, :2] = sign * wheel[:, column]
-        S[list(self.arm_indices), range(2, self.n_reduced)] = 1.0
+        S[list(self.arm_indices), range(self.base_columns, self.n_reduced)] = 1.0
         return S
 
     def _reduced_input_matrix(self) -> np.ndarray:
-        out = np.eye(self.n_reduced)
-        out[:2, :2] = self.axle.reduced_wheel_matrix()
+        """Sᵀ B: the base block (the wheel torques on the base velocities) ⊕ I for the arm."""
+        wheel = self.axle.reduced_wheel_matrix()
+        out = np.zeros((self.n_reduced, wheel.shape[1] + len(self.arm_indices)))
+        out[:self.base_columns, :wheel.shape[1]] = wheel
+        out[self.base_columns:, wheel.shape[1]:] = np.eye(len(self.arm_indices))
         return out
 
     @staticmethod
@@ -182,6 +216,12 @@ class Robot:
     def n_reduced(self) -> int:
         """n − m: the size of v and of the input τ."""
         return self.nv - self.n_constraints
+
+    @property
+    def n_inputs(self) -> int:
+        """The size of τ: the driven wheels' torques, then the arm's (n − m for a differential
+        drive; n + 1 for four mecanum wheels)."""
+        return int(self._reduced_input.shape[1])
 
     @property
     def joint_names(self) -> list[str]:
@@ -347,7 +387,7 @@ class Robot:
         q = self._vector(q, self.nq, "q")
         v = self._vector(v, self.n_reduced, "v")
         Sdot = np.zeros((self.nv, self.n_reduced))
-        Sdot[:2, :2] = self.axle.null_space_derivative(q, v[1])
+        Sdot[:2, :2] = self.axle.null_space_derivative(q, v[self.base_columns - 1])
         return Sdot
 
     def task_drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -64,14 +64,16 @@ def _curves(t: np.ndarray, columns: np.ndarray, labels: Sequence[str], ylabel: s
     _mark_passages(ax, passages, label=True)
     ax.set(ylabel=ylabel, title=title)
     ax.grid(alpha=0.3)
-    _outside_legend(ax)
+    if len(labels) or passages:
+        _outside_legend(ax)
     return fig
 
 
 def wheel_torques(arrays: dict[str, np.ndarray],
-                  passages: Sequence[SingularityPassage] = ()) -> Figure:
-    """τ_r and τ_l against time."""
-    return _curves(arrays["t"], arrays["tau"][:, :2], ("τ_r (right)", "τ_l (left)"),
+                  passages: Sequence[SingularityPassage] = (),
+                  labels: Sequence[str] = ("τ_r (right)", "τ_l (left)")) -> Figure:
+    """The wheel torques (τ_r and τ_l; one per wheel of an omnidirectional base) against time."""
+    return _curves(arrays["t"], arrays["tau"][:, :len(labels)], labels,
                    "torque (N m)", "Wheel torques", passages)
 
 
@@ -86,7 +88,7 @@ def link_torques(robot: Robot, arrays: dict[str, np.ndarray],
     names = robot.arm_joint_names
     fig, axes = _time_axes(len(names), 1.2 + 1.3 * len(names))
     for k, (ax, name) in enumerate(zip(axes, names, strict=True)):
-        ax.plot(arrays["t"], arrays["tau"][:, 2 + k], color=f"C{k % 10}")
+        ax.plot(arrays["t"], arrays["tau"][:, len(robot.wheel_names) + k], color=f"C{k % 10}")
         _mark_passages(ax, passages, label=False)
         ax.set_ylabel(f"{name}\n({joint_unit(robot, name)})", fontsize=8)
         ax.grid(alpha=0.3)
@@ -149,8 +151,9 @@ def lateral_force(arrays: dict[str, np.ndarray],
     """λ(t): the tyres' lateral force, and with wheels as joints the two rolling forces."""
     lam = arrays["lam"].reshape(len(arrays["t"]), -1)
     labels = ("λ lateral", "λ right wheel", "λ left wheel")[:lam.shape[1]]
-    return _curves(arrays["t"], lam, labels, "constraint force λ (N)",
-                   "Constraint forces of eq. (9)", passages)
+    title = "Constraint forces of eq. (9)" if lam.shape[1] else (
+        "No constraint forces: an omnidirectional base has no rolling constraint (m = 0)")
+    return _curves(arrays["t"], lam, labels, "constraint force λ (N)", title, passages)
 
 
 def figures(robot: Robot, arrays: dict[str, np.ndarray], goal: np.ndarray,
@@ -159,7 +162,9 @@ def figures(robot: Robot, arrays: dict[str, np.ndarray], goal: np.ndarray,
     """Every figure of a run, by name (FIGURES). The caller owns (and closes) them."""
     passages = singularity_passages(arrays["t"], arrays["detJ"], arrays["q"],
                                     singularity_threshold)
-    return {"wheel_torques": wheel_torques(arrays, passages),
+    labels = ("τ_r (right)", "τ_l (left)") if robot.base_kind == "differential" else tuple(
+        f"τ {name}" for name in robot.wheel_names)
+    return {"wheel_torques": wheel_torques(arrays, passages, labels),
             "link_torques": link_torques(robot, arrays, passages),
             "task": task(arrays, goal, passages),
             "lyapunov": lyapunov(arrays, passages),

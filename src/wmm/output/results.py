@@ -27,10 +27,10 @@ def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
     """CSV headers: one column per scalar, named after the array and its component."""
     components = {
         "q": robot.joint_names,
-        "v": ["v1", "v2", *robot.arm_joint_names],
+        "v": [*robot.base_velocity_names, *robot.arm_joint_names],
         "X": list(TASK_NAMES),
-        "tau": ["r", "l", *robot.arm_joint_names],
-        "wheel_speed": ["r", "l"],
+        "tau": [*robot.wheel_names, *robot.arm_joint_names],
+        "wheel_speed": list(robot.wheel_names),
     }
     names = []
     for key, values in arrays.items():
@@ -71,7 +71,8 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
         "time_to_goal_s": time_to_goal(a["t"], a["X"], goal, options.goal_tolerance),
         "max_abs_tau": dict(zip(tau_names, map(float, np.abs(extremes["tau"]).max(axis=0)),
                                 strict=True)),
-        "max_abs": {name: float(np.abs(values).max()) for name, values in extremes.items()
+        "max_abs": {name: float(np.abs(values).max(initial=0.0))
+                    for name, values in extremes.items()
                     if name not in CORE_ARRAYS},
         "extremes_over": f"every integrator step ({result.steps}) and every sample",
         "max_lyapunov_increase": float(np.diff(a["V"]).max(initial=0.0)),

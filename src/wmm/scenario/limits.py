@@ -88,8 +88,7 @@ def urdf_limits(robot: Robot) -> URDFLimits:
     """The effort, velocity and position limits of the driven joints (Robot.arm_joint_names,
     from the model) and of the two wheel joints (from the URDF file)."""
     model = robot.model
-    right, left = (_wheel_joint_limit(robot, frame)
-                   for frame in (robot.base.right_wheel_frame, robot.base.left_wheel_frame))
+    right, left = (_wheel_joint_limit(robot, frame) for frame in robot.base.wheel_frames[:2])
     speeds = [s for s in (right[1], left[1]) if s is not None]
     torque, rate, position = {}, {}, {}
     for name, i in zip(robot.arm_joint_names, robot.arm_indices, strict=True):
@@ -162,8 +161,8 @@ def _robot_defaults(raw: Mapping[str, Any], robot: Robot, origin: str
     wheels = urdf.wheel_torque
     if "torque" not in raw and None in wheels:
         raise InputError(f"{origin}: limits.torque is required: the URDF gives no effort limit "
-                         f"for the wheel joint(s) of frames {robot.base.right_wheel_frame!r}, "
-                         f"{robot.base.left_wheel_frame!r}")
+                         f"for the wheel joint(s) of frames {robot.base.wheel_frames[0]!r}, "
+                         f"{robot.base.wheel_frames[1]!r}")
     base = urdf.base_speeds(robot)
     missing = [key for key in ("V_max", "W_max") if key not in raw]
     if missing and base is None:
@@ -181,6 +180,9 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
     unknown = sorted(set(raw) - LIMIT_KEYS)
     if unknown:
         raise InputError(f"{origin}: unknown key limits.{unknown[0]}; known: {sorted(LIMIT_KEYS)}")
+    if robot.base_kind != "differential":
+        raise InputError(f"{origin}: [limits] (the limit QP) is for differential-drive bases; "
+                         f"this robot's base is {robot.base_kind}")
     table = {**PAPER_LIMITS, **raw}
     names, n, arm = robot.joint_names, robot.n_reduced, robot.arm_joint_names
     torque, speeds, rates, ranges = _robot_defaults(raw, robot, origin)

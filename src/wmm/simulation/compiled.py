@@ -60,7 +60,10 @@ def _kernel_knows(law: APFController) -> bool:
 
 
 def compiled_loop(robot: Robot, controller: Controller) -> CompiledLoop | None:
-    """The compiled closed loop for this controller, or None if the kernel does not know it."""
+    """The compiled closed loop for this controller, or None if the kernel does not know it
+    (or the robot's base: it knows the differential drive)."""
+    if robot.base_kind != "differential":
+        return None
     if type(controller) is APFController:
         return CompiledLoop(robot, controller) if _kernel_knows(controller) else None
     # an obstacle controller's module is loaded already (it pulls in coal: not imported here)

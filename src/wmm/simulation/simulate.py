@@ -230,7 +230,8 @@ class _Recorder:
             "tau": tau,
             "V": np.asarray(controller.lyapunov(terms)),
             "detJ": np.asarray(task_jacobian_measure(terms.J)),
-            "residual": np.asarray(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max()),
+            "residual": np.asarray(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max(
+                initial=0.0)),
             "wheel_speed": robot.wheel_speeds(terms.q, terms.v),
             **self._extra(terms, tau, t),
         }
