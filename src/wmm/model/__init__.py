@@ -3,6 +3,9 @@
 - :mod:`wmm.model.robot`: :class:`Robot` (M, C, G, A, S, B, task X, J, J̇) and ``load_paper_robot``;
 - :mod:`wmm.model.base`: the differential drive's constraint geometry (S, Ṡ, wheel inputs);
 - :mod:`wmm.model.description`: robot description files (``robots/*.toml``), URDF loading;
+- :mod:`wmm.model.mount`: ``[[mount]]``, parts composed onto a base (pin.appendModel);
+- :mod:`wmm.model.joint_roles`: passive joints, driven wheels, whether they fit the base kind;
+- :mod:`wmm.model.omni_base`, :mod:`wmm.model.omni_robot`: the omnidirectional (mecanum) base;
 - :mod:`wmm.model.urdf_parser`: the URDF parser's own messages in wmm's one-line errors;
 - :mod:`wmm.model.params`, :mod:`wmm.model.urdfgen`: the paper robot's parameters and URDF;
 - :mod:`wmm.model.inertia`: physical validity of link inertias.

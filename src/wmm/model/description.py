@@ -1,4 +1,4 @@
-"""Robot description files: any differential-drive mobile manipulator from its URDF and a TOML.
+"""Robot description files: any mobile manipulator from its URDF(s) and a TOML.
 
 A description (``robots/tiago.toml``, ``robots/paper.toml``)::
 
@@ -7,8 +7,9 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
                                     # or a path relative to the description file
     ee_frame = "arm_tool_link"      # the end effector A of eq. (5)
     [base]
+    kind = "differential"           # or "omnidirectional" (below)
     wheel_joints = ["wheel_right_joint", "wheel_left_joint"]   # right, left; default: the two
-                                    # joints whose name contains "wheel"
+                                    # joints whose name contains "wheel" (passive ones left out)
     planar_joints = ["x", "y", "phi"]   # only if the URDF has them; default: added (below)
     wheel_radius = 0.0985           # optional override (default: the wheel link's cylinder)
     track = 0.4044                  # optional override (default: the wheel joint origins)
@@ -18,6 +19,12 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
     values = { head_2_joint = -30.0 }   # degrees (revolute) or m (prismatic)
     [inertia]
     accept = ["base_antenna_left_link"]  # links whose unphysical inertia is kept (noted)
+    [[mount]]                       # parts composed onto the base (wmm.model.mount), any number
+    urdf = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"
+    parent = "base_link"            # a link of the base (or of an earlier mount)
+    xyz = [0.15, 0.0, 0.15]         # m
+    rpy = [0.0, 0.0, 0.0]           # degrees
+    prefix = "arm_"                 # put before every link and joint name of the part
 
 The planar base (eq. 1–4) needs q = [x, y, φ, ...] with x, y prismatic along world X, Y and φ
 revolute about Z, joints 1–3 of the model (:mod:`wmm.model.base`). A URDF with a fixed root (TIAGo's
@@ -32,6 +39,23 @@ with one rolling constraint per wheel (wmm.model.base, m = 3). The wheel frames 
 joints' child links; the track follows from their origins, the radius from the wheel link's
 collision (else visual) cylinder. Every value found is returned as a note (``Robot.notes``) and
 logged.
+
+Real URDFs. Passive joints (planar or floating roots, casters, unactuated wheels:
+wmm.model.joint_roles) are locked with a note; mimic joints stay mimic joints (Pinocchio's
+``mimic=True``: no coordinate of their own; lock a mimic joint and its leader together); wheel
+joint axes within 1e-6 (1 − |cos|) of the axle — rounded angles such as ``rpy="-1.57 0 0"`` —
+are turned onto it with a note (wmm.model.base_layout.align_wheel_axes). The floor is where the
+wheels touch (their centres' height less the radius): when wmm adds the planar base it lifts
+the URDF's root so that the floor is z = 0, and z_A is measured from the floor
+(``Robot.floor_height``; a URDF with its own planar joints keeps its frame, the note gives the
+floor's height in it).
+
+Base kinds. ``kind = "differential"`` (the default) needs exactly two driven wheels: a URDF
+with more (four driven wheels called a differential drive) is refused. ``kind =
+"omnidirectional"``: mecanum or omni wheels, locked (massless rollers), ``wheel_joints`` any
+number ≥ 3 (default: every non-passive "*wheel*" joint) and ``roller_angles`` (degrees, one per
+wheel joint; default the standard mecanum layout ±45°); no ``wheels = "joints"`` or ``track``
+(wmm.model.omni_base, wmm.model.omni_robot).
 """
 
 from __future__ import annotations
