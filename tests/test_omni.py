@@ -158,8 +158,9 @@ def test_roller_angles_given(tmp_path: Path, pro: wmm.Robot) -> None:
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    (("[base]\n", '[base]\nwheels = "joints"\n'), "an omnidirectional base takes no base.wheels"),
-    (("[base]\n", "[base]\ntrack = 0.5\n"), "an omnidirectional base takes no base.wheels"),
+    (("[base]\n", '[base]\nwheels = "joints"\n'),
+     "base.kind = 'omnidirectional' takes no base.wheels"),
+    (("[base]\n", "[base]\ntrack = 0.5\n"), "base.kind = 'omnidirectional' takes no base.wheels"),
     (("[base]\n", "[base]\nroller_angles = [45.0, 45.0]\n"),
      "roller_angles must be one finite angle"),
     (("[base]\n", "[base]\nroller_angles = [45.0, 45.0, 45.0, 45.0]\n"),

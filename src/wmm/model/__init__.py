@@ -6,6 +6,7 @@
 - :mod:`wmm.model.mount`: ``[[mount]]``, parts composed onto a base (pin.appendModel);
 - :mod:`wmm.model.joint_roles`: passive joints, driven wheels, whether they fit the base kind;
 - :mod:`wmm.model.omni_base`, :mod:`wmm.model.omni_robot`: the omnidirectional (mecanum) base;
+- :mod:`wmm.model.skid_steer`: the skid-steer base as a differential drive about its ICR line;
 - :mod:`wmm.model.urdf_parser`: the URDF parser's own messages in wmm's one-line errors;
 - :mod:`wmm.model.params`, :mod:`wmm.model.urdfgen`: the paper robot's parameters and URDF;
 - :mod:`wmm.model.inertia`: physical validity of link inertias.

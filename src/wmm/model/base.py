@@ -71,6 +71,9 @@ class DiffDriveBase:
     right_wheel_frame: str = "right_wheel"
     left_wheel_frame: str = "left_wheel"
     wheel_joints: tuple[str, str] | None = None
+    kind: str = "differential"
+    """"differential", or "skid_steer": the wheel frames are then the two virtual wheels on the
+    ICR line (wmm.model.skid_steer)."""
 
     @property
     def wheel_frames(self) -> tuple[str, str]:

@@ -55,7 +55,9 @@ with more (four driven wheels called a differential drive) is refused. ``kind =
 "omnidirectional"``: mecanum or omni wheels, locked (massless rollers), ``wheel_joints`` any
 number ≥ 3 (default: every non-passive "*wheel*" joint) and ``roller_angles`` (degrees, one per
 wheel joint; default the standard mecanum layout ±45°); no ``wheels = "joints"`` or ``track``
-(wmm.model.omni_base, wmm.model.omni_robot).
+(wmm.model.omni_base, wmm.model.omni_robot). ``kind = "skid_steer"``: four wheels, two per
+side, locked; ``icr_offset`` (m) the ICR line's x in the platform frame (default the wheels'
+mean x), built as a differential drive with virtual wheels on that line (wmm.model.skid_steer).
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ from lxml import etree
 from wmm.errors import InputError, shown
 from wmm.files.data import robots_dir
 from wmm.files.paths import given_path
-from wmm.files.tomlfile import check_sections, float_array, read_toml
+from wmm.files.tomlfile import check_sections, float_array, is_number, read_toml
 from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import align_wheel_axes, floor_height
 from wmm.model.inertia import check_urdf_inertias
@@ -90,13 +92,14 @@ from wmm.model.joint_roles import (
 )
 from wmm.model.mount import MOUNT_KEYS, Mount, add_prefix, compose, read_mounts
 from wmm.model.omni_base import OmniBase
+from wmm.model.skid_steer import add_virtual_wheels
 from wmm.model.urdf_parser import urdf_parsing
 
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
 _SECTIONS = {"robot": {"urdf", "ee_frame", "scenario"},
              "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels",
-                      "kind", "roller_angles"},
+                      "kind", "roller_angles", "icr_offset"},
              "lock": {"prefixes", "values"}, "inertia": {"accept"}, "mount": MOUNT_KEYS}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
            ("phi", pin.JointModelRZ, math.pi))
@@ -151,6 +154,8 @@ class RobotDescription:
     base_kind: str = "differential"
     roller_angles: tuple[float, ...] | None = None
     """Radians, one per wheel joint (omnidirectional bases; None: the standard mecanum layout)."""
+    icr_offset: float | None = None
+    """m, x_ICR of a skid-steer base in the platform frame (None: the wheels' mean x)."""
 
 
 def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
@@ -207,9 +212,14 @@ def read_description(path: str | Path) -> RobotDescription:
         raise InputError(f"{path}: base.kind must be one of {list(BASE_KINDS)}, got "
                          f"{shown(base['kind'])}")
     omni = base.get("kind") == "omnidirectional"
-    if omni and (base.get("wheels") == "joints" or "track" in base):
-        raise InputError(f"{path}: an omnidirectional base takes no base.wheels = 'joints' or "
-                         "base.track (its wheels are locked rollers, placed by the URDF)")
+    skid = base.get("kind") == "skid_steer"
+    if (omni or skid) and (base.get("wheels") == "joints" or "track" in base):
+        raise InputError(f"{path}: base.kind = {shown(base['kind'])} takes no base.wheels = "
+                         "'joints' or base.track (its wheels are locked, placed by the URDF)")
+    if "icr_offset" in base and not (skid and is_number(base["icr_offset"]) and math.isfinite(
+            base["icr_offset"])):
+        raise InputError(f"{path}: base.icr_offset (m) is a finite number, for base.kind = "
+                         "'skid_steer'")
     if not omni and "roller_angles" in base:
         raise InputError(f"{path}: base.roller_angles is for base.kind = 'omnidirectional'")
     if base.get("wheels", "locked") not in _WHEELS:
@@ -225,7 +235,8 @@ def read_description(path: str | Path) -> RobotDescription:
         urdf=resolve_urdf(robot["urdf"], path.parent),
         ee_frame=robot["ee_frame"],
         wheel_joints=(_names(f"{path}: base.wheel_joints", base["wheel_joints"],
-                             None if omni else 2) if "wheel_joints" in base else None),
+                             None if omni else 4 if skid else 2)
+                      if "wheel_joints" in base else None),
         planar_joints=(_names(f"{path}: base.planar_joints", base["planar_joints"], 3)  # type: ignore[arg-type]
                        if "planar_joints" in base else None),
         wheel_radius=(_positive(f"{path}: base.wheel_radius", base["wheel_radius"])
@@ -241,6 +252,7 @@ def read_description(path: str | Path) -> RobotDescription:
                            lambda reference: resolve_urdf(reference, path.parent)),
         base_kind=base.get("kind", "differential"),
         roller_angles=_roller_angles(path, base, omni),
+        icr_offset=float(base["icr_offset"]) if "icr_offset" in base else None,
     )
 
 
@@ -368,6 +380,11 @@ def _wheel_joints(xml: Any, where: Path, named: tuple[str, ...] | None,
         if len(found) < 3:
             raise InputError(f"{where}: an omnidirectional base needs at least three wheels; "
                              f"found {len(found)} joints named '*wheel*': {list(found)}")
+        return found
+    if kind == "skid_steer":
+        if len(found) != 4:
+            raise InputError(f"{where}: a skid-steer base has four wheels; found {len(found)} "
+                             f"joints named '*wheel*': {list(found)}")
         return found
     if len(found) > 2:
         check_differential(xml, (), passive, where)
@@ -499,9 +516,10 @@ def build_model(description: RobotDescription) -> BuiltModel:
     xml = parse_xml(description.urdf)
     passive = passive_joints(xml, description.wheel_joints or ())
     omni = description.base_kind == "omnidirectional"
+    skid = description.base_kind == "skid_steer"
     wheels = _wheel_joints(xml, description.urdf, description.wheel_joints, passive,
                            description.base_kind)
-    if not omni:
+    if not (omni or skid):
         check_differential(xml, wheels, passive, description.urdf)
     jointed = description.wheels_as_joints
     urdf = load_urdf(description.urdf, share_dirs(), description.accept_inertia,
@@ -517,7 +535,7 @@ def build_model(description: RobotDescription) -> BuiltModel:
                                            locked, q_lock)
     reduced_geometries = list(reduced)
     visual, collision = (None if g is None else reduced_geometries.pop(0) for g in geometries)
-    wheel_links = tuple(joint_of) if omni else _right_then_left(
+    wheel_links = tuple(joint_of) if omni or skid else _right_then_left(
         model, description.planar_joints and description.planar_joints[2], tuple(joint_of))
     radius = _wheel_radius(urdf, description, wheel_links[0], notes)
     floor = floor_height(model, tuple(model.getFrameId(link) for link in wheel_links), radius)
@@ -538,6 +556,10 @@ def build_model(description: RobotDescription) -> BuiltModel:
     if not model.existFrame(description.ee_frame):
         raise InputError(f"{description.source}: unknown end-effector frame "
                          f"{shown(description.ee_frame)}")
+    if skid:
+        wheel_links, skid_notes = add_virtual_wheels(model, planar[2], wheel_links,
+                                                     description.icr_offset)
+        notes += skid_notes
     wheel_joints = (joint_of[wheel_links[0]], joint_of[wheel_links[1]]) if jointed else None
     if wheel_joints:
         notes += align_wheel_axes(model, planar[2], wheel_joints)
@@ -553,7 +575,7 @@ def build_model(description: RobotDescription) -> BuiltModel:
         OmniBase(radius, wheel_links, description.roller_angles, *planar[:3]) if omni else
         DiffDriveBase(radius, x_joint=planar[0], y_joint=planar[1], yaw_joint=planar[2],
                       right_wheel_frame=wheel_links[0], left_wheel_frame=wheel_links[1],
-                      wheel_joints=wheel_joints))
+                      wheel_joints=wheel_joints, kind=description.base_kind))
     return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)
 
 

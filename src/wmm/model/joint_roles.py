@@ -26,7 +26,7 @@ from wmm.errors import InputError, shown
 
 PASSIVE_WORDS = ("caster", "swivel")
 """Words in a joint's or its child link's name that mark a passive roller."""
-BASE_KINDS = ("differential", "omnidirectional")
+BASE_KINDS = ("differential", "omnidirectional", "skid_steer")
 """The base kinds wmm models (docs/robots.md)."""
 
 

@@ -23,7 +23,11 @@ from wmm.model.robot import Robot
 class OmniRobot(Robot):
     """A Robot whose base is an :class:`~wmm.model.omni_base.OmniBase` (holonomic, m = 0)."""
 
-    base_kind = "omnidirectional"
+    @property
+    def base_kind(self) -> str:
+        """"omnidirectional"."""
+        return "omnidirectional"
+
     base_columns = 3
     base_velocity_names = ("vx", "vy", "omega")
 

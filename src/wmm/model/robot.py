@@ -96,8 +96,11 @@ class Robot:
         derived = {**self._base_params(), "g": float(np.linalg.norm(model.gravity.linear))}
         self.params: Mapping[str, float] = MappingProxyType({**derived, **(params or {})})
 
-    base_kind = "differential"
-    """The base's kind (a description's ``[base] kind``)."""
+    @property
+    def base_kind(self) -> str:
+        """The base's kind (a description's ``[base] kind``)."""
+        return str(getattr(self.base, "kind", "differential"))
+
     base_columns = 2
     """The base's reduced velocities at the head of v: v1, v2 (φ̇ = v[base_columns − 1])."""
     base_velocity_names: tuple[str, ...] = ("v1", "v2")
@@ -118,8 +121,9 @@ class Robot:
 
     def __repr__(self) -> str:
         wheels = "wheel joints" if self.wheel_indices else "massless wheels"
+        kind = "skid steer" if self.base_kind == "skid_steer" else "differential drive"
         return (f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, n_reduced={self.n_reduced}, "
-                f"base=differential drive (r={self.axle.wheel_radius:g} m, "
+                f"base={kind} (r={self.axle.wheel_radius:g} m, "
                 f"track={2 * self.axle.half_track:g} m, {wheels}), ee_frame={self.ee_frame!r})")
 
     # ---- construction ---------------------------------------------------------------------

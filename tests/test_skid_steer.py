@@ -1,0 +1,150 @@
+"""The skid-steer base (Kozłowski & Pazderski's ICR constraint), on a four-wheel rover + Panda.
+
+Truth from outside the code under test: Pinocchio's own frame velocities of the four real
+wheels (locked, still frames of the model) for q̇ = S v — the platform's lateral velocity obeys
+v_y + x_ICR ω = 0, each wheel rolls forward at r ψ̇_side (no longitudinal slip) and slips
+sideways at ω (x_i − x_ICR) (1e-12); the generalized force of each real wheel's force
+(τ_side / 2) / r e_f at its centre, summed (Pinocchio's Jacobians), against B τ (1e-12); finite
+differences for Ṁ − 2C and J (central, step 1e-6, tolerance 1e-6 as in test_tiago.py).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import wmm
+from wmm.files.data import data_dir, robots_dir
+
+FD_STEP, FD_TOL, TOL = 1e-6, 1e-6, 1e-12
+WHEELS = {"front_right": (0.2, -0.25), "front_left": (0.2, 0.25), "rear_right": (-0.2, -0.25),
+          "rear_left": (-0.2, 0.25)}
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _skid_urdf(folder: Path) -> Path:
+    """rover_base.urdf with four wheels at (±0.2, ±0.25) m and no caster."""
+    text = (data_dir() / "rover_base.urdf").read_text()
+    text = text[:text.index('  <link name="caster_swivel_link">')] + "</robot>\n"
+    for side in ("right", "left"):
+        text = re.sub(rf'  <link name="{side}_wheel_link">.*?</joint>\n', "", text, flags=re.S)
+    wheels = "".join(
+        f'<link name="{name}_wheel_link"><inertial><mass value="1.5"/><inertia ixx="0.0040625" '
+        f'iyy="0.0040625" izz="0.0075" ixy="0" ixz="0" iyz="0"/></inertial><collision><geometry>'
+        f'<cylinder radius="0.1" length="0.05"/></geometry></collision></link>'
+        f'<joint name="{name}_wheel_joint" type="continuous"><parent link="base_link"/>'
+        f'<child link="{name}_wheel_link"/><origin xyz="{x} {y} 0" rpy="-1.57 0 0"/>'
+        '<axis xyz="0 0 1"/></joint>' for name, (x, y) in WHEELS.items())
+    path = folder / "skid.urdf"
+    path.write_text(text.replace("</robot>", wheels + "</robot>"))
+    return path
+
+
+def _skid_robot(folder: Path, base: str = 'kind = "skid_steer"') -> wmm.Robot:
+    text = (robots_dir() / "rover_panda.toml").read_text()
+    text = text.replace("../urdf/rover_base.urdf", str(_skid_urdf(folder)))
+    text = text.replace('kind = "differential"\nwheels = "joints"', base)
+    path = folder / "skid.toml"
+    path.write_text(text)
+    return wmm.Robot.from_config(path)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("skid")
+
+
+@pytest.mark.parametrize("x_icr", [0.0, 0.05])
+def test_kinematics_are_kozlowski_pazderski(folder: Path, x_icr: float) -> None:
+    skid = _skid_robot(folder, 'kind = "skid_steer"' + (f"\nicr_offset = {x_icr}" if x_icr
+                                                          else ""))
+    assert skid.base_kind == "skid_steer" and skid.n_constraints == 1
+    assert any(f"ICR line at x_ICR = {x_icr:g} m" in note for note in skid.notes)
+    model, data, r = skid.model, skid.data, skid.params["r"]
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        q, v = skid.random_configuration(rng), rng.normal(size=skid.n_reduced)
+        qdot = skid.null_space(q) @ v
+        pin.forwardKinematics(model, data, q, qdot)
+        pin.updateFramePlacements(model, data)
+        yaw = data.oMi[model.getJointId("phi")]
+        twist = pin.getVelocity(model, data, model.getJointId("phi"), pin.LOCAL)
+        omega = twist.angular[2]
+        assert abs(twist.linear[1] + x_icr * omega) < TOL
+        right, left = skid.wheel_speeds(q, v)
+        for name, (x, y) in WHEELS.items():
+            frame = model.getFrameId(f"{name}_wheel_link")
+            u = yaw.rotation.T @ pin.getFrameVelocity(model, data, frame, _LWA).linear
+            assert abs(u[0] - r * (right if y < 0 else left)) < TOL  # no longitudinal slip
+            assert abs(u[1] - omega * (x - x_icr)) < TOL  # the skid
+
+
+def test_side_torques_are_the_wheels_forces(folder: Path) -> None:
+    skid = _skid_robot(folder)
+    r, b = skid.params["r"], skid.params["R"] / 2
+    expected = np.eye(skid.n_reduced)
+    expected[:2, :2] = [[1 / r, 1 / r], [b / r, -b / r]]
+    assert b == pytest.approx(0.25, abs=1e-15)
+    assert np.abs(skid.reduced_input_matrix() - expected).max() < TOL
+    model, data = skid.model, skid.data
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        q, tau = skid.random_configuration(rng), rng.normal(size=skid.n_inputs)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        forward = np.array([math.cos(q[2]), math.sin(q[2]), 0.0])
+        force = np.zeros(skid.nv)
+        for name, (_, y) in WHEELS.items():
+            J = pin.getFrameJacobian(model, data, model.getFrameId(f"{name}_wheel_link"), _LWA)
+            force += J[:3].T @ forward * (tau[0] if y < 0 else tau[1]) / 2 / r
+        B = skid.input_matrix(q)
+        assert np.abs(B[:, :2] @ tau[:2] - force).max() < TOL
+        S = skid.null_space(q)
+        assert np.abs(skid.constraint_matrix(q) @ S).max() < TOL
+        assert np.abs(S.T @ B - expected).max() < TOL
+
+
+def test_mass_matrix_coriolis_and_jacobian(folder: Path) -> None:
+    skid = _skid_robot(folder)
+    rng = np.random.default_rng(10)
+    for _ in range(5):
+        q, v = skid.random_configuration(rng), rng.normal(size=skid.n_reduced)
+        qdot = skid.null_space(q) @ v
+        M = skid.mass_matrix(q)
+        assert np.array_equal(M, M.T) and np.linalg.eigvalsh(M).min() > 0
+        Mdot = (skid.mass_matrix(q + FD_STEP * qdot) - skid.mass_matrix(q - FD_STEP * qdot)) / (
+            2 * FD_STEP)
+        N = Mdot - 2 * skid.coriolis_matrix(q, qdot)
+        assert np.abs(N + N.T).max() < FD_TOL
+        Xdot = (skid.task(q + FD_STEP * qdot) - skid.task(q - FD_STEP * qdot)) / (2 * FD_STEP)
+        assert np.abs(skid.task_jacobian(q) @ v - Xdot).max() < FD_TOL
+
+
+@pytest.mark.parametrize(("base", "message"), [
+    ('kind = "differential"', "the URDF has 4 driven wheel joints"),
+    ('kind = "differential"\nicr_offset = 0.1', "base.icr_offset .* for base.kind = 'skid_steer'"),
+    ('kind = "skid_steer"\ntrack = 0.4', "base.kind = 'skid_steer' takes no base.wheels"),
+    ('kind = "skid_steer"\nwheel_joints = ["front_right_wheel_joint", "front_left_wheel_joint"]',
+     "base.wheel_joints must be a list of 4 names"),
+])
+def test_description_errors(folder: Path, base: str, message: str) -> None:
+    with pytest.raises(wmm.InputError, match=message):
+        _skid_robot(folder, base)
+
+
+def test_skid_rover_reaches_the_rover_goal(folder: Path, tmp_path: Path) -> None:
+    from wmm.cli import main
+
+    _skid_robot(folder)
+    assert main(["simulate", "rover_panda_reach", "--robot", str(folder / "skid.toml"), "--out",
+                 str(tmp_path / "out"), "--no-replay"]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["final_position_error_m"] < 0.01
+    assert summary["max_lyapunov_increase"] <= 0.0 and summary["max_constraint_residual"] < 1e-12
+    assert set(summary["max_abs_tau"]) >= {"tau_r", "tau_l"}  # the side torques
