@@ -159,3 +159,23 @@ def test_a_naive_merge_names_the_parser_cause(tmp_path: Path) -> None:
                                              r"root links found: \[base_link\] and "
                                              r"\[panda_link0\]\)"):
         _rover_base(tmp_path, BASE.replace("</robot>", body + "</robot>"), name="naive")
+
+
+def test_the_viewer_draws_the_floor_at_the_wheel_contacts(tmp_path: Path) -> None:
+    """Wheels and caster without visuals: the lowest visual point is the platform's underside,
+    0.05 m above the floor (0.1 m axle height − 0.05 m), but the floor is drawn at z = 0."""
+    import re
+
+    from wmm.viewer import server as ms
+    from wmm.viewer.scene import RobotScene
+
+    text = re.sub(r"<visual>(?:(?!</visual>).)*?<cylinder.*?</visual>", "", BASE, flags=re.S)
+    assert text.count("<visual>") == 1
+    rover = _rover_base(tmp_path, text, name="bare")
+    q = np.zeros(rover.nq)
+    with ms.MeshcatServer(port=0) as server:
+        scene = RobotScene.of(rover, server.visualizer)
+        lowest = scene.geometry_corners(q)[:, 2].min()
+        scene.draw(q)
+    assert lowest == pytest.approx(0.05, abs=1e-12)
+    assert scene.floor == rover.floor_height == 0.0
