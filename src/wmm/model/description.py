@@ -7,7 +7,7 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
                                     # or a path relative to the description file
     ee_frame = "arm_tool_link"      # the end effector A of eq. (5)
     [base]
-    kind = "differential"           # or "omnidirectional" (below)
+    kind = "differential"           # or "skid_steer", "omnidirectional" (below)
     wheel_joints = ["wheel_right_joint", "wheel_left_joint"]   # right, left; default: the two
                                     # joints whose name contains "wheel" (passive ones left out)
     planar_joints = ["x", "y", "phi"]   # only if the URDF has them; default: added (below)
@@ -369,7 +369,8 @@ def _unbounded_limits(model: pin.Model, joints: tuple[str, ...]) -> None:
 def _wheel_joints(xml: Any, where: Path, named: tuple[str, ...] | None,
                   passive: dict[str, str], kind: str) -> tuple[str, ...]:
     """The driven wheel joints: the named ones, else the non-passive joints named "*wheel*";
-    a differential drive has two, an omnidirectional base at least three."""
+    a differential drive has two, a skid-steer base four, an omnidirectional one at least
+    three."""
     if named is not None:
         for name in named:
             if not xml.xpath("/robot/joint[@name=$name]", name=name):
