@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from wmm.control.controller import Controller
+from wmm.errors import InputError
 from wmm.model.robot import Robot
 
 if TYPE_CHECKING:
@@ -35,6 +36,10 @@ if TYPE_CHECKING:
 
 def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     """Plan, time and track (see the module docstring); raises NoPath."""
+    if robot.base_kind == "omnidirectional":
+        raise InputError("planner.method = 'plan' plans Reeds–Shepp paths of an axle: for "
+                         "differential-drive and skid-steer bases; this robot's base is "
+                         "omnidirectional")
     from wmm.control.distance_barrier import distance_barrier
     from wmm.control.limits import LimitedController
     from wmm.control.tracking import TrackingController
