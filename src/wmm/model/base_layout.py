@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from wmm.errors import InputError
 from wmm.model.base import AxleGeometry, DiffDriveBase
+from wmm.model.omni_base import OmniBase
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -30,7 +31,7 @@ def is_revolute(model: pin.Model, joint: str) -> bool:
     return "Revolute" in short or short[-2:] in ("RX", "RY", "RZ")
 
 
-def check_base_joints(model: pin.Model, base: DiffDriveBase) -> None:
+def check_base_joints(model: pin.Model, base: DiffDriveBase | OmniBase) -> None:
     """x, y, φ are the model's first three joints: prismatic x, prismatic y, revolute z."""
     names = (base.x_joint, base.y_joint, base.yaw_joint)
     expected = (("PX", (1, 0, 0)), ("PY", (0, 1, 0)), ("RZ", (0, 0, 1)))
@@ -68,7 +69,7 @@ def axle_geometry(model: pin.Model, data: pin.Data, base: DiffDriveBase,
     return AxleGeometry((float(middle[0]), float(middle[1])), float(-axle[1] / 2), radius)
 
 
-def wheel_joint_axes(model: pin.Model, data: pin.Data, base: DiffDriveBase,
+def wheel_joint_axes(model: pin.Model, data: pin.Data, base: DiffDriveBase | OmniBase,
                      wheel_ids: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[float, ...]]:
     """Wheel joints: one coordinate each, carrying their wheel frame on the joint axis,
     the axis along the platform's y axis (σ = ±1)."""
@@ -101,3 +102,50 @@ def wheel_joint_axes(model: pin.Model, data: pin.Data, base: DiffDriveBase,
         indices.append(joint.idx_v)
         signs.append(math.copysign(1.0, along[1]))
     return tuple(indices), tuple(signs)
+
+
+AXIS_TOLERANCE = 1e-6
+"""How far a wheel joint's axis may be off the axle and still be taken as the axle: 1 − |cos δ|
+(δ ≤ 0.081°). URDFs written with rpy="-1.57 0 0" for −π/2 are off by δ = 0.046° (1 − cos δ =
+3.2e-7)."""
+
+
+def align_wheel_axes(model: pin.Model, yaw_joint: str, wheel_joints: tuple[str, ...]) -> list[str]:
+    """Turn each wheel joint whose axis is within AXIS_TOLERANCE of the platform's y axis onto
+    it exactly (its placement rotated by the smallest rotation that does it, in place), with a
+    note of the deviation; a joint further off is left for :func:`wheel_joint_axes` to refuse."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    axle = data.oMi[model.getJointId(yaw_joint)].rotation[:, 1]
+    notes = []
+    for name in wheel_joints:
+        joint_id = model.getJointId(name)
+        axis = pin.getJointJacobian(model, data, joint_id, _WORLD)[3:, model.joints[joint_id].idx_v]
+        cosine = float(axis @ axle)
+        if cosine == math.copysign(1.0, cosine) or 1.0 - abs(cosine) > AXIS_TOLERANCE:
+            continue
+        target = math.copysign(1.0, cosine) * axle
+        turn = np.cross(axis, target)
+        rotation = pin.exp3(turn / np.linalg.norm(turn) * math.atan2(np.linalg.norm(turn),
+                                                                      float(axis @ target)))
+        parent = data.oMi[model.parents[joint_id]].rotation
+        placement = model.jointPlacements[joint_id]
+        placement.rotation = parent.T @ rotation @ parent @ placement.rotation
+        model.jointPlacements[joint_id] = placement
+        notes.append(f"wheel joint '{name}' turns {math.degrees(math.acos(abs(cosine))):.3g}° "
+                     "off the axle (rounded angles in the URDF); aligned with it")
+    return notes
+
+
+def floor_height(model: pin.Model, wheel_frames: tuple[int, ...], radius: float) -> float:
+    """The floor's z (world) at the neutral pose: the wheel centres' height less the radius.
+
+    The wheels must stand on one level floor: their centres at the same height (1e-6 m)."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    heights = [float(data.oMf[frame].translation[2]) for frame in wheel_frames]
+    if max(heights) - min(heights) > 1e-6:
+        names = [model.frames[frame].name for frame in wheel_frames]
+        raise InputError(f"the wheels {names} are at different heights {heights} m; they must "
+                         "stand on one level floor")
+    return sum(heights) / len(heights) - radius
