@@ -31,14 +31,16 @@ from time import perf_counter
 import numpy as np
 
 from wmm.model.robot import Robot
-from wmm.planning.shortcut import Polyline, Rates, Shortcutter, polyline_from_path, shortcut
+from wmm.planning.reference import reduced_steps
+from wmm.planning.shortcut import Rates, Shortcutter, polyline_from_path, shortcut
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances
 
 WORKSPACE_MARGIN = 3.0
 """m added around start, goal and obstacles for the base's bounds."""
-TRIES = 6
-"""With rates: plans (new random trees) made within the time limit, the fastest kept."""
+TREES = 12
+"""With rates: at most this many plans (new random trees) within the time limit; the one
+fastest at the speed limits is shortcut."""
 
 
 class NoPath(RuntimeError):
@@ -54,6 +56,8 @@ class Plan:
     checks: int
     legs: int | None = None
     """Turn–drive–turn legs after shortcutting (None: the Reeds–Shepp path is kept)."""
+    trees: int = 1
+    """Plans made (random trees grown), the fastest kept."""
 
 
 def _axle(robot: Robot, q: np.ndarray) -> tuple[float, float]:
@@ -75,9 +79,8 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
               resolution: float = 0.01, seed: int = 0, rates: Rates | None = None,
               shortcuts: int = 300) -> Plan:
     """The plan from q_start to q_goal (see the module docstring); raises NoPath.
-    With ``rates``, the path is made turn–drive–turn legs and shortcut ``shortcuts`` times, and
-    up to TRIES plans are made within ``time_limit``, the one of least estimated time kept
-    (the first is shortcut in full; the others only while time is left)."""
+    With ``rates``, up to TREES plans are made within ``time_limit`` and the one fastest at
+    the speed limits is made turn–drive–turn legs and shortcut ``shortcuts`` times."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -142,16 +145,16 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     fill(start, np.asarray(q_start, dtype=float))
     fill(goal, np.asarray(q_goal, dtype=float))
     started = perf_counter()
-    best: tuple[float, np.ndarray, int | None] | None = None
-    for attempt in range(TRIES if rates is not None else 1):
+    trees: list[tuple[float, np.ndarray]] = []  # (time at full speed, path)
+    for _ in range(TREES if rates is not None else 1):
         remaining = time_limit - (perf_counter() - started)
-        if best is not None and remaining <= 0:
+        if trees and remaining <= 0:
             break
         setup = og.SimpleSetup(information)
         setup.setStartAndGoalStates(start, goal)
         setup.setPlanner(og.RRTConnect(information))
         if not setup.solve(max(remaining, 1e-3)) or not setup.haveExactSolutionPath():
-            if best is not None:
+            if trees:
                 break
             raise NoPath(f"no collision-free path with margin {margin:g} m found in "
                          f"{time_limit:g} s ({checks} validity checks)")
@@ -162,13 +165,19 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
         q[:, 2] = np.unwrap(q[:, 2])
         if rates is None:
             return Plan(q, perf_counter() - started, checks)
-        deadline = math.inf if attempt == 0 else started + time_limit  # the first: in full
-        estimate, legs, dense = _turn_drive_turn(robot, q, distances, time, margin, resolution,
-                                                 rates, shortcuts, seed, deadline)
-        if best is None or estimate < best[0]:
-            best = (estimate, dense, legs)
-    assert best is not None
-    return Plan(best[1], perf_counter() - started, checks, best[2])
+        trees.append((_full_speed_time(robot, q, rates), q))
+    assert rates is not None
+    fastest = min(trees, key=lambda tree: tree[0])[1]
+    legs, dense = _turn_drive_turn(robot, fastest, distances, time, margin, resolution, rates,
+                                   shortcuts, seed)
+    return Plan(dense, perf_counter() - started, checks, legs, len(trees))
+
+
+def _full_speed_time(robot: Robot, q: np.ndarray, rates: Rates) -> float:
+    """Σ_k max(|Δs_k|/V, |Δφ_k|/W, |Δθ_k|/Θ) along the path: its time at the speed limits."""
+    steps = np.abs(reduced_steps(robot, q))
+    limits = np.r_[rates.forward, rates.turn, rates.joints]
+    return float((steps / limits).max(axis=1).sum())
 
 
 def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> float:
@@ -190,11 +199,10 @@ def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> 
 
 def _turn_drive_turn(robot: Robot, q: np.ndarray, distances: ObstacleDistances | None,
                      time: float, margin: float, resolution: float, rates: Rates,
-                     shortcuts: int, seed: int, deadline: float
-                     ) -> tuple[float, int | None, np.ndarray]:
-    """The shortcut turn–drive–turn polyline of the path q: its estimated time, its number of
-    legs and its dense configurations; (the estimate, None, q) if q cannot be made one (a
-    Reeds–Shepp step whose turn in place would graze the margin)."""
+                     shortcuts: int, seed: int) -> tuple[int | None, np.ndarray]:
+    """The shortcut turn–drive–turn polyline of the path q: its number of legs and its dense
+    configurations; (None, q) if q cannot be made one (a Reeds–Shepp step whose turn in place
+    would graze the margin)."""
     arm = list(robot.arm_indices)
     template = q[0].copy()
 
@@ -213,7 +221,6 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, distances: ObstacleDistances |
     try:
         line = polyline_from_path(cutter, points, q[:, arm], q[:, 2], spacing=0.25)
     except ValueError:
-        path = Polyline(points, q[:, arm], q[:, 2], float(q[0, 2]), float(q[-1, 2]))
-        return path.duration(rates), None, q
-    line = shortcut(cutter, line, rates, shortcuts, np.random.default_rng(seed), deadline)
-    return line.duration(rates), len(line.points) - 1, np.array(cutter.dense(line))
+        return None, q
+    line = shortcut(cutter, line, rates, shortcuts, np.random.default_rng(seed))
+    return len(line.points) - 1, np.array(cutter.dense(line))

@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from time import perf_counter
 from typing import Any
 
 import numpy as np
@@ -207,14 +206,11 @@ def _join(*parts: Polyline) -> Polyline:
 
 
 def shortcut(shortcutter: Shortcutter, line: Polyline, rates: Rates, attempts: int,
-             rng: np.random.Generator, deadline: float = math.inf) -> Polyline:
+             rng: np.random.Generator) -> Polyline:
     """Random shortcuts that shorten the estimated time and stay valid (module docstring):
-    half join two vertices, half two points inside legs (new vertices there); ``attempts`` of
-    them, or fewer when ``perf_counter()`` passes ``deadline``."""
+    half join two vertices, half two points inside legs (new vertices there)."""
     best = line.duration(rates)
     for attempt in range(attempts):
-        if perf_counter() > deadline:
-            break
         n = len(line.points)
         if attempt % 2:  # between two points inside legs i < j
             i, j = sorted(rng.choice(n - 1, size=2, replace=n - 1 < 2))

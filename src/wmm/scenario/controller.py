@@ -80,7 +80,7 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     distances = ObstacleDistances(robot, world) if world.obstacles else None
     tracking = TrackingController(robot, reference, scenario.apf(), distances=distances, plan={
         "planning_time_s": plan.planning_time, "validity_checks": plan.checks,
-        "path_points": len(plan.q), "path_legs": plan.legs, **waiting,
+        "path_points": len(plan.q), "path_legs": plan.legs, "trees": plan.trees, **waiting,
         "goal_configuration": goal.q.tolist(), "goal_clearance_m": goal.clearance,
         "margin_m": planner.margin})
     barriers = [] if distances is None else [distance_barrier(distances, limits)]
