@@ -13,6 +13,8 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
     wheel_radius = 0.0985           # optional override (default: the wheel link's cylinder)
     track = 0.4044                  # optional override (default: the wheel joint origins)
     wheels = "locked"               # or "joints": the wheels keep their joints (below)
+    casters = [[0.2, 0.0]]          # passive supports' contacts, m in the platform frame
+                                    # (default: the URDF's caster links; wmm.model.support)
     [lock]                          # joints frozen by pin.buildReducedModel
     prefixes = ["hand_", "head_"]   # locked at their neutral value
     values = { head_2_joint = -30.0 }   # degrees (revolute) or m (prismatic)
@@ -60,7 +62,8 @@ from wmm.model.urdf_parser import urdf_parsing
 _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
 _SECTIONS = {"robot": {"urdf", "ee_frame", "scenario"},
-             "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels"},
+             "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels",
+                      "casters"},
              "lock": {"prefixes", "values"}, "inertia": {"accept"}}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
            ("phi", pin.JointModelRZ, math.pi))
@@ -110,6 +113,8 @@ class RobotDescription:
     accept_inertia: frozenset[str] = frozenset()
     scenario: str | None = None
     """The default scenario: a bundled scenario's name or a path (relative to the file)."""
+    casters: tuple[tuple[float, float], ...] | None = None
+    """The passive supports' contact points (x, y) in the platform frame (wmm.model.support)."""
 
 
 def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
@@ -187,7 +192,18 @@ def read_description(path: str | Path) -> RobotDescription:
         accept_inertia=frozenset(_names(f"{path}: inertia.accept", inertia.get("accept", []))),
         scenario=_scenario_reference(robot["scenario"], path.parent) if "scenario" in robot
         else None,
+        casters=_points(f"{path}: base.casters", base["casters"]) if "casters" in base else None,
     )
+
+
+def _points(where: str, value: Any) -> tuple[tuple[float, float], ...]:
+    """A non-empty list of [x, y] pairs of finite numbers (m)."""
+    if not (isinstance(value, list) and value and all(
+            isinstance(p, list) and len(p) == 2 and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in p) for p in value)):
+        raise InputError(f"{where} must be a list of [x, y] points (m), got {shown(value)}")
+    return tuple((float(x), float(y)) for x, y in value)
 
 
 def _scenario_reference(reference: str, relative_to: Path) -> str:

@@ -31,6 +31,7 @@ from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import axle_geometry, check_base_joints, is_revolute, wheel_joint_axes
 from wmm.model.inverse_task import inverse_task
 from wmm.model.params import load_parameters
+from wmm.model.support import Support, find_support
 from wmm.model.terms import Terms
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -60,6 +61,8 @@ class Robot:
         """The description's (else the URDF's) file name without extension."""
         self.default_scenario: str | None = None
         """The description's default scenario (a bundled name or a path); None: the paper's."""
+        self.support: Support | None = None
+        """The ground contacts (wmm.model.support); set by from_urdf / from_config."""
         self.base = base
         check_base_joints(model, base)
         if not model.existFrame(ee_frame):
@@ -101,7 +104,7 @@ class Robot:
 
         urdf = load_urdf(given_path(path, "URDF file"), revolute=base.wheel_joints or ())
         robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
-        robot.notes = tuple(urdf.notes)
+        robot.notes = (*urdf.notes, robot._find_support(None, urdf.xml))
         return robot
 
     @classmethod
@@ -113,11 +116,24 @@ class Robot:
         built = build_model(description)
         robot = cls(built.model, built.base, built.ee_frame, built.visual, built.collision,
                     urdf_path=built.urdf_path)
+        from wmm.model.description import parse_xml
+
         robot.notes = (*built.notes, f"track {robot.params['R']:g} m, axle offset "
-                       f"{robot.axle.offset} m from C (wheel frames)")
+                       f"{robot.axle.offset} m from C (wheel frames)",
+                       robot._find_support(description.casters, parse_xml(built.urdf_path)))
         robot.name, robot.default_scenario = description.source.stem, description.scenario
         log_notes(Path(path), list(robot.notes))
         return robot
+
+    def _find_support(self, casters: tuple[tuple[float, float], ...] | None,
+                      xml: Any) -> str:
+        """Set ``support`` from the description's casters, else the URDF's caster links;
+        return the note saying which."""
+        self.support, note = find_support(
+            self.model, self.base.yaw_joint,
+            (self.base.right_wheel_frame, self.base.left_wheel_frame), self.axle.wheel_radius,
+            casters, xml)
+        return note
 
     def _frame_id(self, name: str, what: str) -> int:
         if not self.model.existFrame(name):

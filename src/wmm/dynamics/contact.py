@@ -1,0 +1,218 @@
+"""Ground contact: the ground wrench, the normal loads, the tyre forces and the tip-over margins.
+
+The robot touches the floor at its support (wmm.model.support: the two driven wheels and the
+passive supports, fixed points of the platform frame on the floor z = z_f). Everything the
+ground does to the robot follows from the whole-body motion, whatever the model's joints:
+
+Ground wrench. Pinocchio's centroidal momentum h_G = A_G(q) q̇ (linear and angular momentum at
+the centre of mass c, world axes) changes only through the external forces, the ground's and
+gravity's (gravity has no moment about c)::
+
+    F = ḣ_lin − m g,      n_c = ḣ_ang,      ḣ_G = A_G q̈ + Ȧ_G q̇,  q̈ = S v̇ + Ṡ v
+
+(computeCentroidalMapTimeVariation gives A_G, Ȧ_G). Its moment about ō = (x, y, z_f), the floor
+point below C, is n_ō = n_c + (c − ō) × F. Both are affine in v̇ at a state, hence in τ
+(v̇ = P τ + v̇₀, wmm.dynamics.reduced): ``contact_map`` returns that map, which the outputs
+evaluate and the limit QP's contact rows (wmm.control.friction_barrier, zmp_barrier) constrain.
+
+ZMP. The zero-moment point (centre of pressure) is the floor point about which the ground's
+moment has no horizontal part: p_zmp = ō + (−n_ō,y, n_ō,x) / F_z, in the platform frame
+Rᵀ(φ)(−n_ō,y, n_ō,x) / F_z. The tip margin is its signed distance to the support polygon's
+nearest edge (positive inside, wmm.model.support); a negative margin means the ground cannot
+produce the wrench with pushing contacts: the robot tips over an edge.
+
+Normal loads N_c (N, the ground pushing contact c up) from F_z and the horizontal moments: exact
+for three contacts, least-norm (equal springs) for more (wmm.model.support.Support.load_map).
+
+Tyre forces. The passive supports are taken frictionless horizontally (free casters), so the
+horizontal ground force F_xy is the driven wheels' alone. Along the heading e_f each wheel w
+carries f_w (N, the ground pushing it forward): τ_w / r for massless wheels (the wheel's own
+moment balance), and −λ_w for wheels as joints, from the wheel joint's row of eq. (9),
+λ_w = (σ_w (M q̈ + C q̇ + G)_ψw − τ_w) / r (wmm.dynamics.kkt). Sideways the two wheels carry
+e_l · F_xy = −λ_lat together; how it splits between them is statically indeterminate (both act
+on the axle line). Reported split: in proportion to the wheels' normal loads (each tyre uses
+the same share of its load sideways). Friction use of wheel w: ‖(f_w, f_lat,w)‖ / (μ N_w)
+(> 1: the tyre slips; N_w ≤ 0: no grip at all, reported as inf).
+
+Force-angle stability (Papadopoulos & Rey, 1996). For each edge of the support polygon, the
+tip-over axis â_i (counter-clockwise from above) through corner p_i, l_i = (1 − â_i â_iᵀ)(p_i − c)
+the normal from c to the axis, f_r = −F and n_r = −n_c the net force and moment on the robot
+other than the ground's (gravity and inertia), f_i = (1 − â_i â_iᵀ) f_r, n_i = â_i â_iᵀ n_r, the
+equivalent force f*_i = f_i + l̂_i × n_i / ‖l_i‖ and θ_i = σ_i arccos(f̂*_i · l̂_i), σ_i = +1 when
+f*_i passes inside the axis ((l_i × f*_i) · â_i > 0). ``force_angle`` is min_i θ_i (rad); at rest
+θ_i = atan(d_i / h), d_i the horizontal distance of c to edge i, h its height above the floor.
+Their measure β = θ_min ‖f_r‖ scales it by the load.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from wmm.dynamics.reduced import reduced_acceleration
+from wmm.errors import InputError
+from wmm.model.robot import Robot, Terms
+from wmm.model.support import Support
+
+DEFAULT_FRICTION = 0.6
+"""μ when the scenario gives none: rubber tyres on a dry indoor floor (about 0.5–0.8)."""
+
+
+def robot_support(robot: Robot) -> Support:
+    """The robot's support, or an InputError saying how to give one."""
+    if robot.support is None:
+        raise InputError(f"robot {robot.name!r} has no support polygon: give its passive "
+                         "supports in the description ([base] casters = [[x, y], ...])")
+    return robot.support
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class ContactMap:
+    """At one state, affine maps of v̇: the ground wrench [F; n_ō] = wrench @ [v̇, 1] (6 rows)
+    and the wheels' forward forces f_r, f_l = traction @ [v̇, 1] (2 rows); N = loads @ [v̇, 1]
+    (one row per contact); the platform frame's heading R(φ) and the points c, ō."""
+
+    wrench: np.ndarray
+    traction: np.ndarray
+    loads: np.ndarray
+    rotation: np.ndarray
+    com: np.ndarray
+    origin: np.ndarray
+
+
+def contact_map(robot: Robot, terms: Terms) -> ContactMap:
+    """The affine maps of v̇ at ``terms`` (module docstring), from Pinocchio's centroidal map."""
+    support = robot_support(robot)
+    model, data = robot.model, robot.data
+    q, v, S = terms.q, terms.v, terms.S
+    n = robot.n_reduced
+    pin.computeCentroidalMapTimeVariation(model, data, q, terms.qdot)
+    drift = robot.null_space_rate(q, v)
+    momentum = np.empty((6, n + 1))  # ḣ_G = Ag S v̇ + (Ag Ṡ v + dAg q̇)
+    momentum[:, :n] = data.Ag @ S
+    momentum[:, n] = data.Ag @ drift + data.dAg @ terms.qdot
+    mass, com = pin.computeTotalMass(model), data.com[0].copy()
+    origin = np.array([q[0], q[1], support.floor])
+    wrench = momentum.copy()
+    wrench[:3, n] -= mass * model.gravity.linear
+    wrench[3:] += _skew(com - origin) @ wrench[:3]
+    c, s = math.cos(q[2]), math.sin(q[2])
+    rotation = np.array([[c, -s], [s, c]])
+    # w = [F_z, Rᵀ(−n_ō,y, n_ō,x)] → N = L w
+    moments = rotation.T @ np.vstack((-wrench[4], wrench[3]))
+    loads = support.load_map @ np.vstack((wrench[2], moments))
+    return ContactMap(wrench, _traction(robot, terms), loads, rotation, com, origin)
+
+
+def _traction(robot: Robot, terms: Terms) -> np.ndarray:
+    """f_r, f_l (N, forward) as affine maps of v̇: τ_w / r, or −λ_w for wheels as joints."""
+    n, r = robot.n_reduced, robot.axle.wheel_radius
+    # τ = (SᵀB)⁻¹ (SᵀMS v̇ + Sᵀh)
+    torque = robot.reduced_input_inverse[:2] @ np.column_stack(
+        (terms.reduced_mass, terms.S.T @ terms.h))
+    if not robot.wheel_indices:
+        return torque / r
+    out = np.empty((2, n + 1))
+    for w, (index, sign) in enumerate(zip(robot.wheel_indices, robot.wheel_signs, strict=True)):
+        joint_row = np.append(terms.M[index] @ terms.S, terms.h[index])
+        out[w] = (torque[w] - sign * joint_row) / r
+    return out
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """The ground contact at one state under one input (SI units, world axes)."""
+
+    force: np.ndarray
+    """F (3): the ground's total force."""
+    moment: np.ndarray
+    """n_ō (3): its moment about ō, the floor point below C."""
+    zmp: np.ndarray
+    """The zero-moment point (x, y, world); nan when F_z ≤ 0."""
+    normal_load: np.ndarray
+    """N per contact (right wheel, left wheel, passive supports)."""
+    wheel_force: np.ndarray
+    """2 × 2: rows right, left; columns forward f_w and lateral f_lat,w (N)."""
+    friction_use: np.ndarray
+    """‖f_t‖ / (μ N) per driven wheel (inf when N_w ≤ 0)."""
+    tip_margin: float
+    """Signed distance (m) of the ZMP to the support polygon's edge; −inf when F_z ≤ 0."""
+    force_angle: float
+    """min_i θ_i (rad), Papadopoulos & Rey's force angle; negative: tipping."""
+
+
+def contact_state(robot: Robot, terms: Terms, vdot: np.ndarray, mu: float) -> ContactState:
+    """The contact quantities at ``terms`` with the reduced acceleration ``vdot``."""
+    support = robot_support(robot)
+    cmap = contact_map(robot, terms)
+    x = np.append(vdot, 1.0)
+    wrench, loads, traction = cmap.wrench @ x, cmap.loads @ x, cmap.traction @ x
+    force, moment = wrench[:3], wrench[3:]
+    heading = cmap.rotation[:, 0]
+    lateral = float(np.array([-heading[1], heading[0]]) @ force[:2])
+    wheel_loads = loads[:2]
+    total = wheel_loads.sum()
+    share = wheel_loads / total if total > 0 else np.full(2, 0.5)
+    wheel_force = np.column_stack((traction, lateral * share))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        friction = np.where(wheel_loads > 0, np.linalg.norm(wheel_force, axis=1)
+                            / (mu * wheel_loads), np.inf)
+    if force[2] > 0:
+        local = cmap.rotation.T @ np.array([-moment[1], moment[0]]) / force[2]
+        zmp = cmap.origin[:2] + cmap.rotation @ local
+        margin = support.margin(local)
+    else:
+        zmp, margin = np.full(2, np.nan), -math.inf
+    angle = force_angle(support.world_polygon(terms.q), cmap.com, force,
+                        moment - _skew(cmap.com - cmap.origin) @ force)
+    return ContactState(force, moment, zmp, loads, wheel_force, friction, margin, angle)
+
+
+def force_angle(corners: np.ndarray, com: np.ndarray, force: np.ndarray,
+                moment_com: np.ndarray) -> float:
+    """min_i θ_i over the polygon's edges (module docstring); ``corners`` counter-clockwise
+    (world, on the floor), ``force`` and ``moment_com`` the ground's, the latter about c."""
+    f_r, n_r = -force, -moment_com
+    angles = []
+    for start, end in zip(corners, np.roll(corners, -1, axis=0), strict=True):
+        axis = (end - start) / np.linalg.norm(end - start)
+        across = np.eye(3) - np.outer(axis, axis)
+        arm = across @ (start - com)
+        unit = arm / np.linalg.norm(arm)
+        equivalent = across @ f_r + np.cross(unit, axis * (axis @ n_r)) / np.linalg.norm(arm)
+        cosine = equivalent @ unit / np.linalg.norm(equivalent)
+        sign = 1.0 if np.cross(arm, equivalent) @ axis > 0 else -1.0
+        angles.append(sign * math.acos(min(1.0, max(-1.0, cosine))))
+    return min(angles)
+
+
+CONTACT_ARRAYS = ("normal_load", "friction_use", "tip_margin", "zmp", "force_angle")
+"""The per-sample arrays of contact_history (results.npz, CSV)."""
+
+
+def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
+                    ) -> dict[str, np.ndarray]:
+    """The contact arrays at every sample of a run (its q, v, τ): v̇ from the reduced dynamics
+    under the recorded τ, as the simulator integrated it."""
+    samples = len(arrays["t"])
+    k = len(robot_support(robot).names)
+    out = {"normal_load": np.empty((samples, k)), "friction_use": np.empty((samples, 2)),
+           "tip_margin": np.empty(samples), "zmp": np.empty((samples, 2)),
+           "force_angle": np.empty(samples)}
+    for i in range(samples):
+        terms = robot.terms(arrays["q"][i], arrays["v"][i])
+        tau = arrays["tau"][i]
+        state = contact_state(robot, terms, reduced_acceleration(robot, terms, tau), mu)
+        out["normal_load"][i], out["friction_use"][i] = state.normal_load, state.friction_use
+        out["tip_margin"][i], out["zmp"][i] = state.tip_margin, state.zmp
+        out["force_angle"][i] = state.force_angle
+    return out
+

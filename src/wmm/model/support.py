@@ -1,0 +1,178 @@
+"""Where the robot stands on the ground: its contacts, the support polygon and the floor.
+
+The platform moves in the plane (wmm.model.base), so the contacts sit at fixed points of the
+platform frame (origin C, x ahead, y to the left): the two driven wheels touch the floor below
+their centres, and each passive support (caster, skid) below its link — a caster's swivel is
+taken as locked at its neutral pose, so its contact point does not move. The floor is the plane
+z = z_f where the wheels touch: z_f = (wheel centre height) − r, constant as the platform does
+not roll or pitch.
+
+The passive supports come from the description (``[base] casters = [[x, y], ...]``, m in the
+platform frame, wmm.model.description) or, failing that, from the URDF: the links whose name
+contains "caster" and that carry no further caster link (a swivel's wheel, not its fork; the
+paper URDF's caster ball). Where they came from is a note in Robot.notes.
+
+The support polygon is the convex hull of the contact points. In the platform frame it is
+constant: edges e with inward unit normals u_e and offsets c_e, a point p being inside iff
+u_e · p ≥ c_e for every edge; the signed distance of p to the edge nearest to it (negative
+outside) is min_e (u_e · p − c_e), exact inside and a lower bound of the distance outside.
+
+Normal loads. The ground pushes contact c up with N_c. With the ground wrench reduced to the
+point ō on the floor below C (force F, moment n_ō; wmm.dynamics.contact), the vertical force
+and the horizontal moments give three linear equations (p_c in the platform frame, R(φ) the
+heading)::
+
+    Σ N_c = F_z,   Σ N_c p_c = Rᵀ (−n_ō,y, n_ō,x) =: F_z p_zmp   ⇔   G N = w, G = [1ᵀ; P_xᵀ; P_yᵀ]
+
+(p_zmp is the zero-moment point, the centre of pressure, in the platform frame). Three
+contacts not on a line: G is invertible, N = G⁻¹ w exactly. More contacts: the problem is
+statically indeterminate and N = Gᵀ (G Gᵀ)⁻¹ w, the least-norm solution — the loads of a rigid
+platform standing on equal linear (two-sided) springs, whose deflections are a plane a + b x +
+c y, so N lies in the row space of G. The rule is linear in w (the QP's rows use it, wmm.control):
+while every N_c ≥ 0 it is the equal-spring answer; a negative load means that contact would
+lift (a one-sided spring would carry the load on the others), and the loads are then an
+approximation — the tip-over margin does not depend on the split.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import pinocchio as pin
+
+from wmm.errors import InputError
+
+CASTER_WORD = "caster"
+"""A URDF link whose name contains this word is a passive support (a leaf of its chain)."""
+
+
+@dataclass(frozen=True)
+class Support:
+    """The contacts (right wheel, left wheel, passive supports) in the platform frame.
+
+    ``points`` is k × 2 (x, y from C, m); the first two rows are the driven wheels' contacts.
+    """
+
+    names: tuple[str, ...]
+    points: np.ndarray
+    floor: float
+    """z_f: the world height of the floor (where the wheels touch)."""
+
+    def __post_init__(self) -> None:
+        points = np.asarray(self.points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) != len(self.names):
+            raise InputError("support points must be one (x, y) per named contact")
+        centred = points - points.mean(axis=0)
+        if len(points) < 3 or np.linalg.matrix_rank(centred, tol=1e-9) < 2:
+            raise InputError(f"the contacts {list(self.names)} do not span a support polygon "
+                             "(at least one passive support off the wheel axle is needed: "
+                             "[base] casters)")
+        points.flags.writeable = False
+        object.__setattr__(self, "points", points)
+
+    @cached_property
+    def load_map(self) -> np.ndarray:
+        """L (k × 3) with N = L w, w = [F_z, F_z p_zmp]: G⁻¹ or Gᵀ (G Gᵀ)⁻¹ (module docstring)."""
+        G = np.vstack((np.ones(len(self.points)), self.points.T))
+        L = G.T @ np.linalg.inv(G @ G.T)
+        L.flags.writeable = False
+        return L
+
+    @cached_property
+    def hull(self) -> np.ndarray:
+        """The polygon's corners, counter-clockwise (platform frame)."""
+        from scipy.spatial import ConvexHull
+
+        corners = self.points[ConvexHull(self.points).vertices]
+        corners.flags.writeable = False
+        return corners
+
+    @cached_property
+    def edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u, c): inward unit normals (one row per edge) and offsets, inside ⇔ u p ≥ c."""
+        start, end = self.hull, np.roll(self.hull, -1, axis=0)
+        direction = end - start
+        normals = np.column_stack((-direction[:, 1], direction[:, 0]))
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        offsets = np.einsum("ij,ij->i", normals, start)
+        for array in (normals, offsets):
+            array.flags.writeable = False
+        return normals, offsets
+
+    def margin(self, point: np.ndarray) -> float:
+        """Signed distance (m) of a platform-frame point to the polygon's nearest edge,
+        positive inside."""
+        normals, offsets = self.edges
+        return float((normals @ point - offsets).min())
+
+    def world_points(self, q: np.ndarray) -> np.ndarray:
+        """The contact points in the world (k × 3, on the floor) at the base pose q[:3]."""
+        return self._to_world(q, self.points)
+
+    def world_polygon(self, q: np.ndarray) -> np.ndarray:
+        """The support polygon's corners in the world (counter-clockwise, on the floor)."""
+        return self._to_world(q, self.hull)
+
+    def _to_world(self, q: np.ndarray, points: np.ndarray) -> np.ndarray:
+        c, s = np.cos(q[2]), np.sin(q[2])
+        out = np.empty((len(points), 3))
+        out[:, 0] = q[0] + c * points[:, 0] - s * points[:, 1]
+        out[:, 1] = q[1] + s * points[:, 0] + c * points[:, 1]
+        out[:, 2] = self.floor
+        return out
+
+
+def _platform_positions(model: pin.Model, yaw_joint: str, frames: list[str]) -> np.ndarray:
+    """Frames' origins at the neutral pose (k × 3): x, y in the platform frame (C, heading),
+    z the world height."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    yaw = data.oMi[model.getJointId(yaw_joint)]
+    out = np.array([yaw.actInv(data.oMf[model.getFrameId(name)]).translation
+                    for name in frames]).reshape(-1, 3)
+    out[:, 2] += yaw.translation[2]
+    return out
+
+
+def caster_links(xml: object) -> list[str]:
+    """The URDF's passive supports: links named '*caster*' that are the parent of no other
+    caster link (the wheel of a swivel caster, not its fork)."""
+    links: dict[str, list[str]] = {}
+    for joint in xml.xpath("/robot/joint"):  # type: ignore[attr-defined]
+        links.setdefault(str(joint.find("parent").get("link")), []).append(
+            str(joint.find("child").get("link")))
+    children = [child for group in links.values() for child in group]
+    return [link for link in children if CASTER_WORD in link.lower() and not any(
+        CASTER_WORD in child.lower() for child in links.get(link, []))]
+
+
+def find_support(model: pin.Model, yaw_joint: str, wheel_frames: tuple[str, str],
+                 wheel_radius: float, casters: tuple[tuple[float, float], ...] | None,
+                 xml: object | None) -> tuple[Support | None, str]:
+    """The robot's support and a note saying where its passive supports came from.
+
+    ``casters`` (description) wins; else the URDF's caster links (``xml``); else None (no
+    support polygon: the contact outputs are left out, and the note says so).
+    """
+    wheels = _platform_positions(model, yaw_joint, list(wheel_frames))
+    floor = float(wheels[:, 2].mean() - wheel_radius)
+    names = ["right wheel", "left wheel"]
+    if casters is not None:
+        passive = np.array(casters, dtype=float).reshape(-1, 2)
+        names += [f"caster {i + 1}" for i in range(len(passive))]
+        source = f"{len(passive)} passive support(s) from [base] casters"
+    else:
+        links = [link for link in (caster_links(xml) if xml is not None else [])
+                 if model.existFrame(link)]
+        if not links:
+            return None, ("no passive supports ([base] casters, or URDF links named "
+                          "'*caster*'): no support polygon, no contact outputs")
+        passive = _platform_positions(model, yaw_joint, links)[:, :2]
+        names += links
+        source = f"passive supports from the URDF's links {links}"
+    support = Support(tuple(names), np.vstack((wheels[:, :2], passive)), floor)
+    corners = ", ".join(f"({x:.4g}, {y:.4g})" for x, y in support.points)
+    return support, (f"support: {source}; contacts at {corners} m (platform frame), floor "
+                     f"z = {floor:.4g} m")

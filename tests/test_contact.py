@@ -1,0 +1,225 @@
+"""Ground contact (wmm.model.support, wmm.dynamics.contact) against closed forms and Newton–Euler.
+
+Truth from outside the code under test: the static moment balance of three contacts by hand,
+Pinocchio's centre-of-mass acceleration (forward kinematics, not the centroidal map), the
+Newton–Euler sum over the bodies (each body's m a and I ω̇ + ω × I ω), the KKT multipliers of
+eq. (9), and a tipping posture's margin from plane geometry. Tolerances: 1e-9 N (N m) for
+forces of O(10³) N, 1e-12 m for lengths.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wmm.dynamics.contact import contact_map, contact_state, force_angle
+from wmm.dynamics.kkt import constrained_dynamics
+from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
+from wmm.errors import InputError
+from wmm.model.robot import Robot
+from wmm.model.support import Support
+from wmm.scenario.scenario import parse_scenario
+from wmm.simulation.simulate import simulate
+
+FORCE_TOL = 1e-9
+LENGTH_TOL = 1e-12
+PAPER = Robot.from_config("paper")
+TIAGO = Robot.from_config("tiago")
+TIAGO_WHEELS = Robot.from_config("tiago_wheels")
+MU = 0.6
+
+
+def _random_states(robot: Robot, count: int, seed: int
+                   ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(q, v, τ) within the joint limits, v ~ U(−1, 1), τ ~ U(−20, 20)."""
+    rng = np.random.default_rng(seed)
+    return [(robot.random_configuration(rng), rng.uniform(-1.0, 1.0, robot.n_reduced),
+             rng.uniform(-20.0, 20.0, robot.n_reduced)) for _ in range(count)]
+
+
+def _state(robot: Robot, q: np.ndarray, v: np.ndarray, tau: np.ndarray):
+    terms = robot.terms(q, v)
+    vdot = reduced_acceleration(robot, terms, tau)
+    return terms, vdot, contact_state(robot, terms, vdot, MU)
+
+
+def _platform_com(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """The centre of mass in the platform frame (x, y from C) and its world height."""
+    com = pin.centerOfMass(robot.model, robot.data, q)
+    c, s = math.cos(q[2]), math.sin(q[2])
+    dx, dy = com[0] - q[0], com[1] - q[1]
+    return np.array([c * dx + s * dy, -s * dx + c * dy, com[2]])
+
+
+def test_static_loads_equal_the_closed_form_moment_balance() -> None:
+    """Paper robot at rest: wheels (−a, ∓b), caster (x_k, 0). Σ N = W, moments about the axle
+    and about the platform's x axis: N_k = W (x_G + a) / (x_k + a), N_l − N_r = W y_G / b."""
+    support = PAPER.support
+    assert support is not None and support.names[2] == "caster 1"
+    a, b, x_k = -support.points[1, 0], support.points[1, 1], support.points[2, 0]
+    weight = 80.0 * 9.81
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = PAPER.random_configuration(rng)
+        terms = PAPER.terms(q, np.zeros(4))
+        state = contact_state(PAPER, terms, np.zeros(4), MU)
+        x_g, y_g, _ = _platform_com(PAPER, q)
+        caster = weight * (x_g + a) / (x_k + a)
+        difference = weight * y_g / b
+        right, left = (weight - caster - difference) / 2, (weight - caster + difference) / 2
+        assert np.max(np.abs(state.normal_load - [right, left, caster])) <= FORCE_TOL
+
+
+def _short_paper_run() -> dict[str, np.ndarray]:
+    scenario = parse_scenario({"simulation": {"t_final": 3.0}}, PAPER, "test")
+    return simulate(PAPER, scenario.apf(), scenario.start_configuration(PAPER),
+                    options=scenario.options).arrays
+
+
+RUN = _short_paper_run()
+
+
+def _newton_euler(robot: Robot, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Σ over bodies of (m a_G, I ω̇ + ω × I ω + c × m a_G) minus gravity's, about the world
+    origin: the force and moment the ground must supply."""
+    model, data = robot.model, robot.data
+    pin.forwardKinematics(model, data, q, qdot, qddot)
+    force, moment = np.zeros(3), np.zeros(3)
+    for joint in range(1, model.njoints):
+        inertia = model.inertias[joint]
+        body = inertia * data.a[joint] + data.v[joint].cross(inertia * data.v[joint])
+        weight = pin.Force(inertia.mass * data.oMi[joint].rotation.T @ model.gravity.linear,
+                           np.zeros(3))
+        weight.angular = np.cross(inertia.lever, weight.linear)
+        world = data.oMi[joint].act(body - weight)
+        force += world.linear
+        moment += world.angular
+    return force, moment
+
+
+@pytest.mark.parametrize("robot", [PAPER, TIAGO, TIAGO_WHEELS], ids=lambda r: r.name)
+def test_ground_wrench_is_newton_euler_for_the_whole_robot(robot: Robot) -> None:
+    states = _random_states(robot, 20, 5)
+    if robot is PAPER:  # and along a simulated run
+        states += [(q, v, tau) for q, v, tau in zip(RUN["q"][::20], RUN["v"][::20],
+                                                    RUN["tau"][::20], strict=True)]
+    for q, v, tau in states:
+        terms, vdot, state = _state(robot, q, v, tau)
+        qddot = configuration_acceleration(robot, terms, vdot)
+        force, moment = _newton_euler(robot, q, terms.qdot, qddot)
+        origin = np.array([q[0], q[1], robot.support.floor])
+        assert np.max(np.abs(state.force - force)) <= FORCE_TOL
+        assert np.max(np.abs(state.moment - (moment - np.cross(origin, force)))) <= FORCE_TOL
+
+
+@pytest.mark.parametrize("robot", [PAPER, TIAGO], ids=lambda r: r.name)
+def test_loads_sum_to_weight_plus_m_az_and_give_the_zmp(robot: Robot) -> None:
+    mass = pin.computeTotalMass(robot.model)
+    states = _random_states(robot, 30, 7)
+    if robot is PAPER:
+        states += [(q, v, tau) for q, v, tau in zip(RUN["q"][::20], RUN["v"][::20],
+                                                    RUN["tau"][::20], strict=True)]
+    for q, v, tau in states:
+        terms, vdot, state = _state(robot, q, v, tau)
+        qddot = configuration_acceleration(robot, terms, vdot)
+        pin.centerOfMass(robot.model, robot.data, q, terms.qdot, qddot)
+        a_z = robot.data.acom[0][2]
+        assert abs(state.normal_load.sum() - mass * (9.81 + a_z)) <= FORCE_TOL
+        points = robot.support.world_points(q)[:, :2]
+        centre_of_pressure = state.normal_load @ points / state.normal_load.sum()
+        assert np.max(np.abs(centre_of_pressure - state.zmp)) <= LENGTH_TOL
+
+
+def test_tyre_forces_match_the_kkt_multipliers() -> None:
+    """Massless wheels: e_l·F = −λ and e_f·F = (τ_r + τ_l) / r; wheels as joints: the forward
+    forces are −λ_r, −λ_l and the lateral sum −λ_lat (eq. 9 by the KKT solve)."""
+    for robot in (PAPER, TIAGO_WHEELS):
+        r = robot.axle.wheel_radius
+        for q, v, tau in _random_states(robot, 30, 9):
+            terms, _vdot, state = _state(robot, q, v, tau)
+            lam = np.atleast_1d(constrained_dynamics(robot, q, terms.qdot, tau).lam)
+            heading = np.array([math.cos(q[2]), math.sin(q[2])])
+            lateral = np.array([-heading[1], heading[0]])
+            forward = state.wheel_force[:, 0]
+            assert abs(lateral @ state.force[:2] + lam[0]) <= FORCE_TOL
+            assert abs(state.wheel_force[:, 1].sum() + lam[0]) <= FORCE_TOL
+            assert abs(heading @ state.force[:2] - forward.sum()) <= FORCE_TOL
+            expected = tau[:2] / r if len(lam) == 1 else -lam[1:]
+            assert np.max(np.abs(forward - expected)) <= FORCE_TOL
+            use = np.linalg.norm(state.wheel_force, axis=1) / (MU * state.normal_load[:2])
+            positive = state.normal_load[:2] > 0
+            assert np.allclose(state.friction_use[positive], use[positive], rtol=1e-14)
+
+
+def test_arm_stretched_over_the_side_tips_with_the_closed_form_margin() -> None:
+    """θ1 = 90°, θ2 = 0: link 2 (10 kg) reaches 2 m to the left; the centre of mass is
+    (1 m · 10 kg / 80 kg) = 0.125 m left of C, beyond the edge from the left wheel (−0.2, 0.15)
+    to the caster (0.225, 0), which crosses x = 0 at y = 0.15 · 0.225 / 0.425."""
+    q = np.array([0.3, -0.2, 0.4, math.pi / 2, 0.0])
+    terms = PAPER.terms(q, np.zeros(4))
+    state = contact_state(PAPER, terms, np.zeros(4), MU)
+    wheel, caster = np.array([-0.2, 0.15]), np.array([0.225, 0.0])
+    x_g, y_g, z_g = _platform_com(PAPER, q)
+    assert abs(x_g) <= LENGTH_TOL and abs(y_g - 0.125) <= LENGTH_TOL
+    edge = wheel - caster  # counter-clockwise: the polygon lies to its left
+    inward = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
+    distance = inward @ (np.array([x_g, y_g]) - wheel)
+    assert distance < -0.04 and abs(state.tip_margin - distance) <= LENGTH_TOL
+    height = z_g - PAPER.support.floor
+    assert abs(state.force_angle - math.atan2(distance, height)) <= LENGTH_TOL
+    assert state.normal_load[0] < 0  # the right wheel would have to pull the floor
+    # the arm along the platform, ahead: inside, with the same sign in both measures
+    q[3] = 0.0
+    state = contact_state(PAPER, PAPER.terms(q, np.zeros(4)), np.zeros(4), MU)
+    assert state.tip_margin > 0 and state.force_angle > 0 and (state.normal_load > 0).all()
+
+
+def test_force_angle_of_a_square_at_rest() -> None:
+    """A unit square, the centre of mass 0.2 m from the nearest edge at height 0.5 m."""
+    corners = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    angle = force_angle(corners, np.array([0.2, 0.6, 0.5]), np.array([0, 0, 100.0]),
+                        np.zeros(3))
+    assert abs(angle - math.atan2(0.2, 0.5)) <= LENGTH_TOL
+
+
+def test_supports_found_in_the_urdf_and_noted() -> None:
+    assert TIAGO.support is not None
+    assert [name.split("_")[1:3] for name in TIAGO.support.names[2:]] == [
+        ["front", "right"], ["front", "left"], ["back", "right"], ["back", "left"]]
+    assert TIAGO.support.floor == pytest.approx(0.0, abs=1e-12)
+    assert any("caster_front_right_2_link" in note for note in TIAGO.notes)
+    assert len(TIAGO.support.hull) == 6  # the wheels stick out beyond the casters
+
+
+def test_casters_from_the_description(tmp_path: Path) -> None:
+    source = (Path(__file__).parents[1] / "robots" / "tiago.toml").read_text()
+    path = tmp_path / "tiago3.toml"
+    path.write_text(source.replace("[base]\n", "[base]\ncasters = [[-0.2, 0.0]]\n").replace(
+        "package://", "package://"))
+    robot = Robot.from_config(path)
+    assert robot.support is not None and robot.support.names[2:] == ("caster 1",)
+    assert np.array_equal(robot.support.points[2], [-0.2, 0.0])
+    for bad in ("[[0.1]]", "[]", "[[0.1, true]]", "0.3"):
+        path.write_text(source.replace("[base]\n", f"[base]\ncasters = {bad}\n"))
+        with pytest.raises(InputError, match="base.casters must be a list of"):
+            Robot.from_config(path)
+
+
+def test_contacts_on_a_line_are_refused() -> None:
+    with pytest.raises(InputError, match="do not span a support polygon"):
+        Support(("right wheel", "left wheel", "skid"),
+                np.array([[0.0, -0.2], [0.0, 0.2], [0.0, 0.0]]), 0.0)
+
+
+def test_contact_map_is_affine_in_vdot() -> None:
+    """The map the QP rows use gives the same loads as contact_state at any v̇."""
+    for q, v, tau in _random_states(TIAGO, 10, 13):
+        terms, vdot, state = _state(TIAGO, q, v, tau)
+        cmap = contact_map(TIAGO, terms)
+        x = np.append(vdot, 1.0)
+        assert np.max(np.abs(cmap.loads @ x - state.normal_load)) <= FORCE_TOL
