@@ -60,6 +60,18 @@ class _Progress:
         self.bar.close()
 
 
+def _contact_line(contact: dict[str, Any]) -> tuple[str, str]:
+    """The ground contact's worst tip margin and friction use (wmm.output.contact)."""
+    margin, use = contact["min_tip_margin_m"], contact["max_friction_use"]
+    margin_text = "no upward load" if margin is None else f"{100 * margin:.2f} cm"
+    use_text = "∞ (a wheel without load)" if use is None else f"{use:.3g}"
+    flags = [flag.upper() for flag in ("tipped", "slipped") if contact[flag]]
+    return (" ".join(flags) or "contact", f"min tip margin {margin_text} at t = "
+            f"{contact['min_tip_margin_t_s']:.2f} s; max friction use {use_text} (μ = "
+            f"{contact['friction_coefficient']:g}) at t = {contact['max_friction_use_t_s']:.2f} "
+            "s (ground_contact.png)")
+
+
 def _torque_unit(robot: Robot, input_name: str) -> str:
     """N m for the wheels (tau_r, tau_l) and revolute joints, N for a prismatic joint."""
     joint = input_name.removeprefix("tau_")
@@ -106,6 +118,8 @@ def summary_lines(summary: dict[str, Any], robot: Robot, out: Path) -> list[str]
                                 f"active in {report['qp']['solves']} of "
                                 f"{report['qp']['evaluations']} evaluations, slack in "
                                 f"{report['qp']['slack_evaluations']}"))
+    if "contact" in summary:
+        lines.append(_contact_line(summary["contact"]))
     exceeded = summary.get("limits_exceeded")
     if exceeded:
         worst = ", ".join(f"{name} by {_excess(robot, name, value)}"

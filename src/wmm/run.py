@@ -2,9 +2,11 @@
 
 The controller is the one the scenario asks for (Scenario.controller: the APF law, obstacle
 repulsion, the limit QP, or a plan and its tracking; wmm.scenario.controller). Every run records
-the constraint forces ``lam`` (wmm.dynamics.kkt) and writes results.npz, results.csv,
-summary.json, the figures, and replay.html (wmm.viewer) into one folder: the files of
-output_files(), each atomically (a failed write raises wmm.errors.OutputError naming the file).
+the constraint forces ``lam`` (wmm.dynamics.kkt), for a robot with a support polygon the ground
+contact at every sample (wmm.dynamics.contact, μ from ``[limits] friction``), and writes
+results.npz, results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one
+folder: the files of output_files(), each atomically (a failed write raises
+wmm.errors.OutputError naming the file).
 """
 
 from __future__ import annotations
@@ -18,9 +20,11 @@ import numpy as np
 
 from wmm.control.controller import controller_report
 from wmm.control.limits import violations
+from wmm.dynamics.contact import DEFAULT_FRICTION, contact_history
 from wmm.errors import InputError, OutputError
 from wmm.files.paths import check_output_folder
 from wmm.model.robot import Robot
+from wmm.output.contact import contact_summary
 from wmm.output.plots import FIGURES, write_plots
 from wmm.output.results import write_no_path, write_results
 from wmm.planning.roadmap import NoPath
@@ -92,10 +96,15 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
     if announce is not None:
         announce("writing results, plots"
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
+    mu = scenario.limits.friction if scenario.limits is not None else DEFAULT_FRICTION
+    if robot.support is not None:
+        result.arrays.update(contact_history(robot, result.arrays, mu))
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
                                 {**controller_report(controller, robot, result.arrays),
-                                 **limit_excess(robot, scenario, result.arrays)})
+                                 **limit_excess(robot, scenario, result.arrays),
+                                 **contact_summary(result.arrays, mu, robot.support.names
+                                                   if robot.support is not None else ())})
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None

@@ -15,7 +15,9 @@ W = (SᵀB)ᵀ (SᵀMS)⁻¹ (SᵀB): symmetric positive definite (SᵀB is inve
 unit-consistent across wheel and joint torques, unlike ‖τ − τ_nom‖².
 
 Barriers (wmm.control.barriers): speed limits (relative degree 1), joint ranges and obstacle
-distances (relative degree 2, higher-order CBFs), each a set of rows linear in v̇, hence in τ.
+distances (relative degree 2, higher-order CBFs), the ground contact's friction pyramid and ZMP
+rows (relative degree 0, wmm.control.friction_barrier, zmp_barrier), each a set of rows linear
+in v̇, hence in τ.
 
 Infeasibility. The barrier rows may conflict with the torque box (a bound that the motors
 cannot hold); the slack keeps the QP feasible. The penalty ρ 1ᵀδ is exact: δ = 0 whenever the
@@ -39,6 +41,9 @@ import numpy as np
 
 from wmm.control.barriers import Barrier, PositionBarrier, SpeedBarrier, joint_range_measure
 from wmm.control.controller import Controller, Recorder, controller_recorders, controller_report
+from wmm.control.friction_barrier import FrictionBarrier
+from wmm.control.zmp_barrier import ZMPBarrier
+from wmm.dynamics.contact import DEFAULT_FRICTION
 from wmm.dynamics.reduced import solve_spd
 from wmm.model.robot import Robot, Terms
 
@@ -62,9 +67,18 @@ class Limits:
     slack_penalty: float
     distance_margin: float = 0.05
     """m: h = ρ − margin for obstacle distances (wmm.control.distance_barrier), if any."""
+    friction: float = DEFAULT_FRICTION
+    """μ of the driven wheels' tyres (wmm.dynamics.contact)."""
+    hold_friction: bool = False
+    """Add the friction pyramid rows (wmm.control.friction_barrier)."""
+    hold_zmp: bool = False
+    """Add the ZMP-inside-the-support-polygon rows (wmm.control.zmp_barrier)."""
+    zmp_margin: float = 0.02
+    """m: the ZMP rows keep the ZMP this far inside every edge of the polygon."""
 
-    def barriers(self) -> list[Barrier]:
-        """The speed barrier and the joint-range barrier (those with any finite bound)."""
+    def barriers(self, robot: Robot) -> list[Barrier]:
+        """The speed barrier and the joint-range barrier (those with any finite bound), and the
+        contact rows asked for (friction pyramid, ZMP inside the support polygon)."""
         out: list[Barrier] = []
         if np.isfinite(self.speed).any():
             out.append(SpeedBarrier(self.speed, self.alpha_speed))
@@ -73,6 +87,10 @@ class Limits:
             lower, upper = (np.array([self.position[j][side] for j in index]) for side in (0, 1))
             out.append(PositionBarrier(joint_range_measure(index, lower, upper),
                                        2 * len(index), self.alpha_position))
+        if self.hold_friction:
+            out.append(FrictionBarrier(self.friction))
+        if self.hold_zmp:
+            out.append(ZMPBarrier.of(robot, self.zmp_margin))
         return out
 
 
@@ -138,7 +156,7 @@ class LimitedController:
     def __init__(self, nominal: Controller, robot: Robot, limits: Limits,
                  barriers: Sequence[Barrier] = ()):
         self.nominal, self.limits = nominal, limits
-        self.barriers = [*limits.barriers(), *barriers]
+        self.barriers = [*limits.barriers(robot), *barriers]
         self.statistics = QPStatistics()
         self.last: Solution | None = None
         self._last_terms: Terms | None = None

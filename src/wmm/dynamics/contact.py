@@ -70,6 +70,13 @@ def robot_support(robot: Robot) -> Support:
     return robot.support
 
 
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a × b for k × 3 arrays (np.cross spends most of its time on axis handling)."""
+    return np.column_stack((a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+                            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
+
+
 def _skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
@@ -181,17 +188,18 @@ def force_angle(corners: np.ndarray, com: np.ndarray, force: np.ndarray,
     """min_i θ_i over the polygon's edges (module docstring); ``corners`` counter-clockwise
     (world, on the floor), ``force`` and ``moment_com`` the ground's, the latter about c."""
     f_r, n_r = -force, -moment_com
-    angles = []
-    for start, end in zip(corners, np.roll(corners, -1, axis=0), strict=True):
-        axis = (end - start) / np.linalg.norm(end - start)
-        across = np.eye(3) - np.outer(axis, axis)
-        arm = across @ (start - com)
-        unit = arm / np.linalg.norm(arm)
-        equivalent = across @ f_r + np.cross(unit, axis * (axis @ n_r)) / np.linalg.norm(arm)
-        cosine = equivalent @ unit / np.linalg.norm(equivalent)
-        sign = 1.0 if np.cross(arm, equivalent) @ axis > 0 else -1.0
-        angles.append(sign * math.acos(min(1.0, max(-1.0, cosine))))
-    return min(angles)
+    axis = np.vstack((corners[1:], corners[:1])) - corners
+    axis /= np.sqrt(np.einsum("ij,ij->i", axis, axis))[:, None]
+    offset = corners - com
+    arm = offset - np.einsum("ij,ij->i", axis, offset)[:, None] * axis
+    length = np.sqrt(np.einsum("ij,ij->i", arm, arm))
+    unit = arm / length[:, None]
+    equivalent = (f_r - axis * (axis @ f_r)[:, None]) + _cross_rows(
+        unit, axis * (axis @ n_r)[:, None]) / length[:, None]
+    cosine = (np.einsum("ij,ij->i", equivalent, unit)
+              / np.sqrt(np.einsum("ij,ij->i", equivalent, equivalent)))
+    sign = np.where(np.einsum("ij,ij->i", _cross_rows(arm, equivalent), axis) > 0, 1.0, -1.0)
+    return float((sign * np.arccos(np.clip(cosine, -1.0, 1.0))).min())
 
 
 CONTACT_ARRAYS = ("normal_load", "friction_use", "tip_margin", "zmp", "force_angle")
@@ -201,15 +209,18 @@ CONTACT_ARRAYS = ("normal_load", "friction_use", "tip_margin", "zmp", "force_ang
 def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
                     ) -> dict[str, np.ndarray]:
     """The contact arrays at every sample of a run (its q, v, τ): v̇ from the reduced dynamics
-    under the recorded τ, as the simulator integrated it."""
+    under the recorded τ, as the simulator integrated it (nan at a sample that is not finite,
+    e.g. the last of a diverged run)."""
     samples = len(arrays["t"])
     k = len(robot_support(robot).names)
-    out = {"normal_load": np.empty((samples, k)), "friction_use": np.empty((samples, 2)),
-           "tip_margin": np.empty(samples), "zmp": np.empty((samples, 2)),
-           "force_angle": np.empty(samples)}
+    out = {"normal_load": np.full((samples, k), np.nan),
+           "friction_use": np.full((samples, 2), np.nan), "tip_margin": np.full(samples, np.nan),
+           "zmp": np.full((samples, 2), np.nan), "force_angle": np.full(samples, np.nan)}
     for i in range(samples):
-        terms = robot.terms(arrays["q"][i], arrays["v"][i])
-        tau = arrays["tau"][i]
+        q, v, tau = arrays["q"][i], arrays["v"][i], arrays["tau"][i]
+        if not (np.isfinite(q).all() and np.isfinite(v).all() and np.isfinite(tau).all()):
+            continue
+        terms = robot.terms(q, v)
         state = contact_state(robot, terms, reduced_acceleration(robot, terms, tau), mu)
         out["normal_load"][i], out["friction_use"][i] = state.normal_load, state.friction_use
         out["tip_margin"][i], out["zmp"][i] = state.tip_margin, state.zmp

@@ -7,7 +7,10 @@
 - ``lyapunov``: the monitored function V(t) (log scale);
 - ``top_view``: base and end-effector paths from above, start and end of both marked, platform
   heading arrows;
-- ``lateral_force``: λ(t), the constraint forces of eq. (9) (wmm.dynamics.kkt).
+- ``lateral_force``: λ(t), the constraint forces of eq. (9) (wmm.dynamics.kkt);
+- ``ground_contact``: the normal load per contact, the driven wheels' friction use (1: the
+  tyre slips) and the tip margin (< 0: the ZMP is outside the support polygon) and force angle
+  (wmm.dynamics.contact); a note instead for a robot without a support polygon.
 
 Every time plot shades the passages near det J = 0 (wmm.simulation.singularity), where the
 paper's task-space form breaks. Legends sit outside the axes, off the data.
@@ -32,7 +35,8 @@ from wmm.model.robot import Robot
 from wmm.simulation.simulate import SimulationOptions
 from wmm.simulation.singularity import SingularityPassage, singularity_passages
 
-FIGURES = ("wheel_torques", "link_torques", "task", "lyapunov", "top_view", "lateral_force")
+FIGURES = ("wheel_torques", "link_torques", "task", "lyapunov", "top_view", "lateral_force",
+           "ground_contact")
 """The figure names; each is written as NAME.png."""
 
 
@@ -153,6 +157,34 @@ def lateral_force(arrays: dict[str, np.ndarray],
                    "Constraint forces of eq. (9)", passages)
 
 
+def ground_contact(robot: Robot, arrays: dict[str, np.ndarray],
+                   passages: Sequence[SingularityPassage] = ()) -> Figure:
+    """Normal loads, friction use, tip margin and force angle against time."""
+    if "tip_margin" not in arrays or robot.support is None:
+        fig, ax = plt.subplots(figsize=(7.5, 2), layout="constrained")
+        ax.axis("off")
+        ax.text(0.5, 0.5, "no support polygon: give [base] casters in the robot description",
+                ha="center", va="center")
+        return fig
+    t = arrays["t"]
+    fig, axes = _time_axes(3, 8.0)
+    panels = [(arrays["normal_load"], robot.support.names, "normal load N (N)", 0.0),
+              (arrays["friction_use"], ("right wheel", "left wheel"),
+               "friction use ‖f_t‖ / (μ N)", 1.0),
+              (np.column_stack((arrays["tip_margin"], arrays["force_angle"])),
+               ("tip margin (m)", "force angle (rad)"), "tip margin, force angle", 0.0)]
+    for k, (ax, (columns, labels, ylabel, line)) in enumerate(zip(axes, panels, strict=True)):
+        for column, label in zip(columns.T, labels, strict=True):
+            ax.plot(t, column, lw=1.0, label=label)
+        ax.axhline(line, color="black", lw=0.6, ls="--")
+        _mark_passages(ax, passages, label=k == 0)
+        ax.set(ylabel=ylabel)
+        ax.grid(alpha=0.3)
+        _outside_legend(ax)
+    axes[0].set_title("Ground contact (dashed: no load; slip at friction use 1; tipping at 0)")
+    return fig
+
+
 def figures(robot: Robot, arrays: dict[str, np.ndarray], goal: np.ndarray,
             singularity_threshold: float = SimulationOptions.singularity_threshold
             ) -> dict[str, Figure]:
@@ -164,7 +196,8 @@ def figures(robot: Robot, arrays: dict[str, np.ndarray], goal: np.ndarray,
             "task": task(arrays, goal, passages),
             "lyapunov": lyapunov(arrays, passages),
             "top_view": top_view(arrays, goal),
-            "lateral_force": lateral_force(arrays, passages)}
+            "lateral_force": lateral_force(arrays, passages),
+            "ground_contact": ground_contact(robot, arrays, passages)}
 
 
 def save_png(fig: Figure, path: Path) -> Path:

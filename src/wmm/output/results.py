@@ -1,7 +1,9 @@
 """Writing a run to disk: results.npz, results.csv and summary.json, each atomically.
 
 Array names (the contract of results.npz; CSV columns expand them, e.g. q_theta1):
-t, q, v, X, tau, V, detJ, residual, wheel_speed, plus any recorder's (lam, clearance, ...).
+t, q, v, X, tau, V, detJ, residual, wheel_speed, plus any recorder's (lam, clearance, ...) and,
+for a robot with a support polygon, the ground contact's (wmm.dynamics.contact.CONTACT_ARRAYS:
+normal_load, friction_use, tip_margin, zmp, force_angle; summarized by wmm.output.contact).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from wmm.dynamics.contact import CONTACT_ARRAYS
 from wmm.files.atomic import write_atomic, write_text_atomic
 from wmm.model.robot import Robot
 from wmm.simulation.simulate import SimulationResult
@@ -31,6 +34,10 @@ def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
         "X": list(TASK_NAMES),
         "tau": ["r", "l", *robot.arm_joint_names],
         "wheel_speed": ["r", "l"],
+        "normal_load": [name.replace(" ", "_") for name in robot.support.names]
+        if robot.support is not None else [],
+        "friction_use": ["r", "l"],
+        "zmp": ["x", "y"],
     }
     names = []
     for key, values in arrays.items():
@@ -70,7 +77,7 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
         "time_to_goal_s": time_to_goal(a["t"], a["X"], goal, options.goal_tolerance),
         "max_abs_tau": dict(zip(tau_names, map(float, np.abs(a["tau"]).max(axis=0)), strict=True)),
         "max_abs": {name: float(np.abs(values).max()) for name, values in a.items()
-                    if name not in CORE_ARRAYS},
+                    if name not in CORE_ARRAYS + CONTACT_ARRAYS},
         "max_lyapunov_increase": float(np.diff(a["V"]).max(initial=0.0)),
         "max_constraint_residual": float(a["residual"].max()),
         "singularity_threshold": options.singularity_threshold,

@@ -6,9 +6,11 @@
 - Stagnation (a local minimum of the potential): the reduced speed ‖v‖ stays below
   STAGNATION_SPEED for STAGNATION_WINDOW seconds while the end effector is farther than the
   goal tolerance from the goal.
-- outcome, in this order: "collided" (any ρ ≤ 0, never reported as success), then the
-  simulator's "diverged"/"interrupted"/"terminated", "succeeded" (within tolerance to the end),
-  "stagnated" (stagnant over the last window), else "unfinished" (still moving at t_final).
+- outcome, in this order: "collided" (any ρ ≤ 0, never reported as success), "tipped" (the
+  zero-moment point left the support polygon at a sample, tip_margin < 0: wmm.dynamics.contact;
+  never a success either), then the simulator's "diverged"/"interrupted"/"terminated",
+  "succeeded" (within tolerance to the end), "stagnated" (stagnant over the last window), else
+  "unfinished" (still moving at t_final).
 """
 
 from __future__ import annotations
@@ -44,10 +46,12 @@ def stagnation_time(arrays: dict[str, np.ndarray], goal: np.ndarray,
 
 def outcome(status: str, arrays: dict[str, np.ndarray], goal: np.ndarray, tolerance: float,
             reached: bool) -> str:
-    """'collided', 'diverged', 'interrupted', 'terminated', 'succeeded', 'stagnated' or
-    'unfinished'."""
+    """'collided', 'tipped', 'diverged', 'interrupted', 'terminated', 'succeeded', 'stagnated'
+    or 'unfinished'."""
     if "clearance" in arrays and arrays["clearance"].min() <= 0:
         return "collided"
+    if "tip_margin" in arrays and (arrays["tip_margin"] < 0).any():
+        return "tipped"
     if status != "completed":
         return status
     if reached:
