@@ -223,3 +223,22 @@ def test_contact_map_is_affine_in_vdot() -> None:
         cmap = contact_map(TIAGO, terms)
         x = np.append(vdot, 1.0)
         assert np.max(np.abs(cmap.loads @ x - state.normal_load)) <= FORCE_TOL
+
+
+def test_viewer_draws_the_polygon_under_the_platform_and_the_zmp() -> None:
+    from wmm.viewer.contact import contact_shapes
+
+    arrays = {"q": RUN["q"][::50], "zmp": np.array([[0.1, 0.2]] * len(RUN["q"][::50]))}
+    arrays["zmp"][0] = np.nan  # no ZMP at that sample: drawn under C
+    shapes = contact_shapes(PAPER, arrays)
+    edges, ball = shapes[:-1], shapes[-1]
+    for k, q in enumerate(arrays["q"]):
+        corners = PAPER.support.world_polygon(q)
+        for edge, start, end in zip(edges, corners, np.roll(corners, -1, axis=0), strict=True):
+            pose = edge.pose(k)
+            assert np.max(np.abs(pose[:2, 3] - (start[:2] + end[:2]) / 2)) <= LENGTH_TOL
+            half = pose[:3, 0] * edge.size[0] / 2  # the box's long axis along the edge
+            assert np.max(np.abs(pose[:3, 3] + half - end - [0, 0, 0.002])) <= LENGTH_TOL
+        expected = arrays["q"][0, :2] if k == 0 else [0.1, 0.2]
+        assert np.max(np.abs(ball.pose(k)[:2, 3] - expected)) <= LENGTH_TOL
+    assert contact_shapes(PAPER, {"q": arrays["q"]}) == []

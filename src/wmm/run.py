@@ -110,12 +110,14 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
         path = None
         if replay:
             from wmm.viewer import Trajectory, write_replay
+            from wmm.viewer.contact import contact_shapes
             from wmm.viewer.obstacles import obstacle_shapes
 
             a = result.arrays
             path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
                                                        planned_path(controller)),
-                                obstacle_shapes(scenario.world, a["t"]))
+                                [*obstacle_shapes(scenario.world, a["t"]),
+                                 *contact_shapes(robot, a)])
     except OutputError as exc:
         names = output_files(replay)
         failed = Path(exc.path).name

@@ -4,7 +4,8 @@
 - :mod:`wmm.viewer.live`: :class:`LiveViewer`, paced to the simulation clock;
 - :mod:`wmm.viewer.replay`: the self-contained ``replay.html`` animation;
 - :mod:`wmm.viewer.server`: the meshcat server, bound to 127.0.0.1 only;
-- :mod:`wmm.viewer.obstacles`: obstacles as shapes; :mod:`wmm.viewer.command`: ``wmm view``.
+- :mod:`wmm.viewer.obstacles`: obstacles as shapes; :mod:`wmm.viewer.contact`: the support
+  polygon and the ZMP as shapes; :mod:`wmm.viewer.command`: ``wmm view``.
 
 May import :mod:`wmm.world`, :mod:`wmm.model` and :mod:`wmm.files` (docs/architecture.md).
 """
