@@ -82,8 +82,8 @@ def test_tipped_outranks_success_but_not_collision() -> None:
 
 def test_robot_without_supports_has_no_contact(tmp_path: Path) -> None:
     """A URDF without caster links and no [base] casters: a note, no support, no QP rows."""
-    from wmm.scenario.limits import parse_limits
     from wmm.errors import InputError
+    from wmm.scenario.limits import parse_limits
 
     source = (Path(__file__).parents[1] / "robots" / "paper.toml").read_text()
     lines = [line for line in source.splitlines() if not line.startswith("casters")]
