@@ -1,0 +1,71 @@
+"""Cost of the ground-contact outputs and QP rows, as ratios to one ``pin.aba`` call.
+
+Prints ``name=value`` lines, per robot (paper, tiago):
+
+* ``aba_us_<robot>``: one pin.aba call (the baseline, microseconds, timed in this run);
+* ``contact_sample_over_aba_<robot>``: one sample of wmm.dynamics.contact.contact_history
+  (Robot.terms, v̇, the centroidal map, loads, ZMP, margin, force angle) over one aba call;
+* ``zmp_rows_over_aba_<robot>``, ``friction_rows_over_aba_<robot>``: one call of the QP rows
+  (wmm.control.zmp_barrier, friction_barrier) at a state over one aba call;
+* ``contact_s_paper_run``: seconds of contact_history over the paper scenario's 14001 samples
+  (what `wmm simulate` adds before writing its files).
+
+Usage: python benchmarks/bench_contact.py
+"""
+
+from __future__ import annotations
+
+import time
+import timeit
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from wmm.control.friction_barrier import FrictionBarrier
+from wmm.control.zmp_barrier import ZMPBarrier
+from wmm.dynamics.contact import contact_history
+from wmm.model.robot import Robot
+from wmm.scenario.scenario import load_scenario
+from wmm.simulation.simulate import simulate
+
+
+def best_of(stmt: Callable[[], object], number: int, repeat: int = 7) -> float:
+    """Best time per call (seconds) over ``repeat`` batches of ``number`` calls."""
+    return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
+
+
+def robot_lines(name: str) -> list[str]:
+    """The per-robot ratios, at one seeded state."""
+    robot = Robot.from_config(name)
+    rng = np.random.default_rng(1)
+    q, v = robot.random_configuration(rng), rng.uniform(-1, 1, robot.n_reduced)
+    tau = rng.uniform(-5, 5, robot.n_reduced)
+    qdot, generalized = robot.null_space(q) @ v, np.zeros(robot.nv)
+    aba = best_of(lambda: pin.aba(robot.model, robot.data, q, qdot, generalized), 2000)
+    arrays = {"t": np.zeros(1), "q": q[None], "v": v[None], "tau": tau[None]}
+    sample = best_of(lambda: contact_history(robot, arrays, 0.6), 200)
+    terms = robot.terms(q, v)
+    zmp, friction = ZMPBarrier.of(robot, 0.02), FrictionBarrier(0.6)
+    zmp_rows = best_of(lambda: zmp.rows(robot, terms), 500)
+    friction_rows = best_of(lambda: friction.rows(robot, terms), 500)
+    return [f"aba_us_{name}={aba * 1e6:.2f}",
+            f"contact_sample_over_aba_{name}={sample / aba:.1f}",
+            f"zmp_rows_over_aba_{name}={zmp_rows / aba:.1f}",
+            f"friction_rows_over_aba_{name}={friction_rows / aba:.1f}"]
+
+
+def main() -> None:
+    for name in ("paper", "tiago"):
+        print("\n".join(robot_lines(name)), flush=True)
+    robot = Robot.from_config("paper")
+    scenario = load_scenario(None, robot)
+    run = simulate(robot, scenario.apf(), scenario.start_configuration(robot),
+                   options=scenario.options).arrays
+    started = time.perf_counter()
+    contact_history(robot, run, 0.6)
+    print(f"contact_s_paper_run={time.perf_counter() - started:.2f}")
+
+
+if __name__ == "__main__":
+    main()
