@@ -3,12 +3,11 @@
 Prints ``name=value`` lines, per robot (paper, tiago):
 
 * ``aba_us_<robot>``: one pin.aba call (the baseline, microseconds, timed in this run);
-* ``contact_sample_over_aba_<robot>``: one sample of wmm.dynamics.contact.contact_history
-  (Robot.terms, v̇, the centroidal map, loads, ZMP, margin, force angle) over one aba call;
 * ``zmp_rows_over_aba_<robot>``, ``friction_rows_over_aba_<robot>``: one call of the QP rows
   (wmm.control.zmp_barrier, friction_barrier) at a state over one aba call;
-* ``contact_s_paper_run``: seconds of contact_history over the paper scenario's 14001 samples
-  (what `wmm simulate` adds before writing its files).
+* ``contact_s_paper_run``: seconds of wmm.dynamics.contact.contact_history over the paper
+  scenario's 14001 samples (what `wmm simulate` adds before writing its files), and
+  ``contact_sample_over_aba``: that per sample over one aba call on the paper robot.
 
 Usage: python benchmarks/bench_contact.py
 """
@@ -35,22 +34,23 @@ def best_of(stmt: Callable[[], object], number: int, repeat: int = 7) -> float:
     return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
 
 
+def aba_time(robot: Robot, q: np.ndarray, v: np.ndarray) -> float:
+    """One pin.aba call at (q, S v), seconds."""
+    qdot, generalized = robot.null_space(q) @ v, np.zeros(robot.nv)
+    return best_of(lambda: pin.aba(robot.model, robot.data, q, qdot, generalized), 2000)
+
+
 def robot_lines(name: str) -> list[str]:
     """The per-robot ratios, at one seeded state."""
     robot = Robot.from_config(name)
     rng = np.random.default_rng(1)
     q, v = robot.random_configuration(rng), rng.uniform(-1, 1, robot.n_reduced)
-    tau = rng.uniform(-5, 5, robot.n_reduced)
-    qdot, generalized = robot.null_space(q) @ v, np.zeros(robot.nv)
-    aba = best_of(lambda: pin.aba(robot.model, robot.data, q, qdot, generalized), 2000)
-    arrays = {"t": np.zeros(1), "q": q[None], "v": v[None], "tau": tau[None]}
-    sample = best_of(lambda: contact_history(robot, arrays, 0.6), 200)
+    aba = aba_time(robot, q, v)
     terms = robot.terms(q, v)
     zmp, friction = ZMPBarrier.of(robot, 0.02), FrictionBarrier(0.6)
     zmp_rows = best_of(lambda: zmp.rows(robot, terms), 500)
     friction_rows = best_of(lambda: friction.rows(robot, terms), 500)
     return [f"aba_us_{name}={aba * 1e6:.2f}",
-            f"contact_sample_over_aba_{name}={sample / aba:.1f}",
             f"zmp_rows_over_aba_{name}={zmp_rows / aba:.1f}",
             f"friction_rows_over_aba_{name}={friction_rows / aba:.1f}"]
 
@@ -64,7 +64,10 @@ def main() -> None:
                    options=scenario.options).arrays
     started = time.perf_counter()
     contact_history(robot, run, 0.6)
-    print(f"contact_s_paper_run={time.perf_counter() - started:.2f}")
+    elapsed = time.perf_counter() - started
+    aba = aba_time(robot, run["q"][-1], run["v"][-1])
+    print(f"contact_s_paper_run={elapsed:.2f}")
+    print(f"contact_sample_over_aba={elapsed / len(run['t']) / aba:.1f}")
 
 
 if __name__ == "__main__":

@@ -242,3 +242,19 @@ def test_viewer_draws_the_polygon_under_the_platform_and_the_zmp() -> None:
         expected = arrays["q"][0, :2] if k == 0 else [0.1, 0.2]
         assert np.max(np.abs(ball.pose(k)[:2, 3] - expected)) <= LENGTH_TOL
     assert contact_shapes(PAPER, {"q": arrays["q"]}) == []
+
+
+def test_history_of_a_run_equals_the_state_sample_by_sample() -> None:
+    """contact_history (all samples at once) against contact_state at each sample (1e-12
+    relative), a non-finite sample left as nan."""
+    from wmm.dynamics.contact import CONTACT_ARRAYS, contact_history
+
+    arrays = {name: RUN[name][::10].copy() for name in ("t", "q", "v", "tau")}
+    arrays["v"][-1, 0] = np.nan
+    history = contact_history(PAPER, arrays, MU)
+    for i, (q, v, tau) in enumerate(zip(arrays["q"][:-1], arrays["v"][:-1], arrays["tau"][:-1],
+                                        strict=True)):
+        state = _state(PAPER, q, v, tau)[2]
+        for name in CONTACT_ARRAYS:
+            assert np.allclose(history[name][i], getattr(state, name), rtol=1e-12, atol=1e-12)
+    assert all(np.isnan(history[name][-1]).all() for name in CONTACT_ARRAYS)

@@ -70,13 +70,6 @@ def robot_support(robot: Robot) -> Support:
     return robot.support
 
 
-def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a × b for k × 3 arrays (np.cross spends most of its time on axis handling)."""
-    return np.column_stack((a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-                            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
-
-
 def _skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
@@ -158,48 +151,75 @@ class ContactState:
 
 def contact_state(robot: Robot, terms: Terms, vdot: np.ndarray, mu: float) -> ContactState:
     """The contact quantities at ``terms`` with the reduced acceleration ``vdot``."""
-    support = robot_support(robot)
+    wrench, traction, com = _ground_wrench(robot, terms, vdot)
+    states = _evaluate(robot_support(robot), terms.q[None], wrench[None], traction[None],
+                       com[None], mu)
+    return ContactState(**{name: value[0] for name, value in states.items()})
+
+
+def _ground_wrench(robot: Robot, terms: Terms, vdot: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """[F; n_ō], the wheels' forward forces and the centre of mass at ``vdot``."""
     cmap = contact_map(robot, terms)
     x = np.append(vdot, 1.0)
-    wrench, loads, traction = cmap.wrench @ x, cmap.loads @ x, cmap.traction @ x
-    force, moment = wrench[:3], wrench[3:]
-    heading = cmap.rotation[:, 0]
-    lateral = float(np.array([-heading[1], heading[0]]) @ force[:2])
-    wheel_loads = loads[:2]
-    total = wheel_loads.sum()
-    share = wheel_loads / total if total > 0 else np.full(2, 0.5)
-    wheel_force = np.column_stack((traction, lateral * share))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        friction = np.where(wheel_loads > 0, np.linalg.norm(wheel_force, axis=1)
-                            / (mu * wheel_loads), np.inf)
-    if force[2] > 0:
-        local = cmap.rotation.T @ np.array([-moment[1], moment[0]]) / force[2]
-        zmp = cmap.origin[:2] + cmap.rotation @ local
-        margin = support.margin(local)
-    else:
-        zmp, margin = np.full(2, np.nan), -math.inf
-    angle = force_angle(support.world_polygon(terms.q), cmap.com, force,
-                        moment - _skew(cmap.com - cmap.origin) @ force)
-    return ContactState(force, moment, zmp, loads, wheel_force, friction, margin, angle)
+    return cmap.wrench @ x, cmap.traction @ x, cmap.com
+
+
+def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.ndarray,
+              com: np.ndarray, mu: float) -> dict[str, np.ndarray]:
+    """The ContactState fields for N samples at once (arrays with a leading sample axis)."""
+    force, moment = wrench[:, :3], wrench[:, 3:]
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    # Rᵀ(−n_y, n_x): the load equations' moments in the platform frame
+    mx, my = -moment[:, 1], moment[:, 0]
+    local_moment = np.column_stack((c * mx + s * my, -s * mx + c * my))
+    loads = np.column_stack((force[:, 2], local_moment)) @ support.load_map.T
+    lateral = -s * force[:, 0] + c * force[:, 1]
+    wheel_loads = loads[:, :2]
+    total = wheel_loads.sum(axis=1)
+    share = np.where((total > 0)[:, None], wheel_loads / np.where(total > 0, total, 1.0)[:, None],
+                     0.5)
+    wheel_force = np.stack((traction, lateral[:, None] * share), axis=2)
+    grip = np.sqrt((wheel_force ** 2).sum(axis=2))
+    loaded = wheel_loads > 0
+    friction = np.full(wheel_loads.shape, np.inf)
+    friction[loaded] = grip[loaded] / (mu * wheel_loads[loaded])
+    pushing = force[:, 2] > 0
+    local = np.full((len(q), 2), np.nan)
+    local[pushing] = local_moment[pushing] / force[pushing, 2:3]
+    zmp = q[:, :2] + np.column_stack((c * local[:, 0] - s * local[:, 1],
+                                      s * local[:, 0] + c * local[:, 1]))
+    normals, offsets = support.edges
+    margin = np.where(pushing, (local @ normals.T - offsets).min(axis=1), -math.inf)
+    origin = np.column_stack((q[:, :2], np.full(len(q), support.floor)))
+    moment_com = moment - np.cross(com - origin, force)
+    angle = force_angle(support.world_polygon(q), com, force, moment_com)
+    return {"force": force, "moment": moment, "zmp": zmp, "normal_load": loads,
+            "wheel_force": wheel_force, "friction_use": friction, "tip_margin": margin,
+            "force_angle": angle}
 
 
 def force_angle(corners: np.ndarray, com: np.ndarray, force: np.ndarray,
-                moment_com: np.ndarray) -> float:
-    """min_i θ_i over the polygon's edges (module docstring); ``corners`` counter-clockwise
-    (world, on the floor), ``force`` and ``moment_com`` the ground's, the latter about c."""
-    f_r, n_r = -force, -moment_com
-    axis = np.vstack((corners[1:], corners[:1])) - corners
-    axis /= np.sqrt(np.einsum("ij,ij->i", axis, axis))[:, None]
-    offset = corners - com
-    arm = offset - np.einsum("ij,ij->i", axis, offset)[:, None] * axis
-    length = np.sqrt(np.einsum("ij,ij->i", arm, arm))
-    unit = arm / length[:, None]
-    equivalent = (f_r - axis * (axis @ f_r)[:, None]) + _cross_rows(
-        unit, axis * (axis @ n_r)[:, None]) / length[:, None]
-    cosine = (np.einsum("ij,ij->i", equivalent, unit)
-              / np.sqrt(np.einsum("ij,ij->i", equivalent, equivalent)))
-    sign = np.where(np.einsum("ij,ij->i", _cross_rows(arm, equivalent), axis) > 0, 1.0, -1.0)
-    return float((sign * np.arccos(np.clip(cosine, -1.0, 1.0))).min())
+                moment_com: np.ndarray) -> np.ndarray:
+    """min_i θ_i over the polygon's edges (module docstring) for each of N samples:
+    ``corners`` N × E × 3 counter-clockwise (world, on the floor), ``com``, the ground's
+    ``force`` and its moment about c ``moment_com`` N × 3. One sample: shapes E × 3 and 3."""
+    single = corners.ndim == 2
+    if single:
+        corners, com, force, moment_com = corners[None], com[None], force[None], moment_com[None]
+    f_r, n_r = -force[:, None, :], -moment_com[:, None, :]
+    axis = np.roll(corners, -1, axis=1) - corners
+    axis /= np.sqrt((axis ** 2).sum(axis=2))[..., None]
+    offset = corners - com[:, None, :]
+    arm = offset - (axis * offset).sum(axis=2)[..., None] * axis
+    length = np.sqrt((arm ** 2).sum(axis=2))[..., None]
+    unit = arm / length
+    equivalent = (f_r - axis * (axis * f_r).sum(axis=2)[..., None]) + np.cross(
+        unit, axis * (axis * n_r).sum(axis=2)[..., None]) / length
+    cosine = (equivalent * unit).sum(axis=2) / np.sqrt((equivalent ** 2).sum(axis=2))
+    sign = np.where((np.cross(arm, equivalent) * axis).sum(axis=2) > 0, 1.0, -1.0)
+    angles = (sign * np.arccos(np.clip(cosine, -1.0, 1.0))).min(axis=1)
+    return angles[0] if single else angles
 
 
 CONTACT_ARRAYS = ("normal_load", "friction_use", "tip_margin", "zmp", "force_angle")
@@ -211,19 +231,20 @@ def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
     """The contact arrays at every sample of a run (its q, v, τ): v̇ from the reduced dynamics
     under the recorded τ, as the simulator integrated it (nan at a sample that is not finite,
     e.g. the last of a diverged run)."""
-    samples = len(arrays["t"])
-    k = len(robot_support(robot).names)
-    out = {"normal_load": np.full((samples, k), np.nan),
-           "friction_use": np.full((samples, 2), np.nan), "tip_margin": np.full(samples, np.nan),
-           "zmp": np.full((samples, 2), np.nan), "force_angle": np.full(samples, np.nan)}
-    for i in range(samples):
-        q, v, tau = arrays["q"][i], arrays["v"][i], arrays["tau"][i]
-        if not (np.isfinite(q).all() and np.isfinite(v).all() and np.isfinite(tau).all()):
-            continue
-        terms = robot.terms(q, v)
-        state = contact_state(robot, terms, reduced_acceleration(robot, terms, tau), mu)
-        out["normal_load"][i], out["friction_use"][i] = state.normal_load, state.friction_use
-        out["tip_margin"][i], out["zmp"][i] = state.tip_margin, state.zmp
-        out["force_angle"][i] = state.force_angle
+    support = robot_support(robot)
+    q, v, tau = arrays["q"], arrays["v"], arrays["tau"]
+    finite = np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1) & np.isfinite(tau).all(
+        axis=1)
+    samples = np.flatnonzero(finite)
+    wrench, traction, com = (np.empty((len(samples), size)) for size in (6, 2, 3))
+    for row, i in enumerate(samples):
+        terms = robot.terms(q[i], v[i])
+        wrench[row], traction[row], com[row] = _ground_wrench(
+            robot, terms, reduced_acceleration(robot, terms, tau[i]))
+    states = _evaluate(support, q[samples], wrench, traction, com, mu)
+    out = {}
+    for name in CONTACT_ARRAYS:
+        full = np.full((len(q), *states[name].shape[1:]), np.nan)
+        full[samples] = states[name]
+        out[name] = full
     return out
-

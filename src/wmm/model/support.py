@@ -108,20 +108,24 @@ class Support:
         return float((normals @ point - offsets).min())
 
     def world_points(self, q: np.ndarray) -> np.ndarray:
-        """The contact points in the world (k × 3, on the floor) at the base pose q[:3]."""
+        """The contact points in the world (k × 3, on the floor) at the base pose q[:3]; for
+        N configurations (N × nq), N × k × 3."""
         return self._to_world(q, self.points)
 
     def world_polygon(self, q: np.ndarray) -> np.ndarray:
-        """The support polygon's corners in the world (counter-clockwise, on the floor)."""
+        """The support polygon's corners in the world (counter-clockwise, on the floor), as
+        world_points."""
         return self._to_world(q, self.hull)
 
     def _to_world(self, q: np.ndarray, points: np.ndarray) -> np.ndarray:
-        c, s = np.cos(q[2]), np.sin(q[2])
-        out = np.empty((len(points), 3))
-        out[:, 0] = q[0] + c * points[:, 0] - s * points[:, 1]
-        out[:, 1] = q[1] + s * points[:, 0] + c * points[:, 1]
-        out[:, 2] = self.floor
-        return out
+        q = np.asarray(q, dtype=float)
+        poses = np.atleast_2d(q)
+        c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
+        out = np.empty((len(poses), len(points), 3))
+        out[..., 0] = poses[:, :1] + c * points[:, 0] - s * points[:, 1]
+        out[..., 1] = poses[:, 1:2] + s * points[:, 0] + c * points[:, 1]
+        out[..., 2] = self.floor
+        return out[0] if q.ndim == 1 else out
 
 
 def _platform_positions(model: pin.Model, yaw_joint: str, frames: list[str]) -> np.ndarray:
