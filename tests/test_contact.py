@@ -151,9 +151,11 @@ def test_tyre_forces_match_the_kkt_multipliers() -> None:
             assert abs(heading @ state.force[:2] - forward.sum()) <= FORCE_TOL
             expected = tau[:2] / r if len(lam) == 1 else -lam[1:]
             assert np.max(np.abs(forward - expected)) <= FORCE_TOL
-            use = np.linalg.norm(state.wheel_force, axis=1) / (MU * state.normal_load[:2])
             positive = state.normal_load[:2] > 0
-            assert np.allclose(state.friction_use[positive], use[positive], rtol=1e-14)
+            use = (np.linalg.norm(state.wheel_force[positive], axis=1)
+                   / (MU * state.normal_load[:2][positive]))
+            assert np.allclose(state.friction_use[positive], use, rtol=1e-14)
+            assert np.isinf(state.friction_use[~positive]).all()
 
 
 def test_arm_stretched_over_the_side_tips_with_the_closed_form_margin() -> None:
@@ -217,12 +219,58 @@ def test_contacts_on_a_line_are_refused() -> None:
 
 
 def test_contact_map_is_affine_in_vdot() -> None:
-    """The map the QP rows use gives the same loads as contact_state at any v̇."""
+    """The map the QP rows use gives the wrench of contact_state at any v̇, and the two-sided
+    loads Gᵀ(GGᵀ)⁻¹w, which are the loads wherever no contact lifts."""
+    support = TIAGO.support
+    G = np.vstack((np.ones(6), support.points.T))
     for q, v, tau in _random_states(TIAGO, 10, 13):
         terms, vdot, state = _state(TIAGO, q, v, tau)
         cmap = contact_map(TIAGO, terms)
         x = np.append(vdot, 1.0)
-        assert np.max(np.abs(cmap.loads @ x - state.normal_load)) <= FORCE_TOL
+        assert np.max(np.abs(cmap.wrench @ x - np.append(state.force, state.moment))) <= FORCE_TOL
+        w = G @ state.normal_load
+        assert np.max(np.abs(cmap.loads @ x - np.linalg.pinv(G) @ w)) <= FORCE_TOL
+
+
+def _enumerated_loads(G: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """min ½‖N‖², G N = w, N ≥ 0 by trying every set of loaded contacts (KKT: N = Gᵀμ on the
+    set, ≥ 0, and Gᵀμ ≤ 0 on the others)."""
+    import itertools
+
+    k = G.shape[1]
+    for size in range(3, k + 1):
+        for subset in itertools.combinations(range(k), size):
+            part = G[:, subset]
+            if np.linalg.matrix_rank(part) < 3:
+                continue
+            mu = np.linalg.solve(part @ part.T, w)
+            dual = G.T @ mu
+            others = [c for c in range(k) if c not in subset]
+            if (dual[list(subset)] >= -1e-9).all() and (dual[others] <= 1e-9).all():
+                return np.maximum(dual, 0.0)
+    raise AssertionError("no one-sided split")
+
+
+def test_one_sided_loads_of_six_contacts() -> None:
+    """TIAGo at random states and torques (about half tip): wherever the ZMP is inside, the
+    loads are ≥ 0 and equal the enumerated optimum (1e-9 N), which carries the wrench; outside,
+    some load is negative."""
+    support = TIAGO.support
+    G = np.vstack((np.ones(6), support.points.T))
+    lifted = 0
+    for q, v, tau in _random_states(TIAGO, 200, 17):
+        _, _, state = _state(TIAGO, q, v, tau)
+        c, s = math.cos(q[2]), math.sin(q[2])
+        moment = np.array([-state.moment[1], state.moment[0]])  # Σ N_c (p_c − ō), world
+        w = np.array([state.force[2], c * moment[0] + s * moment[1],
+                      -s * moment[0] + c * moment[1]])
+        if state.tip_margin > 0:
+            assert (state.normal_load >= 0).all()
+            assert np.max(np.abs(state.normal_load - _enumerated_loads(G, w))) <= FORCE_TOL
+            lifted += (state.normal_load == 0).any()
+        else:
+            assert (state.normal_load < 0).any()
+    assert lifted >= 40  # the one-sided rule was exercised (57 of the 101 inside)
 
 
 def test_viewer_draws_the_polygon_under_the_platform_and_the_zmp() -> None:

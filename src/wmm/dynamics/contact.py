@@ -22,7 +22,7 @@ nearest edge (positive inside, wmm.model.support); a negative margin means the g
 produce the wrench with pushing contacts: the robot tips over an edge.
 
 Normal loads N_c (N, the ground pushing contact c up) from F_z and the horizontal moments: exact
-for three contacts, least-norm (equal springs) for more (wmm.model.support.Support.load_map).
+for three contacts, equal one-sided springs for more (wmm.model.support.Support.loads).
 
 Tyre forces. The passive supports are taken frictionless horizontally (free casters), so the
 horizontal ground force F_xy is the driven wheels' alone. Along the heading e_f each wheel w
@@ -78,7 +78,8 @@ def _skew(a: np.ndarray) -> np.ndarray:
 class ContactMap:
     """At one state, affine maps of v̇: the ground wrench [F; n_ō] = wrench @ [v̇, 1] (6 rows)
     and the wheels' forward forces f_r, f_l = traction @ [v̇, 1] (2 rows); N = loads @ [v̇, 1]
-    (one row per contact); the platform frame's heading R(φ) and the points c, ō."""
+    (one row per contact, the two-sided rule Support.load_map: linear, for the QP's rows);
+    the platform frame's heading R(φ) and the points c, ō."""
 
     wrench: np.ndarray
     traction: np.ndarray
@@ -173,7 +174,7 @@ def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.
     # Rᵀ(−n_y, n_x): the load equations' moments in the platform frame
     mx, my = -moment[:, 1], moment[:, 0]
     local_moment = np.column_stack((c * mx + s * my, -s * mx + c * my))
-    loads = np.column_stack((force[:, 2], local_moment)) @ support.load_map.T
+    loads = support.loads(np.column_stack((force[:, 2], local_moment)))
     lateral = -s * force[:, 0] + c * force[:, 1]
     wheel_loads = loads[:, :2]
     total = wheel_loads.sum(axis=1)

@@ -25,13 +25,19 @@ heading)::
     Σ N_c = F_z,   Σ N_c p_c = Rᵀ (−n_ō,y, n_ō,x) =: F_z p_zmp   ⇔   G N = w, G = [1ᵀ; P_xᵀ; P_yᵀ]
 
 (p_zmp is the zero-moment point, the centre of pressure, in the platform frame). Three
-contacts not on a line: G is invertible, N = G⁻¹ w exactly. More contacts: the problem is
-statically indeterminate and N = Gᵀ (G Gᵀ)⁻¹ w, the least-norm solution — the loads of a rigid
-platform standing on equal linear (two-sided) springs, whose deflections are a plane a + b x +
-c y, so N lies in the row space of G. The rule is linear in w (the QP's rows use it, wmm.control):
-while every N_c ≥ 0 it is the equal-spring answer; a negative load means that contact would
-lift (a one-sided spring would carry the load on the others), and the loads are then an
-approximation — the tip-over margin does not depend on the split.
+contacts not on a line: G is invertible, N = G⁻¹ w exactly (``load_map``; a negative load then
+means the ZMP is outside the triangle: the robot tips). More contacts: the problem is
+statically indeterminate. The rule: a rigid platform standing on equal one-sided springs, one per
+contact. Its deflections are a plane d_c = a + b x_c + c y_c, its loads N_c = k max(d_c, 0), and
+that is exactly the KKT system of
+
+    min ½ ‖N‖²  s.t.  G N = w,  N ≥ 0          (N = max(Gᵀμ, 0), μ ∝ (a, b, c))
+
+(``loads``, solved by the primal–dual active-set iteration μ ← (G_A G_Aᵀ)⁻¹ w on the contacts
+A = {Gᵀμ > 0}, from the two-sided answer; exact when it stops). While no contact lifts this is
+the linear least-norm map Gᵀ (G Gᵀ)⁻¹ w (``load_map``, which the QP's friction rows use,
+wmm.control.friction_barrier); a solution with N ≥ 0 exists iff the ZMP is inside the polygon,
+and outside it the two-sided loads are kept (some negative: the robot tips).
 """
 
 from __future__ import annotations
@@ -80,6 +86,17 @@ class Support:
         L.flags.writeable = False
         return L
 
+    def loads(self, w: np.ndarray) -> np.ndarray:
+        """N ≥ 0 for each row of ``w`` (N × 3: [F_z, F_z p_zmp]) by the one-sided-spring rule
+        (module docstring); the two-sided loads where the ZMP is outside the polygon."""
+        loads = w @ self.load_map.T
+        G = np.vstack((np.ones(len(self.points)), self.points.T))
+        for row in np.flatnonzero((loads < 0).any(axis=1)):
+            one_sided = _one_sided_loads(G, w[row])
+            if one_sided is not None:
+                loads[row] = one_sided
+        return loads
+
     @cached_property
     def hull(self) -> np.ndarray:
         """The polygon's corners, counter-clockwise (platform frame)."""
@@ -126,6 +143,26 @@ class Support:
         out[..., 1] = poses[:, 1:2] + s * points[:, 0] + c * points[:, 1]
         out[..., 2] = self.floor
         return out[0] if q.ndim == 1 else out
+
+
+def _one_sided_loads(G: np.ndarray, w: np.ndarray) -> np.ndarray | None:
+    """min ½‖N‖² s.t. G N = w, N ≥ 0 by the primal–dual active-set iteration; None when no
+    solution exists (the ZMP outside the polygon: the active contacts cannot carry w)."""
+    mu = np.linalg.lstsq(G @ G.T, w, rcond=None)[0]
+    active = G.T @ mu > 0
+    for _ in range(2 * G.shape[1]):
+        if active.sum() == 0:
+            return None
+        part = G[:, active]
+        mu = np.linalg.lstsq(part @ part.T, w, rcond=None)[0]
+        loads = np.maximum(G.T @ mu, 0.0)
+        now = G.T @ mu > 0
+        if np.array_equal(now, active):
+            residual = G @ loads - w
+            scale = max(1.0, float(np.abs(w).max()))
+            return loads if np.abs(residual).max() <= 1e-9 * scale else None
+        active = now
+    return None
 
 
 def _platform_positions(model: pin.Model, yaw_joint: str, frames: list[str]) -> np.ndarray:
