@@ -66,7 +66,8 @@ def _contact_line(contact: dict[str, Any]) -> tuple[str, str]:
     margin_text = "no upward load" if margin is None else f"{100 * margin:.2f} cm"
     use_text = "∞ (a wheel without load)" if use is None else f"{use:.3g}"
     flags = [flag.upper() for flag in ("tipped", "slipped") if contact[flag]]
-    return (" ".join(flags) or "contact", f"min tip margin {margin_text} at t = "
+    also = f"and {flags[1]}: " if len(flags) == 2 else ""
+    return ((flags or ["contact"])[0], f"{also}min tip margin {margin_text} at t = "
             f"{contact['min_tip_margin_t_s']:.2f} s; max friction use {use_text} (μ = "
             f"{contact['friction_coefficient']:g}) at t = {contact['max_friction_use_t_s']:.2f} "
             "s (ground_contact.png)")

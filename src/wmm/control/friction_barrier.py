@@ -10,11 +10,13 @@ f_lat,l = f_lat lies in both pyramids, which holds iff::
     μ N_w ∓ f_w ≥ 0                                   (each wheel, 4 rows)
     μ (N_r + N_l) − s_r f_r − s_l f_l − s f_lat ≥ 0   (s_r, s_l, s = ±1, 8 rows)
 
-(the pyramids' lateral room μ N_w − |f_w| must add up to |f_lat|). N_w, f_w and F are affine
-in v̇ at the state (wmm.dynamics.contact.contact_map), so these are rows a v̇ + b ≥ 0 of
-relative degree 0: they hold the acceleration, hence τ, at the current state. The reported
-friction use splits f_lat by the loads; a split within the pyramids exists whenever the rows
-hold, so the reported use may still exceed the pyramid's by the split rule (docs/contact.md).
+(the pyramids' lateral room μ N_w − |f_w| must add up to |f_lat|). N_w (the two-sided load map
+wmm.model.support.Support.load_map: the loads while no contact lifts, exact for three
+contacts), f_w and F are affine in v̇ at the state (wmm.dynamics.contact.contact_map), so
+these are rows a v̇ + b ≥ 0 of relative degree 0: they hold the acceleration, hence τ, at the
+current state. The reported friction use splits f_lat by the loads; a split within the
+pyramids exists whenever the rows hold, so the reported use may still exceed the pyramid's by
+the split rule (docs/contact.md).
 """
 
 from __future__ import annotations

@@ -90,11 +90,15 @@ class Support:
         """N ≥ 0 for each row of ``w`` (N × 3: [F_z, F_z p_zmp]) by the one-sided-spring rule
         (module docstring); the two-sided loads where the ZMP is outside the polygon."""
         loads = w @ self.load_map.T
+        if len(self.points) == 3:  # G invertible: the only split
+            return loads
         G = np.vstack((np.ones(len(self.points)), self.points.T))
-        for row in np.flatnonzero((loads < 0).any(axis=1)):
-            one_sided = _one_sided_loads(G, w[row])
-            if one_sided is not None:
-                loads[row] = one_sided
+        normals, offsets = self.edges
+        for row in np.flatnonzero((loads < 0).any(axis=1) & (w[:, 0] > 0)):
+            if (normals @ (w[row, 1:] / w[row, 0]) - offsets).min() > 0:  # the ZMP inside
+                one_sided = _one_sided_loads(G, w[row])
+                if one_sided is not None:
+                    loads[row] = one_sided
         return loads
 
     @cached_property
