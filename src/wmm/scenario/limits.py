@@ -5,9 +5,9 @@ Keys (scenario units: N m, m/s, degrees): ``torque`` (τ_r, τ_l, arm), ``V_max`
 (CBF gains), ``slack_penalty`` and ``distance_margin``; the ground contact's ``friction`` (μ of
 the tyres, also used by every run's friction use), ``hold_friction`` and ``hold_zmp`` (add the
 friction-pyramid and ZMP rows, wmm.control.friction_barrier, zmp_barrier) and ``zmp_margin``
-(m). Missing keys take PAPER_LIMITS for the
-paper's robot, and the URDF's own limits for any other robot (:func:`urdf_limits`); the result
-is a :class:`wmm.control.limits.Limits` in SI units, held by the QP of wmm.control.limits.
+(m). Missing keys take PAPER_LIMITS for the paper's robot, and the URDF's own limits for any
+other robot (:func:`urdf_limits`); the result is a :class:`wmm.control.limits.Limits` in SI
+units, held by the QP of wmm.control.limits.
 """
 
 from __future__ import annotations
