@@ -45,7 +45,10 @@ def test_paper_run_writes_the_contact_and_is_tipped(tmp_path: Path, capsys) -> N
     assert contact["slipped"] == (unloaded or arrays["friction_use"].max() > 1)
     header = (out / "results.csv").read_text().splitlines()[0].split(",")
     assert {"normal_load_right_wheel", "normal_load_caster", "friction_use_r", "zmp_y",
-            "tip_margin", "force_angle"} <= set(header)
+            "tip_margin", "force_angle", "wheel_force_l_lateral"} <= set(header)
+    csv = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)
+    assert np.allclose(csv[:, header.index("wheel_force_l_lateral")],
+                       arrays["wheel_force"][:, 1, 1], rtol=1e-9, atol=1e-9)
     assert "max_abs" in summary and not set(CONTACT_ARRAYS) & set(summary["max_abs"])
     assert (out / "ground_contact.png").stat().st_size > 10_000
     assert "TIPPED" in printed and "min tip margin" in printed

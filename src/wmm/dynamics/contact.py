@@ -223,8 +223,10 @@ def force_angle(corners: np.ndarray, com: np.ndarray, force: np.ndarray,
     return angles[0] if single else angles
 
 
-CONTACT_ARRAYS = ("normal_load", "friction_use", "tip_margin", "zmp", "force_angle")
-"""The per-sample arrays of contact_history (results.npz, CSV)."""
+CONTACT_ARRAYS = ("normal_load", "wheel_force", "friction_use", "tip_margin", "zmp",
+                  "force_angle")
+"""The per-sample arrays of contact_history (results.npz, CSV; wheel_force is N × 2 × 2: right,
+left × forward, lateral)."""
 
 
 def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float

@@ -3,7 +3,8 @@
 Array names (the contract of results.npz; CSV columns expand them, e.g. q_theta1):
 t, q, v, X, tau, V, detJ, residual, wheel_speed, plus any recorder's (lam, clearance, ...) and,
 for a robot with a support polygon, the ground contact's (wmm.dynamics.contact.CONTACT_ARRAYS:
-normal_load, friction_use, tip_margin, zmp, force_angle; summarized by wmm.output.contact).
+normal_load, wheel_force, friction_use, tip_margin, zmp, force_angle; summarized by
+wmm.output.contact).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
         "wheel_speed": ["r", "l"],
         "normal_load": [name.replace(" ", "_") for name in robot.support.names]
         if robot.support is not None else [],
+        "wheel_force": ["r_forward", "r_lateral", "l_forward", "l_lateral"],
         "friction_use": ["r", "l"],
         "zmp": ["x", "y"],
     }
