@@ -16,8 +16,9 @@ unit-consistent across wheel and joint torques, unlike ‖τ − τ_nom‖².
 
 Barriers (wmm.control.barriers): speed limits (relative degree 1), joint ranges and obstacle
 distances (relative degree 2, higher-order CBFs), the ground contact's friction pyramid and ZMP
-rows (relative degree 0, wmm.control.friction_barrier, zmp_barrier), each a set of rows linear
-in v̇, hence in τ.
+rows (relative degree 0, wmm.control.friction_barrier, zmp_barrier) and its centre of mass over
+the support polygon (relative degree 2, wmm.control.com_barrier), each a set of rows linear in
+v̇, hence in τ.
 
 Infeasibility. The barrier rows may conflict with the torque box (a bound that the motors
 cannot hold); the slack keeps the QP feasible. The penalty ρ 1ᵀδ is exact: δ = 0 whenever the
@@ -40,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from wmm.control.barriers import Barrier, PositionBarrier, SpeedBarrier, joint_range_measure
+from wmm.control.com_barrier import com_barrier
 from wmm.control.controller import Controller, Recorder, controller_recorders, controller_report
 from wmm.control.friction_barrier import FrictionBarrier
 from wmm.control.zmp_barrier import ZMPBarrier
@@ -75,6 +77,10 @@ class Limits:
     """Add the ZMP-inside-the-support-polygon rows (wmm.control.zmp_barrier)."""
     zmp_margin: float = 0.02
     """m: the ZMP rows keep the ZMP this far inside every edge of the polygon."""
+    hold_com: bool = False
+    """Add the centre-of-mass barrier (wmm.control.com_barrier): the static tip margin."""
+    com_margin: float = 0.02
+    """m: the centre of mass's projection kept this far inside every edge."""
 
     def barriers(self, robot: Robot) -> list[Barrier]:
         """The speed barrier and the joint-range barrier (those with any finite bound), and the
@@ -91,6 +97,8 @@ class Limits:
             out.append(FrictionBarrier(self.friction))
         if self.hold_zmp:
             out.append(ZMPBarrier.of(robot, self.zmp_margin))
+        if self.hold_com:
+            out.append(com_barrier(robot, self.com_margin, self.alpha_position))
         return out
 
 

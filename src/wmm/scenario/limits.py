@@ -5,9 +5,10 @@ Keys (scenario units: N m, m/s, degrees): ``torque`` (τ_r, τ_l, arm), ``V_max`
 (CBF gains), ``slack_penalty`` and ``distance_margin``; the ground contact's ``friction`` (μ of
 the tyres, also used by every run's friction use), ``hold_friction`` and ``hold_zmp`` (add the
 friction-pyramid and ZMP rows, wmm.control.friction_barrier, zmp_barrier) and ``zmp_margin``
-(m). Missing keys take PAPER_LIMITS for the paper's robot, and the URDF's own limits for any
-other robot (:func:`urdf_limits`); the result is a :class:`wmm.control.limits.Limits` in SI
-units, held by the QP of wmm.control.limits.
+(m), ``hold_com`` and ``com_margin`` (m; the centre of mass over the support polygon,
+wmm.control.com_barrier). Missing keys take PAPER_LIMITS for the paper's robot, and the
+URDF's own limits for any other robot (:func:`urdf_limits`); the result is a
+:class:`wmm.control.limits.Limits` in SI units, held by the QP of wmm.control.limits.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ PAPER_LIMITS: dict[str, Any] = {
     "hold_friction": False,
     "hold_zmp": False,
     "zmp_margin": 0.02,
+    "hold_com": False,
+    "com_margin": 0.02,
 }
 """Defaults of a [limits] section (scenario units: N m, m/s, degrees): see docs/limits.md.
 For robots other than the paper's, torque, V_max, W_max, joint_rate and position default to the
@@ -213,18 +216,20 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
     alpha = table["alpha_position"]
     if not isinstance(alpha, list) or len(alpha) != 2:
         raise InputError(f"{origin}: limits.alpha_position must be [α1, α2], got {shown(alpha)}")
-    for key in ("hold_friction", "hold_zmp"):
+    for key in ("hold_friction", "hold_zmp", "hold_com"):
         if not isinstance(table[key], bool):
             raise InputError(f"{origin}: limits.{key} must be true or false, got "
                              f"{shown(table[key])}")
-    zmp_margin = table["zmp_margin"]
-    if isinstance(zmp_margin, bool) or not isinstance(zmp_margin, int | float) or not (
-            0 <= zmp_margin < math.inf):
-        raise InputError(f"{origin}: limits.zmp_margin must be a number ≥ 0 (m), got "
-                         f"{shown(zmp_margin)}")
-    if (table["hold_friction"] or table["hold_zmp"]) and robot.support is None:
-        raise InputError(f"{origin}: limits.hold_friction / hold_zmp need the robot's support "
-                         "polygon: give [base] casters in its description")
+    for key in ("zmp_margin", "com_margin"):
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                0 <= value < math.inf):
+            raise InputError(f"{origin}: limits.{key} must be a number ≥ 0 (m), got "
+                             f"{shown(value)}")
+    if (table["hold_friction"] or table["hold_zmp"] or table["hold_com"]) and (
+            robot.support is None):
+        raise InputError(f"{origin}: limits.hold_friction / hold_zmp / hold_com need the "
+                         "robot's support polygon: give [base] casters in its description")
     return Limits(torque, speed, position,
                   _positive(f"{origin}: limits.alpha_speed", table["alpha_speed"]),
                   (_positive(f"{origin}: limits.alpha_position[0]", alpha[0]),
@@ -232,7 +237,8 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
                   _positive(f"{origin}: limits.slack_penalty", table["slack_penalty"]),
                   _positive(f"{origin}: limits.distance_margin", table["distance_margin"]),
                   _positive(f"{origin}: limits.friction", table["friction"]),
-                  table["hold_friction"], table["hold_zmp"], float(zmp_margin))
+                  table["hold_friction"], table["hold_zmp"], float(table["zmp_margin"]),
+                  table["hold_com"], float(table["com_margin"]))
 
 
 def check_start(robot: Robot, limits: Limits, q0: np.ndarray, origin: str = "scenario") -> None:

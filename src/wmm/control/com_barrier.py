@@ -1,0 +1,64 @@
+"""Centre-of-mass rows for the limit QP: the static tip margin kept above a margin.
+
+The ZMP rows (wmm.control.zmp_barrier) hold the acceleration at the current state; they cannot
+keep the robot out of a posture that tips at rest (its centre of mass c beyond an edge), where
+no bounded acceleration helps for long. This barrier keeps c's ground projection ``margin``
+inside every edge of the support polygon: for edge e (inward unit normal u_e and offset c_e in
+the platform frame, wmm.model.support), with n_e = R(φ) u_e in the world, d = c_xy − p_C and
+J = [[0, −1], [1, 0]] (so ṅ_e = φ̇ J n_e)::
+
+    h_e = n_eᵀ d − c_e − margin
+    ḣ_e = [(J n_e)ᵀ d · S_φ + n_eᵀ (J_c,xy − E_xy) S] v                     =: (∂h/∂q·S) v
+    ḧ_e = (∂h/∂q·S) v̇ − φ̇² n_eᵀ d + 2 φ̇ (J n_e)ᵀ ḋ + n_eᵀ (c̈⁰_xy − (Ṡ v)_xy)
+
+S_φ the φ row of S (φ̇ = v2, φ̈ = v̇2), J_c Pinocchio's centre-of-mass Jacobian, E_xy the x, y
+rows, and c̈⁰ the centre of mass's acceleration at v̇ = 0 (q̈ = Ṡ v; Pinocchio's centerOfMass
+with accelerations). A relative-degree-2 measure, held by the higher-order CBF of
+wmm.control.barriers.PositionBarrier with the joint ranges' gains ``alpha_position``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from wmm.control.barriers import PositionBarrier
+from wmm.dynamics.contact import robot_support
+from wmm.model.robot import Robot, Terms
+
+
+class CentreOfMassMeasure:
+    """(h, ∂h/∂q·S, drift, rate) of the module docstring, one row per polygon edge."""
+
+    def __init__(self, robot: Robot, margin: float):
+        self.normals, self.offsets = robot_support(robot).edges
+        self.margin = margin
+        self.size = len(self.offsets)
+        self._no_rate = np.zeros(self.size)
+        self._no_rate.flags.writeable = False
+
+    def __call__(self, robot: Robot, terms: Terms
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        model, data, q, v, S = robot.model, robot.data, terms.q, terms.v, terms.S
+        drift_q = robot.null_space_rate(q, v)
+        pin.centerOfMass(model, data, q, terms.qdot, drift_q)
+        com, velocity, accel = data.com[0][:2], data.vcom[0][:2], data.acom[0][:2]
+        jacobian = pin.jacobianCenterOfMass(model, data, q)[:2] @ S
+        c, s = math.cos(q[2]), math.sin(q[2])
+        normals = self.normals @ np.array([[c, s], [-s, c]])  # rows n_e = R u_e
+        turned = np.column_stack((-normals[:, 1], normals[:, 0]))  # J n_e
+        d, d_rate = com - q[:2], velocity - terms.qdot[:2]
+        phi_rate = terms.qdot[2]
+        h = normals @ d - self.offsets - self.margin
+        dh = np.outer(turned @ d, S[2]) + normals @ (jacobian - S[:2])
+        drift = (-phi_rate ** 2 * (normals @ d) + 2 * phi_rate * (turned @ d_rate)
+                 + normals @ (accel - drift_q[:2]))
+        return h, dh, drift, self._no_rate
+
+
+def com_barrier(robot: Robot, margin: float, alpha: tuple[float, float]) -> PositionBarrier:
+    """The HOCBF rows ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0 for the centre of mass's margin."""
+    measure = CentreOfMassMeasure(robot, margin)
+    return PositionBarrier(measure, measure.size, alpha)
