@@ -6,7 +6,10 @@
 - :mod:`wmm.control.repulsion`, :mod:`wmm.control.vortex`, :mod:`wmm.control.obstacle_apf`:
   FIRAS repulsion on the whole body, the vortex escape field, and the obstacle controller;
 - :mod:`wmm.control.limits`, :mod:`wmm.control.distance_barrier`: the limit QP with its speed,
-  joint-range and distance barriers; :mod:`wmm.control.active_set`: its exact QP solver (numba).
+  joint-range and distance barriers; :mod:`wmm.control.active_set`: its exact QP solver (numba);
+- :mod:`wmm.control.friction_barrier`, :mod:`wmm.control.zmp_barrier`,
+  :mod:`wmm.control.com_barrier`: the ground contact's rows (friction pyramid, ZMP, centre of
+  mass over the support polygon).
 
 May import :mod:`wmm.world`, :mod:`wmm.dynamics`, :mod:`wmm.model` and :mod:`wmm.files`
 (docs/architecture.md). Only the light names are re-exported here; the QP and the obstacle

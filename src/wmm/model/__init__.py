@@ -5,7 +5,8 @@
 - :mod:`wmm.model.description`: robot description files (``robots/*.toml``), URDF loading;
 - :mod:`wmm.model.urdf_parser`: the URDF parser's own messages in wmm's one-line errors;
 - :mod:`wmm.model.params`, :mod:`wmm.model.urdfgen`: the paper robot's parameters and URDF;
-- :mod:`wmm.model.inertia`: physical validity of link inertias.
+- :mod:`wmm.model.inertia`: physical validity of link inertias;
+- :mod:`wmm.model.support`: the ground contacts, the support polygon and the floor.
 
 May import only :mod:`wmm.files` and :mod:`wmm.errors` (docs/architecture.md).
 """
