@@ -52,6 +52,14 @@ def test_paper_run_writes_the_contact_and_is_tipped(tmp_path: Path, capsys) -> N
     assert "max_abs" in summary and not set(CONTACT_ARRAYS) & set(summary["max_abs"])
     assert (out / "ground_contact.png").stat().st_size > 10_000
     assert "TIPPED" in printed and "min tip margin" in printed
+    # `wmm view out/` draws the recorded ZMP and the support polygon
+    from wmm import load_paper_robot
+    from wmm.viewer.command import recorded_contact
+
+    shapes = recorded_contact(out, load_paper_robot(), arrays["q"])
+    assert [shape.name for shape in shapes] == ["support_edge0", "support_edge1",
+                                                "support_edge2", "zmp"]
+    assert np.array_equal(shapes[-1].poses[:, :2, 3], arrays["zmp"])
 
 
 def test_summary_of_a_gripping_upright_run() -> None:

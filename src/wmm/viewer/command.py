@@ -79,7 +79,8 @@ def run_view(args: Any) -> int:
     if run.q.shape[1] != robot.nq:
         raise InputError(f"{args.results}: q has {run.q.shape[1]} columns but the robot has "
                          f"{robot.nq} joints (use --robot)")
-    viewer = LiveViewer(robot, run.q[0], run.goal, port=args.port,
+    viewer = LiveViewer(robot, run.q[0], run.goal, recorded_contact(args.results, robot, run.q),
+                        port=args.port,
                         speed=playback_speed(args.speed, float(run.t[-1] - run.t[0])))
     announce(viewer.url, viewer.note)
     try:
@@ -90,6 +91,18 @@ def run_view(args: Any) -> int:
     finally:
         viewer.close()
     return 0
+
+
+def recorded_contact(folder: str | Path, robot: Robot, q: np.ndarray) -> list[Shape]:
+    """The support polygon and the ZMP of a finished run (its results.npz's ``zmp``; none for
+    a run without it, wmm.viewer.contact)."""
+    from wmm.viewer.contact import contact_shapes
+
+    with np.load(Path(folder) / "results.npz", allow_pickle=False) as arrays:
+        zmp = arrays["zmp"] if "zmp" in arrays.files else None
+    if zmp is None or zmp.shape != (len(q), 2):
+        return []
+    return contact_shapes(robot, {"q": q, "zmp": zmp})
 
 
 def live_from_args(args: Any, robot: Robot, q0: np.ndarray, goal: np.ndarray, duration: float,
