@@ -7,16 +7,18 @@ still measured: what the obstacles cost), "apf", "vortex" (wmm.control.obstacle_
 (the global plan tracked inside the limit QP, wmm.scenario.controller); each run is the
 scenario's own controller, ``Scenario.controller``.
 
-Every run lasts at least T_FINAL = 150 s. Honest accounting: every run is sampled at every
-integrator step (sample_dt = rk4_step), so the minimum clearance, the peak torques and speeds are
-taken over every step; a run counts as a limit violation when any input, speed or joint position
-exceeds the robot's default limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6
-at any step — whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never
+Every run lasts at least T_FINAL = 150 s. Honest accounting: the minimum clearance, the peak
+torques and speeds are taken over every integrator step (SimulationResult.extremes); a run
+counts as a limit violation when any input, speed or joint position exceeds the robot's default
+limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6 at any step —
+whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never
 after a collision) without a limit violation.
 
-Prints ``name=value`` lines per run and per planner (success over each suite and kind), then a
-Markdown table, then the last lines ``plan_success=``, ``plan_collisions=`` and
-``plan_limit_violations=`` (over every world run).
+Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer
+(wmm.sweep.runner: open_client, Tasks). Prints ``name=value`` lines per run and per planner
+(success over each suite and kind), ``suite_wall_s`` (the wall time of all runs, the cluster's
+start included), then a Markdown table, then the last lines ``plan_success=``,
+``plan_collisions=`` and ``plan_limit_violations=`` (over every world run).
 
 Usage: python benchmarks/bench_obstacles.py [--suite classic|rooms|all] [--only GLOB]
        [--planners blind,apf,vortex,plan] [--every N] [--workers N]
@@ -28,7 +30,6 @@ import argparse
 import dataclasses
 import time
 import tomllib
-from multiprocessing import Pool
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ from wmm.scenario.controller import scenario_controller
 from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
+from wmm.sweep.runner import Tasks, open_client
 from wmm.world.proximity import ObstacleDistances
 
 SCENARIOS = Path(__file__).parent / "scenarios"
@@ -61,8 +63,7 @@ def run(job: tuple[str, str]) -> dict:
     raw.setdefault("planner", {})["method"] = "apf" if method == "blind" else method
     scenario = parse_scenario(raw, robot, path.name)
     scenario = dataclasses.replace(scenario, options=dataclasses.replace(
-        scenario.options, sample_dt=scenario.options.rk4_step,  # every step is a sample
-        t_final=max(scenario.options.t_final, T_FINAL)))
+        scenario.options, t_final=max(scenario.options.t_final, T_FINAL)))
     q0 = scenario.start_configuration(robot)
     row = {"scenario": path.stem, "kind": _kind(path), "method": method, "planning": None}
     started = time.perf_counter()
@@ -78,14 +79,14 @@ def run(job: tuple[str, str]) -> dict:
                       recorders={"clearance": lambda robot, terms, tau, t:
                                  distances.clearance(terms.q, t)})
     summary = summarize(robot, result, scenario.goal_X)
-    a = result.arrays
-    excess = violations(robot, parse_limits({}, robot), a)
+    extremes = result.extremes
+    excess = violations(robot, parse_limits({}, robot), extremes)
     worst = max((v for k, v in excess.items() if k != "distance_margin"), default=0.0)
-    tau = np.abs(a["tau"]).max(axis=0)
+    tau = np.abs(extremes["tau"]).max(axis=0)
     return {**row, "outcome": summary["outcome"], "clearance": summary["min_clearance_m"],
             "time_to_goal": summary["time_to_goal_s"], "error": summary["final_position_error_m"],
             "tau_wheels": float(tau[:2].max()), "tau_arm": float(tau[2:].max()),
-            "speed": float(np.abs(a["v"][:, 0]).max()), "violation": worst > EXCESS,
+            "speed": float(np.abs(extremes["v"][:, 0]).max()), "violation": worst > EXCESS,
             "planning": None if plan is None else plan["planning_time_s"],
             "wall": time.perf_counter() - started}
 
@@ -134,8 +135,10 @@ def main() -> None:
     files = [f for p in patterns for f in sorted(SCENARIOS.glob(p)) if f.match(f"{args.only}.toml")]
     files = files[::args.every]
     rows = []
-    with Pool(args.workers) as pool:  # each run's lines as soon as it ends
-        for r in pool.imap_unordered(run, [(str(f), m) for f in files for m in planners]):
+    started = time.perf_counter()
+    with open_client(args.workers) as client, Tasks(  # the sweep layer's Dask cluster
+            client, run, [(str(f), m) for f in files for m in planners]) as tasks:
+        for _, r in tasks.results():  # each run's lines as soon as it ends
             rows.append(r)
             prefix = f"{r['scenario']}.{r['method']}"
             print(f"{prefix}.outcome={r['outcome']}")
@@ -150,6 +153,7 @@ def main() -> None:
         print(f"{m}.success.all={sum(map(success, mine))}/{len(mine)}")
         print(f"{m}.collisions={sum(r['outcome'] == 'collided' for r in mine)}")
         print(f"{m}.limit_violations={sum(r['violation'] for r in mine)}")
+    print(f"suite_wall_s={time.perf_counter() - started:.1f}")
     print()
     print(_table(rows, planners))
     print()

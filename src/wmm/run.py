@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from wmm.control.controller import controller_report
+from wmm.control.controller import Controller, controller_report
 from wmm.control.limits import violations
 from wmm.dynamics.contact import DEFAULT_FRICTION, contact_history
 from wmm.errors import InputError, OutputError
@@ -53,8 +53,9 @@ def limit_excess(robot: Robot, scenario: Scenario, arrays: dict[str, np.ndarray]
                  ) -> dict[str, Any]:
     """``limits_exceeded`` for summary.json: every torque, speed or joint range of the robot's
     limits (the scenario's [limits], else the defaults: wmm.scenario.limits) that the run went
-    beyond at a sample, with the worst excess — whichever controller ran, so a command no motor
-    gives is never reported silently. None when the robot's URDF states no limits."""
+    beyond at any integrator step (``arrays``: the run's extremes), with the worst excess —
+    whichever controller ran, so a command no motor gives is never reported silently. None
+    when the robot's URDF states no limits."""
     try:
         limits = scenario.limits if scenario.limits is not None else parse_limits({}, robot)
     except InputError:
@@ -62,6 +63,31 @@ def limit_excess(robot: Robot, scenario: Scenario, arrays: dict[str, np.ndarray]
     excess = violations(robot, limits, arrays)
     return {"limits_exceeded": {name: value for name, value in excess.items()
                                 if value > EXCESS_TOLERANCE and name != "distance_margin"}}
+
+
+def friction_coefficient(scenario: Scenario) -> float:
+    """μ of the tyres: the scenario's ``[limits] friction``, else DEFAULT_FRICTION."""
+    return scenario.limits.friction if scenario.limits is not None else DEFAULT_FRICTION
+
+
+def record_contact(robot: Robot, scenario: Scenario, result: SimulationResult) -> None:
+    """Add the ground contact's arrays at every sample to ``result.arrays`` (a robot with a
+    support polygon; wmm.dynamics.contact): before the summary, whose outcome reads them."""
+    if robot.support is not None:
+        result.arrays.update(contact_history(robot, result.arrays,
+                                             friction_coefficient(scenario)))
+
+
+def summary_extras(robot: Robot, scenario: Scenario, controller: Controller,
+                   result: SimulationResult) -> dict[str, Any]:
+    """What summary.json adds to wmm.output.results.summarize: the controller's report
+    (limit QP statistics, plan), the limits exceeded over every step (:func:`limit_excess`)
+    and the ground contact over every sample (wmm.output.contact, after
+    :func:`record_contact`)."""
+    names = robot.support.names if robot.support is not None else ()
+    return {**controller_report(controller, robot, result.arrays, result.extremes),
+            **limit_excess(robot, scenario, result.extremes),
+            **contact_summary(result.arrays, friction_coefficient(scenario), names)}
 
 
 @dataclass
@@ -78,33 +104,33 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
                  progress: Callable[[float, float], None] | None = None,
                  on_sample: Callable[[float, np.ndarray], None] | None = None,
                  announce: Callable[[str], None] | None = None,
-                 stop: Callable[[], str | None] | None = None) -> Run:
+                 stop: Callable[[], str | None] | None = None,
+                 on_plan: Callable[[np.ndarray], None] | None = None) -> Run:
     """Simulate ``scenario`` and write every output into ``out`` (atomically, file by file).
 
     ``out`` is checked first (wmm.files.paths.check_output_folder); ``stop`` ends the run early
     (wmm.simulation.simulate), the files are written all the same; ``announce(message)`` is
-    told when the simulation ends and the files are being written.
+    told when the simulation ends and the files are being written; ``on_plan(q_k)`` is given
+    a planned run's path before it starts (the live view draws it).
     """
     out = check_output_folder(out, output_files(replay))
     try:
         controller = scenario.controller(robot)
     except NoPath as exc:
         return Run(None, write_no_path(out, scenario.goal_X, str(exc)), None)
+    plan = planned_path(controller)
+    if plan is not None and on_plan is not None:
+        on_plan(plan)
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options, progress=progress, on_sample=on_sample,
                       stop=stop)
     if announce is not None:
         announce("writing results, plots"
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
-    mu = scenario.limits.friction if scenario.limits is not None else DEFAULT_FRICTION
-    if robot.support is not None:
-        result.arrays.update(contact_history(robot, result.arrays, mu))
+    record_contact(robot, scenario, result)
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
-                                {**controller_report(controller, robot, result.arrays),
-                                 **limit_excess(robot, scenario, result.arrays),
-                                 **contact_summary(result.arrays, mu, robot.support.names
-                                                   if robot.support is not None else ())})
+                                summary_extras(robot, scenario, controller, result))
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None
@@ -114,8 +140,7 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
             from wmm.viewer.obstacles import obstacle_shapes
 
             a = result.arrays
-            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
-                                                       planned_path(controller)),
+            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X, plan),
                                 [*obstacle_shapes(scenario.world, a["t"]),
                                  *contact_shapes(robot, a)])
     except OutputError as exc:
