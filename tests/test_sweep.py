@@ -25,6 +25,7 @@ distributed = pytest.importorskip("distributed")
 from wmm.cli import main  # noqa: E402
 from wmm.errors import InputError  # noqa: E402
 from wmm.output.results import summarize  # noqa: E402
+from wmm.run import record_contact  # noqa: E402
 from wmm.scenario.scenario import parse_scenario  # noqa: E402
 from wmm.simulation.simulate import simulate  # noqa: E402
 from wmm.sweep.file import load_sweep, run_id  # noqa: E402
@@ -145,6 +146,7 @@ def test_cluster_and_in_process_give_identical_rows(tmp_path: Path, robot, in_pr
                                "simulation": {"t_final": 20.0, "sample_dt": 0.5}}, robot)
     result = simulate(robot, scenario.controller(robot), scenario.start_configuration(robot),
                       options=scenario.options)
+    record_contact(robot, scenario, result)  # as wmm simulate: the outcome may be "tipped"
     direct = summarize(robot, result, scenario.goal_X)
     row = a[a["k"] == 2.0].iloc[0]
     assert row["final_position_error_m"] == direct["final_position_error_m"]
