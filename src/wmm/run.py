@@ -2,9 +2,11 @@
 
 The controller is the one the scenario asks for (Scenario.controller: the APF law, obstacle
 repulsion, the limit QP, or a plan and its tracking; wmm.scenario.controller). Every run records
-the constraint forces ``lam`` (wmm.dynamics.kkt) and writes results.npz, results.csv,
-summary.json, the figures, and replay.html (wmm.viewer) into one folder: the files of
-output_files(), each atomically (a failed write raises wmm.errors.OutputError naming the file).
+the constraint forces ``lam`` (wmm.dynamics.kkt), for a robot with a support polygon the ground
+contact at every sample (wmm.dynamics.contact, μ from ``[limits] friction``), and writes
+results.npz, results.csv, summary.json, the figures, and replay.html (wmm.viewer) into one
+folder: the files of output_files(), each atomically (a failed write raises
+wmm.errors.OutputError naming the file).
 """
 
 from __future__ import annotations
@@ -18,9 +20,11 @@ import numpy as np
 
 from wmm.control.controller import Controller, controller_report
 from wmm.control.limits import violations
+from wmm.dynamics.contact import DEFAULT_FRICTION, contact_history
 from wmm.errors import InputError, OutputError
 from wmm.files.paths import check_output_folder
 from wmm.model.robot import Robot
+from wmm.output.contact import contact_summary
 from wmm.output.plots import FIGURES, write_plots
 from wmm.output.results import write_no_path, write_results
 from wmm.planning.roadmap import NoPath
@@ -61,12 +65,29 @@ def limit_excess(robot: Robot, scenario: Scenario, arrays: dict[str, np.ndarray]
                                 if value > EXCESS_TOLERANCE and name != "distance_margin"}}
 
 
+def friction_coefficient(scenario: Scenario) -> float:
+    """μ of the tyres: the scenario's ``[limits] friction``, else DEFAULT_FRICTION."""
+    return scenario.limits.friction if scenario.limits is not None else DEFAULT_FRICTION
+
+
+def record_contact(robot: Robot, scenario: Scenario, result: SimulationResult) -> None:
+    """Add the ground contact's arrays at every sample to ``result.arrays`` (a robot with a
+    support polygon; wmm.dynamics.contact): before the summary, whose outcome reads them."""
+    if robot.support is not None:
+        result.arrays.update(contact_history(robot, result.arrays,
+                                             friction_coefficient(scenario)))
+
+
 def summary_extras(robot: Robot, scenario: Scenario, controller: Controller,
                    result: SimulationResult) -> dict[str, Any]:
     """What summary.json adds to wmm.output.results.summarize: the controller's report
-    (limit QP statistics, plan) and the limits exceeded over every step (:func:`limit_excess`)."""
+    (limit QP statistics, plan), the limits exceeded over every step (:func:`limit_excess`)
+    and the ground contact over every sample (wmm.output.contact, after
+    :func:`record_contact`)."""
+    names = robot.support.names if robot.support is not None else ()
     return {**controller_report(controller, robot, result.arrays, result.extremes),
-            **limit_excess(robot, scenario, result.extremes)}
+            **limit_excess(robot, scenario, result.extremes),
+            **contact_summary(result.arrays, friction_coefficient(scenario), names)}
 
 
 @dataclass
@@ -106,6 +127,7 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
     if announce is not None:
         announce("writing results, plots"
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
+    record_contact(robot, scenario, result)
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
                                 summary_extras(robot, scenario, controller, result))
@@ -114,11 +136,13 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
         path = None
         if replay:
             from wmm.viewer import Trajectory, write_replay
+            from wmm.viewer.contact import contact_shapes
             from wmm.viewer.obstacles import obstacle_shapes
 
             a = result.arrays
             path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X, plan),
-                                obstacle_shapes(scenario.world, a["t"]))
+                                [*obstacle_shapes(scenario.world, a["t"]),
+                                 *contact_shapes(robot, a)])
     except OutputError as exc:
         names = output_files(replay)
         failed = Path(exc.path).name

@@ -14,6 +14,8 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
     wheel_radius = 0.0985           # optional override (default: the wheel link's cylinder)
     track = 0.4044                  # optional override (default: the wheel joint origins)
     wheels = "locked"               # or "joints": the wheels keep their joints (below)
+    casters = [[0.2, 0.0]]          # passive supports' contacts, m in the platform frame
+                                    # (default: the URDF's caster links; wmm.model.support)
     [lock]                          # joints frozen by pin.buildReducedModel
     prefixes = ["hand_", "head_"]   # locked at their neutral value
     values = { head_2_joint = -30.0 }   # degrees (revolute) or m (prismatic)
@@ -99,7 +101,7 @@ _LOG = logging.getLogger(__name__)
 _PACKAGE = "package://"
 _SECTIONS = {"robot": {"urdf", "ee_frame", "scenario"},
              "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels",
-                      "kind", "roller_angles", "icr_offset"},
+                      "kind", "roller_angles", "icr_offset", "casters"},
              "lock": {"prefixes", "values"}, "inertia": {"accept"}, "mount": MOUNT_KEYS}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
            ("phi", pin.JointModelRZ, math.pi))
@@ -156,6 +158,8 @@ class RobotDescription:
     """Radians, one per wheel joint (omnidirectional bases; None: the standard mecanum layout)."""
     icr_offset: float | None = None
     """m, x_ICR of a skid-steer base in the platform frame (None: the wheels' mean x)."""
+    casters: tuple[tuple[float, float], ...] | None = None
+    """The passive supports' contact points (x, y) in the platform frame (wmm.model.support)."""
 
 
 def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
@@ -253,6 +257,7 @@ def read_description(path: str | Path) -> RobotDescription:
         base_kind=base.get("kind", "differential"),
         roller_angles=_roller_angles(path, base, omni),
         icr_offset=float(base["icr_offset"]) if "icr_offset" in base else None,
+        casters=_points(f"{path}: base.casters", base["casters"]) if "casters" in base else None,
     )
 
 
@@ -267,6 +272,16 @@ def _roller_angles(path: Path, base: dict[str, Any], omni: bool) -> tuple[float,
         raise InputError(f"{path}: base.roller_angles must be one finite angle (degrees) per "
                          "joint of base.wheel_joints (name them)")
     return tuple(math.radians(a) for a in angles)
+
+
+def _points(where: str, value: Any) -> tuple[tuple[float, float], ...]:
+    """A non-empty list of [x, y] pairs of finite numbers (m)."""
+    if not (isinstance(value, list) and value and all(
+            isinstance(p, list) and len(p) == 2 and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in p) for p in value)):
+        raise InputError(f"{where} must be a list of [x, y] points (m), got {shown(value)}")
+    return tuple((float(x), float(y)) for x, y in value)
 
 
 def _scenario_reference(reference: str, relative_to: Path) -> str:

@@ -38,6 +38,7 @@ from wmm.model.base_layout import (
 from wmm.model.inverse_task import inverse_task
 from wmm.model.omni_base import OmniBase
 from wmm.model.params import load_parameters
+from wmm.model.support import Support, find_support
 from wmm.model.terms import Terms
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -67,6 +68,8 @@ class Robot:
         """The description's (else the URDF's) file name without extension."""
         self.default_scenario: str | None = None
         """The description's default scenario (a bundled name or a path); None: the paper's."""
+        self.support: Support | None = None
+        """The ground contacts (wmm.model.support); set by from_urdf / from_config."""
         self.base = base
         check_base_joints(model, base)
         if not model.existFrame(ee_frame):
@@ -137,7 +140,7 @@ class Robot:
 
         urdf = load_urdf(given_path(path, "URDF file"), revolute=base.wheel_joints or ())
         robot = cls(urdf.model, base, ee_frame, urdf.visual, urdf.collision, params, urdf.path)
-        robot.notes = tuple(urdf.notes)
+        robot.notes = (*urdf.notes, robot._find_support(None, urdf.xml))
         return robot
 
     @classmethod
@@ -153,7 +156,17 @@ class Robot:
             cls = OmniRobot
         robot = cls(built.model, built.base, built.ee_frame, built.visual, built.collision,
                     urdf_path=built.urdf_path)
-        robot.notes = (*built.notes, robot._geometry_note())
+        from wmm.model.description import parse_xml
+
+        if description.base_kind == "differential":
+            support = robot._find_support(description.casters, parse_xml(built.urdf_path))
+        elif description.casters is not None:
+            raise InputError(f"{path}: base.casters: the ground contact is modelled for "
+                             f"differential bases only, not {description.base_kind}")
+        else:
+            support = (f"support: not modelled for a {description.base_kind} base (no contact "
+                       "outputs)")
+        robot.notes = (*built.notes, robot._geometry_note(), support)
         robot.name, robot.default_scenario = description.source.stem, description.scenario
         log_notes(Path(path), list(robot.notes))
         return robot
@@ -162,6 +175,16 @@ class Robot:
         """What the wheel frames gave (for ``notes``)."""
         return (f"track {self.params['R']:g} m, axle offset {self.axle.offset} m from C "
                 "(wheel frames)")
+
+    def _find_support(self, casters: tuple[tuple[float, float], ...] | None,
+                      xml: Any) -> str:
+        """Set ``support`` from the description's casters, else the URDF's caster links;
+        return the note saying which (a differential drive's: its two wheels and the casters)."""
+        base = cast(DiffDriveBase, self.base)
+        self.support, note = find_support(
+            self.model, base.yaw_joint, (base.right_wheel_frame, base.left_wheel_frame),
+            self.floor_height, casters, xml)
+        return note
 
     def _frame_id(self, name: str, what: str) -> int:
         if not self.model.existFrame(name):

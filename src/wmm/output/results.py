@@ -1,7 +1,10 @@
 """Writing a run to disk: results.npz, results.csv and summary.json, each atomically.
 
 Array names (the contract of results.npz; CSV columns expand them, e.g. q_theta1):
-t, q, v, X, tau, V, detJ, residual, wheel_speed, plus any recorder's (lam, clearance, ...).
+t, q, v, X, tau, V, detJ, residual, wheel_speed, plus any recorder's (lam, clearance, ...) and,
+for a robot with a support polygon, the ground contact's (wmm.dynamics.contact.CONTACT_ARRAYS:
+normal_load, wheel_force, friction_use, tip_margin, zmp, force_angle; summarized by
+wmm.output.contact).
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from wmm.dynamics.contact import CONTACT_ARRAYS
 from wmm.files.atomic import write_atomic, write_text_atomic
 from wmm.model.robot import Robot
 from wmm.simulation.simulate import SimulationResult
@@ -31,6 +35,11 @@ def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
         "X": list(TASK_NAMES),
         "tau": [*robot.wheel_names, *robot.arm_joint_names],
         "wheel_speed": list(robot.wheel_names),
+        "normal_load": [name.replace(" ", "_") for name in robot.support.names]
+        if robot.support is not None else [],
+        "wheel_force": ["r_forward", "r_lateral", "l_forward", "l_lateral"],
+        "friction_use": ["r", "l"],
+        "zmp": ["x", "y"],
     }
     names = []
     for key, values in arrays.items():
@@ -73,7 +82,7 @@ def summarize(robot: Robot, result: SimulationResult, goal: np.ndarray) -> dict[
                                 strict=True)),
         "max_abs": {name: float(np.abs(values).max(initial=0.0))
                     for name, values in extremes.items()
-                    if name not in CORE_ARRAYS},
+                    if name not in CORE_ARRAYS + CONTACT_ARRAYS},
         "extremes_over": f"every integrator step ({result.steps}) and every sample",
         "max_lyapunov_increase": float(np.diff(a["V"]).max(initial=0.0)),
         "max_constraint_residual": float(extremes["residual"].max()),

@@ -31,7 +31,7 @@ from typing import Any
 from wmm.model.robot import Robot
 from wmm.output.results import no_path_summary, summarize, write_no_path, write_results
 from wmm.planning.roadmap import NoPath
-from wmm.run import summary_extras
+from wmm.run import record_contact, summary_extras
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.sweep.file import RunSpec, load_robot
@@ -90,6 +90,7 @@ def _summary(spec: RunSpec, folder: str | None) -> dict[str, Any]:
         return no_path_summary(scenario.goal_X, str(exc))
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options)
+    record_contact(robot, scenario, result)
     extras = summary_extras(robot, scenario, controller, result)
     if folder is not None:
         return write_results(Path(folder) / spec.run_id, robot, result, scenario.goal_X, extras)

@@ -1,0 +1,253 @@
+"""Ground contact: the ground wrench, the normal loads, the tyre forces and the tip-over margins.
+
+The robot touches the floor at its support (wmm.model.support: the two driven wheels and the
+passive supports, fixed points of the platform frame on the floor z = z_f). Everything the
+ground does to the robot follows from the whole-body motion, whatever the model's joints:
+
+Ground wrench. Pinocchio's centroidal momentum h_G = A_G(q) q̇ (linear and angular momentum at
+the centre of mass c, world axes) changes only through the external forces, the ground's and
+gravity's (gravity has no moment about c)::
+
+    F = ḣ_lin − m g,      n_c = ḣ_ang,      ḣ_G = A_G q̈ + Ȧ_G q̇,  q̈ = S v̇ + Ṡ v
+
+(computeCentroidalMapTimeVariation gives A_G, Ȧ_G). Its moment about ō = (x, y, z_f), the floor
+point below C, is n_ō = n_c + (c − ō) × F. Both are affine in v̇ at a state, hence in τ
+(v̇ = P τ + v̇₀, wmm.dynamics.reduced): ``contact_map`` returns that map, which the outputs
+evaluate and the limit QP's contact rows (wmm.control.friction_barrier, zmp_barrier) constrain.
+
+ZMP. The zero-moment point (centre of pressure) is the floor point about which the ground's
+moment has no horizontal part: p_zmp = ō + (−n_ō,y, n_ō,x) / F_z, in the platform frame
+Rᵀ(φ)(−n_ō,y, n_ō,x) / F_z. The tip margin is its signed distance to the support polygon's
+nearest edge (positive inside, wmm.model.support); a negative margin means the ground cannot
+produce the wrench with pushing contacts: the robot tips over an edge.
+
+Normal loads N_c (N, the ground pushing contact c up) from F_z and the horizontal moments: exact
+for three contacts, equal one-sided springs for more (wmm.model.support.Support.loads).
+
+Tyre forces. The passive supports are taken frictionless horizontally (free casters), so the
+horizontal ground force F_xy is the driven wheels' alone. Along the heading e_f each wheel w
+carries f_w (N, the ground pushing it forward): τ_w / r for massless wheels (the wheel's own
+moment balance), and −λ_w for wheels as joints, from the wheel joint's row of eq. (9),
+λ_w = (σ_w (M q̈ + C q̇ + G)_ψw − τ_w) / r (wmm.dynamics.kkt). Sideways the two wheels carry
+e_l · F_xy = −λ_lat together; how it splits between them is statically indeterminate (both act
+on the axle line). Reported split: in proportion to the wheels' normal loads (each tyre uses
+the same share of its load sideways). Friction use of wheel w: ‖(f_w, f_lat,w)‖ / (μ N_w)
+(> 1: the tyre slips; N_w ≤ 0: no grip at all, reported as inf).
+
+Force-angle stability (Papadopoulos & Rey, 1996). For each edge of the support polygon, the
+tip-over axis â_i (counter-clockwise from above) through corner p_i, l_i = (1 − â_i â_iᵀ)(p_i − c)
+the normal from c to the axis, f_r = −F and n_r = −n_c the net force and moment on the robot
+other than the ground's (gravity and inertia), f_i = (1 − â_i â_iᵀ) f_r, n_i = â_i â_iᵀ n_r, the
+equivalent force f*_i = f_i + l̂_i × n_i / ‖l_i‖ and θ_i = σ_i arccos(f̂*_i · l̂_i), σ_i = +1 when
+f*_i passes inside the axis ((l_i × f*_i) · â_i > 0). ``force_angle`` is min_i θ_i (rad); at rest
+θ_i = atan(d_i / h), d_i the horizontal distance of c to edge i, h its height above the floor.
+Their measure β = θ_min ‖f_r‖ scales it by the load.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from wmm.dynamics.reduced import reduced_acceleration
+from wmm.errors import InputError
+from wmm.model.robot import Robot, Terms
+from wmm.model.support import Support
+
+DEFAULT_FRICTION = 0.6
+"""μ when the scenario gives none: rubber tyres on a dry indoor floor (about 0.5–0.8)."""
+
+
+def robot_support(robot: Robot) -> Support:
+    """The robot's support, or an InputError saying how to give one."""
+    if robot.support is None:
+        raise InputError(f"robot {robot.name!r} has no support polygon: give its passive "
+                         "supports in the description ([base] casters = [[x, y], ...])")
+    return robot.support
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class ContactMap:
+    """At one state, affine maps of v̇: the ground wrench [F; n_ō] = wrench @ [v̇, 1] (6 rows)
+    and the wheels' forward forces f_r, f_l = traction @ [v̇, 1] (2 rows); N = loads @ [v̇, 1]
+    (one row per contact, the two-sided rule Support.load_map: linear, for the QP's rows);
+    the platform frame's heading R(φ) and the points c, ō."""
+
+    wrench: np.ndarray
+    traction: np.ndarray
+    loads: np.ndarray
+    rotation: np.ndarray
+    com: np.ndarray
+    origin: np.ndarray
+
+
+def contact_map(robot: Robot, terms: Terms) -> ContactMap:
+    """The affine maps of v̇ at ``terms`` (module docstring), from Pinocchio's centroidal map."""
+    support = robot_support(robot)
+    model, data = robot.model, robot.data
+    q, v, S = terms.q, terms.v, terms.S
+    n = robot.n_reduced
+    pin.computeCentroidalMapTimeVariation(model, data, q, terms.qdot)
+    drift = robot.null_space_rate(q, v)
+    momentum = np.empty((6, n + 1))  # ḣ_G = Ag S v̇ + (Ag Ṡ v + dAg q̇)
+    momentum[:, :n] = data.Ag @ S
+    momentum[:, n] = data.Ag @ drift + data.dAg @ terms.qdot
+    mass, com = pin.computeTotalMass(model), data.com[0].copy()
+    origin = np.array([q[0], q[1], support.floor])
+    wrench = momentum.copy()
+    wrench[:3, n] -= mass * model.gravity.linear
+    wrench[3:] += _skew(com - origin) @ wrench[:3]
+    c, s = math.cos(q[2]), math.sin(q[2])
+    rotation = np.array([[c, -s], [s, c]])
+    # w = [F_z, Rᵀ(−n_ō,y, n_ō,x)] → N = L w
+    moments = rotation.T @ np.vstack((-wrench[4], wrench[3]))
+    loads = support.load_map @ np.vstack((wrench[2], moments))
+    return ContactMap(wrench, _traction(robot, terms), loads, rotation, com, origin)
+
+
+def _traction(robot: Robot, terms: Terms) -> np.ndarray:
+    """f_r, f_l (N, forward) as affine maps of v̇: τ_w / r, or −λ_w for wheels as joints."""
+    n, r = robot.n_reduced, robot.axle.wheel_radius
+    # τ = (SᵀB)⁻¹ (SᵀMS v̇ + Sᵀh)
+    torque = robot.reduced_input_inverse[:2] @ np.column_stack(
+        (terms.reduced_mass, terms.S.T @ terms.h))
+    if not robot.wheel_indices:
+        return torque / r
+    out = np.empty((2, n + 1))
+    for w, (index, sign) in enumerate(zip(robot.wheel_indices, robot.wheel_signs, strict=True)):
+        joint_row = np.append(terms.M[index] @ terms.S, terms.h[index])
+        out[w] = (torque[w] - sign * joint_row) / r
+    return out
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """The ground contact at one state under one input (SI units, world axes)."""
+
+    force: np.ndarray
+    """F (3): the ground's total force."""
+    moment: np.ndarray
+    """n_ō (3): its moment about ō, the floor point below C."""
+    zmp: np.ndarray
+    """The zero-moment point (x, y, world); nan when F_z ≤ 0."""
+    normal_load: np.ndarray
+    """N per contact (right wheel, left wheel, passive supports)."""
+    wheel_force: np.ndarray
+    """2 × 2: rows right, left; columns forward f_w and lateral f_lat,w (N)."""
+    friction_use: np.ndarray
+    """‖f_t‖ / (μ N) per driven wheel (inf when N_w ≤ 0)."""
+    tip_margin: float
+    """Signed distance (m) of the ZMP to the support polygon's edge; −inf when F_z ≤ 0."""
+    force_angle: float
+    """min_i θ_i (rad), Papadopoulos & Rey's force angle; negative: tipping."""
+
+
+def contact_state(robot: Robot, terms: Terms, vdot: np.ndarray, mu: float) -> ContactState:
+    """The contact quantities at ``terms`` with the reduced acceleration ``vdot``."""
+    wrench, traction, com = _ground_wrench(robot, terms, vdot)
+    states = _evaluate(robot_support(robot), terms.q[None], wrench[None], traction[None],
+                       com[None], mu)
+    return ContactState(**{name: value[0] for name, value in states.items()})
+
+
+def _ground_wrench(robot: Robot, terms: Terms, vdot: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """[F; n_ō], the wheels' forward forces and the centre of mass at ``vdot``."""
+    cmap = contact_map(robot, terms)
+    x = np.append(vdot, 1.0)
+    return cmap.wrench @ x, cmap.traction @ x, cmap.com
+
+
+def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.ndarray,
+              com: np.ndarray, mu: float) -> dict[str, np.ndarray]:
+    """The ContactState fields for N samples at once (arrays with a leading sample axis)."""
+    force, moment = wrench[:, :3], wrench[:, 3:]
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    # Rᵀ(−n_y, n_x): the load equations' moments in the platform frame
+    mx, my = -moment[:, 1], moment[:, 0]
+    local_moment = np.column_stack((c * mx + s * my, -s * mx + c * my))
+    loads = support.loads(np.column_stack((force[:, 2], local_moment)))
+    lateral = -s * force[:, 0] + c * force[:, 1]
+    wheel_loads = loads[:, :2]
+    total = wheel_loads.sum(axis=1)
+    share = np.where((total > 0)[:, None], wheel_loads / np.where(total > 0, total, 1.0)[:, None],
+                     0.5)
+    wheel_force = np.stack((traction, lateral[:, None] * share), axis=2)
+    grip = np.sqrt((wheel_force ** 2).sum(axis=2))
+    loaded = wheel_loads > 0
+    friction = np.full(wheel_loads.shape, np.inf)
+    friction[loaded] = grip[loaded] / (mu * wheel_loads[loaded])
+    pushing = force[:, 2] > 0
+    local = np.full((len(q), 2), np.nan)
+    local[pushing] = local_moment[pushing] / force[pushing, 2:3]
+    zmp = q[:, :2] + np.column_stack((c * local[:, 0] - s * local[:, 1],
+                                      s * local[:, 0] + c * local[:, 1]))
+    normals, offsets = support.edges
+    margin = np.where(pushing, (local @ normals.T - offsets).min(axis=1), -math.inf)
+    origin = np.column_stack((q[:, :2], np.full(len(q), support.floor)))
+    moment_com = moment - np.cross(com - origin, force)
+    angle = force_angle(support.world_polygon(q), com, force, moment_com)
+    return {"force": force, "moment": moment, "zmp": zmp, "normal_load": loads,
+            "wheel_force": wheel_force, "friction_use": friction, "tip_margin": margin,
+            "force_angle": angle}
+
+
+def force_angle(corners: np.ndarray, com: np.ndarray, force: np.ndarray,
+                moment_com: np.ndarray) -> np.ndarray:
+    """min_i θ_i over the polygon's edges (module docstring) for each of N samples:
+    ``corners`` N × E × 3 counter-clockwise (world, on the floor), ``com``, the ground's
+    ``force`` and its moment about c ``moment_com`` N × 3. One sample: shapes E × 3 and 3."""
+    single = corners.ndim == 2
+    if single:
+        corners, com, force, moment_com = corners[None], com[None], force[None], moment_com[None]
+    f_r, n_r = -force[:, None, :], -moment_com[:, None, :]
+    axis = np.roll(corners, -1, axis=1) - corners
+    axis /= np.sqrt((axis ** 2).sum(axis=2))[..., None]
+    offset = corners - com[:, None, :]
+    arm = offset - (axis * offset).sum(axis=2)[..., None] * axis
+    length = np.sqrt((arm ** 2).sum(axis=2))[..., None]
+    unit = arm / length
+    equivalent = (f_r - axis * (axis * f_r).sum(axis=2)[..., None]) + np.cross(
+        unit, axis * (axis * n_r).sum(axis=2)[..., None]) / length
+    cosine = (equivalent * unit).sum(axis=2) / np.sqrt((equivalent ** 2).sum(axis=2))
+    sign = np.where((np.cross(arm, equivalent) * axis).sum(axis=2) > 0, 1.0, -1.0)
+    angles = (sign * np.arccos(np.clip(cosine, -1.0, 1.0))).min(axis=1)
+    return angles[0] if single else angles
+
+
+CONTACT_ARRAYS = ("normal_load", "wheel_force", "friction_use", "tip_margin", "zmp",
+                  "force_angle")
+"""The per-sample arrays of contact_history (results.npz, CSV; wheel_force is N × 2 × 2: right,
+left × forward, lateral)."""
+
+
+def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
+                    ) -> dict[str, np.ndarray]:
+    """The contact arrays at every sample of a run (its q, v, τ): v̇ from the reduced dynamics
+    under the recorded τ, as the simulator integrated it (nan at a sample that is not finite,
+    e.g. the last of a diverged run)."""
+    support = robot_support(robot)
+    q, v, tau = arrays["q"], arrays["v"], arrays["tau"]
+    finite = np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1) & np.isfinite(tau).all(
+        axis=1)
+    samples = np.flatnonzero(finite)
+    wrench, traction, com = (np.empty((len(samples), size)) for size in (6, 2, 3))
+    for row, i in enumerate(samples):
+        terms = robot.terms(q[i], v[i])
+        wrench[row], traction[row], com[row] = _ground_wrench(
+            robot, terms, reduced_acceleration(robot, terms, tau[i]))
+    states = _evaluate(support, q[samples], wrench, traction, com, mu)
+    out = {}
+    for name in CONTACT_ARRAYS:
+        full = np.full((len(q), *states[name].shape[1:]), np.nan)
+        full[samples] = states[name]
+        out[name] = full
+    return out
