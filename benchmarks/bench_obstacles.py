@@ -11,8 +11,9 @@ Every run lasts at least T_FINAL = 150 s. Honest accounting: the minimum clearan
 torques and speeds are taken over every integrator step (SimulationResult.extremes); a run
 counts as a limit violation when any input, speed or joint position exceeds the robot's default
 limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6 at any step —
-whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never
-after a collision) without a limit violation.
+whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: never after a
+collision, nor when the robot tipped — its ground contact is recorded, wmm.dynamics.contact)
+without a limit violation.
 
 Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer
 (wmm.sweep.runner: open_client, Tasks). Prints ``name=value`` lines per run and per planner
@@ -38,6 +39,7 @@ import wmm
 from wmm.control.limits import violations
 from wmm.output.results import summarize
 from wmm.planning.roadmap import NoPath
+from wmm.run import record_contact
 from wmm.scenario.controller import scenario_controller
 from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import parse_scenario
@@ -78,6 +80,7 @@ def run(job: tuple[str, str]) -> dict:
     result = simulate(robot, controller, q0, options=scenario.options,
                       recorders={"clearance": lambda robot, terms, tau, t:
                                  distances.clearance(terms.q, t)})
+    record_contact(robot, scenario, result)  # the outcome reads the tip margin: tipped
     summary = summarize(robot, result, scenario.goal_X)
     extremes = result.extremes
     excess = violations(robot, parse_limits({}, robot), extremes)
@@ -152,6 +155,7 @@ def main() -> None:
             print(f"{m}.success.{kind}={sum(map(success, group))}/{len(group)}")
         print(f"{m}.success.all={sum(map(success, mine))}/{len(mine)}")
         print(f"{m}.collisions={sum(r['outcome'] == 'collided' for r in mine)}")
+        print(f"{m}.tipped={sum(r['outcome'] == 'tipped' for r in mine)}")
         print(f"{m}.limit_violations={sum(r['violation'] for r in mine)}")
     print(f"suite_wall_s={time.perf_counter() - started:.1f}")
     print()

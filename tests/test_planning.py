@@ -230,7 +230,7 @@ def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) ->
     raw = _scenario([4.0, 0.0, 3.0, 0.0], [pillar])
     scenario = parse_scenario(raw, ROBOT)
     scenario = dataclasses.replace(scenario, options=dataclasses.replace(
-        scenario.options, t_final=60.0))
+        scenario.options, t_final=100.0))  # standing goal postures put the arm behind: longer
     distances = ObstacleDistances(ROBOT, parse_world([pillar], "test"))
     result = simulate(ROBOT, scenario.controller(ROBOT), scenario.start_configuration(ROBOT),
                       options=scenario.options, recorders={"truth": lambda robot, terms, tau, t:

@@ -70,6 +70,16 @@ def robot_support(robot: Robot) -> Support:
     return robot.support
 
 
+def static_margin(robot: Robot, q: np.ndarray) -> float:
+    """The static tip margin at q (m): the signed distance of the centre of mass's ground
+    projection to the support polygon's nearest edge, positive inside — the tip margin of the
+    robot at rest in that posture (the ZMP of a robot at rest is below its centre of mass)."""
+    support = robot_support(robot)
+    c = pin.centerOfMass(robot.model, robot.data, q)[:2] - q[:2]
+    cos, sin = math.cos(q[2]), math.sin(q[2])
+    return support.margin(np.array([cos * c[0] + sin * c[1], -sin * c[0] + cos * c[1]]))
+
+
 def _skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 

@@ -10,6 +10,8 @@ A, at every angle; each candidate is kept when
 - its whole body (the collision model and the end-effector ball, wmm.world.proximity) clears
   every obstacle by at least ``margin``, the obstacles placed where they are at ``arrival``
   (moving ones: the time the robot is expected there),
+- it stands: with ``upright`` given (m), the static tip margin (the centre of mass's ground
+  projection inside the support polygon, wmm.dynamics.contact.static_margin) is at least that,
 - it is not singular: σ_min(J(q)) ≥ ``min_singular_value`` (the final approach uses J),
 - it is well conditioned: σ_min(J(q)) ≥ WELL_CONDITIONED × the largest σ_min among those kept.
   The APF law settles the last centimetres (wmm.control.tracking), and near a singular goal
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wmm.dynamics.contact import static_margin
 from wmm.errors import InputError
 from wmm.model.robot import Robot
 from wmm.world.obstacles import World
@@ -60,7 +63,8 @@ def _reach(robot: Robot, q: np.ndarray) -> float:
 def goal_configuration(robot: Robot, world: World, X_d: np.ndarray, q_start: np.ndarray,
                        margin: float, arrival: float = 0.0, candidates: int = 48,
                        min_singular_value: float = 1e-3,
-                       rng: np.random.Generator | None = None) -> GoalConfiguration:
+                       rng: np.random.Generator | None = None,
+                       upright: float | None = None) -> GoalConfiguration:
     """The goal configuration (see the module docstring)."""
     rng = np.random.default_rng(0) if rng is None else rng
     X_d = np.asarray(X_d, dtype=float)
@@ -80,7 +84,8 @@ def goal_configuration(robot: Robot, world: World, X_d: np.ndarray, q_start: np.
             continue
         clearance = np.inf if distances is None else distances.clearance(q, arrival)
         sigma = np.linalg.svd(robot.task_jacobian(q), compute_uv=False).min()
-        if clearance < margin or sigma < min_singular_value:
+        if clearance < margin or sigma < min_singular_value or (
+                upright is not None and static_margin(robot, q) < upright):
             continue
         arm = list(robot.arm_indices)
         travel = float(np.hypot(*(q[:2] - q_start[:2])) + np.abs(q[arm] - q_start[arm]).sum())
@@ -89,7 +94,9 @@ def goal_configuration(robot: Robot, world: World, X_d: np.ndarray, q_start: np.
     if not kept:
         raise InputError(f"goal X = {np.round(X_d[:3], 4).tolist()} (φ {np.degrees(X_d[3]):.4g}°):"
                          f" no goal configuration clears the obstacles by {margin:g} m within "
-                         f"the joint limits ({candidates} candidates tried)")
+                         f"the joint limits"
+                         f"{'' if upright is None else f' and stands (tip margin ≥ {upright:g} m)'}"
+                         f" ({candidates} candidates tried)")
     conditioned = WELL_CONDITIONED * max(sigma for *_, sigma in kept)
     best = min((c for c in kept if c[3] >= conditioned), key=lambda c: c[0])
     return GoalConfiguration(best[1], float(best[2]), candidates, len(kept))

@@ -9,9 +9,10 @@ zero (the rolling constraint, eq. 1), the forward speed is v1 and the yaw rate v
 drive can (v1 = 0), while keeping the distance metric a true path length.
 
 Validity: every body of the robot's collision model (the same one wmm.world.proximity uses,
-plus the end-effector ball) clears every obstacle by at least ``margin``; obstacles are placed
-where they are at the time of the check, ``time`` (moving ones: the planner is re-run with the
-current time when the path is blocked, see wmm.control.tracking). OMPL checks the local paths at
+plus the end-effector ball) clears every obstacle by at least ``margin``, and with ``upright``
+the robot stands: its static tip margin (wmm.dynamics.contact.static_margin) is at least that.
+Obstacles are placed where they are at ``time``; planned runs pass the world at rest and leave
+the moving obstacles to the time law (wmm.planning.waiting). OMPL checks the local paths at
 a resolution of ``resolution`` (m or rad in its metric), then the path is shortcut and smoothed
 (``simplifySolution``) and interpolated densely. Planning time is bounded by ``time_limit``;
 no path within it is :class:`NoPath`, never a crash.
@@ -25,11 +26,13 @@ and every leg and turn is checked with the same validity.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from time import perf_counter
 
 import numpy as np
 
+from wmm.dynamics.contact import static_margin
 from wmm.model.robot import Robot
 from wmm.planning.reference import reduced_steps
 from wmm.planning.shortcut import Rates, Shortcutter, polyline_from_path, shortcut
@@ -77,7 +80,7 @@ def _base(robot: Robot, px: float, py: float, phi: float) -> tuple[float, float]
 def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarray,
               margin: float, time_limit: float, time: float = 0.0, turning_radius: float = 0.2,
               resolution: float = 0.01, seed: int = 0, rates: Rates | None = None,
-              shortcuts: int = 300) -> Plan:
+              shortcuts: int = 300, upright: float | None = None) -> Plan:
     """The plan from q_start to q_goal (see the module docstring); raises NoPath.
     With ``rates``, up to TREES plans are made within ``time_limit`` and the one fastest at
     the speed limits is made turn–drive–turn legs and shortcut ``shortcuts`` times."""
@@ -127,7 +130,12 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     def valid(state: object) -> bool:
         nonlocal checks
         checks += 1
-        return distances is None or distances.clear(configuration(state), time, margin)
+        return stands(configuration(state))
+
+    def stands(q: np.ndarray) -> bool:
+        """Clear of the obstacles by ``margin`` and, with ``upright``, standing by that."""
+        return ((distances is None or distances.clear(q, time, margin))
+                and (upright is None or static_margin(robot, q) >= upright))
 
     def fill(state: object, q: np.ndarray) -> None:
         pose, angles = state[0], state[1]  # type: ignore[index]
@@ -168,7 +176,7 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
         trees.append((_full_speed_time(robot, q, rates), q))
     assert rates is not None
     fastest = min(trees, key=lambda tree: tree[0])[1]
-    legs, dense = _turn_drive_turn(robot, fastest, distances, time, margin, resolution, rates,
+    legs, dense = _turn_drive_turn(robot, fastest, stands, distances, resolution, rates,
                                    shortcuts, seed)
     return Plan(dense, perf_counter() - started, checks, legs, len(trees))
 
@@ -197,8 +205,8 @@ def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> 
     return float(max(radii))
 
 
-def _turn_drive_turn(robot: Robot, q: np.ndarray, distances: ObstacleDistances | None,
-                     time: float, margin: float, resolution: float, rates: Rates,
+def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], bool],
+                     distances: ObstacleDistances | None, resolution: float, rates: Rates,
                      shortcuts: int, seed: int) -> tuple[int | None, np.ndarray]:
     """The shortcut turn–drive–turn polyline of the path q: its number of legs and its dense
     configurations; (None, q) if q cannot be made one (a Reeds–Shepp step whose turn in place
@@ -211,9 +219,6 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, distances: ObstacleDistances |
         state[0], state[1] = _base(robot, float(p[0]), float(p[1]), heading)
         state[2], state[arm] = heading, joints
         return state
-
-    def valid(state: np.ndarray) -> bool:
-        return distances is None or distances.clear(state, time, margin)
 
     reach = max(_reach(distances, robot, state) for state in q[::max(1, len(q) // 20)])
     cutter = Shortcutter(valid, configuration, reach, resolution)

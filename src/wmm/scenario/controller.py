@@ -21,6 +21,7 @@ travels with it (``recorders()``, ``report()``), so ``simulate`` needs nothing e
 
 from __future__ import annotations
 
+import dataclasses
 from functools import partial
 from typing import TYPE_CHECKING, Any
 
@@ -32,6 +33,11 @@ from wmm.model.robot import Robot
 
 if TYPE_CHECKING:
     from wmm.scenario.scenario import Scenario
+
+
+UPRIGHT_EXTRA = 0.01
+"""m of static tip margin the plan keeps beyond the centre-of-mass barrier's (limits.com_margin),
+so that the barrier acts only when the motion, not the posture, shifts the load."""
 
 
 def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
@@ -54,14 +60,19 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
 
     planner, world = scenario.planner, scenario.world
     limits = scenario.limits if scenario.limits is not None else parse_limits({}, robot)
+    upright = None
+    if robot.support is not None:  # stand: the plan by a static margin, the run by the barrier
+        limits = dataclasses.replace(limits, hold_com=True)
+        upright = limits.com_margin + UPRIGHT_EXTRA
     q0 = scenario.start_configuration(robot)
     resting = world.at_rest()
-    goal = goal_configuration(robot, resting, scenario.goal_X, q0, planner.margin)
+    goal = goal_configuration(robot, resting, scenario.goal_X, q0, planner.margin,
+                              upright=upright)
     speed = planner.speed_fraction * limits.speed
     rates = Rates(speed[0], speed[1], speed[2:], planner.accel_fraction * float(
         acceleration_bounds(robot, q0, limits.torque)[0]))
     plan = plan_path(robot, resting, q0, goal.q, planner.margin, planner.plan_time,
-                     turning_radius=planner.turning_radius, rates=rates)
+                     turning_radius=planner.turning_radius, rates=rates, upright=upright)
 
     def timed(path: np.ndarray, stops: list[int]) -> Reference:
         return time_parameterize(robot, path, limits.speed, limits.torque,
