@@ -24,6 +24,8 @@ A scenario is TOML; every key is optional and defaults to the paper's §5 scenar
     position = [2.0, 1.5, 3.0]
     [planner]                      # method = "apf" | "vortex", eta, rho0, vortex
     method = "vortex"              # (wmm.control.obstacle_apf)
+    [optimal_control]              # optional: wmm optimize and the MPC controller
+    horizon = 20.0                 # (wmm.scenario.optimal_control, docs/optimal_control.md)
 
 Any unknown key, wrong shape, NaN, unreachable goal or singular start raises
 :class:`~wmm.errors.InputError` with one line naming the key.
@@ -48,6 +50,11 @@ from wmm.files.paths import given_path
 from wmm.files.tomlfile import check_sections, float_array, read_toml
 from wmm.model.robot import Robot
 from wmm.scenario.limits import LIMIT_KEYS, check_start, parse_limits
+from wmm.scenario.optimal_control import (
+    OPTIMAL_CONTROL_KEYS,
+    OptimalControlOptions,
+    parse_optimal_control,
+)
 from wmm.simulation.simulate import SimulationOptions, check_budget
 from wmm.world.obstacles import OBSTACLE_KEYS, World, parse_world
 
@@ -68,6 +75,7 @@ _SECTIONS: dict[str, set[str]] = {
     "limits": LIMIT_KEYS,
     "obstacles": OBSTACLE_KEYS,
     "planner": PLANNER_KEYS,
+    "optimal_control": OPTIMAL_CONTROL_KEYS,
 }
 _ARRAY_SECTIONS = {"obstacles"}
 """Sections written as arrays of tables ([[obstacles]])."""
@@ -98,6 +106,8 @@ class Scenario:
     """θ_ref: controller.posture.reference, the start configuration for joints not named."""
     posture_joints: tuple[int, ...] = ()
     """Where θ sits in q (Robot.arm_indices)."""
+    optimal_control: OptimalControlOptions = field(default_factory=OptimalControlOptions)
+    """The [optimal_control] section (wmm optimize, the MPC controller: wmm.optimal)."""
 
     def apf(self) -> APFController:
         """The scenario's APF law alone: attraction to the goal, PD plus gravity (eq. 17–19),
@@ -175,6 +185,7 @@ def parse_scenario(raw: dict[str, Any], robot: Robot, origin: str = "scenario") 
         limits=parse_limits(raw["limits"], robot, origin) if "limits" in raw else None,
         world=parse_world(raw.get("obstacles", []), origin),
         planner=parse_planner(raw.get("planner", {}), origin),
+        optimal_control=parse_optimal_control(raw.get("optimal_control", {}), origin),
     )
     scenario.apf()  # validates the gains
     _check_goal(robot, scenario.goal_X, origin)
