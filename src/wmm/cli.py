@@ -2,6 +2,8 @@
 
     wmm simulate [SCENARIO.toml] [--out DIR]     run a scenario (default: the paper's §5)
                  [--robot NAME|FILE.toml]     on a described robot (default: the paper's)
+    wmm optimize [SCENARIO] [--robot ...]        the reach by optimal control (crocoddyl)
+                 [--horizon T] [--out DIR]    in T seconds (default: [optimal_control])
     wmm urdf PARAMS.toml -o FILE.urdf            generate the paper robot's URDF
     wmm check [--urdf FILE] [--q ...] [--qd ...] Pinocchio vs the paper vs SymPy
     wmm view [RESULTS_DIR | --urdf FILE]         replay a run / show a URDF in the browser
@@ -254,17 +256,61 @@ def run_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _register_simulate(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("simulate", help="simulate a scenario (default: the paper's)")
+def _add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """SCENARIO, --out and --robot (wmm simulate and wmm optimize)."""
     p.add_argument("scenario", nargs="?", help="scenario TOML file or bundled name (wmm list; "
                    "default: the robot's default scenario, for the paper's robot its §5)")
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--robot", help="a bundled robot (wmm list) or a description TOML "
                    "(default: the robot the scenario names, else the paper's)")
+
+
+def _register_simulate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="simulate a scenario (default: the paper's)")
+    _add_scenario_arguments(p)
     p.add_argument("--view", action="store_true", help="watch the run live in the browser")
     add_view_options(p)
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.set_defaults(run=run_simulate)
+
+
+def run_optimize(args: argparse.Namespace) -> int:
+    """``wmm optimize``: solve the reach by optimal control, replay it, write the files."""
+    from wmm.files.paths import check_output_folder
+    from wmm.run import optimize_scenario, output_files
+
+    check_output_folder(args.out, output_files(not args.no_replay), "output folder (--out)")
+    robot, scenario = _robot_and_scenario(args)
+    options = scenario.optimal_control.with_horizon(args.horizon)
+    say = _printer(args.quiet)
+    say(f"Optimizing {scenario.source} on {robot.name} over {options.horizon:g} s "
+        f"({options.nodes_in(options.horizon)} nodes of {options.dt:g} s, box-FDDP) ...")
+    run = optimize_scenario(robot, scenario, args.out, options.horizon,
+                            replay=not args.no_replay, announce=say)
+    summary = run.summary
+    report, replay = summary["optimal_control"], summary["open_loop_replay"]
+    say(f"  solver    {report['iterations']} iterations, cost {report['cost']:.6g}, "
+        f"{'converged' if report['converged'] else 'NOT converged'}, "
+        f"{'feasible' if report['feasible'] else 'INFEASIBLE'}, "
+        f"{report['solve_wall_time_s']:.1f} s")
+    diverged = replay.get("first_time_state_error_above_1mm_s")
+    say(f"  replays   open loop: state off by more than 1 mm from t = {diverged} s"
+        if diverged is not None else "  replays   open loop: within 1 mm of the optimized states")
+    say(f"            with the solver's gains (written here): end effector within "
+        f"{summary['feedback_replay']['max_ee_position_error_m']:.2e} m of the optimized path")
+    for line in summary_lines(summary, robot, Path(args.out)):
+        say(line)
+    say(f"Results in {args.out}/")
+    return 0 if report["converged"] else 1
+
+
+def _register_optimize(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("optimize", help="solve a scenario's reach by optimal control")
+    _add_scenario_arguments(p)
+    p.add_argument("--horizon", type=float, metavar="T",
+                   help="seconds to reach the goal in (default: optimal_control.horizon)")
+    p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
+    p.set_defaults(run=run_optimize)
 
 
 def _first_comment(path: Path) -> str:
@@ -356,7 +402,7 @@ def _register_view(sub: argparse._SubParsersAction) -> None:
 
 
 COMMANDS: list[Register] = [_register_simulate, _register_list, _register_urdf, _register_check,
-                            _register_view]
+                            _register_view, _register_optimize]
 
 
 class _Parser(argparse.ArgumentParser):

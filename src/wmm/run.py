@@ -89,13 +89,22 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options, progress=progress, on_sample=on_sample,
                       stop=stop)
+    extra = controller_report(controller, robot, result.arrays)
+    return _write_outputs(out, robot, scenario, result, extra, replay, planned_path(controller),
+                          announce)
+
+
+def _write_outputs(out: Path, robot: Robot, scenario: Scenario, result: SimulationResult,
+                   extra: dict[str, Any], replay: bool, path_shown: np.ndarray | None,
+                   announce: Callable[[str], None] | None) -> Run:
+    """Write every file of output_files(replay) for a finished run (summary.json with
+    ``extra`` and limits_exceeded; replay.html showing ``path_shown``, if any)."""
     if announce is not None:
         announce("writing results, plots"
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
-                                {**controller_report(controller, robot, result.arrays),
-                                 **limit_excess(robot, scenario, result.arrays)})
+                                {**extra, **limit_excess(robot, scenario, result.arrays)})
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None
@@ -105,7 +114,7 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
 
             a = result.arrays
             path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
-                                                       planned_path(controller)),
+                                                       path_shown),
                                 obstacle_shapes(scenario.world, a["t"]))
     except OutputError as exc:
         names = output_files(replay)
@@ -114,6 +123,23 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
         raise OutputError(f"{exc}; written before it: {', '.join(done) or 'none'}, the other "
                           "files are untouched", exc.path) from None
     return Run(result, summary, path)
+
+
+def optimize_scenario(robot: Robot, scenario: Scenario, out: str | Path,
+                      horizon: float | None = None, replay: bool = True,
+                      progress: Callable[[float, float], None] | None = None,
+                      announce: Callable[[str], None] | None = None) -> Run:
+    """Solve the scenario's reach by optimal control (wmm.optimal.open_loop.optimize: the
+    [optimal_control] section, ``horizon`` replacing its T) and write the same files as
+    run_scenario for its replay with the solver's gains, the solver's report and both replays'
+    errors in summary.json (``optimal_control``, ``open_loop_replay``, ``feedback_replay``);
+    replay.html draws the optimized path as the planned one."""
+    from wmm.optimal.open_loop import optimize
+
+    out = check_output_folder(out, output_files(replay))
+    optimized = optimize(robot, scenario, horizon, progress)
+    return _write_outputs(out, robot, scenario, optimized.result, optimized.report, replay,
+                          optimized.solution.xs[:, :robot.nq], announce)
 
 
 def warm_caches() -> None:
