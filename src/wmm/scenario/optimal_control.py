@@ -76,6 +76,7 @@ class OptimalControlOptions:
                              "z_A): the reach is its goal")
         self.nodes_in(self.horizon, "horizon")
         self.nodes_in(self.mpc_horizon, "mpc_horizon")
+        self.nodes_in(1.0 / self.mpc_rate, "1 / mpc_rate")
 
     def nodes_in(self, duration: float, name: str = "horizon") -> int:
         """How many intervals of dt make ``duration`` (a whole number, else InputError)."""
