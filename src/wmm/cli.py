@@ -13,7 +13,8 @@ Every command takes -v (diagnostics) and -q (warnings and errors only); ``wmm --
 
 Bad input (unknown key, NaN, malformed file, unreachable goal, singular start, unusable output
 folder, a run too long to hold, ...) prints one line ``wmm: error: ...`` and exits with code 2,
-before any work starts. A result file that cannot be written (a full disk): one line, exit 1.
+before any work starts. A result file that cannot be written (a full disk): one line, exit 1
+(``wmm optimize`` also exits 1, its files written, when the solver did not converge).
 Ctrl-C or SIGTERM during ``wmm simulate`` stops the run, writes every file and exits with 130
 or 143 (see _Signals); before the run, they stop the command at once (same codes).
 """

@@ -5,10 +5,11 @@ gives the simulator exactly that, a function of time alone (open loop), so ``sim
 (DOP853, rtol 1e-9) integrates the same piecewise-constant input with its own adaptive
 integrator. Its samples at the node times against the optimized states x_k measure the error of
 the RK4 node step: of order dt⁴ (halving dt divides it by 16, tests/test_optimal.py) — but only
-as long as the motion is stable. The paper's robot starts with its upper link above the elbow,
-an inverted pendulum: ∂f/∂x at the start has the eigenvalue λ = +2.62 s⁻¹ (e-folding in
-0.38 s), so any difference, the integrator's included, grows by e^(λ t), and no open-loop
-replay of a 20 s reach can stay on the optimized path (docs/optimal_control.md states it).
+as long as the motion is stable. The paper's robot starts with its arm link raised 60°
+(θ2), an inverted pendulum on that joint: ∂f/∂x at the start has the eigenvalue
+λ = +2.62 s⁻¹ (e-folding in 0.38 s), so any difference, the integrator's included, grows by
+e^(λ t), and no open-loop replay of a 20 s reach can stay on the optimized path
+(docs/optimal_control.md states it).
 
 What a robot would run instead is the solution with its feedback: box-FDDP's Riccati gains K_k
 (``solver.K``, zero where the box binds) around the optimized path,
