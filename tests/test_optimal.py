@@ -143,6 +143,8 @@ def test_wmm_optimize_writes_the_files_of_wmm_simulate(tmp_path: Path) -> None:
     (["--horizon", "0"], "", "optimal_control.horizon must be a positive number"),
     (["--horizon", "-2"], "", "optimal_control.horizon must be a positive number"),
     (["--horizon", "1.05"], "", "is not a whole number of intervals dt = 0.1 s"),
+    (["--horizon", "1e6"], "", "is 10000000 intervals of dt = 0.1 s; at most 10000"),
+    (["--horizon", "nan"], "", "optimal_control.horizon must be a positive number"),
     ([], "[optimal_control]\ntorque_weight = 1.0\n", "unknown key optimal_control.torque_weight"),
     ([], "[optimal_control]\ntask = [1, 2]\n", "optimal_control.task must be one or 4 numbers"),
     ([], "[limits]\ntorque = [2.0, 2.0, 3.0, 10.0]\n",

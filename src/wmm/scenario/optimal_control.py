@@ -18,7 +18,8 @@ Keys (all optional; seconds, Hz, weights on dimensionless residuals, docs/optima
 The torque bounds are the scenario's [limits] torque (else the robot's defaults,
 wmm.scenario.limits); the optimal-control code (wmm.optimal) reads this section through
 :class:`OptimalControlOptions`. An unknown key, a non-positive number or a horizon that is not a
-whole number of intervals is an :class:`~wmm.errors.InputError` naming the key.
+whole number of intervals (at most MAX_NODES) is an :class:`~wmm.errors.InputError` naming
+the key.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ import numpy as np
 from wmm.errors import InputError, shown
 from wmm.files.tomlfile import check_positive, check_sections, float_array, is_number
 
+MAX_NODES = 10_000
+"""The most intervals a horizon may have (each node holds its own scratch; ~1 ms a pass)."""
 _TASK_WEIGHTS = ("task", "terminal_task")
 _COUNTS = ("iterations", "mpc_iterations")
 
@@ -87,6 +90,9 @@ class OptimalControlOptions:
         if abs(count - round(count)) > 1e-9 * count or round(count) < 1:
             raise InputError(f"optimal_control.{name} = {duration:g} s is not a whole number of "
                              f"intervals dt = {self.dt:g} s")
+        if round(count) > MAX_NODES:
+            raise InputError(f"optimal_control.{name} = {duration:g} s is {round(count)} "
+                             f"intervals of dt = {self.dt:g} s; at most {MAX_NODES}")
         return round(count)
 
     def with_horizon(self, horizon: float | None) -> OptimalControlOptions:
