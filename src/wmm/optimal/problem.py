@@ -25,6 +25,7 @@ from wmm.model.robot import Robot
 from wmm.optimal.action import NodeModel
 from wmm.optimal.costs import NodeCost
 from wmm.optimal.dynamics import ReducedDynamics
+from wmm.output.results import column_names
 from wmm.scenario.limits import parse_limits
 from wmm.scenario.optimal_control import OptimalControlOptions
 from wmm.scenario.scenario import Scenario
@@ -37,7 +38,7 @@ def holding_torque(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 def check_bounds(robot: Robot, bound: np.ndarray, q0: np.ndarray) -> None:
     """τ̄ finite, positive, and enough to hold q0 against gravity (else a one-line InputError)."""
-    names = ["tau_r", "tau_l", *(f"tau_{name}" for name in robot.arm_joint_names)]
+    names = column_names(robot, {"tau": np.zeros((1, robot.n_reduced))})
     if bound.shape != (robot.n_reduced,) or not np.all(np.isfinite(bound)) or bound.min() <= 0:
         raise InputError("optimal control needs a finite positive torque bound for every input "
                          f"({', '.join(names)}): set [limits] torque")
@@ -45,8 +46,8 @@ def check_bounds(robot: Robot, bound: np.ndarray, q0: np.ndarray) -> None:
     worst = int(np.argmax(need / bound))
     if need[worst] > bound[worst]:
         raise InputError(f"the torque bounds are infeasible: holding the start against gravity "
-                         f"needs |{names[worst]}| = {need[worst]:.4g} N m > bound "
-                         f"{bound[worst]:.4g} N m")
+                         f"needs |{names[worst]}| = {need[worst]:.4g} > bound {bound[worst]:.4g} "
+                         "(N m; N on a prismatic joint)")
 
 
 @dataclass(frozen=True)
