@@ -121,3 +121,14 @@ def test_terminal_node_cost_gradient_and_no_step(robot: wmm.Robot) -> None:
         assert np.array_equal(data.Fx, np.eye(len(x)))
         assert np.array_equal(data.Fu, np.zeros_like(data.Fu))
         assert _relative(data.Lx, _node_differences(model, x, None)[0][-1]) <= FD_TOL
+
+
+def test_a_trial_state_off_the_finite_ones_costs_infinity(robot: wmm.Robot) -> None:
+    """What box-FDDP's line search needs to reject a diverged rollout (wmm.optimal.action)."""
+    for dt in (0.05, 0.0):
+        model = _node(robot, dt, 7)
+        data = model.createData()
+        x, u = _random_states(robot, 8)[0]
+        x[robot.nq] = np.nan
+        model.calc(data, x, u if dt else None)
+        assert data.cost == np.inf

@@ -18,7 +18,9 @@ point, wmm.optimal.dynamics)::
 
 The cost is wmm.optimal.costs at the node's start. The torque box |τ| ≤ τ̄ is the model's
 ``u_lb``/``u_ub``, held by crocoddyl's box-FDDP. The terminal node (``terminal=True``) has no
-step: x⁺ = x and its cost is the terminal one.
+step: x⁺ = x and its cost is the terminal one. A trial rollout of the line search that leaves
+the finite states (a NaN, a reduced mass no longer positive definite) costs +∞, so the line
+search rejects it and shortens its step.
 """
 
 from __future__ import annotations
@@ -79,17 +81,19 @@ class NodeModel(crocoddyl.ActionModelAbstract):
         if self.terminal or u is None:
             data.xnext[:] = x
             data.cost = self.cost.value(X, x[nq:], None)
-            return
-        u = np.asarray(u)
-        try:
-            self._step(data.stages, x, u, derivatives=False)
-        except (ValueError, np.linalg.LinAlgError):  # a trial rollout left the finite states
-            data.xnext[:], data.cost = np.nan, np.inf  # crocoddyl's line search rejects it
-            return
-        increment = sum(weight * stage.xdot for (_, weight), stage in zip(_STAGES, data.stages,
-                                                                         strict=True))
-        data.xnext[:] = x + self.cost.dt / 6 * increment
-        data.cost = self.cost.value(X, x[nq:], u)
+        else:
+            u = np.asarray(u)
+            data.cost = self.cost.value(X, x[nq:], u)
+            try:
+                with np.errstate(invalid="ignore", over="ignore"):
+                    self._step(data.stages, x, u, derivatives=False)
+                    increment = sum(weight * stage.xdot for (_, weight), stage
+                                    in zip(_STAGES, data.stages, strict=True))
+                    data.xnext[:] = x + self.cost.dt / 6 * increment
+            except (ValueError, np.linalg.LinAlgError):
+                data.xnext[:] = np.nan
+        if not (np.isfinite(data.cost) and np.all(np.isfinite(data.xnext))):
+            data.cost = np.inf  # a trial rollout left the finite states: the line search rejects it
 
     def calcDiff(self, data: NodeData, x: np.ndarray,
                  u: np.ndarray | None = None) -> None:

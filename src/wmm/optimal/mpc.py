@@ -45,7 +45,7 @@ class MPCController:
         self._period: int | None = None
         self._start = 0.0
         self._plan = np.zeros((0, reach.robot.n_reduced))
-        self._warm = reach.guess(self.problem.T, reach.x0)
+        self._warm = reach.guess(self.problem.T)
         self.statistics = {"solves": 0, "iterations": 0, "not_converged": 0,
                            "max_solve_time_s": 0.0, "solve_time_s": 0.0}
 

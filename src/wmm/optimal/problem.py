@@ -4,7 +4,7 @@ Over the horizon T = N dt: N running nodes and one terminal node (wmm.optimal.ac
 x0 = (q0, v0), minimising Σ ℓ(x_k, τ_k) + ℓ_T(x_N) (wmm.optimal.costs) subject to the RK4 step
 of the reduced dynamics and |τ_k| ≤ τ̄ (box-FDDP: the box held in the backward pass' QP, the
 line search projecting τ on it). The guess is rest at x0 held by gravity compensation,
-τ_g = (Sᵀ B)⁻¹ Sᵀ G(q0), or a previous solution (the MPC's warm start).
+τ_g = (Sᵀ B)⁻¹ Sᵀ G(q0) (the MPC, wmm.optimal.mpc, warm-starts from its previous plan instead).
 
 Bounds that cannot even hold the start against gravity (|τ_g| > τ̄) make the problem infeasible
 before any iteration: an :class:`~wmm.errors.InputError` says which joint and by how much.
@@ -13,7 +13,6 @@ before any iteration: an :class:`~wmm.errors.InputError` says which joint and by
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,18 +69,18 @@ class Reach:
         return NodeCost(self.goal, options.terminal_task, options.terminal_velocity, 0.0,
                         self.bound)
 
-    def problem(self, horizon: float, x0: np.ndarray | None = None) -> crocoddyl.ShootingProblem:
-        """The shooting problem over ``horizon`` seconds from ``x0`` (default: the start)."""
+    def problem(self, horizon: float) -> crocoddyl.ShootingProblem:
+        """The shooting problem over ``horizon`` seconds from the start."""
         dynamics = ReducedDynamics(self.robot)
         nodes = self.options.nodes_in(horizon)
         running, terminal = self.running_cost(), self.terminal_cost()
-        start = self.x0 if x0 is None else x0
         return crocoddyl.ShootingProblem(
-            np.array(start, dtype=float), [NodeModel(dynamics, running, self.bound)] * nodes,
+            np.array(self.x0, dtype=float), [NodeModel(dynamics, running, self.bound)] * nodes,
             NodeModel(dynamics, terminal, self.bound))
 
-    def guess(self, nodes: int, x0: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """Rest at x0 under gravity compensation."""
+    def guess(self, nodes: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Rest at the start under gravity compensation, over ``nodes`` intervals."""
+        x0 = self.x0
         tau = np.clip(holding_torque(self.robot, x0[:self.robot.nq]), -self.bound, self.bound)
         return [x0.copy() for _ in range(nodes + 1)], [tau.copy() for _ in range(nodes)]
 
@@ -108,27 +107,21 @@ class Solution:
     solver: crocoddyl.SolverBoxFDDP
 
 
-def solve(reach: Reach, horizon: float | None = None, x0: np.ndarray | None = None,
-          warm: tuple[Sequence[np.ndarray], Sequence[np.ndarray]] | None = None,
-          iterations: int | None = None) -> Solution:
-    """Solve the reach over ``horizon`` (default: options.horizon) from ``x0`` (default: the
-    start), warm-started from ``warm`` = (xs, us) if given; at most ``iterations``."""
+def solve(reach: Reach) -> Solution:
+    """Solve the reach over its horizon from its start, from the rest guess."""
     options = reach.options
-    horizon = options.horizon if horizon is None else horizon
-    start = reach.x0 if x0 is None else np.asarray(x0, dtype=float)
-    problem = reach.problem(horizon, start)
+    problem = reach.problem(options.horizon)
     nodes = problem.T
-    xs, us = warm if warm is not None else reach.guess(nodes, start)
-    xs = [start, *[np.asarray(x) for x in list(xs)[1:]]]
+    xs, us = reach.guess(nodes)
     solver = crocoddyl.SolverBoxFDDP(problem)
     started = time.perf_counter()
-    converged = solver.solve(xs, list(us), iterations or options.iterations, False)
+    converged = solver.solve(xs, us, options.iterations, False)
     wall = time.perf_counter() - started
     us_out = np.array(solver.us)
     excess = float(np.max(np.abs(us_out) - reach.bound, initial=0.0))
     report = {
         "solver": "crocoddyl box-FDDP",
-        "horizon_s": float(horizon),
+        "horizon_s": float(options.horizon),
         "dt_s": options.dt,
         "nodes": nodes,
         "iterations": int(solver.iter),
