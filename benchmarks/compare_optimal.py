@@ -26,7 +26,7 @@ import numpy as np
 import wmm
 from wmm.optimal.mpc import MPCController
 from wmm.optimal.open_loop import optimize
-from wmm.optimal.problem import scenario_reach
+from wmm.optimal.problem import Reach, scenario_reach
 from wmm.output.results import time_to_goal
 from wmm.scenario.scenario import Scenario, load_scenario
 from wmm.simulation.simulate import SimulationOptions, simulate
@@ -79,13 +79,28 @@ def _plot(rows: list[Row], scenario: Scenario, path: str) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _mpc_row(robot: wmm.Robot, reach: Reach, t_final: float) -> Row:
+    options = reach.options
+    mpc = MPCController(reach)
+    started = time.perf_counter()
+    run = simulate(robot, mpc, reach.x0[:robot.nq], reach.x0[robot.nq:],
+                   options=replace(SimulationOptions(), t_final=t_final, method="rk4",
+                                   sample_dt=options.dt, rk4_step=options.dt / 2))
+    stats = mpc.report(robot, run.arrays)["mpc"]
+    return Row(f"MPC {options.mpc_rate:g} Hz, H = {options.mpc_horizon:g} s, "
+               f"{options.mpc_iterations} it. (mean solve {stats['mean_solve_time_s']:.2f} s"
+               f"{'' if run.status == 'completed' else ', ' + run.status})",
+               run.arrays, time.perf_counter() - started)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("scenario", nargs="?")
     parser.add_argument("--robot", help="a bundled robot or description TOML (default: paper)")
     parser.add_argument("--horizons", type=float, nargs="+", default=[20.0, 10.0])
-    parser.add_argument("--mpc-time", type=float, default=30.0, help="s of MPC simulated")
+    parser.add_argument("--mpc-time", type=float, default=30.0,
+                        help="s of MPC simulated (0: no MPC row)")
     parser.add_argument("--plot", help="write the figure here (PNG)")
     args = parser.parse_args()
     robot = wmm.Robot.from_config(args.robot) if args.robot else wmm.load_paper_robot()
@@ -104,16 +119,8 @@ def main() -> None:
                 f"{'converged' if report['converged'] else 'not converged'})")
         rows.append(Row(name, optimized.result.arrays, time.perf_counter() - started))
     reach = scenario_reach(robot, scenario, max(args.horizons))
-    options = reach.options
-    mpc = MPCController(reach)
-    started = time.perf_counter()
-    run = simulate(robot, mpc, reach.x0[:robot.nq], reach.x0[robot.nq:],
-                   options=replace(SimulationOptions(), t_final=args.mpc_time, method="rk4",
-                                   sample_dt=options.dt, rk4_step=options.dt / 2))
-    stats = mpc.report(robot, run.arrays)["mpc"]
-    rows.append(Row(f"MPC {options.mpc_rate:g} Hz, H = {options.mpc_horizon:g} s, "
-                    f"{options.mpc_iterations} it. (mean solve {stats['mean_solve_time_s']:.2f} s)",
-                    run.arrays, time.perf_counter() - started))
+    if args.mpc_time > 0:
+        rows.append(_mpc_row(robot, reach, args.mpc_time))
 
     print(f"{scenario.source} on {robot.name}; torque bounds {reach.bound.tolist()} N m\n")
     print("| controller | within 1 cm from (s) | peak abs τ (N m) | bounds held | ∫τᵀτ dt to 1 cm "

@@ -124,7 +124,8 @@ def test_terminal_node_cost_gradient_and_no_step(robot: wmm.Robot) -> None:
 
 
 def test_a_trial_state_off_the_finite_ones_costs_infinity(robot: wmm.Robot) -> None:
-    """What box-FDDP's line search needs to reject a diverged rollout (wmm.optimal.action)."""
+    """What box-FDDP's line search needs to reject a diverged rollout, and its backward pass
+    to fail there instead of an exception aborting from C++ (wmm.optimal.action)."""
     for dt in (0.05, 0.0):
         model = _node(robot, dt, 7)
         data = model.createData()
@@ -132,3 +133,7 @@ def test_a_trial_state_off_the_finite_ones_costs_infinity(robot: wmm.Robot) -> N
         x[robot.nq] = np.nan
         model.calc(data, x, u if dt else None)
         assert data.cost == np.inf
+    model = _node(robot, 0.05, 9)
+    data = model.createData()
+    model.calcDiff(data, x, u)
+    assert np.isnan(data.Fx).all() and np.isnan(data.Fu).all()

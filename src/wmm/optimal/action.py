@@ -20,7 +20,9 @@ The cost is wmm.optimal.costs at the node's start. The torque box |τ| ≤ τ̄ 
 ``u_lb``/``u_ub``, held by crocoddyl's box-FDDP. The terminal node (``terminal=True``) has no
 step: x⁺ = x and its cost is the terminal one. A trial rollout of the line search that leaves
 the finite states (a NaN, a reduced mass no longer positive definite) costs +∞, so the line
-search rejects it and shortens its step.
+search rejects it and shortens its step; linearized at such a state, the node's Jacobians are
+NaN, so the backward pass fails and the solver says so (an exception raised here would abort
+the process from inside crocoddyl's C++).
 """
 
 from __future__ import annotations
@@ -110,7 +112,12 @@ class NodeModel(crocoddyl.ActionModelAbstract):
             data.Fx[:, :] = np.eye(nx)
             data.Fu[:, :] = 0.0
             return
-        self._step(data.stages, x, tau, derivatives=True)
+        try:
+            with np.errstate(invalid="ignore", over="ignore"):
+                self._step(data.stages, x, tau, derivatives=True)
+        except (ValueError, np.linalg.LinAlgError):  # a diverged state: nothing to linearize
+            data.Fx[:, :], data.Fu[:, :] = np.nan, np.nan  # the backward pass fails, not Python
+            return
         h, identity = self.cost.dt, np.eye(nx)
         state_jacobian, input_jacobian = np.zeros((nx, nx)), np.zeros((nx, self.dynamics.nu))
         previous_x, previous_u = np.zeros((nx, nx)), np.zeros((nx, self.dynamics.nu))
