@@ -6,7 +6,8 @@ Keys (all optional; seconds, Hz, weights on dimensionless residuals, docs/optima
     horizon = 20.0            # s, T: the reach must be done by then (wmm optimize --horizon)
     dt = 0.1                  # s, node spacing; τ is held over each interval
     iterations = 300          # the solver's most iterations (box-FDDP)
-    task = 1.0                # running weight on |X − X_d|² (one number or 4: x_A, y_A, z_A, φ)
+    task = 1.0                # running weight on |X − X_d|² (one number or 4: x_A, y_A, z_A, φ;
+                              # m and radians: weights, not angles)
     torque = 0.01             # running weight on |τ / τ_max|²
     velocity = 0.01           # running weight on |v|²
     terminal_task = 1.0e4     # weight on |X(T) − X_d|² (one number or 4)
