@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from wmm.control.controller import Controller, controller_report
+from wmm.control.controller import controller_report
 from wmm.control.limits import violations
 from wmm.dynamics.contact import DEFAULT_FRICTION, contact_history
 from wmm.errors import InputError, OutputError
@@ -78,15 +78,14 @@ def record_contact(robot: Robot, scenario: Scenario, result: SimulationResult) -
                                              friction_coefficient(scenario)))
 
 
-def summary_extras(robot: Robot, scenario: Scenario, controller: Controller,
+def summary_extras(robot: Robot, scenario: Scenario, report: dict[str, Any],
                    result: SimulationResult) -> dict[str, Any]:
-    """What summary.json adds to wmm.output.results.summarize: the controller's report
-    (limit QP statistics, plan), the limits exceeded over every step (:func:`limit_excess`)
-    and the ground contact over every sample (wmm.output.contact, after
-    :func:`record_contact`)."""
+    """What summary.json adds to wmm.output.results.summarize: ``report`` (the controller's:
+    limit QP statistics, plan; or the optimal-control solver's), the limits exceeded over every
+    step (:func:`limit_excess`) and the ground contact over every sample (wmm.output.contact,
+    after :func:`record_contact`)."""
     names = robot.support.names if robot.support is not None else ()
-    return {**controller_report(controller, robot, result.arrays, result.extremes),
-            **limit_excess(robot, scenario, result.extremes),
+    return {**report, **limit_excess(robot, scenario, result.extremes),
             **contact_summary(result.arrays, friction_coefficient(scenario), names)}
 
 
@@ -124,13 +123,22 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options, progress=progress, on_sample=on_sample,
                       stop=stop)
+    report = controller_report(controller, robot, result.arrays, result.extremes)
+    return _write_outputs(out, robot, scenario, result, report, replay, plan, announce)
+
+
+def _write_outputs(out: Path, robot: Robot, scenario: Scenario, result: SimulationResult,
+                   extra: dict[str, Any], replay: bool, path_shown: np.ndarray | None,
+                   announce: Callable[[str], None] | None) -> Run:
+    """Write every file of output_files(replay) for a finished run (summary.json with
+    ``extra``, limits_exceeded and the contact; replay.html showing ``path_shown``, if any)."""
     if announce is not None:
         announce("writing results, plots"
                  f"{' and replay.html' if replay else ''} to {out}/ ...")
     record_contact(robot, scenario, result)
     try:
         summary = write_results(out, robot, result, scenario.goal_X,
-                                summary_extras(robot, scenario, controller, result))
+                                summary_extras(robot, scenario, extra, result))
         write_plots(out, robot, result.arrays, scenario.goal_X,
                     scenario.options.singularity_threshold)
         path = None
@@ -140,7 +148,8 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
             from wmm.viewer.obstacles import obstacle_shapes
 
             a = result.arrays
-            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X, plan),
+            path = write_replay(out, robot, Trajectory(a["t"], a["q"], scenario.goal_X,
+                                                       path_shown),
                                 [*obstacle_shapes(scenario.world, a["t"]),
                                  *contact_shapes(robot, a)])
     except OutputError as exc:
@@ -150,6 +159,23 @@ def run_scenario(robot: Robot, scenario: Scenario, out: str | Path, replay: bool
         raise OutputError(f"{exc}; written before it: {', '.join(done) or 'none'}, the other "
                           "files are untouched", exc.path) from None
     return Run(result, summary, path)
+
+
+def optimize_scenario(robot: Robot, scenario: Scenario, out: str | Path,
+                      horizon: float | None = None, replay: bool = True,
+                      progress: Callable[[float, float], None] | None = None,
+                      announce: Callable[[str], None] | None = None) -> Run:
+    """Solve the scenario's reach by optimal control (wmm.optimal.open_loop.optimize: the
+    [optimal_control] section, ``horizon`` replacing its T) and write the same files as
+    run_scenario for its replay with the solver's gains, the solver's report and both replays'
+    errors in summary.json (``optimal_control``, ``open_loop_replay``, ``feedback_replay``);
+    replay.html draws the optimized path as the planned one."""
+    from wmm.optimal.open_loop import optimize
+
+    out = check_output_folder(out, output_files(replay))
+    optimized = optimize(robot, scenario, horizon, progress)
+    return _write_outputs(out, robot, scenario, optimized.result, optimized.report, replay,
+                          optimized.solution.xs[:, :robot.nq], announce)
 
 
 def warm_caches() -> None:

@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from wmm.control.controller import controller_report
 from wmm.model.robot import Robot
 from wmm.output.results import no_path_summary, summarize, write_no_path, write_results
 from wmm.planning.roadmap import NoPath
@@ -91,7 +92,9 @@ def _summary(spec: RunSpec, folder: str | None) -> dict[str, Any]:
     result = simulate(robot, controller, scenario.start_configuration(robot),
                       options=scenario.options)
     record_contact(robot, scenario, result)
-    extras = summary_extras(robot, scenario, controller, result)
+    extras = summary_extras(
+        robot, scenario, controller_report(controller, robot, result.arrays, result.extremes),
+        result)
     if folder is not None:
         return write_results(Path(folder) / spec.run_id, robot, result, scenario.goal_X, extras)
     return {**summarize(robot, result, scenario.goal_X), **extras}
