@@ -175,7 +175,8 @@ def test_an_apf_option_the_kernel_lacks_runs_readable(robot: wmm.Robot, monkeypa
 
 
 def test_extra_recorders_see_the_kernel_torque(robot: wmm.Robot) -> None:
-    """Records other than the kernel's get the readable Terms and the sampled τ."""
+    """Records other than the kernel's get the readable Terms and the sampled τ — at the
+    samples, then at the integrator's steps between them (SimulationResult.extremes)."""
     scenario = load_scenario(None, robot)
     law = scenario.apf()
     seen = []
@@ -184,7 +185,9 @@ def test_extra_recorders_see_the_kernel_torque(robot: wmm.Robot) -> None:
                       recorders={"tau_again": lambda r, terms, tau, t: seen.append(t) or tau,
                                  "V_again": lambda r, terms, tau, t: law.lyapunov(terms)})
     a = result.arrays
-    assert result.path == "compiled" and seen == [0.0, 1.0, 2.0, 3.0]
+    assert result.path == "compiled" and seen[:4] == [0.0, 1.0, 2.0, 3.0]
+    steps = seen[4:]
+    assert 0 < len(steps) <= result.steps and all(0.0 < t < 3.0 for t in steps)
     assert np.array_equal(a["tau_again"], a["tau"])
     assert np.abs(a["V_again"] - a["V"]).max() <= REL * a["V"].max()
     assert not controller_recorders(law)
