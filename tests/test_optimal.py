@@ -19,6 +19,7 @@ import pytest
 
 import wmm
 from wmm.cli import main
+from wmm.dynamics.contact import CONTACT_ARRAYS
 from wmm.optimal.mpc import MPCController
 from wmm.optimal.open_loop import Optimized, ReplayController, optimize, replay_error
 from wmm.optimal.problem import scenario_reach, solve
@@ -130,7 +131,7 @@ def test_wmm_optimize_writes_the_files_of_wmm_simulate(tmp_path: Path) -> None:
     assert main(["optimize", str(scenario), "--out", str(out), "-q"]) == 0
     assert sorted(p.name for p in out.iterdir()) == sorted(output_files())
     with np.load(out / "results.npz") as results:
-        assert set(results.files) == {*CORE_ARRAYS, "lam"}
+        assert set(results.files) == {*CORE_ARRAYS, "lam", *CONTACT_ARRAYS}
         assert results["t"][-1] == pytest.approx(3.0, abs=1e-12)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["optimal_control"]["converged"] and summary["optimal_control"]["nodes"] == 30

@@ -273,12 +273,15 @@ class _Recorder:
 
 
 class _StepExtremes:
-    """Every step's end state recorded in chunks by a second _Recorder (the same records as
-    the samples), folded into per-record minima and maxima."""
+    """Every step's end state recorded by a second _Recorder (the same records as the
+    samples), folded into per-record minima and maxima. On the compiled loop in chunks (its
+    controller is a function of the state); on the readable loop at once, in time order, as the
+    controller may keep state (a warm start, an MPC's schedule, a hand-over)."""
 
     CHUNK = 256
 
     def __init__(self, loop: ClosedLoop | CompiledLoop, extra: Mapping[str, Recorder]):
+        self.chunk = self.CHUNK if loop.path == "compiled" else 1
         self.scratch = _Recorder(loop, extra, None)
         self.times: list[float] = []
         self.states: list[np.ndarray] = []
@@ -288,7 +291,7 @@ class _StepExtremes:
     def add(self, t: float, y: np.ndarray) -> None:
         self.times.append(t)
         self.states.append(np.array(y))
-        if len(self.times) >= self.CHUNK:
+        if len(self.times) >= self.chunk:
             self.flush()
 
     def fold(self, arrays: Mapping[str, np.ndarray]) -> None:
