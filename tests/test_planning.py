@@ -340,3 +340,54 @@ def test_tiago_plans_and_arrives_within_its_own_limits() -> None:
     assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 1e-3
     excess = violations(tiago, parse_limits({}, tiago), a)
     assert max(excess.values()) <= 1e-6, excess
+
+
+class _HeldStill:
+    """Holds the robot at rest (v̇ = 0 by computed torque) until ``until`` s, then the inner
+    controller; passes ``after_step`` and the records on (a stand-in for a barrier that holds
+    the robot)."""
+
+    def __init__(self, inner, until: float):
+        self.inner, self.until = inner, until
+
+    def torque(self, robot, terms):
+        if terms.t < self.until:
+            return robot.reduced_input_inverse @ (terms.S.T @ terms.h)
+        return self.inner.torque(robot, terms)
+
+    def lyapunov(self, terms):
+        return self.inner.lyapunov(terms)
+
+    def error(self, X):
+        return self.inner.error(X)
+
+    def after_step(self, robot, t, q, v):
+        self.inner.after_step(robot, t, q, v)
+
+    def recorders(self):
+        return self.inner.recorders()
+
+
+@pytest.mark.parametrize("hold", [True, False], ids=["held-back", "running-on"])
+def test_a_reference_waits_for_a_robot_held_back(hold: bool) -> None:
+    """The robot is held still for the first 6 s of a free-space plan (wmm.control.tracking):
+    with the held-back clock the reference waits (lag > 3 s: its first seconds are a slow turn
+    in place), the tracking error after the hold stays below hold_error (0.1; measured
+    0.005), and the goal is reached; running on, the reference leaves the robot behind (error
+    above 2 hold_error; measured 0.24)."""
+    scenario = parse_scenario(_scenario([4.0, 1.0, 3.0, 20.0], []), ROBOT)
+    controller = scenario.controller(ROBOT)
+    tracking = controller.nominal
+    if not hold:
+        tracking.hold_error = math.inf
+    options = dataclasses.replace(scenario.options, t_final=50.0, sample_dt=0.1)
+    result = simulate(ROBOT, _HeldStill(controller, 6.0), scenario.start_configuration(ROBOT),
+                      options=options)
+    a = result.arrays
+    error = a["reference_error"][a["t"] >= 6.0]
+    if hold:
+        assert tracking.lag > 3.0
+        assert error.max() <= tracking.hold_error
+        assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 0.02
+    else:
+        assert tracking.lag == 0.0 and error.max() > 2 * 0.1

@@ -9,8 +9,10 @@ Two optional methods let a controller carry its own bookkeeping: ``recorders()``
 per-sample records (``Recorder`` functions f(robot, terms, τ, t), e.g. the obstacle clearance),
 which ``simulate`` adds to the result; ``report(robot, arrays, extremes)`` returns entries for
 summary.json (e.g. the limit QP's statistics) from the sampled arrays and the extremes over every
-integrator step (SimulationResult.extremes: rows [min, max] per record). A wrapping controller
-passes its nominal's on.
+integrator step (SimulationResult.extremes: rows [min, max] per record); ``after_step(robot,
+t, q, v)`` is told each accepted step's end state, between steps (a controller may update a
+discrete state there, e.g. a reference clock: within a step the torque stays a function of
+(t, q, v)). A wrapping controller passes its nominal's on.
 """
 
 from __future__ import annotations
@@ -46,6 +48,12 @@ def controller_recorders(controller: Controller) -> dict[str, Recorder]:
     """The extra per-sample records the controller offers (its optional ``recorders()``)."""
     offer = getattr(controller, "recorders", None)
     return dict(offer()) if offer is not None else {}
+
+
+def controller_after_step(controller: Controller) -> Callable[[Robot, float, np.ndarray,
+                                                                np.ndarray], None] | None:
+    """The controller's optional ``after_step``, else None."""
+    return getattr(controller, "after_step", None)
 
 
 def controller_report(controller: Controller, robot: Robot, arrays: Mapping[str, np.ndarray],

@@ -42,7 +42,13 @@ import numpy as np
 
 from wmm.control.barriers import Barrier, PositionBarrier, SpeedBarrier, joint_range_measure
 from wmm.control.com_barrier import com_barrier
-from wmm.control.controller import Controller, Recorder, controller_recorders, controller_report
+from wmm.control.controller import (
+    Controller,
+    Recorder,
+    controller_after_step,
+    controller_recorders,
+    controller_report,
+)
 from wmm.control.friction_barrier import FrictionBarrier
 from wmm.control.zmp_barrier import ZMPBarrier
 from wmm.dynamics.contact import DEFAULT_FRICTION
@@ -214,6 +220,12 @@ class LimitedController:
         self._record(solution)
         self.last, self._last_terms = solution, terms
         return solution
+
+    def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """The nominal controller's, if it has one."""
+        hook = controller_after_step(self.nominal)
+        if hook is not None:
+            hook(robot, t, q, v)
 
     def recorders(self) -> dict[str, Recorder]:
         """The nominal controller's records, and ``qp_slack``: the largest slack at the sample

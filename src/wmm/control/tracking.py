@@ -29,6 +29,15 @@ torque box, the speed barriers (eq. 4, joint rates), the joint ranges and the di
 above the margin whatever the tracking error. The reference itself clears the obstacles by the
 planning margin and respects the speed limits (wmm.planning.reference).
 
+Held-back reference. When the robot falls behind — the filter holds it at a barrier, or a
+push — a reference that runs on would pull it across what held it. So the reference's clock
+τ = t − lag stops while the tracking error |P_ref − P| + |φ_ref − φ| + |θ_ref − θ| (m and rad)
+exceeds ``hold_error``:
+after every integrator step (``after_step``, between steps, so within a step τ̇ = 1 and the
+torque is a function of the state and t) the step's length is added to ``lag``; the robot
+catches up with a waiting reference, then it runs on. summary.json's ``plan.reference_lag_s``
+says how long it waited.
+
 The monitored function ``lyapunov`` is W + ½ ė_θᵀ ė_θ + ½ e_θᵀ K_P e_θ while tracking (the
 tracking error's energy, not guaranteed monotone with the approximation above) and the APF's V
 after the hand-over.
@@ -86,25 +95,44 @@ class TrackingController:
     """The world's distances, for the ``clearance`` record (None: no obstacles)."""
     plan: dict[str, Any] = field(default_factory=dict)
     """What planning found, for summary.json (wmm.scenario.controller)."""
+    hold_error: float = 0.1
+    """m (and rad): tracking error above which the reference's clock stops."""
+    lag: float = 0.0
+    """s the reference's clock has been held back (module docstring)."""
+    _last_step: float = 0.0
 
     def error(self, X: np.ndarray) -> np.ndarray:
         return self.final.error(X)
 
     def _errors(self, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Base error [e_x, e_y, e_φ], joint error e_θ, and the reference (v_ref, v̇_ref)."""
-        q_ref, v_ref, a_ref = self.reference.at(terms.t)
-        p, phi = _axle_pose(self.robot, terms.q)
+        return self._errors_at(terms.q, terms.t)
+
+    def _errors_at(self, q: np.ndarray, t: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        q_ref, v_ref, a_ref = self.reference.at(t - self.lag)
+        p, phi = _axle_pose(self.robot, q)
         p_ref, phi_ref = _axle_pose(self.robot, q_ref)
         c, s = math.cos(phi), math.sin(phi)
         d = p_ref - p
         base = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], phi_ref - phi])
         arm = list(self.robot.arm_indices)
-        return base, q_ref[arm] - terms.q[arm], v_ref, a_ref
+        return base, q_ref[arm] - q[arm], v_ref, a_ref
+
+    def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """Hold the reference's clock back by this step while the error exceeds hold_error."""
+        step, self._last_step = t - self._last_step, t
+        if self.handed_over is not None or t - self.lag >= self.reference.duration:
+            return
+        base, joints, _, _ = self._errors_at(q, t)
+        if (math.hypot(base[0], base[1]) + abs(base[2]) + float(np.abs(joints).sum())
+                > self.hold_error):
+            self.lag += step
 
     def _tracking(self, terms: Terms) -> bool:
         if self.handed_over is not None and terms.t >= self.handed_over:
             return False
-        if terms.t < self.reference.duration:
+        if terms.t - self.lag < self.reference.duration:
             return True
         base, joints, _, _ = self._errors(terms)
         if max(np.abs(base).max(), np.abs(joints).max()) < self.settle_error:
@@ -152,5 +180,5 @@ class TrackingController:
                extremes: Mapping[str, np.ndarray]) -> dict[str, Any]:
         """The ``plan`` entry of summary.json (the reference error's maximum over every step)."""
         return {"plan": {**self.plan, "reference_duration_s": self.reference.duration,
-                         "handed_over_s": self.handed_over,
+                         "reference_lag_s": self.lag, "handed_over_s": self.handed_over,
                          "max_reference_error": float(extremes["reference_error"].max())}}

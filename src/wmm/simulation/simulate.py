@@ -35,7 +35,12 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 from scipy.integrate import DOP853, RK45, OdeSolver
 
-from wmm.control.controller import Controller, Recorder, controller_recorders
+from wmm.control.controller import (
+    Controller,
+    Recorder,
+    controller_after_step,
+    controller_recorders,
+)
 from wmm.dynamics.kkt import lateral_force
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.errors import InputError, shown
@@ -357,8 +362,9 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     the constraint forces λ of eq. (9) (wmm.dynamics.kkt), the controller's own records
     (``controller.recorders()``, e.g. ``clearance``) and any ``recorders`` given here.
     ``stop()`` is asked after each step: a status of STOPS ends the run there, with every
-    sample so far. A run whose samples would not fit in memory is refused (InputError) after
-    the first sample, before any step (wmm.simulation.budget).
+    sample so far; the controller's optional ``after_step`` is told each step's end state. A
+    run whose samples would not fit in memory is refused (InputError) after the first sample,
+    before any step (wmm.simulation.budget).
 
     The closed loop runs compiled (wmm.simulation.compiled) where the kernel knows the
     controller, else on the readable ClosedLoop, and DOP853 has its step arithmetic compiled
@@ -383,6 +389,7 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     records = {"lam": lateral_force, **controller_recorders(controller), **(recorders or {})}
     recorder = _Recorder(loop, records, on_sample)
     extremes = _StepExtremes(loop, records)
+    after_step = controller_after_step(controller)
     y0 = np.concatenate((q0, v0))
     status, message = "completed", ""
     steps_taken = 0
@@ -402,6 +409,8 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
             recorder.record(times, states)
             if not (len(times) and times[-1] == t):  # a step between samples
                 extremes.add(t, y)
+            if after_step is not None:
+                after_step(robot, float(t), y[:robot.nq], y[robot.nq:])
             if progress:
                 progress(t, options.t_final)
             requested = stop() if stop else None
