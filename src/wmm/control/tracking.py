@@ -31,8 +31,10 @@ planning margin and respects the speed limits (wmm.planning.reference).
 
 Held-back reference. When the robot falls behind — the filter holds it at a barrier, or a
 push — a reference that runs on would pull it across what held it. So the reference's clock
-τ = t − lag stops while the tracking error |P_ref − P| + |φ_ref − φ| + |θ_ref − θ| (m and rad)
-exceeds ``hold_error``:
+τ = t − lag stops while the robot is behind its reference by more than ``hold_error`` along the
+reference's own motion — e_x (forward, in the platform frame), e_φ or a joint's e_θ, each signed
+by the reference's velocity on that axis (a lateral error e_y does not stop it: Kanayama's
+law removes e_y only while the reference moves on, so stopping for it could wait forever):
 after every integrator step (``after_step``, between steps, so within a step τ̇ = 1 and the
 torque is a function of the state and t) the step's length is added to ``lag``; the robot
 catches up with a waiting reference, then it runs on. summary.json's ``plan.reference_lag_s``
@@ -124,9 +126,9 @@ class TrackingController:
         step, self._last_step = t - self._last_step, t
         if self.handed_over is not None or t - self.lag >= self.reference.duration:
             return
-        base, joints, _, _ = self._errors_at(q, t)
-        if (math.hypot(base[0], base[1]) + abs(base[2]) + float(np.abs(joints).sum())
-                > self.hold_error):
+        (e_x, _, e_phi), joints, v_ref, _ = self._errors_at(q, t)
+        behind = np.r_[e_x, e_phi, joints] * np.sign(v_ref)  # > 0: the reference is ahead
+        if behind.max() > self.hold_error:
             self.lag += step
 
     def _tracking(self, terms: Terms) -> bool:
