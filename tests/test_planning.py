@@ -310,7 +310,7 @@ def test_every_run_flags_what_exceeds_the_robots_limits(tmp_path, capsys) -> Non
     short = tmp_path / "short.toml"
     short.write_text("[simulation]\nt_final = 30.0\n")
     assert main(["simulate", str(short), "--out", str(tmp_path / "apf"), "--no-replay"]) == 0
-    assert "EXCEEDED  the robot's limits at a sample: tau_r by" in capsys.readouterr().out
+    assert "EXCEEDED  the robot's limits at an integrator step: tau_r by" in capsys.readouterr().out
     summary = json.loads((tmp_path / "apf" / "summary.json").read_text())
     tau = np.load(tmp_path / "apf" / "results.npz")["tau"]
     wheel = PAPER_LIMITS["torque"][0]

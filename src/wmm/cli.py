@@ -132,8 +132,9 @@ def summary_lines(summary: dict[str, Any], robot: Robot, out: Path) -> list[str]
     if exceeded:
         worst = ", ".join(f"{name} by {_excess(robot, name, value)}"
                           for name, value in exceeded.items())
-        lines.append(("EXCEEDED", f"the robot's limits at a sample: {worst} (summary.json "
-                                  "'limits_exceeded'; a [limits] section holds them)"))
+        lines.append(("EXCEEDED", f"the robot's limits at an integrator step: {worst} "
+                                  "(summary.json 'limits_exceeded'; a [limits] section holds "
+                                  "them)"))
     lines.append(("cost", f"{summary['rhs_evaluations']} right-hand-side evaluations, "
                           f"{summary['wall_time_s']:.1f} s"))
     width = max(len(label) for label, _ in lines)
