@@ -227,10 +227,12 @@ def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) ->
     if moving:  # a person walking across the straight line at 0.4 m/s, there at t ≈ 8 s
         pillar = {"shape": "cylinder", "size": [0.25, 1.8],
                   "waypoints": [[0.0, 2.2, -3.2, 0.65], [20.0, 2.2, 4.8, 0.65]]}
-    raw = _scenario([4.0, 0.0, 3.0, 0.0], [pillar])
+    # planning time bounds the number of trees grown: 20 s lets all twelve grow on a loaded
+    # machine; 150 s as in the benchmark (standing goal postures put the arm behind: longer)
+    raw = _scenario([4.0, 0.0, 3.0, 0.0], [pillar], plan_time=20.0)
     scenario = parse_scenario(raw, ROBOT)
     scenario = dataclasses.replace(scenario, options=dataclasses.replace(
-        scenario.options, t_final=100.0))  # standing goal postures put the arm behind: longer
+        scenario.options, t_final=150.0))
     distances = ObstacleDistances(ROBOT, parse_world([pillar], "test"))
     result = simulate(ROBOT, scenario.controller(ROBOT), scenario.start_configuration(ROBOT),
                       options=scenario.options, recorders={"truth": lambda robot, terms, tau, t:
