@@ -140,6 +140,70 @@ def test_in_free_space_the_plan_is_one_leg() -> None:
     np.testing.assert_allclose(p[-1], _axle_points(goal.q[None])[0], atol=1e-9)
 
 
+DOOR = [{"shape": "box", "size": [0.2, 4.0, 4.5], "position": [3.0, -2.5, 2.0]},
+        {"shape": "box", "size": [0.2, 4.0, 4.5], "position": [3.0, 2.5, 2.0]}]
+"""A wall across the way with a 1 m door at y = 0; the arm is 2 m long."""
+
+
+def test_the_stowed_plan_crosses_a_door_with_the_arm_held_compact() -> None:
+    """The stowed plan (wmm.planning.roadmap._Search.stowed) through a 1 m door: it starts at
+    the start and ends at the goal configuration (1e-9), clears the walls by the margin at
+    every state (to 2 mm, a separate ObstacleDistances), keeps the joints fixed (1e-12 rad)
+    wherever the base moves, and that stowed posture's bounding boxes reach less than 0.6 m
+    from P horizontally (the platform's), the start's more than the 1 m door is wide."""
+    from wmm.planning.roadmap import _reach, _Search
+
+    scenario = parse_scenario(_scenario([6.0, 0.0, 3.0, 0.0], DOOR), ROBOT)
+    q0 = scenario.start_configuration(ROBOT)
+    goal = goal_configuration(ROBOT, scenario.world, scenario.goal_X, q0, MARGIN)
+    search = _Search(ROBOT, scenario.world, q0, goal.q, MARGIN, 0.0, 0.2, 0.01, None)
+    q = search.stowed(q0, goal.q, 5.0, np.random.default_rng(0))
+    assert q is not None
+    np.testing.assert_allclose(q[0], q0, atol=1e-9)
+    np.testing.assert_allclose(q[-1][[0, 1, 3, 4]], goal.q[[0, 1, 3, 4]], atol=1e-9)
+    assert math.remainder(q[-1][2] - goal.q[2], 2 * math.pi) == pytest.approx(0, abs=1e-9)
+    distances = ObstacleDistances(ROBOT, scenario.world)
+    assert min(distances.clearance(state, 0.0) for state in q) >= MARGIN - 2e-3
+    base_moves = np.abs(np.diff(q[:, :3], axis=0)).max(axis=1) > 1e-12
+    joints = q[1:][base_moves][:, 3:]
+    np.testing.assert_allclose(joints, joints[[0]].repeat(len(joints), 0), atol=1e-12)
+    stowed = q[1:][base_moves][0]
+    assert _reach(distances, ROBOT, stowed) < 0.6 and _reach(distances, ROBOT, q0) > 1.0
+    assert q[:, 0].min() < 2.5 and q[:, 0].max() > 3.5  # it went through the wall's line
+
+
+def test_plans_are_reproducible_in_one_process_and_across_processes() -> None:
+    """Same input, same plan: twice in this process (after other plans) and in a fresh
+    interpreter, the timed plan's configurations are identical (bit for bit)."""
+    import subprocess
+    import sys
+
+    scenario = parse_scenario(_scenario([6.0, 0.0, 3.0, 0.0], DOOR), ROBOT)
+    q0 = scenario.start_configuration(ROBOT)
+    goal = goal_configuration(ROBOT, scenario.world, scenario.goal_X, q0, MARGIN)
+    args = (ROBOT, scenario.world, q0, goal.q, MARGIN, 5.0)
+    first = plan_path(*args, rates=RATES, trees=2)
+    plan_path(*args)  # another plan in between, as in a benchmark worker
+    second = plan_path(*args, rates=RATES, trees=2)
+    assert first.q.tobytes() == second.q.tobytes() and first.trees == 2
+    script = f"""
+import numpy as np, wmm
+from wmm.planning.roadmap import plan_path
+from wmm.world.obstacles import parse_world
+from wmm.planning.shortcut import Rates
+robot = wmm.load_paper_robot()
+rates = Rates({RATES.forward!r}, {RATES.turn!r}, np.array({RATES.joints.tolist()!r}),
+              {RATES.acceleration!r})
+q0, goal = np.array({q0.tolist()!r}), np.array({goal.q.tolist()!r})
+plan = plan_path(robot, parse_world({DOOR!r}, "door"), q0, goal, {MARGIN!r}, 5.0,
+                 rates=rates, trees=2)
+print(plan.q.tobytes().hex())
+"""
+    fresh = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                           check=True).stdout.split()[-1]
+    assert fresh == first.q.tobytes().hex()
+
+
 def test_an_enclosed_start_has_no_path_and_the_run_says_so(tmp_path, capsys) -> None:
     box = [{"shape": "box", "size": size, "position": position} for size, position in (
         ([0.2, 8.0, 4.5], [-2.5, 0.0, 2.0]), ([0.2, 8.0, 4.5], [2.6, 0.0, 2.0]),
@@ -227,9 +291,8 @@ def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) ->
     if moving:  # a person walking across the straight line at 0.4 m/s, there at t ≈ 8 s
         pillar = {"shape": "cylinder", "size": [0.25, 1.8],
                   "waypoints": [[0.0, 2.2, -3.2, 0.65], [20.0, 2.2, 4.8, 0.65]]}
-    # planning time bounds the number of trees grown: 20 s lets all twelve grow on a loaded
-    # machine; 150 s as in the benchmark (standing goal postures put the arm behind: longer)
-    raw = _scenario([4.0, 0.0, 3.0, 0.0], [pillar], plan_time=20.0)
+    # 150 s as in the benchmark (standing goal postures put the arm behind: longer)
+    raw = _scenario([4.0, 0.0, 3.0, 0.0], [pillar])
     scenario = parse_scenario(raw, ROBOT)
     scenario = dataclasses.replace(scenario, options=dataclasses.replace(
         scenario.options, t_final=150.0))
@@ -251,6 +314,9 @@ def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) ->
     ("margin", -0.1, "planner.margin must be a positive number"),
     ("speed_fraction", 1.5, "planner.speed_fraction must be at most 1"),
     ("method", "rrt", "planner.method: unknown method 'rrt'"),
+    ("trees", 0, "planner.trees must be a positive integer, got 0"),
+    ("trees", 2.5, "planner.trees must be a positive integer, got 2.5"),
+    ("trees", True, "planner.trees must be a positive integer, got True"),
 ])
 def test_bad_planner_settings_are_one_line_errors(key: str, value, message: str) -> None:
     raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL)

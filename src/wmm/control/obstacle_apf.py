@@ -49,7 +49,10 @@ class Planner:
     rho0: float = 0.5
     vortex: float = 1.0
     plan_time: float = 5.0
-    """s: the planning time bound (OMPL's solve and simplify, each)."""
+    """s: the bound of each OMPL search (a tree, each part of the stowed plan; its solve and
+    its simplification, each)."""
+    trees: int = 6
+    """RRTConnect trees grown (a fixed number, so plans are reproducible: wmm.planning.roadmap)."""
     margin: float = 0.1
     """m: the clearance the plan and the goal configuration keep from every obstacle."""
     turning_radius: float = 0.2
@@ -67,6 +70,10 @@ class Planner:
             raise InputError(f"planner.vortex must be a finite number, got {shown(self.vortex)}")
         check_positive("planner", self, ("plan_time", "margin", "turning_radius",
                                          "speed_fraction", "accel_fraction"))
+        if not (isinstance(self.trees, int) and not isinstance(self.trees, bool)
+                and self.trees >= 1):
+            raise InputError(f"planner.trees must be a positive integer, got "
+                             f"{shown(self.trees)}")
         for name in ("speed_fraction", "accel_fraction"):
             if getattr(self, name) > 1:
                 raise InputError(f"planner.{name} must be at most 1, got {getattr(self, name)}")

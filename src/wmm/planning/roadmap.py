@@ -14,13 +14,24 @@ the robot stands: its static tip margin (wmm.dynamics.contact.static_margin) is 
 Obstacles are placed where they are at ``time``; planned runs pass the world at rest and leave
 the moving obstacles to the time law (wmm.planning.waiting). OMPL checks the local paths at
 a resolution of ``resolution`` (m or rad in its metric), then the path is shortcut and smoothed
-(``simplifySolution``) and interpolated densely. Planning time is bounded by ``time_limit``;
+(``simplifySolution``) and interpolated densely. Each OMPL search is bounded by ``time_limit``;
 no path within it is :class:`NoPath`, never a crash.
 
 Reeds–Shepp paths of a small radius wind (each tree edge keeps its random end headings), so
 with the reference's rates given the path is then made a turn–drive–turn polyline and shortcut
 for time (wmm.planning.shortcut): a differential drive turns in place, so this is drivable too,
 and every leg and turn is checked with the same validity.
+
+A second kind of plan, the **stowed** one, is how a mobile manipulator crosses a door: the arm
+goes to its most compact posture (least horizontal reach from P, among sampled postures valid
+at the start's and the goal's base poses), the base alone is planned (Reeds–Shepp, a 3-D
+search) with the arm held there, and the arm goes to the goal's posture. A narrow passage of the
+whole-body space (base heading, position and arm aligned with a door) becomes a wide one of the
+base's; with rates it competes with the RRTConnect trees and the fastest is kept.
+
+OMPL's seed generator is restarted at every plan (``RNG.setSeed``) and the number of trees is
+fixed, not bounded by wall time, so a plan does not depend on the plans made before it in the
+process, nor on the machine's load (but for a search that hits ``time_limit``).
 """
 
 from __future__ import annotations
@@ -29,6 +40,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from time import perf_counter
+from typing import Any
 
 import numpy as np
 
@@ -41,9 +53,15 @@ from wmm.world.proximity import ObstacleDistances
 
 WORKSPACE_MARGIN = 3.0
 """m added around start, goal and obstacles for the base's bounds."""
-TREES = 12
-"""With rates: at most this many plans (new random trees) within the time limit; the one
-fastest at the speed limits is shortcut."""
+TREES = 6
+"""With rates: the RRTConnect trees grown (the default of ``[planner] trees``)."""
+FINALISTS = 2
+"""The trees fastest at full speed that are shortcut (with the stowed plan) for the choice."""
+STOW_SAMPLES = 256
+"""Arm postures sampled for the stowed posture (each joint at its inner lower or upper end or
+uniform between, a third each), besides the start's and the goal's."""
+STOW_INSET = 0.02
+"""Share of each joint's range kept between a sampled posture and the joint's limits."""
 
 
 class NoPath(RuntimeError):
@@ -61,6 +79,8 @@ class Plan:
     """Turn–drive–turn legs after shortcutting (None: the Reeds–Shepp path is kept)."""
     trees: int = 1
     """Plans made (random trees grown), the fastest kept."""
+    stowed: bool = False
+    """The kept plan is the stowed one: arm to the stowed posture, drive, arm to the goal."""
 
 
 def _axle(robot: Robot, q: np.ndarray) -> tuple[float, float]:
@@ -77,108 +97,196 @@ def _base(robot: Robot, px: float, py: float, phi: float) -> tuple[float, float]
     return px - (c * ox - s * oy), py - (s * ox + c * oy)
 
 
-def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarray,
-              margin: float, time_limit: float, time: float = 0.0, turning_radius: float = 0.2,
-              resolution: float = 0.01, seed: int = 0, rates: Rates | None = None,
-              shortcuts: int = 300, upright: float | None = None) -> Plan:
-    """The plan from q_start to q_goal (see the module docstring); raises NoPath.
-    With ``rates``, up to TREES plans are made within ``time_limit`` and the one fastest at
-    the speed limits is made turn–drive–turn legs and shortcut ``shortcuts`` times."""
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
+class _Search:
+    """One robot in one world: the validity of configurations and RRTConnect between two of
+    them, over the base × the driven joints or over the base alone (the arm held)."""
 
-    ou.setLogLevel(ou.LOG_NONE)
-    ou.RNG.setSeed(seed)
-    arm = list(robot.arm_indices)
-    lower = robot.model.lowerPositionLimit[arm].copy()
-    upper = robot.model.upperPositionLimit[arm].copy()
-    lower[~np.isfinite(lower)], upper[~np.isfinite(upper)] = -math.pi, math.pi
-    points = [np.array(_axle(robot, q_start)), np.array(_axle(robot, q_goal))]
-    points += [o.position(time)[:2] for o in world.obstacles]
-    low = np.min(points, axis=0) - WORKSPACE_MARGIN
-    high = np.max(points, axis=0) + WORKSPACE_MARGIN
+    def __init__(self, robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarray,
+                 margin: float, time: float, turning_radius: float, resolution: float,
+                 upright: float | None):
+        self.robot, self.margin, self.time, self.upright = robot, margin, time, upright
+        self.turning_radius, self.resolution = turning_radius, resolution
+        self.arm = list(robot.arm_indices)
+        self.lower = robot.model.lowerPositionLimit[self.arm].copy()
+        self.upper = robot.model.upperPositionLimit[self.arm].copy()
+        self.lower[~np.isfinite(self.lower)] = -math.pi
+        self.upper[~np.isfinite(self.upper)] = math.pi
+        points = [np.array(_axle(robot, q_start)), np.array(_axle(robot, q_goal))]
+        points += [o.position(time)[:2] for o in world.obstacles]
+        self.low = np.min(points, axis=0) - WORKSPACE_MARGIN
+        self.high = np.max(points, axis=0) + WORKSPACE_MARGIN
+        self.distances = ObstacleDistances(robot, world) if world.obstacles else None
+        self.checks = 0
 
-    base = ob.ReedsSheppStateSpace(turning_radius)
-    bounds = ob.RealVectorBounds(2)
-    for k in range(2):
-        bounds.setLow(k, float(low[k]))
-        bounds.setHigh(k, float(high[k]))
-    base.setBounds(bounds)
-    joints = ob.RealVectorStateSpace(len(arm))
-    joint_bounds = ob.RealVectorBounds(len(arm))
-    for k in range(len(arm)):
-        joint_bounds.setLow(k, float(lower[k]))
-        joint_bounds.setHigh(k, float(upper[k]))
-    joints.setBounds(joint_bounds)
-    space = ob.CompoundStateSpace()
-    space.addSubspace(base, 1.0)
-    space.addSubspace(joints, 1.0)
-
-    distances = ObstacleDistances(robot, world) if world.obstacles else None
-    template = np.array(q_start, dtype=float)
-    checks = 0
-
-    def configuration(state: object) -> np.ndarray:
-        pose, angles = state[0], state[1]  # type: ignore[index]
-        q = template.copy()
-        q[2] = pose.getYaw()
-        q[0], q[1] = _base(robot, pose.getX(), pose.getY(), q[2])
-        q[arm] = [angles[k] for k in range(len(arm))]
-        return q
-
-    def valid(state: object) -> bool:
-        nonlocal checks
-        checks += 1
-        return stands(configuration(state))
-
-    def stands(q: np.ndarray) -> bool:
+    def stands(self, q: np.ndarray) -> bool:
         """Clear of the obstacles by ``margin`` and, with ``upright``, standing by that."""
-        return ((distances is None or distances.clear(q, time, margin))
-                and (upright is None or static_margin(robot, q) >= upright))
+        return ((self.distances is None or self.distances.clear(q, self.time, self.margin))
+                and (self.upright is None or static_margin(self.robot, q) >= self.upright))
 
-    def fill(state: object, q: np.ndarray) -> None:
-        pose, angles = state[0], state[1]  # type: ignore[index]
-        pose.setXY(*_axle(robot, q))
-        pose.setYaw(float(q[2]))
-        for k, index in enumerate(arm):
-            angles[k] = float(q[index])
+    def connect(self, q_a: np.ndarray, q_b: np.ndarray, time_limit: float,
+                arm_free: bool = True) -> np.ndarray | None:
+        """An RRTConnect path q_a → q_b (rows; None: none within ``time_limit``), smoothed by
+        OMPL and interpolated every ``resolution``; without ``arm_free`` the joints stay at
+        q_a's (then q_b's must equal them)."""
+        from ompl import base as ob
+        from ompl import geometric as og
 
-    information = ob.SpaceInformation(space)
-    information.setStateValidityChecker(valid)
-    information.setStateValidityCheckingResolution(
-        resolution / max(space.getMaximumExtent(), 1e-9))
-    information.setup()
-    start, goal = space.allocState(), space.allocState()
-    fill(start, np.asarray(q_start, dtype=float))
-    fill(goal, np.asarray(q_goal, dtype=float))
-    started = perf_counter()
-    trees: list[tuple[float, np.ndarray]] = []  # (time at full speed, path)
-    for _ in range(TREES if rates is not None else 1):
-        remaining = time_limit - (perf_counter() - started)
-        if trees and remaining <= 0:
-            break
+        arm = self.arm
+        base = ob.ReedsSheppStateSpace(self.turning_radius)
+        bounds = ob.RealVectorBounds(2)
+        for k in range(2):
+            bounds.setLow(k, float(self.low[k]))
+            bounds.setHigh(k, float(self.high[k]))
+        base.setBounds(bounds)
+        space = base
+        if arm_free:
+            joints = ob.RealVectorStateSpace(len(arm))
+            joint_bounds = ob.RealVectorBounds(len(arm))
+            for k in range(len(arm)):
+                joint_bounds.setLow(k, float(self.lower[k]))
+                joint_bounds.setHigh(k, float(self.upper[k]))
+            joints.setBounds(joint_bounds)
+            space = ob.CompoundStateSpace()
+            space.addSubspace(base, 1.0)
+            space.addSubspace(joints, 1.0)
+        template = np.array(q_a, dtype=float)
+
+        def configuration(state: Any) -> np.ndarray:
+            pose = state[0] if arm_free else state
+            q = template.copy()
+            q[2] = pose.getYaw()
+            q[0], q[1] = _base(self.robot, pose.getX(), pose.getY(), q[2])
+            if arm_free:
+                q[arm] = [state[1][k] for k in range(len(arm))]
+            return q
+
+        def fill(state: Any, q: np.ndarray) -> None:
+            pose = state[0] if arm_free else state
+            pose.setXY(*_axle(self.robot, q))
+            pose.setYaw(float(q[2]))
+            if arm_free:
+                for k, index in enumerate(arm):
+                    state[1][k] = float(q[index])
+
+        def valid(state: Any) -> bool:
+            self.checks += 1
+            return self.stands(configuration(state))
+
+        information = ob.SpaceInformation(space)
+        information.setStateValidityChecker(valid)
+        information.setStateValidityCheckingResolution(
+            self.resolution / max(space.getMaximumExtent(), 1e-9))
+        information.setup()
+        start, goal = space.allocState(), space.allocState()
+        fill(start, np.asarray(q_a, dtype=float))
+        fill(goal, np.asarray(q_b, dtype=float))
         setup = og.SimpleSetup(information)
         setup.setStartAndGoalStates(start, goal)
         setup.setPlanner(og.RRTConnect(information))
-        if not setup.solve(max(remaining, 1e-3)) or not setup.haveExactSolutionPath():
-            if trees:
-                break
-            raise NoPath(f"no collision-free path with margin {margin:g} m found in "
-                         f"{time_limit:g} s ({checks} validity checks)")
-        setup.simplifySolution(max(time_limit - (perf_counter() - started), 1e-3))
+        began = perf_counter()
+        if not setup.solve(max(time_limit, 1e-3)) or not setup.haveExactSolutionPath():
+            return None
+        setup.simplifySolution(max(time_limit - (perf_counter() - began), 1e-3))
         path = setup.getSolutionPath()
-        path.interpolate(max(2, math.ceil(path.length() / resolution) + 1))
+        path.interpolate(max(2, math.ceil(path.length() / self.resolution) + 1))
         q = np.array([configuration(path.getState(i)) for i in range(path.getStateCount())])
         q[:, 2] = np.unwrap(q[:, 2])
-        if rates is None:
-            return Plan(q, perf_counter() - started, checks)
-        trees.append((_full_speed_time(robot, q, rates), q))
-    assert rates is not None
-    fastest = min(trees, key=lambda tree: tree[0])[1]
-    legs, dense = _turn_drive_turn(robot, fastest, stands, distances, resolution, rates,
-                                   shortcuts, seed)
-    return Plan(dense, perf_counter() - started, checks, legs, len(trees))
+        return q
+
+    def stowed_posture(self, q_start: np.ndarray, q_goal: np.ndarray,
+                       rng: np.random.Generator) -> np.ndarray | None:
+        """The sampled arm posture of least horizontal reach (wmm.planning.roadmap._reach)
+        valid at the start's and the goal's base poses (None: no obstacles, or none valid)."""
+        if self.distances is None:
+            return None
+        arm, n = self.arm, len(self.arm)
+        inset = STOW_INSET * (self.upper - self.lower)
+        lower, upper = self.lower + inset, self.upper - inset
+        pick = rng.integers(0, 3, size=(STOW_SAMPLES, n))
+        uniform = rng.uniform(lower, upper, size=(STOW_SAMPLES, n))
+        postures = np.vstack([q_start[arm], q_goal[arm],
+                              np.where(pick == 0, lower, np.where(pick == 1, upper, uniform))])
+
+        def at(q: np.ndarray, posture: np.ndarray) -> np.ndarray:
+            q = np.array(q, dtype=float)
+            q[arm] = posture
+            return q
+
+        reach = [_reach(self.distances, self.robot, at(q_start, p)) for p in postures]
+        for k in np.argsort(reach, kind="stable"):
+            if self.stands(at(q_start, postures[k])) and self.stands(at(q_goal, postures[k])):
+                return postures[k]
+        return None
+
+    def stowed(self, q_start: np.ndarray, q_goal: np.ndarray, time_limit: float,
+               rng: np.random.Generator) -> np.ndarray | None:
+        """Arm to the stowed posture at the start, the base alone to the goal's pose with the
+        arm held, arm to the goal's posture (None: no stowed posture, or a part not found
+        within ``time_limit``)."""
+        posture = self.stowed_posture(q_start, q_goal, rng)
+        if posture is None:
+            return None
+        stow, unstow = np.array(q_start, dtype=float), np.array(q_goal, dtype=float)
+        stow[self.arm] = unstow[self.arm] = posture
+        parts: list[np.ndarray] = []
+        for a, b, arm_free in ((q_start, stow, True), (stow, unstow, False),
+                               (unstow, q_goal, True)):
+            part = self.connect(a, b, time_limit, arm_free)
+            if part is None:
+                return None
+            if parts:  # continue the heading unwrapped from the previous part's last
+                part[:, 2] += parts[-1][-1, 2] - part[0, 2]
+            parts.append(part if not parts else part[1:])
+        return np.vstack(parts)
+
+
+def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarray,
+              margin: float, time_limit: float, time: float = 0.0, turning_radius: float = 0.2,
+              resolution: float = 0.01, seed: int = 0, rates: Rates | None = None,
+              shortcuts: int = 300, upright: float | None = None,
+              trees: int = TREES) -> Plan:
+    """The plan from q_start to q_goal (see the module docstring); raises NoPath.
+
+    Without ``rates``: one RRTConnect path over the base × the joints. With ``rates``: the
+    stowed plan (:meth:`_Search.stowed`) and ``trees`` RRTConnect trees (fewer if one finds
+    nothing: the next would not either); ``time_limit`` bounds each OMPL search (a tree, each
+    part of the stowed plan). The FINALISTS trees fastest at the speed limits and the stowed
+    plan are made turn–drive–turn legs and shortcut ``shortcuts`` times, and the one of least
+    estimated time is kept."""
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)  # OMPL's seed generator restarts (0 is refused)
+    q_start, q_goal = np.asarray(q_start, dtype=float), np.asarray(q_goal, dtype=float)
+    search = _Search(robot, world, q_start, q_goal, margin, time, turning_radius, resolution,
+                     upright)
+    started = perf_counter()
+    failure = (f"no collision-free path with margin {margin:g} m found in {time_limit:g} s")
+    if rates is None:
+        q = search.connect(q_start, q_goal, time_limit)
+        if q is None:
+            raise NoPath(f"{failure} ({search.checks} validity checks)")
+        return Plan(q, perf_counter() - started, search.checks)
+    rng = np.random.default_rng(seed)
+    stowed = search.stowed(q_start, q_goal, time_limit, rng)
+    tree_paths: list[np.ndarray] = []
+    grown = 0
+    for _ in range(trees):
+        q = search.connect(q_start, q_goal, time_limit)
+        grown += 1
+        if q is None:
+            break
+        tree_paths.append(q)
+    tree_paths.sort(key=lambda q: _full_speed_time(robot, q, rates))
+    finalists = [(q, False) for q in tree_paths[:FINALISTS]]
+    finalists += [] if stowed is None else [(stowed, True)]
+    if not finalists:
+        raise NoPath(f"{failure} ({search.checks} validity checks)")
+    shortcut_plans = [(*_turn_drive_turn(robot, q, search.stands, search.distances, resolution,
+                                         rates, shortcuts, rng), kept)
+                      for q, kept in finalists]
+    _, legs, dense, kept_stowed = min(shortcut_plans, key=lambda plan: plan[0])
+    return Plan(dense, perf_counter() - started, search.checks, legs, grown, kept_stowed)
 
 
 def _full_speed_time(robot: Robot, q: np.ndarray, rates: Rates) -> float:
@@ -189,7 +297,8 @@ def _full_speed_time(robot: Robot, q: np.ndarray, rates: Rates) -> float:
 
 
 def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> float:
-    """Largest horizontal distance of a body point from P at q (what a turn in place sweeps)."""
+    """Largest horizontal distance from P at q of a corner of a body's bounding box (its local
+    AABB, placed): a bound of what a turn in place sweeps."""
     if distances is None:
         return 1.0
     distances.clear(q, 0.0, 0.0)  # places the bodies at q
@@ -200,17 +309,21 @@ def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> 
         if body.parentJoint == 0:
             continue  # an obstacle
         body.geometry.computeLocalAABB()
-        centre = placement.act(np.asarray(body.geometry.aabb_center, dtype=float))
-        radii.append(np.hypot(*(centre[:2] - p)) + body.geometry.aabb_radius)
+        box = body.geometry.aabb_local
+        corners = np.array(np.meshgrid(*zip(box.min_, box.max_, strict=True))).reshape(3, -1)
+        placed = placement.rotation @ corners + placement.translation[:, None]
+        radii.append(np.hypot(*(placed[:2] - p[:, None])).max())
     return float(max(radii))
 
 
 def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], bool],
                      distances: ObstacleDistances | None, resolution: float, rates: Rates,
-                     shortcuts: int, seed: int) -> tuple[int | None, np.ndarray]:
-    """The shortcut turn–drive–turn polyline of the path q: its number of legs and its dense
-    configurations; (None, q) if q cannot be made one (a Reeds–Shepp step whose turn in place
-    would graze the margin)."""
+                     shortcuts: int, rng: np.random.Generator
+                     ) -> tuple[float, int | None, np.ndarray]:
+    """The shortcut turn–drive–turn polyline of the path q: its estimated time
+    (wmm.planning.shortcut.Polyline.duration), its number of legs and its dense configurations;
+    (the time at full speed, None, q) if q cannot be made one (a Reeds–Shepp step whose turn in
+    place would graze the margin)."""
     arm = list(robot.arm_indices)
     template = q[0].copy()
 
@@ -226,6 +339,6 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], 
     try:
         line = polyline_from_path(cutter, points, q[:, arm], q[:, 2], spacing=0.25)
     except ValueError:
-        return None, q
-    line = shortcut(cutter, line, rates, shortcuts, np.random.default_rng(seed))
-    return len(line.points) - 1, np.array(cutter.dense(line))
+        return _full_speed_time(robot, q, rates), None, q
+    line = shortcut(cutter, line, rates, shortcuts, rng)
+    return line.duration(rates), len(line.points) - 1, np.array(cutter.dense(line))

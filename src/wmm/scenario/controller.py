@@ -72,7 +72,8 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     rates = Rates(speed[0], speed[1], speed[2:], planner.accel_fraction * float(
         acceleration_bounds(robot, q0, limits.torque)[0]))
     plan = plan_path(robot, resting, q0, goal.q, planner.margin, planner.plan_time,
-                     turning_radius=planner.turning_radius, rates=rates, upright=upright)
+                     turning_radius=planner.turning_radius, rates=rates, upright=upright,
+                     trees=planner.trees)
 
     def timed(path: np.ndarray, stops: list[int]) -> Reference:
         return time_parameterize(robot, path, limits.speed, limits.torque,
@@ -91,7 +92,8 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     distances = ObstacleDistances(robot, world) if world.obstacles else None
     tracking = TrackingController(robot, reference, scenario.apf(), distances=distances, plan={
         "planning_time_s": plan.planning_time, "validity_checks": plan.checks,
-        "path_points": len(plan.q), "path_legs": plan.legs, "trees": plan.trees, **waiting,
+        "path_points": len(plan.q), "path_legs": plan.legs, "trees": plan.trees,
+        "stowed": plan.stowed, **waiting,
         "goal_configuration": goal.q.tolist(), "goal_clearance_m": goal.clearance,
         "margin_m": planner.margin})
     barriers = [] if distances is None else [distance_barrier(distances, limits)]
