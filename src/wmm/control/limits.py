@@ -14,6 +14,16 @@ v̇₀ = −(SᵀMS)⁻¹ Sᵀh. Measuring the change of acceleration in the kin
 W = (SᵀB)ᵀ (SᵀMS)⁻¹ (SᵀB): symmetric positive definite (SᵀB is invertible, wmm.model.base), and
 unit-consistent across wheel and joint torques, unlike ‖τ − τ_nom‖².
 
+More wheels than base velocities (an omnidirectional base: four mecanum wheels, three base
+velocities, wmm.model.omni_base): τ has n + 1 entries, SᵀB is n × (n + 1) of rank n and W only
+semidefinite — the wheel torques along N = null(SᵀB), the spin mode (1, −1, −1, 1), move
+nothing. They still count against the torque box, and the QP uses them: a reduced force whose
+least-norm wheel torques (SᵀB)⁺u break the box may be reachable exactly with some spin added.
+The cost gets γ ‖Π (τ − τ_nom)‖², Π = I − (SᵀB)⁺SᵀB the projector onto N and γ = SPIN_WEIGHT ·
+tr(W)/(n + 1): the Hessian is definite, τ_nom = (SᵀB)⁺u has Π τ_nom = 0, and the optimum is the
+least-change acceleration first (to a relative 1e-6), the least spin second. The base speed
+limits bound the body twist, |v_x|, |v_y|, |ω|, instead of eq. 4's v1, v2.
+
 Barriers (wmm.control.barriers): speed limits (relative degree 1), joint ranges and obstacle
 distances (relative degree 2, higher-order CBFs), the ground contact's friction pyramid and ZMP
 rows (relative degree 0, wmm.control.friction_barrier, zmp_barrier) and its centre of mass over
@@ -61,6 +71,9 @@ _EPSILON = 1e-6
 """Quadratic weight on the slack, relative to ρ, making the Hessian definite."""
 _MAX_ITERATIONS = 200
 """Active-set iterations before a solve counts as failed (each adds or drops one row)."""
+SPIN_WEIGHT = 1e-6
+"""Weight of the torques that move nothing (an omnidirectional base's wheel spin mode),
+relative to W's mean eigenvalue: it makes the Hessian definite (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -139,12 +152,13 @@ class LimitQP:
 def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP:
     """W = (SᵀB)ᵀ (SᵀMS)⁻¹ SᵀB and the barrier rows a v̇ + b ≥ 0 as â τ ≥ b̂, ‖â_k‖ = 1."""
     reduced_input, n = robot.reduced_input, robot.n_reduced
+    inputs = reduced_input.shape[1]
     rows = [barrier.rows(robot, terms) for barrier in barriers]
     a = np.concatenate([r[0] for r in rows]) if rows else np.zeros((0, n))
     b = np.concatenate([r[1] for r in rows]) if rows else np.zeros(0)
     # P = (SᵀMS)⁻¹ SᵀB and v̇₀ = −(SᵀMS)⁻¹ Sᵀh from one Cholesky solve
     solved = solve_spd(terms.reduced_mass, np.column_stack((reduced_input, terms.S.T @ terms.h)))
-    P, vdot0 = solved[:, :n], -solved[:, n]
+    P, vdot0 = solved[:, :inputs], -solved[:, inputs]
     W = reduced_input.T @ P
     A = a @ P
     scale = np.sqrt(np.einsum("ij,ij->i", A, A))
@@ -174,8 +188,9 @@ class LimitedController:
         self.statistics = QPStatistics()
         self.last: Solution | None = None
         self._last_terms: Terms | None = None
-        n, p = robot.n_reduced, sum(b.size for b in self.barriers)
+        n, p = robot.n_inputs, sum(b.size for b in self.barriers)
         self._n, self._p = n, p
+        self._spin = spin_projector(robot)
         # x = [τ, δ]; rows: barriers [Â I] x ≥ b̂, slacks δ ≥ 0, the box ±τ ≥ −τ_max
         self._H = np.zeros((n + p, n + p))
         self._H[n:, n:] = _EPSILON * limits.slack_penalty * np.eye(p)
@@ -254,6 +269,8 @@ class LimitedController:
         previous working set, else from τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0)."""
         n, p, torque = self._n, self._p, self.limits.torque
         self._H[:n, :n] = problem.W
+        if self._spin is not None:  # more wheels than base velocities: W is only semidefinite
+            self._H[:n, :n] += SPIN_WEIGHT * np.trace(problem.W) / n * self._spin
         self._g[:n] = -problem.W @ tau_nominal
         self._G[:p, :n] = problem.A
         self._low[:p] = problem.b
@@ -280,11 +297,19 @@ class LimitedController:
         stats.failures += not solution.solved
 
 
+def spin_projector(robot: Robot) -> np.ndarray | None:
+    """Π = I − (SᵀB)⁺ SᵀB, the projector onto the torques that give no reduced force (None if
+    there are none: SᵀB invertible)."""
+    if robot.n_inputs == robot.n_reduced:
+        return None
+    return np.eye(robot.n_inputs) - robot.reduced_input_inverse @ robot.reduced_input
+
+
 def violations(robot: Robot, limits: Limits, arrays: Mapping[str, np.ndarray]) -> dict[str, float]:
     """The worst excess over each limit along a run (0 where it held): ``arrays`` are the
     samples, or the extremes over every step (rows [min, max], SimulationResult.extremes)."""
-    tau_names = ["tau_r", "tau_l", *(f"tau_{name}" for name in robot.arm_joint_names)]
-    speed_names = ["v1", "v2", *(f"rate_{name}" for name in robot.arm_joint_names)]
+    tau_names = [f"tau_{name}" for name in (*robot.wheel_names, *robot.arm_joint_names)]
+    speed_names = [*robot.base_velocity_names, *(f"rate_{name}" for name in robot.arm_joint_names)]
     out: dict[str, float] = {}
     excess = np.abs(arrays["tau"]) - limits.torque
     out.update(zip(tau_names, map(float, np.maximum(excess.max(axis=0), 0.0)), strict=True))

@@ -74,11 +74,22 @@ class DiffDriveBase:
     kind: str = "differential"
     """"differential", or "skid_steer": the wheel frames are then the two virtual wheels on the
     ICR line (wmm.model.skid_steer)."""
+    side_links: tuple[tuple[str, ...], tuple[str, ...]] | None = None
+    """A skid-steer base's real wheel links, right side then left (each side's torque is split
+    equally between them); None: each wheel frame is one wheel."""
 
     @property
     def wheel_frames(self) -> tuple[str, str]:
         """The wheel frames, right then left."""
         return self.right_wheel_frame, self.left_wheel_frame
+
+    @property
+    def input_wheel_links(self) -> tuple[tuple[str, ...], ...]:
+        """The URDF wheel links behind each wheel input τ_r, τ_l (two per side for a skid
+        steer)."""
+        if self.side_links is not None:
+            return self.side_links
+        return (self.right_wheel_frame,), (self.left_wheel_frame,)
 
 
 @dataclass(frozen=True)

@@ -572,8 +572,9 @@ def build_model(description: RobotDescription) -> BuiltModel:
     if not model.existFrame(description.ee_frame):
         raise InputError(f"{description.source}: unknown end-effector frame "
                          f"{shown(description.ee_frame)}")
+    sides = None
     if skid:
-        wheel_links, skid_notes = add_virtual_wheels(model, planar[2], wheel_links,
+        wheel_links, sides, skid_notes = add_virtual_wheels(model, planar[2], wheel_links,
                                                      description.icr_offset)
         notes += skid_notes
     wheel_joints = (joint_of[wheel_links[0]], joint_of[wheel_links[1]]) if jointed else None
@@ -591,7 +592,7 @@ def build_model(description: RobotDescription) -> BuiltModel:
         OmniBase(radius, wheel_links, description.roller_angles, *planar[:3]) if omni else
         DiffDriveBase(radius, x_joint=planar[0], y_joint=planar[1], yaw_joint=planar[2],
                       right_wheel_frame=wheel_links[0], left_wheel_frame=wheel_links[1],
-                      wheel_joints=wheel_joints, kind=description.base_kind))
+                      wheel_joints=wheel_joints, kind=description.base_kind, side_links=sides))
     return BuiltModel(model, base, description.ee_frame, visual, collision, urdf.path, notes)
 
 

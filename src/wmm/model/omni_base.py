@@ -59,6 +59,11 @@ class OmniBase:
     yaw_joint: str = "phi"
 
     @property
+    def input_wheel_links(self) -> tuple[tuple[str, ...], ...]:
+        """The URDF wheel link behind each wheel torque (one each)."""
+        return tuple((frame,) for frame in self.wheel_frames)
+
+    @property
     def wheel_joints(self) -> None:
         """No wheel joints: the wheels of an omnidirectional base are locked."""
         return None

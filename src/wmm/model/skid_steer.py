@@ -38,9 +38,12 @@ VIRTUAL_WHEELS = ("skid_right_wheel", "skid_left_wheel")
 
 
 def add_virtual_wheels(model: pin.Model, yaw_joint: str, wheel_links: tuple[str, ...],
-                       icr_offset: float | None) -> tuple[tuple[str, str], list[str]]:
+                       icr_offset: float | None
+                       ) -> tuple[tuple[str, str], tuple[tuple[str, ...], tuple[str, ...]],
+                                  list[str]]:
     """Add the two virtual wheel frames (right, left) to the platform body, in place; their
-    names and notes. ``icr_offset``: x_ICR in the platform frame, default the wheels' mean x."""
+    names, the real wheel links of each side (right, left) and notes. ``icr_offset``: x_ICR in
+    the platform frame, default the wheels' mean x."""
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     platform = data.oMi[model.getJointId(yaw_joint)]
@@ -66,4 +69,6 @@ def add_virtual_wheels(model: pin.Model, yaw_joint: str, wheel_links: tuple[str,
              f"{right[:, 1].mean():.6g} and {left[:, 1].mean():.6g} m; the two wheels of a side "
              "turn together, each slips sideways at ω (x_i − x_ICR), the side torque is split "
              "equally"]
-    return VIRTUAL_WHEELS, notes
+    sides = tuple(tuple(link for link, y in zip(wheel_links, centres[:, 1], strict=True)
+                        if (y < 0) == right_side) for right_side in (True, False))
+    return VIRTUAL_WHEELS, (sides[0], sides[1]), notes

@@ -1,7 +1,8 @@
 """The ``[limits]`` scenario section: defaults, parsing, and the start check.
 
-Keys (scenario units: N m, m/s, degrees): ``torque`` (τ_r, τ_l, arm), ``V_max``, ``W_max``
-(eq. 4), ``joint_rate`` and ``position`` (per joint), ``alpha_speed``, ``alpha_position``
+Keys (scenario units: N m, m/s, degrees): ``torque`` (the wheel inputs, then the arm),
+``V_max``, ``W_max`` (eq. 4; an omnidirectional base's |v_x| and |ω|, with ``Vy_max`` its
+|v_y|), ``joint_rate`` and ``position`` (per joint), ``alpha_speed``, ``alpha_position``
 (CBF gains), ``slack_penalty`` and ``distance_margin``; the ground contact's ``friction`` (μ of
 the tyres, also used by every run's friction use), ``hold_friction`` and ``hold_zmp`` (add the
 friction-pyramid and ZMP rows, wmm.control.friction_barrier, zmp_barrier) and ``zmp_margin``
@@ -47,7 +48,8 @@ PAPER_LIMITS: dict[str, Any] = {
 """Defaults of a [limits] section (scenario units: N m, m/s, degrees): see docs/limits.md.
 For robots other than the paper's, torque, V_max, W_max, joint_rate and position default to the
 URDF's limits instead (urdf_limits)."""
-LIMIT_KEYS = set(PAPER_LIMITS)
+LIMIT_KEYS = {*PAPER_LIMITS, "Vy_max"}
+"""Vy_max: |v_y| of an omnidirectional base (m/s)."""
 
 
 @dataclass(frozen=True)
@@ -59,21 +61,24 @@ class URDFLimits:
     ±inf, wmm.model.description). The planar joints x, y, φ are not driven and not read.
     """
 
-    wheel_torque: tuple[float | None, float | None]
-    """Effort limits of the right and left wheel joints."""
+    wheel_torque: tuple[float | None, ...]
+    """Per wheel input (τ_r, τ_l; one per wheel of an omnidirectional base): the wheel joint's
+    effort limit; a skid-steer side's is twice the smaller of its two wheels' (split equally)."""
     wheel_speed: float | None
-    """ψ̇_max: the smaller of the two wheel joints' velocity limits."""
+    """ψ̇_max: the smallest of the wheel joints' velocity limits."""
     joint_torque: dict[str, float]
     joint_rate: dict[str, float]
     position: dict[str, tuple[float, float]]
 
-    def base_speeds(self, robot: Robot) -> tuple[float, float] | None:
-        """(V_max, W_max) = (r ψ̇_max, r ψ̇_max / b): each is what the wheels allow while the
-        other speed is zero (both at once would spin one wheel at 2 ψ̇_max, docs/limits.md)."""
+    def base_speeds(self, robot: Robot) -> tuple[float, ...] | None:
+        """The bound of each base velocity (v1, v2; v_x, v_y, ω) that the wheels allow while the
+        other base velocities are zero: ψ̇_max / max_i |H_ik| for the wheel speeds ψ̇ = H v_base
+        (Hᵀ the wheel block of Sᵀ B). A differential drive's are (r ψ̇_max, r ψ̇_max / b); all at
+        once can spin a wheel faster (docs/limits.md)."""
         if self.wheel_speed is None:
             return None
-        speed = robot.axle.wheel_radius * self.wheel_speed
-        return speed, speed / robot.axle.half_track
+        H = robot.axle.reduced_wheel_matrix().T
+        return tuple(self.wheel_speed / float(column) for column in np.abs(H).max(axis=0))
 
 
 def _given(value: float) -> float | None:
@@ -95,12 +100,21 @@ def _wheel_joint_limit(robot: Robot, frame: str) -> tuple[float | None, float | 
     return _given(float(limit.get("effort", "0"))), _given(float(limit.get("velocity", "0")))
 
 
+def _input_limit(robot: Robot, links: Sequence[str]) -> tuple[float | None, list[float | None]]:
+    """The torque bound of one wheel input driving ``links`` (split equally: the number of
+    wheels times the smallest effort), and the wheels' velocity limits."""
+    found = [_wheel_joint_limit(robot, link) for link in links]
+    efforts = [effort for effort, _ in found]
+    torque = None if None in efforts else len(links) * min(e for e in efforts if e is not None)
+    return torque, [velocity for _, velocity in found]
+
+
 def urdf_limits(robot: Robot) -> URDFLimits:
     """The effort, velocity and position limits of the driven joints (Robot.arm_joint_names,
-    from the model) and of the two wheel joints (from the URDF file)."""
+    from the model) and of the wheel joints (from the URDF file)."""
     model = robot.model
-    right, left = (_wheel_joint_limit(robot, frame) for frame in robot.base.wheel_frames[:2])
-    speeds = [s for s in (right[1], left[1]) if s is not None]
+    inputs = [_input_limit(robot, links) for links in robot.base.input_wheel_links]
+    speeds = [s for _, velocities in inputs for s in velocities]
     torque, rate, position = {}, {}, {}
     for name, i in zip(robot.arm_joint_names, robot.arm_indices, strict=True):
         effort, velocity = _given(model.effortLimit[i]), _given(model.velocityLimit[i])
@@ -111,8 +125,8 @@ def urdf_limits(robot: Robot) -> URDFLimits:
         lo, hi = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
         if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
             position[name] = (lo, hi)
-    return URDFLimits((right[0], left[0]), min(speeds) if len(speeds) == 2 else None,
-                      torque, rate, position)
+    wheel_speed = None if None in speeds else min(s for s in speeds if s is not None)
+    return URDFLimits(tuple(t for t, _ in inputs), wheel_speed, torque, rate, position)
 
 
 def _positive(where: str, value: Any) -> float:
@@ -157,11 +171,17 @@ def _ranges(where: str, value: Any, robot: Robot) -> dict[str, tuple[float, floa
     return out
 
 
+def base_speed_keys(robot: Robot) -> tuple[str, ...]:
+    """The [limits] keys of the base velocities, in the order of v: V_max, W_max (v1, v2, eq. 4);
+    V_max, Vy_max, W_max (v_x, v_y, ω) for an omnidirectional base. W_max in deg/s."""
+    return ("V_max", "Vy_max", "W_max") if robot.base_columns == 3 else ("V_max", "W_max")
+
+
 def _robot_defaults(raw: Mapping[str, Any], robot: Robot, origin: str
-                    ) -> tuple[np.ndarray, tuple[float, float], dict[str, float],
+                    ) -> tuple[np.ndarray, tuple[float, ...], dict[str, float],
                                dict[str, tuple[float, float] | None]]:
-    """Torque, (V_max, W_max), rates and ranges (SI) for the keys missing from ``raw``: the
-    paper's robot takes PAPER_LIMITS, any other robot its URDF's limits."""
+    """Torque, the base speeds (base_speed_keys), rates and ranges (SI) for the keys missing
+    from ``raw``: the paper's robot takes PAPER_LIMITS, any other robot its URDF's limits."""
     if tuple(robot.arm_joint_names) == PAPER_JOINTS:
         table = PAPER_LIMITS
         torque = np.array(table["torque"], dtype=float)
@@ -172,17 +192,18 @@ def _robot_defaults(raw: Mapping[str, Any], robot: Robot, origin: str
     wheels = urdf.wheel_torque
     if "torque" not in raw and None in wheels:
         raise InputError(f"{origin}: limits.torque is required: the URDF gives no effort limit "
-                         f"for the wheel joint(s) of frames {robot.base.wheel_frames[0]!r}, "
-                         f"{robot.base.wheel_frames[1]!r}")
+                         f"for the wheel joint(s) of "
+                         f"{[list(links) for links in robot.base.input_wheel_links]}")
     base = urdf.base_speeds(robot)
-    missing = [key for key in ("V_max", "W_max") if key not in raw]
+    keys = base_speed_keys(robot)
+    missing = [key for key in keys if key not in raw]
     if missing and base is None:
         raise InputError(f"{origin}: limits.{missing[0]} is required: the URDF gives no "
                          "velocity limit for the wheel joints")
     torque = np.array([*(math.inf if w is None else w for w in wheels),
                        *(urdf.joint_torque.get(name, math.inf)
                          for name in robot.arm_joint_names)])
-    return torque, base or (math.inf, math.inf), urdf.joint_rate, {**urdf.position}
+    return torque, base or (math.inf,) * len(keys), urdf.joint_rate, {**urdf.position}
 
 
 def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario") -> Limits:
@@ -191,28 +212,30 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
     unknown = sorted(set(raw) - LIMIT_KEYS)
     if unknown:
         raise InputError(f"{origin}: unknown key limits.{unknown[0]}; known: {sorted(LIMIT_KEYS)}")
-    if robot.base_kind != "differential":
-        raise InputError(f"{origin}: [limits] (the limit QP) is for differential-drive bases; "
-                         f"this robot's base is {robot.base_kind}")
+    keys = base_speed_keys(robot)
+    if "Vy_max" in raw and "Vy_max" not in keys:
+        raise InputError(f"{origin}: limits.Vy_max (the lateral speed) is for omnidirectional "
+                         f"bases; this robot's base is {robot.base_kind}")
     table = {**PAPER_LIMITS, **raw}
     names, n, arm = robot.joint_names, robot.n_reduced, robot.arm_joint_names
     torque, speeds, rates, ranges = _robot_defaults(raw, robot, origin)
     if "torque" in raw:
-        given = raw["torque"]
-        if not isinstance(given, list) or len(given) != n:
-            raise InputError(f"{origin}: limits.torque must be a list of {n} numbers "
-                             "(τ_r, τ_l, arm)")
+        given, size = raw["torque"], robot.n_inputs
+        if not isinstance(given, list) or len(given) != size:
+            wheels = ", ".join(f"τ_{name}" for name in robot.wheel_names)
+            raise InputError(f"{origin}: limits.torque must be a list of {size} numbers "
+                             f"({wheels}, arm)")
         torque = np.array([_positive(f"{origin}: limits.torque[{i}]", t)
                            for i, t in enumerate(given)])
     speed = np.full(n, np.inf)
-    speed[:2] = speeds
-    if "V_max" in raw:
-        speed[0] = _positive(f"{origin}: limits.V_max", raw["V_max"])
-    if "W_max" in raw:
-        speed[1] = math.radians(_positive(f"{origin}: limits.W_max", raw["W_max"]))
+    speed[:len(keys)] = speeds
+    for k, key in enumerate(keys):
+        if key in raw:
+            value = _positive(f"{origin}: limits.{key}", raw[key])
+            speed[k] = math.radians(value) if key == "W_max" else value
     rates = {**rates, **_rates(f"{origin}: limits.joint_rate", raw.get("joint_rate", {}), robot)}
     for name, rate in rates.items():
-        speed[2 + arm.index(name)] = rate
+        speed[robot.base_columns + arm.index(name)] = rate
     ranges = {**ranges, **_ranges(f"{origin}: limits.position", raw.get("position", {}), robot)}
     position = {names.index(name): pair for name, pair in ranges.items() if pair is not None}
     alpha = table["alpha_position"]
