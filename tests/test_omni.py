@@ -184,13 +184,6 @@ def test_roller_angles_only_for_omnidirectional_bases(tmp_path: Path) -> None:
         wmm.Robot.from_config(_description(tmp_path, text))
 
 
-def test_limits_are_refused_for_an_omnidirectional_base(pro: wmm.Robot) -> None:
-    from wmm.scenario.limits import parse_limits
-
-    with pytest.raises(wmm.InputError, match="limit QP.*this robot's base is omnidirectional"):
-        parse_limits({}, pro)
-
-
 def test_the_planner_is_refused_for_an_omnidirectional_base(pro: wmm.Robot) -> None:
     import tomllib
 

@@ -16,13 +16,15 @@ unit-consistent across wheel and joint torques, unlike ‖τ − τ_nom‖².
 
 More wheels than base velocities (an omnidirectional base: four mecanum wheels, three base
 velocities, wmm.model.omni_base): τ has n + 1 entries, SᵀB is n × (n + 1) of rank n and W only
-semidefinite — the wheel torques along N = null(SᵀB), the spin mode (1, −1, −1, 1), move
-nothing. They still count against the torque box, and the QP uses them: a reduced force whose
-least-norm wheel torques (SᵀB)⁺u break the box may be reachable exactly with some spin added.
-The cost gets γ ‖Π (τ − τ_nom)‖², Π = I − (SᵀB)⁺SᵀB the projector onto N and γ = SPIN_WEIGHT ·
-tr(W)/(n + 1): the Hessian is definite, τ_nom = (SᵀB)⁺u has Π τ_nom = 0, and the optimum is the
-least-change acceleration first (to a relative 1e-6), the least spin second. The base speed
-limits bound the body twist, |v_x|, |v_y|, |ω|, instead of eq. 4's v1, v2.
+semidefinite — wheel torques along N = null(SᵀB), the spin mode (TIAGo Pro: (1, 1, −1, −1)/2
+for front right, front left, rear right, rear left), move nothing. They still count against
+the torque box, and the QP uses them: a reduced force whose least-norm wheel torques (SᵀB)⁺u
+break the box may be reachable exactly with some spin added. The cost gets γ ‖Π (τ − τ_nom)‖²,
+Π = I − (SᵀB)⁺SᵀB the projector onto N, γ = SPIN_WEIGHT times the mean of W's diagonal over
+the wheel torques: the Hessian is definite, Π τ_nom = 0 for τ_nom = (SᵀB)⁺u, and the optimum
+is the least acceleration change first, the least spin second, up to terms of γ's order
+(measured: 6e-8 N m on a spin of 0.01 N m, tests/test_limits_omni.py). The base speed limits
+bound the body twist |v_x|, |v_y|, |ω| instead of eq. 4's v1, v2.
 
 Barriers (wmm.control.barriers): speed limits (relative degree 1), joint ranges and obstacle
 distances (relative degree 2, higher-order CBFs), the ground contact's friction pyramid and ZMP
@@ -73,7 +75,8 @@ _MAX_ITERATIONS = 200
 """Active-set iterations before a solve counts as failed (each adds or drops one row)."""
 SPIN_WEIGHT = 1e-6
 """Weight of the torques that move nothing (an omnidirectional base's wheel spin mode),
-relative to W's mean eigenvalue: it makes the Hessian definite (module docstring)."""
+relative to W's mean diagonal entry over the wheel torques: it makes the Hessian definite
+(module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -191,6 +194,8 @@ class LimitedController:
         n, p = robot.n_inputs, sum(b.size for b in self.barriers)
         self._n, self._p = n, p
         self._spin = spin_projector(robot)
+        self._spin_columns = (np.array([], dtype=np.int64) if self._spin is None
+                              else np.flatnonzero(np.diag(self._spin) > 1e-12))
         # x = [τ, δ]; rows: barriers [Â I] x ≥ b̂, slacks δ ≥ 0, the box ±τ ≥ −τ_max
         self._H = np.zeros((n + p, n + p))
         self._H[n:, n:] = _EPSILON * limits.slack_penalty * np.eye(p)
@@ -270,7 +275,8 @@ class LimitedController:
         n, p, torque = self._n, self._p, self.limits.torque
         self._H[:n, :n] = problem.W
         if self._spin is not None:  # more wheels than base velocities: W is only semidefinite
-            self._H[:n, :n] += SPIN_WEIGHT * np.trace(problem.W) / n * self._spin
+            scale = problem.W[self._spin_columns, self._spin_columns].mean()
+            self._H[:n, :n] += SPIN_WEIGHT * scale * self._spin
         self._g[:n] = -problem.W @ tau_nominal
         self._G[:p, :n] = problem.A
         self._low[:p] = problem.b
