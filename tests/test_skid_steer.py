@@ -1,11 +1,12 @@
-"""The skid-steer base (Kozłowski & Pazderski's ICR constraint), on a four-wheel rover + Panda.
+"""The skid-steer base (Kozłowski & Pazderski's ICR constraint): a four-wheel rover + Panda made
+here, and the bundled skid_ur5 (urdf/skid_base.urdf, Husky-like, + the UR5 through [[mount]]).
 
 Truth from outside the code under test: Pinocchio's own frame velocities of the four real
 wheels (locked, still frames of the model) for q̇ = S v — the platform's lateral velocity obeys
 v_y + x_ICR ω = 0, each wheel rolls forward at r ψ̇_side (no longitudinal slip) and slips
 sideways at ω (x_i − x_ICR) (1e-12); the generalized force of each real wheel's force
 (τ_side / 2) / r e_f at its centre, summed (Pinocchio's Jacobians), against B τ (1e-12); finite
-differences for Ṁ − 2C and J (central, step 1e-6, tolerance 1e-6 as in test_tiago.py).
+differences for Ṁ − 2C, J and J̇ v (central, step 1e-6, tolerance 1e-6 as in test_tiago.py).
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ from wmm.files.data import data_dir, robots_dir
 FD_STEP, FD_TOL, TOL = 1e-6, 1e-6, 1e-12
 WHEELS = {"front_right": (0.2, -0.25), "front_left": (0.2, 0.25), "rear_right": (-0.2, -0.25),
           "rear_left": (-0.2, 0.25)}
+SKID_UR5_WHEELS = {"front_right": (0.256, -0.2854), "front_left": (0.256, 0.2854),
+                   "rear_right": (-0.256, -0.2854), "rear_left": (-0.256, 0.2854)}
+"""urdf/skid_base.urdf's wheel joint origins (m; radius 0.1651 m)."""
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -60,10 +64,33 @@ def folder(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("skid")
 
 
+@pytest.fixture(scope="module", params=["rover", "skid_ur5"])
+def skid(request, folder: Path) -> tuple[wmm.Robot, dict[str, tuple[float, float]]]:
+    """A skid-steer robot and its wheels' (x, y) in the platform frame."""
+    if request.param == "skid_ur5":
+        return wmm.Robot.from_config("skid_ur5"), SKID_UR5_WHEELS
+    return _skid_robot(folder), WHEELS
+
+
 @pytest.mark.parametrize("x_icr", [0.0, 0.05])
 def test_kinematics_are_kozlowski_pazderski(folder: Path, x_icr: float) -> None:
     skid = _skid_robot(folder, 'kind = "skid_steer"' + (f"\nicr_offset = {x_icr}" if x_icr
                                                           else ""))
+    _check_kinematics(skid, WHEELS, x_icr)
+
+
+def test_skid_ur5_kinematics() -> None:
+    skid = wmm.Robot.from_config("skid_ur5")
+    assert skid.arm_joint_names == [f"arm_{joint}_joint" for joint in (
+        "shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")]
+    assert (skid.nq, skid.n_reduced, skid.params["r"], skid.params["R"]) == (9, 8, 0.1651,
+                                                                             0.5708)
+    assert skid.floor_height == 0.0
+    _check_kinematics(skid, SKID_UR5_WHEELS, 0.0)
+
+
+def _check_kinematics(skid: wmm.Robot, wheels: dict[str, tuple[float, float]],
+                      x_icr: float) -> None:
     assert skid.base_kind == "skid_steer" and skid.n_constraints == 1
     assert any(f"ICR line at x_ICR = {x_icr:g} m" in note for note in skid.notes)
     model, data, r = skid.model, skid.data, skid.params["r"]
@@ -78,19 +105,19 @@ def test_kinematics_are_kozlowski_pazderski(folder: Path, x_icr: float) -> None:
         omega = twist.angular[2]
         assert abs(twist.linear[1] + x_icr * omega) < TOL
         right, left = skid.wheel_speeds(q, v)
-        for name, (x, y) in WHEELS.items():
+        for name, (x, y) in wheels.items():
             frame = model.getFrameId(f"{name}_wheel_link")
             u = yaw.rotation.T @ pin.getFrameVelocity(model, data, frame, _LWA).linear
             assert abs(u[0] - r * (right if y < 0 else left)) < TOL  # no longitudinal slip
             assert abs(u[1] - omega * (x - x_icr)) < TOL  # the skid
 
 
-def test_side_torques_are_the_wheels_forces(folder: Path) -> None:
-    skid = _skid_robot(folder)
+def test_side_torques_are_the_wheels_forces(skid) -> None:
+    skid, wheels = skid
     r, b = skid.params["r"], skid.params["R"] / 2
     expected = np.eye(skid.n_reduced)
     expected[:2, :2] = [[1 / r, 1 / r], [b / r, -b / r]]
-    assert b == pytest.approx(0.25, abs=1e-15)
+    assert b == pytest.approx(abs(wheels["front_left"][1]), abs=1e-15)
     assert np.abs(skid.reduced_input_matrix() - expected).max() < TOL
     model, data = skid.model, skid.data
     rng = np.random.default_rng(9)
@@ -100,7 +127,7 @@ def test_side_torques_are_the_wheels_forces(folder: Path) -> None:
         pin.updateFramePlacements(model, data)
         forward = np.array([math.cos(q[2]), math.sin(q[2]), 0.0])
         force = np.zeros(skid.nv)
-        for name, (_, y) in WHEELS.items():
+        for name, (_, y) in wheels.items():
             J = pin.getFrameJacobian(model, data, model.getFrameId(f"{name}_wheel_link"), _LWA)
             force += J[:3].T @ forward * (tau[0] if y < 0 else tau[1]) / 2 / r
         B = skid.input_matrix(q)
@@ -110,8 +137,8 @@ def test_side_torques_are_the_wheels_forces(folder: Path) -> None:
         assert np.abs(S.T @ B - expected).max() < TOL
 
 
-def test_mass_matrix_coriolis_and_jacobian(folder: Path) -> None:
-    skid = _skid_robot(folder)
+def test_mass_matrix_coriolis_and_jacobian(skid) -> None:
+    skid, _ = skid
     rng = np.random.default_rng(10)
     for _ in range(5):
         q, v = skid.random_configuration(rng), rng.normal(size=skid.n_reduced)
@@ -124,6 +151,10 @@ def test_mass_matrix_coriolis_and_jacobian(folder: Path) -> None:
         assert np.abs(N + N.T).max() < FD_TOL
         Xdot = (skid.task(q + FD_STEP * qdot) - skid.task(q - FD_STEP * qdot)) / (2 * FD_STEP)
         assert np.abs(skid.task_jacobian(q) @ v - Xdot).max() < FD_TOL
+        Jv_rate = (skid.task_jacobian(q + FD_STEP * qdot) @ v
+                   - skid.task_jacobian(q - FD_STEP * qdot) @ v) / (2 * FD_STEP)
+        assert np.abs(skid.task_jacobian_rate(q, v) @ v - Jv_rate).max() < FD_TOL
+        assert np.abs(skid.task_drift(q, v) - Jv_rate).max() < FD_TOL
 
 
 @pytest.mark.parametrize(("base", "message"), [
@@ -148,3 +179,18 @@ def test_skid_rover_reaches_the_rover_goal(folder: Path, tmp_path: Path) -> None
     assert summary["status"] == "completed" and summary["final_position_error_m"] < 0.01
     assert summary["max_lyapunov_increase"] <= 0.0 and summary["max_constraint_residual"] < 1e-12
     assert set(summary["max_abs_tau"]) >= {"tau_r", "tau_l"}  # the side torques
+
+
+def test_skid_ur5_reaches_its_goal(tmp_path: Path) -> None:
+    """`wmm simulate --robot skid_ur5`: its default scenario skid_ur5_reach (the compiled
+    kernel: a skid steer is a differential drive about its ICR line)."""
+    from wmm.cli import main
+
+    assert main(["simulate", "--robot", "skid_ur5", "--out", str(tmp_path / "out"),
+                 "--no-replay"]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["final_position_error_m"] < 0.01
+    assert summary["time_to_goal_s"] < 120
+    assert abs(summary["final_task_error"]["phi"]) < math.radians(1)
+    assert summary["max_lyapunov_increase"] <= 0.0 and summary["max_constraint_residual"] < 1e-12
+    assert summary["limits_exceeded"] == {}  # the URDF's wheel and UR5 limits (every step)
