@@ -194,3 +194,54 @@ def test_skid_ur5_reaches_its_goal(tmp_path: Path) -> None:
     assert abs(summary["final_task_error"]["phi"]) < math.radians(1)
     assert summary["max_lyapunov_increase"] <= 0.0 and summary["max_constraint_residual"] < 1e-12
     assert summary["limits_exceeded"] == {}  # the URDF's wheel and UR5 limits (every step)
+
+
+SKID_LIMITS = {"torque": [0.25, 0.25, 150.0, 150.0, 150.0, 28.0, 28.0, 28.0], "V_max": 0.08,
+               "W_max": 3.0, "joint_rate": {"arm_shoulder_lift_joint": 2.0},
+               "position": {"arm_shoulder_pan_joint": [-35.0, 35.0]}}
+"""Tight limits for skid_ur5_reach: the plain APF needs 0.358 N m on the right side, 0.101 m/s,
+4.0°/s, 2.7°/s on the shoulder lift and the pan at −37.2°."""
+
+
+def test_skid_ur5_limits_from_its_urdf_and_held_by_the_qp() -> None:
+    """Defaults: a side's torque bound is twice a wheel's effort (the side's torque is split
+    equally), V_max = r ψ̇_max, W_max = r ψ̇_max / b (yourdfpy's reading of the URDFs); the limit
+    QP holds tight limits at every step where the plain APF breaks them, and still arrives."""
+    import tomllib
+
+    import yourdfpy
+
+    from wmm.control.limits import LimitedController, violations
+    from wmm.scenario.limits import parse_limits
+    from wmm.scenario.scenario import parse_scenario
+    from wmm.simulation.simulate import simulate
+
+    skid = wmm.Robot.from_config("skid_ur5")
+    base = yourdfpy.URDF.load(str(data_dir() / "skid_base.urdf"), build_scene_graph=False,
+                              load_meshes=False).joint_map
+    wheel = base["front_right_wheel_joint"].limit
+    assert all(base[f"{name}_wheel_joint"].limit.effort == wheel.effort for name in WHEELS)
+    defaults = parse_limits({}, skid)
+    assert np.array_equal(defaults.torque[:2], [2 * wheel.effort, 2 * wheel.effort])  # 60 N m
+    r, b = 0.1651, 0.2854
+    assert defaults.speed[:2] == pytest.approx([r * wheel.velocity, r * wheel.velocity / b],
+                                               rel=1e-15)
+    assert defaults.torque[2:].tolist() == [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]  # the UR5's
+    assert defaults.speed[2:].tolist() == [3.15, 3.15, 3.15, 3.2, 3.2, 3.2]
+    raw = tomllib.loads((robots_dir() / "scenarios" / "skid_ur5_reach.toml").read_text())
+    scenario = parse_scenario({**raw, "limits": SKID_LIMITS}, skid)
+    limits = scenario.limits
+    assert limits is not None
+    q0 = scenario.start_configuration(skid)
+    plain = simulate(skid, scenario.apf(), q0, options=scenario.options)
+    excess = violations(skid, limits, plain.extremes)
+    for name in ("tau_r", "v1", "v2", "rate_arm_shoulder_lift_joint",
+                 "arm_shoulder_pan_joint_range"):
+        assert excess[name] > 1e-3, (name, excess[name])
+    limited = LimitedController(scenario.apf(), skid, limits)
+    run = simulate(skid, limited, q0, options=scenario.options, recorders=limited.recorders())
+    worst = violations(skid, limits, run.extremes)
+    assert max(worst.values()) <= 1e-8, worst
+    assert limited.statistics.slack_evaluations == 0 and limited.statistics.failures == 0
+    assert np.abs(run.extremes["tau"][:, 0]).max() >= 0.25 - 1e-9  # the right side at its bound
+    assert np.linalg.norm(run.arrays["X"][-1, :3] - scenario.goal_X[:3]) < 0.005
