@@ -218,3 +218,23 @@ def test_tiago_pro_reaches_its_goal(tmp_path: Path) -> None:
         # have: 15 mm/s at most here, the arm doing most of the sideways reach)
         assert np.abs(arrays["v"][:, 1]).max() > 0.01
         assert arrays["v"].shape[1] == 11 and arrays["wheel_speed"].shape[1] == 4
+
+
+def test_posture_spring_acts_on_the_arm_rates_only(pro: wmm.Robot) -> None:
+    """controller.posture on an omnidirectional base: u −= K_p (θ − θ_ref) on v[3:] (the arm
+    rates), nothing on v_x, v_y, ω (exact: the same arithmetic otherwise)."""
+    import tomllib
+
+    from wmm.scenario.scenario import parse_scenario
+
+    raw = tomllib.loads((robots_dir() / "scenarios" / "tiago_pro_reach.toml").read_text())
+    plain = parse_scenario(raw, pro)
+    raw["controller"]["posture"] = {"gain": 2.0, "reference": {"arm_left_4_joint": -60.0}}
+    sprung = parse_scenario(raw, pro)
+    q = plain.start_configuration(pro)
+    terms = pro.terms(q, np.random.default_rng(5).normal(size=pro.n_reduced))
+    difference = sprung.apf().reduced_force(terms) - plain.apf().reduced_force(terms)
+    expected = np.zeros(pro.n_reduced)
+    arm_4 = pro.joint_names.index("arm_left_4_joint")
+    expected[arm_4] = -2.0 * (q[arm_4] - math.radians(-60.0))  # v index = q index for m = 0
+    assert np.abs(difference - expected).max() < 1e-12

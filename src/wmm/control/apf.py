@@ -29,8 +29,9 @@ damped. Two optional terms, both off by default (the paper's law, bit for bit):
 * joint damping, u −= D v (D symmetric positive semi-definite, (n−1)×(n−1)):
   dV/dt = −Ẋᵀ K_D Ẋ − vᵀ D v. With D > 0, dV/dt = 0 forces v = 0, and the equilibria are
   Jᵀ K e = 0: e = 0 wherever J has full row rank;
-* a posture spring on the directly driven joints, u[2:] −= K_p (θ − θ_ref) (θ = q[arm],
-  θ̇ = v[2:] since S is the identity there), with its potential in V:
+* a posture spring on the directly driven joints, u[arm] −= K_p (θ − θ_ref) (θ = q[arm],
+  θ̇ = v[arm], the last entries of v — v[2:] for a differential drive, v[3:] for an
+  omnidirectional base — since S is the identity there), with its potential in V:
   V = φ_art + ½ (θ − θ_ref)ᵀ K_p (θ − θ_ref) + ½ vᵀ Sᵀ M S v, dV/dt unchanged. The equilibria
   then balance the two springs, Jᵀ K e = [0, 0, K_p (θ − θ_ref)]: the goal is met exactly
   only if θ_ref is compatible with it.
@@ -88,7 +89,8 @@ class APFController:
     posture_reference: np.ndarray | None = None
     """θ_ref, required with posture_gain."""
     posture_joints: tuple[int, ...] = ()
-    """Positions in q of the directly driven joints θ (Robot.arm_indices), whose rates are v[2:]."""
+    """Positions in q of the directly driven joints θ (Robot.arm_indices), whose rates are the
+    last entries of v (after the base's)."""
 
     @classmethod
     def create(cls, goal: np.ndarray, K: np.ndarray, KD: np.ndarray,
@@ -130,7 +132,7 @@ class APFController:
         if self.joint_damping is not None:
             u -= self.joint_damping @ terms.v
         if self.posture_gain is not None:
-            u[2:] -= self.posture_gain @ self._posture_error(terms.q)
+            u[-len(self.posture_joints):] -= self.posture_gain @ self._posture_error(terms.q)
         return u
 
     def _posture_error(self, q: np.ndarray) -> np.ndarray:
