@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -224,3 +225,33 @@ def test_cli_reports_the_omni_limits(tmp_path: Path) -> None:
     assert report["qp"]["solves"] > 0 and report["slack_samples"] == 0
     assert max(report["max_violation"].values()) <= LOOP_TOL
     assert summary["limits_exceeded"] == {}
+
+
+def test_distance_rows_of_the_end_effector_sphere_on_the_omni_base(pro: wmm.Robot,
+                                                                    scenario) -> None:
+    """The distance barrier's rows in v = [v_x, v_y, ω, θ̇] (through S = R̃(φ) ⊕ I): for the end
+    effector's sphere and a ball, ρ = ‖c − o‖ − R − r_A, ∂ρ/∂q·S = nᵀ J, drift = nᵀ J̇ v
+    (Pinocchio's classical acceleration of the ee frame: a second route), to 1e-10."""
+    from wmm.control.distance_barrier import DistanceMeasure
+    from wmm.scenario.scenario import parse_scenario
+    from wmm.world.proximity import EE_RADIUS, ObstacleDistances
+
+    ball = {"shape": "sphere", "size": [0.1], "position": [0.98, 0.67, 0.61]}
+    raw = tomllib.loads((robots_dir() / "scenarios" / "tiago_pro_reach.toml").read_text())
+    world = parse_scenario({**raw, "obstacles": [ball]}, pro).world
+    distances = ObstacleDistances(pro, world)
+    measure = DistanceMeasure(distances, 0.05, buffer=1e3)  # every pair within reach
+    ee = next(k for k, (body, _) in enumerate(distances.pairs)
+              if distances.body_names[body] == "ee")
+    rng = np.random.default_rng(23)
+    for _ in range(4):
+        q = scenario.start_configuration(pro) + rng.normal(scale=0.1, size=pro.nq)
+        terms = pro.terms(q, rng.normal(scale=0.2, size=pro.n_reduced))
+        h, dh, drift, rate = measure(pro, terms)
+        offset = terms.X[:3] - np.array(ball["position"])
+        n = offset / np.linalg.norm(offset)
+        rho = np.linalg.norm(offset) - ball["size"][0] - EE_RADIUS
+        assert abs(h[ee] - (rho - 0.05)) <= ROW_TOL
+        assert np.abs(dh[ee] - n @ terms.J[:3]).max() <= ROW_TOL
+        assert abs(drift[ee] - n @ pro.task_drift(terms.q, terms.v)[:3]) <= ROW_TOL
+        assert rate[ee] == 0.0
