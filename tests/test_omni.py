@@ -238,3 +238,11 @@ def test_posture_spring_acts_on_the_arm_rates_only(pro: wmm.Robot) -> None:
     arm_4 = pro.joint_names.index("arm_left_4_joint")
     expected[arm_4] = -2.0 * (q[arm_4] - math.radians(-60.0))  # v index = q index for m = 0
     assert np.abs(difference - expected).max() < 1e-12
+
+
+def test_tiago_pro_stands_on_its_four_wheels(pro: wmm.Robot) -> None:
+    """The support is the four mecanum wheels' contacts, (±l_x, ±l_y) on the floor z = 0."""
+    support = pro.support
+    assert support is not None and support.floor == 0.0
+    assert support.names == pro.wheel_names
+    assert np.abs(support.points - [(LX, -LY), (LX, LY), (-LX, -LY), (-LX, LY)]).max() < TOL

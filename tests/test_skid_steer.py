@@ -245,3 +245,57 @@ def test_skid_ur5_limits_from_its_urdf_and_held_by_the_qp() -> None:
     assert limited.statistics.slack_evaluations == 0 and limited.statistics.failures == 0
     assert np.abs(run.extremes["tau"][:, 0]).max() >= 0.25 - 1e-9  # the right side at its bound
     assert np.linalg.norm(run.arrays["X"][-1, :3] - scenario.goal_X[:3]) < 0.005
+
+
+def test_skid_ur5_stands_on_its_four_wheels() -> None:
+    """The support is the four wheel contacts (urdf/skid_base.urdf's numbers); the static tip
+    margin is the centre of mass's distance to the nearest side of that rectangle, by hand."""
+    from wmm.dynamics.contact import static_margin
+
+    skid = wmm.Robot.from_config("skid_ur5")
+    support = skid.support
+    assert support is not None and support.floor == 0.0
+    expected = {f"{name}_wheel_link": point for name, point in SKID_UR5_WHEELS.items()}
+    assert set(support.names) == set(expected)
+    for name, point in zip(support.names, support.points, strict=True):
+        assert np.abs(point - expected[name]).max() < TOL
+    rng = np.random.default_rng(12)
+    for _ in range(10):
+        q = skid.random_configuration(rng)
+        com = pin.centerOfMass(skid.model, skid.data, q)[:2] - q[:2]
+        x, y = (np.array([[math.cos(q[2]), math.sin(q[2])],
+                          [-math.sin(q[2]), math.cos(q[2])]]) @ com)
+        hand = min(0.256 - x, x + 0.256, 0.2854 - y, y + 0.2854)
+        assert abs(static_margin(skid, q) - hand) < TOL
+
+
+def test_skid_ur5_centre_of_mass_barrier(tmp_path: Path) -> None:
+    """[limits] hold_com on the skid steer: the plain APF's static margin dips to 0.137 m, the
+    barrier keeps it ≥ com_margin = 0.145 m at every integrator step and the goal is reached.
+    No contact outputs (the tyre forces are modelled for differential drives) and no
+    hold_friction."""
+    import tomllib
+
+    from wmm.control.limits import LimitedController
+    from wmm.dynamics.contact import static_margin
+    from wmm.scenario.scenario import parse_scenario
+    from wmm.simulation.simulate import simulate
+
+    skid = wmm.Robot.from_config("skid_ur5")
+    raw = tomllib.loads((robots_dir() / "scenarios" / "skid_ur5_reach.toml").read_text())
+    scenario = parse_scenario({**raw, "limits": {"hold_com": True, "com_margin": 0.145}}, skid)
+    assert scenario.limits is not None
+    margin = {"static_margin": lambda robot, terms, tau, t: static_margin(robot, terms.q)}
+    q0 = scenario.start_configuration(skid)
+    plain = simulate(skid, scenario.apf(), q0, options=scenario.options, recorders=margin)
+    assert plain.extremes["static_margin"][0] < 0.145 - 5e-3
+    limited = LimitedController(scenario.apf(), skid, scenario.limits)
+    run = simulate(skid, limited, q0, options=scenario.options,
+                   recorders={**limited.recorders(), **margin})
+    assert run.extremes["static_margin"][0] >= 0.145 - 1e-8
+    assert limited.statistics.slack_evaluations == 0 and limited.statistics.solves > 0
+    assert np.linalg.norm(run.arrays["X"][-1, :3] - scenario.goal_X[:3]) < 0.005
+    with pytest.raises(wmm.InputError, match="hold_friction: the tyre forces are modelled for "
+                                             "differential drives; this robot's base is "
+                                             "skid_steer"):
+        parse_scenario({**raw, "limits": {"hold_friction": True}}, skid)

@@ -1,7 +1,10 @@
 """Ground contact: the ground wrench, the normal loads, the tyre forces and the tip-over margins.
 
 The robot touches the floor at its support (wmm.model.support: the two driven wheels and the
-passive supports, fixed points of the platform frame on the floor z = z_f). Everything the
+passive supports, fixed points of the platform frame on the floor z = z_f; a skid-steer or
+omnidirectional base: its wheels' contacts, for which the ground wrench, ZMP, normal loads and
+static margin below hold as they are, but the tyre forces are not modelled — their traction is
+nan, and the runs' contact outputs are left out). Everything the
 ground does to the robot follows from the whole-body motion, whatever the model's joints:
 
 Ground wrench. Pinocchio's centroidal momentum h_G = A_G(q) q̇ (linear and angular momentum at
@@ -120,7 +123,9 @@ def contact_map(robot: Robot, terms: Terms) -> ContactMap:
     # w = [F_z, Rᵀ(−n_ō,y, n_ō,x)] → N = L w
     moments = rotation.T @ np.vstack((-wrench[4], wrench[3]))
     loads = support.load_map @ np.vstack((wrench[2], moments))
-    return ContactMap(wrench, _traction(robot, terms), loads, rotation, com, origin)
+    traction = (_traction(robot, terms) if robot.base_kind == "differential"
+                else np.full((2, n + 1), np.nan))  # no tyre model for the other bases
+    return ContactMap(wrench, traction, loads, rotation, com, origin)
 
 
 def _traction(robot: Robot, terms: Terms) -> np.ndarray:

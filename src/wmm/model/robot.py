@@ -38,7 +38,7 @@ from wmm.model.base_layout import (
 from wmm.model.inverse_task import inverse_task
 from wmm.model.omni_base import OmniBase
 from wmm.model.params import load_parameters
-from wmm.model.support import Support, find_support
+from wmm.model.support import Support, find_support, wheel_support
 from wmm.model.terms import Terms
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -161,11 +161,12 @@ class Robot:
         if description.base_kind == "differential":
             support = robot._find_support(description.casters, parse_xml(built.urdf_path))
         elif description.casters is not None:
-            raise InputError(f"{path}: base.casters: the ground contact is modelled for "
-                             f"differential bases only, not {description.base_kind}")
+            raise InputError(f"{path}: base.casters: a {description.base_kind} base stands on "
+                             "its wheels alone (casters are for differential drives)")
         else:
-            support = (f"support: not modelled for a {description.base_kind} base (no contact "
-                       "outputs)")
+            links = tuple(link for side in robot.base.input_wheel_links for link in side)
+            robot.support, support = wheel_support(robot.model, robot.base.yaw_joint, links,
+                                                   robot.floor_height)
         robot.notes = (*built.notes, robot._geometry_note(), support)
         robot.name, robot.default_scenario = description.source.stem, description.scenario
         log_notes(Path(path), list(robot.notes))

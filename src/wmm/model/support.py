@@ -7,6 +7,9 @@ taken as locked at its neutral pose, so its contact point does not move. The flo
 z = z_f where the wheels touch: z_f = (wheel centre height) − r, constant as the platform does
 not roll or pitch.
 
+A skid-steer or omnidirectional base stands on its wheels alone: its support is their contacts
+(``wheel_support``; no casters).
+
 The passive supports come from the description (``[base] casters = [[x, y], ...]``, m in the
 platform frame, wmm.model.description) or, failing that, from the URDF: the links whose name
 contains "caster" and that carry no further caster link (a swivel's wheel, not its fork; the
@@ -179,6 +182,19 @@ def _platform_positions(model: pin.Model, yaw_joint: str, frames: list[str]) -> 
                     for name in frames]).reshape(-1, 3)
     out[:, 2] += yaw.translation[2]
     return out
+
+
+def wheel_support(model: pin.Model, yaw_joint: str, wheel_links: tuple[str, ...],
+                  floor: float) -> tuple[Support, str]:
+    """The support of a base that stands on its wheels alone (skid steer, omnidirectional):
+    the wheel contacts below the wheel centres, and the note."""
+    points = _platform_positions(model, yaw_joint, list(wheel_links))[:, :2]
+    support = Support(wheel_links, points, floor)
+    corners = ", ".join(f"({x:.4g}, {y:.4g})" for x, y in support.points)
+    return support, (f"support: the {len(wheel_links)} wheel contacts at {corners} m (platform "
+                     f"frame), floor z = {floor:.4g} m; static tip margin and the centre-of-mass "
+                     "and ZMP barriers only (the tyre forces are modelled for differential "
+                     "drives)")
 
 
 def caster_links(xml: object) -> list[str]:

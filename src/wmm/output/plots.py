@@ -166,8 +166,10 @@ def ground_contact(robot: Robot, arrays: dict[str, np.ndarray],
     if "tip_margin" not in arrays or robot.support is None:
         fig, ax = plt.subplots(figsize=(7.5, 2), layout="constrained")
         ax.axis("off")
-        ax.text(0.5, 0.5, "no support polygon: give [base] casters in the robot description",
-                ha="center", va="center")
+        ax.text(0.5, 0.5, "no support polygon: give [base] casters in the robot description"
+                if robot.support is None else f"no contact outputs for a {robot.base_kind} base "
+                "(the tyre forces are modelled for differential drives)", ha="center",
+                va="center")
         return fig
     t = arrays["t"]
     fig, axes = _time_axes(3, 8.0)

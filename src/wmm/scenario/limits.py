@@ -255,6 +255,10 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
             robot.support is None):
         raise InputError(f"{origin}: limits.hold_friction / hold_zmp / hold_com need the "
                          "robot's support polygon: give [base] casters in its description")
+    if table["hold_friction"] and robot.base_kind != "differential":
+        raise InputError(f"{origin}: limits.hold_friction: the tyre forces are modelled for "
+                         f"differential drives; this robot's base is {robot.base_kind} (its "
+                         "hold_com and hold_zmp work)")
     return Limits(torque, speed, position,
                   _positive(f"{origin}: limits.alpha_speed", table["alpha_speed"]),
                   (_positive(f"{origin}: limits.alpha_position[0]", alpha[0]),
