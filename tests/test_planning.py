@@ -251,6 +251,37 @@ def test_the_reference_stays_within_the_limits(wall) -> None:
     np.testing.assert_allclose(integral, reference.travelled(end), atol=1e-9)
 
 
+@pytest.mark.parametrize("paced", [True, False], ids=["paced", "unpaced"])
+def test_the_reference_closes_on_obstacles_no_faster_than_the_barriers_allow(paced: bool) -> None:
+    """Straight at a wall, stopping 8 cm from it: with the barriers' pace
+    (wmm.planning.reference.BarrierPace) every pair closes along every segment at
+    −Δρ_k·ṡ ≤ β α₁ (ρ_k − m) (ṡ the segment's larger knot value; ρ from a separately built
+    ObstacleDistances; 1e-9 relative);
+    without it the reference closes faster than that near the wall (by 1.5×)."""
+    from wmm.planning.reference import BarrierPace
+
+    world = parse_world([{"shape": "box", "size": [0.2, 4.0, 4.5], "position": [3.0, 0.0, 2.0]}],
+                        "wall")
+    path = np.zeros((301, ROBOT.nq))
+    path[:, 4] = 1.4  # arm up: the platform's front meets the wall first
+    path[:, 0] = np.linspace(0.0, 2.42, len(path))
+    truth = ObstacleDistances(ROBOT, world)
+    rho = np.array([truth.distances(q, 0.0) for q in path])
+    assert 0.05 < rho[-1].min() < 0.1
+    model = ObstacleDistances(ROBOT, world)
+    pace = BarrierPace(lambda q: model.distances(q, 0.0), LIMITS.alpha_position[0],
+                       LIMITS.distance_margin)
+    reference = time_parameterize(ROBOT, path, LIMITS.speed, LIMITS.torque,
+                                  pace=pace if paced else None)
+    sdot = np.maximum(reference.sdot[:-1], reference.sdot[1:])
+    closing = -np.diff(rho, axis=0) * sdot[:, None]  # per segment and pair
+    allowed = pace.share * pace.alpha * (rho[:-1] - pace.margin)
+    if paced:
+        assert np.all(closing <= allowed * (1 + 1e-9))
+    else:
+        assert np.any(closing > 1.5 * allowed)  # measured 1.82
+
+
 def test_the_reference_waits_for_a_crossing_pedestrian() -> None:
     """A person crossing the robot's way at x = 1.5 m at t = 6 s (wmm.planning.waiting): the
     reference without waits comes closer to them than the margin at some 10 ms instant; the
@@ -434,6 +465,33 @@ class _HeldStill:
 
     def recorders(self):
         return self.inner.recorders()
+
+
+@pytest.mark.parametrize("short_of, held", [(0.3, True), (-0.3, True), (0.05, False)])
+def test_a_turn_in_place_waits_for_the_robot_to_reach_its_point(short_of: float,
+                                                                 held: bool) -> None:
+    """A reference that turns in place by 90° at P = (0, 0): a robot at the reference's
+    configuration but 0.3 m short of (or past) P along its heading holds the clock back (the
+    step is added to lag), one 5 cm off — within hold_error — does not. (Signed by v1_ref,
+    which is zero in a turn, the old rule never held.)"""
+    from wmm.control.tracking import TrackingController
+
+    headings = np.linspace(0.0, math.pi / 2, 200)
+    path = np.zeros((len(headings), ROBOT.nq))
+    path[:, 2] = headings
+    ox, oy = ROBOT.axle.offset  # C such that P stays at the origin
+    path[:, 0] = -(np.cos(headings) * ox - np.sin(headings) * oy)
+    path[:, 1] = -(np.sin(headings) * ox + np.cos(headings) * oy)
+    reference = time_parameterize(ROBOT, path, LIMITS.speed, LIMITS.torque)
+    scenario = parse_scenario(_scenario([6.0, 0.0, 3.0, 0.0], []), ROBOT)
+    tracking = TrackingController(ROBOT, reference, scenario.apf())
+    t = reference.duration / 2
+    q = reference.at(t)[0].copy()
+    assert abs(reference.at(t)[1][0]) <= 1e-9 and abs(reference.at(t)[1][1]) > 0.01
+    q[0] -= short_of * math.cos(q[2])
+    q[1] -= short_of * math.sin(q[2])
+    tracking.after_step(ROBOT, 0.01, q, np.zeros(ROBOT.n_reduced))
+    assert tracking.lag == (0.01 if held else 0.0)
 
 
 @pytest.mark.parametrize("hold", [True, False], ids=["held-back", "running-on"])

@@ -60,6 +60,9 @@ from wmm.model.robot import Robot, Terms
 from wmm.planning.reference import Reference
 from wmm.world.proximity import ObstacleDistances
 
+STANDING_SPEED = 1e-6
+"""m/s: |v1_ref| at or below which the reference's base counts as standing (turns, stops)."""
+
 
 @dataclass(frozen=True)
 class TrackingGains:
@@ -128,6 +131,8 @@ class TrackingController:
             return
         (e_x, _, e_phi), joints, v_ref, _ = self._errors_at(q, t)
         behind = np.r_[e_x, e_phi, joints] * np.sign(v_ref)  # > 0: the reference is ahead
+        if abs(v_ref[0]) <= STANDING_SPEED:  # a turn in place (or a stop): reach its point first
+            behind[0] = abs(e_x)
         if behind.max() > self.hold_error:
             self.lag += step
 

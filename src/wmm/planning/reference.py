@@ -26,6 +26,19 @@ this rather than a general TOPP solver (toppra) because the limits act on the re
 v, which are not the derivatives of any coordinates along the path (v1 is P's arc-length rate):
 on a known path each bound is a scalar bound on ṡ, and the pass is exact for it.
 
+The distance barriers' pace. The limit QP keeps every pair's h = ρ − m (m: the barrier's
+margin, wmm.control.distance_barrier) with ψ₁ = ḣ + α₁ h ≥ 0: a body may close on an obstacle
+at most at α₁ (ρ − m). A reference that closes faster is bent by the filter off its path (a
+door post approached head-on turns the robot into the post's side, where the filter and the
+tracking law hold each other still). So with ``pace`` each segment is capped, for every pair
+that closes along it (Δρ_k < 0, from the pair's distances at the knots: a geometric difference
+along the planned path, not a runtime derivative),
+
+    ṡ ≤ β α₁ (ρ_k − m) / (−Δρ_k)    (β = ``share`` < 1: ψ₁ of the reference ≥ (1 − β) α₁ h),
+
+which keeps the reference's own ψ₁ positive with a margin: the barrier rows stay inactive
+along it, and the filter acts only on what the tracking adds.
+
 Acceleration bounds. Moving axis i alone at acceleration a needs τ = (SᵀB)⁻¹(SᵀMS e_i a + Sᵀh),
 so with gravity g = (SᵀB)⁻¹ SᵀG held, a_i = min_j (τ_max,j − |g_j|)/|((SᵀB)⁻¹ SᵀMS)_ji|, taken
 at the start and goal configurations and scaled by ``accel_fraction`` (every axis accelerating at
@@ -36,7 +49,7 @@ actual motion within the hard limits; this only makes the reference one the robo
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +88,33 @@ def acceleration_bounds(robot: Robot, q: np.ndarray, torque: np.ndarray) -> np.n
     spare = np.maximum(torque - hold, 0.0)
     with np.errstate(divide="ignore"):
         return np.min(np.where(per_unit > 1e-12, spare[:, None] / per_unit, np.inf), axis=0)
+
+
+FLOOR = 1e-3
+"""m: the least ρ − m the pace counts (a path closer than the barrier's margin is slow, not
+untimeable)."""
+
+
+@dataclass(frozen=True)
+class BarrierPace:
+    """The distance barriers' pace (module docstring): ρ̇ ≥ −β α₁ (ρ − m) along the path."""
+
+    distances: Callable[[np.ndarray], np.ndarray]
+    """q → the signed distance ρ of every (body, obstacle) pair."""
+    alpha: float
+    """α₁ of the HOCBF (1/s)."""
+    margin: float
+    """m: the barrier's margin."""
+    share: float = 0.5
+    """β: the share of α₁ (ρ − m) the reference may close at."""
+
+    def speed_caps(self, q: np.ndarray) -> np.ndarray:
+        """ṡ_max per segment of the path q (inf where no pair closes)."""
+        rho = np.array([self.distances(state) for state in q])
+        closing = -np.diff(rho, axis=0)
+        room = self.share * self.alpha * np.maximum(rho[:-1] - self.margin, FLOOR)
+        with np.errstate(divide="ignore"):
+            return np.min(np.where(closing > 0, room / closing, np.inf), axis=1, initial=np.inf)
 
 
 @dataclass(frozen=True)
@@ -134,10 +174,10 @@ class Reference:
 
 def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np.ndarray,
                       speed_fraction: float = 0.8, accel_fraction: float = 0.3,
-                      stops: Sequence[int] = ()) -> Reference:
+                      stops: Sequence[int] = (), pace: BarrierPace | None = None) -> Reference:
     """The fastest reference along the path q within f·speed and the acceleration bounds, at
     rest at the knots ``stops`` too (indices into q once its zero steps are dropped: into the
-    returned Reference.q)."""
+    returned Reference.q), and with ``pace`` no faster than the distance barriers allow."""
     steps = reduced_steps(robot, q)
     keep = np.abs(steps).max(axis=1) > 1e-12
     steps, q = steps[keep], np.vstack([q[:1], q[1:][keep]])
@@ -148,6 +188,8 @@ def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np
         sdot_max = np.min(np.where(rate > 0, speed_fraction * speed / rate, np.inf), axis=1)
         sddot_max = np.min(np.where(rate > 0, accel / 2 / rate, np.inf), axis=1)
         curve_max = np.min(np.where(bend > 0, accel / 2 / bend, np.inf), axis=1)
+    if pace is not None:
+        sdot_max = np.minimum(sdot_max, pace.speed_caps(q))
     n = len(steps)
     v2 = np.zeros(n + 1)  # ṡ² at the path points; at rest at both ends
     cap = np.minimum(np.r_[sdot_max, 0.0], np.r_[0.0, sdot_max]) ** 2

@@ -50,7 +50,12 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     from wmm.control.limits import LimitedController
     from wmm.control.tracking import TrackingController
     from wmm.planning.goal import goal_configuration
-    from wmm.planning.reference import Reference, acceleration_bounds, time_parameterize
+    from wmm.planning.reference import (
+        BarrierPace,
+        Reference,
+        acceleration_bounds,
+        time_parameterize,
+    )
     from wmm.planning.roadmap import plan_path
     from wmm.planning.shortcut import Rates
     from wmm.planning.waiting import Blocked, wait_for_moving
@@ -75,9 +80,16 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
                      turning_radius=planner.turning_radius, rates=rates, upright=upright,
                      trees=planner.trees)
 
+    standing = World(tuple(o for o in world.obstacles if not o.moving))
+    pace = None
+    if standing.obstacles:  # the moving ones are left to the waits
+        fixed = ObstacleDistances(robot, standing)
+        pace = BarrierPace(lambda q: fixed.distances(q, 0.0), limits.alpha_position[0],
+                           limits.distance_margin)
+
     def timed(path: np.ndarray, stops: list[int]) -> Reference:
         return time_parameterize(robot, path, limits.speed, limits.torque,
-                                 planner.speed_fraction, planner.accel_fraction, stops)
+                                 planner.speed_fraction, planner.accel_fraction, stops, pace)
 
     reference = timed(plan.q, [])
     waiting: dict[str, Any] = {}
