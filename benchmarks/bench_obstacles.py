@@ -7,7 +7,9 @@ still measured: what the obstacles cost), "apf", "vortex" (wmm.control.obstacle_
 (the global plan tracked inside the limit QP, wmm.scenario.controller); each run is the
 scenario's own controller, ``Scenario.controller``.
 
-Every run lasts at least T_FINAL = 150 s. Honest accounting: the minimum clearance, the peak
+Every run lasts at least T_FINAL = 150 s, but a planned run ("plan") ends SETTLE = 30 s after
+its timed reference ends (if that is sooner): success is the goal held within tolerance then,
+as the last 30 s of a longer run would show it. Honest accounting: the minimum clearance, the peak
 torques and speeds are taken over every integrator step (SimulationResult.extremes); a run
 counts as a limit violation when any input, speed or joint position exceeds the robot's default
 limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6 at any step —
@@ -53,6 +55,9 @@ PLANNERS = ("blind", "apf", "vortex", "plan")
 T_FINAL = 150.0
 """s at least, for every planner: within the speed limits (V_max = 0.25 m/s) the classic worlds'
 60 s do not cover their paths."""
+SETTLE = 30.0
+"""s a planned run lasts after its timed reference (waits included) ends, within T_FINAL: the
+hand-over to the APF law and its settling happen in the first seconds after the reference."""
 EXCESS = 1e-6
 """Above this excess (N m, m/s, rad/s) a run counts as a limit violation."""
 
@@ -76,8 +81,13 @@ def run(job: tuple[str, str]) -> dict:
         return {**row, "outcome": "no_path", "clearance": None, "time_to_goal": None,
                 "error": None, "tau_wheels": None, "tau_arm": None, "speed": None,
                 "violation": False, "wall": time.perf_counter() - started}
-    plan = getattr(getattr(controller, "nominal", None), "plan", None)
-    result = simulate(robot, controller, q0, options=scenario.options,
+    tracking = getattr(controller, "nominal", None)
+    plan = getattr(tracking, "plan", None)
+    options = scenario.options
+    if plan is not None:  # judged SETTLE s after its timed reference ends
+        options = dataclasses.replace(options, t_final=min(
+            options.t_final, tracking.reference.duration + SETTLE))  # type: ignore[union-attr]
+    result = simulate(robot, controller, q0, options=options,
                       recorders={"clearance": lambda robot, terms, tau, t:
                                  distances.clearance(terms.q, t)})
     record_contact(robot, scenario, result)  # the outcome reads the tip margin: tipped
@@ -91,7 +101,7 @@ def run(job: tuple[str, str]) -> dict:
             "tau_wheels": float(tau[:2].max()), "tau_arm": float(tau[2:].max()),
             "speed": float(np.abs(extremes["v"][:, 0]).max()), "violation": worst > EXCESS,
             "planning": None if plan is None else plan["planning_time_s"],
-            "wall": time.perf_counter() - started}
+            "horizon": options.t_final, "wall": time.perf_counter() - started}
 
 
 def _kind(path: Path) -> str:
@@ -147,7 +157,8 @@ def main() -> None:
             print(f"{prefix}.outcome={r['outcome']}")
             print(f"{prefix}.limits={'exceeded' if r['violation'] else 'held'}")
             print(f"{prefix}.min_clearance_m={r['clearance']}")
-            print(f"{prefix}.time_to_goal_s={r['time_to_goal']}", flush=True)
+            print(f"{prefix}.time_to_goal_s={r['time_to_goal']}")
+            print(f"{prefix}.horizon_s={r.get('horizon')}", flush=True)
     for m in planners:
         mine = [r for r in rows if r["method"] == m]
         for kind in sorted({r["kind"] for r in mine}):
