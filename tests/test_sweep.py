@@ -126,6 +126,51 @@ values = ["apf", "vortex"]
     assert first.scenario["simulation"]["t_final"] == 5.0
 
 
+def test_the_generators_write_the_benchmark_worlds_byte_for_byte(robot) -> None:
+    """wmm.sweep.worlds is the benchmark's generator: its text for every random world and for
+    every 10th room is the committed file's (so a world axis by seed is those worlds)."""
+    from wmm.sweep.worlds import random_world, room_world
+
+    worlds = Path(__file__).resolve().parents[1] / "benchmarks" / "scenarios"
+    for seed in range(20):
+        assert random_world(robot, seed) == (worlds / f"random_{seed:02d}.toml").read_text()
+    for seed in range(0, 200, 10):
+        assert room_world(robot, seed) == (worlds / "rooms" / f"room_{seed:03d}.toml").read_text()
+
+
+def test_a_world_axis_generates_each_seed(tmp_path: Path) -> None:
+    """key = "world": each seed's generated room is the run's base scenario (obstacles, goal
+    and the world's own tables, as the committed file), then ``set`` and the other axes; seeds
+    beyond the committed 200 generate new rooms."""
+    import tomllib
+
+    path = tmp_path / "rooms.toml"
+    path.write_text("""
+[sweep]
+set = { "simulation.t_final" = 5.0 }
+[[axis]]
+key = "world"
+name = "room"
+generator = "rooms"
+values = [3, 250]
+[[axis]]
+key = "planner.method"
+values = ["apf", "plan"]
+""")
+    sweep, _ = load_sweep(path)
+    assert [run.axes for run in sweep.runs] == [
+        {"room": 3, "planner.method": "apf"}, {"room": 3, "planner.method": "plan"},
+        {"room": 250, "planner.method": "apf"}, {"room": 250, "planner.method": "plan"}]
+    committed = tomllib.loads((Path(__file__).resolve().parents[1] / "benchmarks" /
+                               "scenarios" / "rooms" / "room_003.toml").read_text())
+    first = sweep.runs[0]
+    assert first.scenario["obstacles"] == committed["obstacles"]
+    assert first.scenario["goal"] == committed["goal"]
+    assert first.scenario["simulation"]["t_final"] == 5.0
+    assert first.origin == "rooms world 3 (wmm.sweep.worlds)"
+    assert sweep.runs[2].scenario["obstacles"] != committed["obstacles"]
+
+
 def test_cluster_and_in_process_give_identical_rows(tmp_path: Path, robot, in_process) -> None:
     sweep, _ = load_sweep(_sweep_file(tmp_path, [0.5, 1.0, 2.0, 3.0]))
     with _two_processes() as cluster, distributed.Client(cluster) as client:
@@ -305,6 +350,9 @@ def test_plots_show_the_shares_and_times_of_the_table(tmp_path: Path) -> None:
     ('key = "scenario"\nfiles = "nothing_*.toml"', "matches no file"),
     ('key = "obstacles.size"\nvalues = [1.0]', "cannot be varied"),
     ('key = "controller.K"\nvalues = [1.0]\nfiles = "a"', "files does not apply"),
+    ('key = "world"\ngenerator = "mars"\nvalues = [1]', "generator must be one of"),
+    ('key = "world"\ngenerator = "rooms"\nvalues = [-1]', "seeds must be non-negative"),
+    ('key = "world"\nvalues = [1]', "generator must be one of"),
 ])
 def test_a_bad_axis_is_one_line_before_any_run(tmp_path: Path, capsys, axis: str,
                                                 message: str) -> None:

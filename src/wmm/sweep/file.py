@@ -25,18 +25,24 @@ A sweep file is strict TOML (wmm.files.tomlfile: an unknown section or key is an
     files = "../scenarios/random_*.toml"   # relative to the sweep file
 
     [[axis]]
+    key = "world"                  # generated worlds by seed (wmm.sweep.worlds): the base
+    generator = "rooms"            # scenario itself, as the ``scenario`` axis' files are;
+    range = [200, 299, 1]          # "rooms" or "random"
+
+    [[axis]]
     key = "seed"                   # perturbed starts: seeds of numpy's default_rng
     range = [0, 9, 1]
     perturb = { "start.X" = [0.1, 0.1, 0.0, 5.0] }   # standard deviations, in the key's units
 
 A run's scenario is resolved in this order: the base scenario's tables (of the ``scenario``
-axis' file if there is one), ``set``, the axes' values in their order, then the perturbation
-(base value + σ·N(0, 1), the key's base value must be given in the scenario or ``set``).
-Values are in the scenario file's units (degrees for angles). Each run's scenario is parsed
-(wmm.scenario.scenario.parse_scenario) before any run starts, so a bad axis — an unknown key, an
-empty list, a wrong type, a value the scenario refuses — is one InputError line naming the axis
-and the run. A run is identified by the hash of its resolved scenario and robot
-(:func:`run_id`): the key of resume (wmm.sweep.runner); two runs with the same hash are an error.
+axis' file or the ``world`` axis' generated world if there is one), ``set``, the axes' values
+in their order, then the perturbation (base value + σ·N(0, 1), the key's base value must be
+given in the scenario or ``set``). Values are in the scenario file's units (degrees for
+angles). Each run's scenario is parsed (wmm.scenario.scenario.parse_scenario) before any run
+starts, so a bad axis — an unknown key, an empty list, a wrong type, a value the scenario
+refuses — is one InputError line naming the axis and the run. A run is identified by the hash
+of its resolved scenario and robot (:func:`run_id`): the key of resume (wmm.sweep.runner); two
+runs with the same hash are an error.
 """
 
 from __future__ import annotations
@@ -47,6 +53,7 @@ import hashlib
 import itertools
 import json
 import math
+import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,10 +68,14 @@ from wmm.model.robot import Robot, load_paper_robot
 from wmm.scenario.scenario import parse_scenario, scenario_path, scenario_robot
 
 _SECTIONS = {"sweep": {"scenario", "robot", "combine", "set", "retries"},
-             "axis": {"key", "name", "values", "range", "scale", "files", "perturb"}}
+             "axis": {"key", "name", "values", "range", "scale", "files", "perturb",
+                      "generator"}}
 COMBINATIONS = ("grid", "zip")
-SCENARIO_AXIS, SEED_AXIS = "scenario", "seed"
-"""The two axes that are not scenario keys: the base scenario's file, the perturbation seed."""
+SCENARIO_AXIS, WORLD_AXIS, SEED_AXIS = "scenario", "world", "seed"
+"""The axes that are not scenario keys: the base scenario's file, a generated world's seed, the
+perturbation seed."""
+BASE_AXES = (SCENARIO_AXIS, WORLD_AXIS)
+"""The axes that give the base scenario (at most one per sweep)."""
 _FIXED_SECTIONS = {"robot", "obstacles"}
 """Scenario sections an axis cannot vary key by key: the sweep's robot is one, obstacles come
 as whole world files (the scenario axis)."""
@@ -81,7 +92,8 @@ class Axis:
     values: tuple[Any, ...]
     """As the table shows them: numbers, strings (a world file's stem), lists."""
     settings: tuple[Any, ...]
-    """What each value sets: the scenario value (value · scale), a world file's tables, a seed."""
+    """What each value sets: the scenario value (value · scale), a world's (origin, tables),
+    a seed."""
     perturb: dict[str, np.ndarray] = field(default_factory=dict)
 
 
@@ -196,13 +208,14 @@ def _axis(table: dict[str, Any], number: int, folder: Path) -> Axis:
     where = f"axis {number}"
     key = table.get("key")
     if not isinstance(key, str) or not key:
-        raise InputError(f"{where}: key must be a scenario key, {SCENARIO_AXIS!r} or "
-                         f"{SEED_AXIS!r}, got {shown(key)}")
+        raise InputError(f"{where}: key must be a scenario key, {SCENARIO_AXIS!r}, "
+                         f"{WORLD_AXIS!r} or {SEED_AXIS!r}, got {shown(key)}")
     where = f"axis {number} ({key})"
     name = table.get("name", key)
     if not isinstance(name, str) or not name:
         raise InputError(f"{where}: name must be a non-empty string, got {shown(name)}")
     allowed = {"key", "name", *({"files"} if key == SCENARIO_AXIS else
+                                {"values", "range", "generator"} if key == WORLD_AXIS else
                                 {"values", "range", "perturb"} if key == SEED_AXIS else
                                 {"values", "range", "scale"})}
     if set(table) - allowed:
@@ -213,9 +226,12 @@ def _axis(table: dict[str, Any], number: int, folder: Path) -> Axis:
         return Axis(key, name, tuple(f.stem for f in files),
                     tuple((str(f), read_toml(f, "scenario file")) for f in files))
     values = _values(where, table)
+    if key in (WORLD_AXIS, SEED_AXIS) and not all(
+            isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in values):
+        raise InputError(f"{where}: seeds must be non-negative integers, got {shown(values)}")
+    if key == WORLD_AXIS:
+        return _generated(where, name, table.get("generator"), values)
     if key == SEED_AXIS:
-        if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in values):
-            raise InputError(f"{where}: seeds must be non-negative integers, got {shown(values)}")
         perturb = table.get("perturb")
         if not isinstance(perturb, dict) or not perturb:
             raise InputError(f"{where}: perturb = {{ key = [standard deviations] }} is needed "
@@ -224,6 +240,19 @@ def _axis(table: dict[str, Any], number: int, folder: Path) -> Axis:
         return Axis(key, name, tuple(values), tuple(values), sigmas)
     settings = _scaled(where, values, table["scale"]) if "scale" in table else values
     return Axis(key, name, tuple(values), tuple(settings))
+
+
+def _generated(where: str, name: str, generator: Any, seeds: list[int]) -> Axis:
+    """The world axis: each seed's generated world (wmm.sweep.worlds) as (origin, tables)."""
+    from wmm.sweep.worlds import GENERATORS
+
+    if generator not in GENERATORS:
+        raise InputError(f"{where}: generator must be one of {sorted(GENERATORS)}, got "
+                         f"{shown(generator)}")
+    robot = load_paper_robot()  # the generators place worlds for the paper's start pose
+    worlds = [(f"{generator} world {seed} (wmm.sweep.worlds)",
+               tomllib.loads(GENERATORS[generator](robot, seed))) for seed in seeds]
+    return Axis(WORLD_AXIS, name, tuple(seeds), tuple(worlds))
 
 
 def _sigma(where: str, value: Any) -> np.ndarray:
@@ -281,13 +310,13 @@ def _resolve(index: int, choice: tuple[int, ...], axes: Sequence[Axis], base: di
         f"{a.name} = {shown(a.values[i], 30)}" for a, i in picked) + ")"
     tables, run_origin = copy.deepcopy(base), origin
     for axis, i in picked:
-        if axis.key == SCENARIO_AXIS:
+        if axis.key in BASE_AXES:
             run_origin, tables = axis.settings[i][0], copy.deepcopy(axis.settings[i][1])
     tables.pop("robot", None)
     for key, value in fixed.items():
         set_key(tables, key, copy.deepcopy(value), f"{source}: [sweep] set")
     for axis, i in picked:
-        if axis.key not in (SCENARIO_AXIS, SEED_AXIS):
+        if axis.key not in (*BASE_AXES, SEED_AXIS):
             set_key(tables, axis.key, copy.deepcopy(axis.settings[i]), where)
     for axis, i in picked:
         if axis.key == SEED_AXIS:
@@ -332,8 +361,9 @@ def load_sweep(path: str | Path) -> tuple[Sweep, Robot]:
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     names = [axis.name for axis in axes]
-    if len(set(names)) < len(names) or sum(a.key == SCENARIO_AXIS for a in axes) > 1:
-        raise InputError(f"{path}: two axes with the same name (or two scenario axes): {names}")
+    if len(set(names)) < len(names) or sum(a.key in BASE_AXES for a in axes) > 1:
+        raise InputError(f"{path}: two axes with the same name (or two scenario or world "
+                         f"axes): {names}")
     base_path = None
     if "scenario" in head:
         name = head["scenario"]
