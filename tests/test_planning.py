@@ -348,6 +348,7 @@ def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) ->
     ("trees", 0, "planner.trees must be a positive integer, got 0"),
     ("trees", 2.5, "planner.trees must be a positive integer, got 2.5"),
     ("trees", True, "planner.trees must be a positive integer, got True"),
+    ("replan_after", 0.0, "planner.replan_after must be a positive number"),
 ])
 def test_bad_planner_settings_are_one_line_errors(key: str, value, message: str) -> None:
     raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL)
@@ -517,3 +518,34 @@ def test_a_reference_waits_for_a_robot_held_back(hold: bool) -> None:
         assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 0.02
     else:
         assert tracking.lag == 0.0 and error.max() > 2 * 0.1
+
+
+def test_a_held_robot_replans_from_where_it_is() -> None:
+    """replan_after = 2 s: a robot held still for 6 s in front of a wall (wmm.control.tracking)
+    plans again once its reference has waited 2 s — from the configuration it is held at (the
+    new reference starts there, 1e-12) — tracks the new plan, and reaches the goal; the clock's
+    total hold is reported."""
+    raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL, replan_after=2.0)
+    scenario = parse_scenario(raw, ROBOT)
+    scenario = dataclasses.replace(scenario, options=dataclasses.replace(
+        scenario.options, t_final=150.0, sample_dt=0.1))
+    controller = scenario.controller(ROBOT)
+    tracking = controller.nominal
+    first = tracking.reference
+    held = {}
+
+    def replanner(q, inner=tracking.replanner):
+        held["q"] = q
+        return inner(q)
+
+    tracking.replanner = replanner
+    result = simulate(ROBOT, _HeldStill(controller, 6.0), scenario.start_configuration(ROBOT),
+                      options=scenario.options)
+    a = result.arrays
+    assert len(tracking.replans) == 1 and tracking.replans[0][1] is True
+    assert 2.0 <= tracking.replans[0][0] <= 6.0 and tracking.start == tracking.replans[0][0]
+    assert tracking.reference is not first
+    np.testing.assert_allclose(tracking.reference.q[0], held["q"], atol=1e-12)
+    assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 0.02
+    plan = controller.report(ROBOT, a, result.extremes)["plan"]
+    assert plan["replans"] == tracking.replans and plan["reference_lag_s"] >= 2.0

@@ -53,6 +53,9 @@ class Planner:
     its simplification, each)."""
     trees: int = 6
     """RRTConnect trees grown (a fixed number, so plans are reproducible: wmm.planning.roadmap)."""
+    replan_after: float | None = None
+    """s of held-back reference after which a planned run plans again from where the robot is
+    (wmm.control.tracking); None: never."""
     margin: float = 0.1
     """m: the clearance the plan and the goal configuration keep from every obstacle."""
     turning_radius: float = 0.2
@@ -70,6 +73,8 @@ class Planner:
             raise InputError(f"planner.vortex must be a finite number, got {shown(self.vortex)}")
         check_positive("planner", self, ("plan_time", "margin", "turning_radius",
                                          "speed_fraction", "accel_fraction"))
+        if self.replan_after is not None:
+            check_positive("planner", self, ("replan_after",))
         if not (isinstance(self.trees, int) and not isinstance(self.trees, bool)
                 and self.trees >= 1):
             raise InputError(f"planner.trees must be a positive integer, got "

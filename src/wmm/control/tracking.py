@@ -40,6 +40,14 @@ torque is a function of the state and t) the step's length is added to ``lag``; 
 catches up with a waiting reference, then it runs on. summary.json's ``plan.reference_lag_s``
 says how long it waited.
 
+Replanning. A robot held where its path cannot go on (a barrier it cannot pass, the tracking
+law and the filter holding each other still) would wait forever. With a ``replanner`` and
+``replan_after`` (``[planner] replan_after``), once the clock has been held that long since the
+last plan the robot plans again from where it is (wmm.scenario.controller: the same planner,
+goal configuration and timing, no waits for moving obstacles — the distance barriers keep the
+clearance from them) and tracks the new reference from that instant: τ = t − start − lag with
+start = the replanning time and lag = 0. ``plan.replans`` lists [time, found] for each.
+
 The monitored function ``lyapunov`` is W + ½ ė_θᵀ ė_θ + ½ e_θᵀ K_P e_θ while tracking (the
 tracking error's energy, not guaranteed monotone with the approximation above) and the APF's V
 after the hand-over.
@@ -48,7 +56,7 @@ after the hand-over.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -103,7 +111,17 @@ class TrackingController:
     hold_error: float = 0.1
     """m (and rad): tracking error above which the reference's clock stops."""
     lag: float = 0.0
-    """s the reference's clock has been held back (module docstring)."""
+    """s the reference's clock has been held back since ``start`` (module docstring)."""
+    replanner: Callable[[np.ndarray], Reference | None] | None = None
+    """A new reference from a configuration (None: none found), for replanning."""
+    replan_after: float = math.inf
+    """s of held clock since the last plan after which the robot replans from where it is."""
+    start: float = 0.0
+    """s: when the current reference started (0, or the last replanning)."""
+    held: float = 0.0
+    """s the clock was held under the references before the current one."""
+    replans: list[list[float | bool]] = field(default_factory=list)
+    """[time, found] of every replanning."""
     _last_step: float = 0.0
 
     def error(self, X: np.ndarray) -> np.ndarray:
@@ -115,7 +133,7 @@ class TrackingController:
 
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        q_ref, v_ref, a_ref = self.reference.at(t - self.lag)
+        q_ref, v_ref, a_ref = self.reference.at(self._clock(t))
         p, phi = _axle_pose(self.robot, q)
         p_ref, phi_ref = _axle_pose(self.robot, q_ref)
         c, s = math.cos(phi), math.sin(phi)
@@ -127,7 +145,7 @@ class TrackingController:
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Hold the reference's clock back by this step while the error exceeds hold_error."""
         step, self._last_step = t - self._last_step, t
-        if self.handed_over is not None or t - self.lag >= self.reference.duration:
+        if self.handed_over is not None or self._clock(t) >= self.reference.duration:
             return
         (e_x, _, e_phi), joints, v_ref, _ = self._errors_at(q, t)
         behind = np.r_[e_x, e_phi, joints] * np.sign(v_ref)  # > 0: the reference is ahead
@@ -135,11 +153,29 @@ class TrackingController:
             behind[0] = abs(e_x)
         if behind.max() > self.hold_error:
             self.lag += step
+            if self.replanner is not None and self.lag >= self.replan_after:
+                self._replan(t, q)
+
+    def _clock(self, t: float) -> float:
+        """τ: the current reference's time at simulation time t."""
+        return t - self.start - self.lag
+
+    def _replan(self, t: float, q: np.ndarray) -> None:
+        """Plan again from q (module docstring); with no path, the robot goes on waiting and
+        does not replan again."""
+        assert self.replanner is not None
+        reference = self.replanner(np.array(q, dtype=float))
+        self.replans.append([t, reference is not None])
+        if reference is None:
+            self.replan_after = math.inf
+            return
+        self.reference, self.held = reference, self.held + self.lag
+        self.start, self.lag = t, 0.0
 
     def _tracking(self, terms: Terms) -> bool:
         if self.handed_over is not None and terms.t >= self.handed_over:
             return False
-        if terms.t - self.lag < self.reference.duration:
+        if self._clock(terms.t) < self.reference.duration:
             return True
         base, joints, _, _ = self._errors(terms)
         if max(np.abs(base).max(), np.abs(joints).max()) < self.settle_error:
@@ -187,5 +223,6 @@ class TrackingController:
                extremes: Mapping[str, np.ndarray]) -> dict[str, Any]:
         """The ``plan`` entry of summary.json (the reference error's maximum over every step)."""
         return {"plan": {**self.plan, "reference_duration_s": self.reference.duration,
-                         "reference_lag_s": self.lag, "handed_over_s": self.handed_over,
+                         "reference_lag_s": self.held + self.lag, "replans": self.replans,
+                         "handed_over_s": self.handed_over,
                          "max_reference_error": float(extremes["reference_error"].max())}}

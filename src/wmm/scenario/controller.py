@@ -22,6 +22,7 @@ travels with it (``recorders()``, ``report()``), so ``simulate`` needs nothing e
 from __future__ import annotations
 
 import dataclasses
+import math
 from functools import partial
 from typing import TYPE_CHECKING, Any
 
@@ -56,7 +57,7 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
         acceleration_bounds,
         time_parameterize,
     )
-    from wmm.planning.roadmap import plan_path
+    from wmm.planning.roadmap import NoPath, plan_path
     from wmm.planning.shortcut import Rates
     from wmm.planning.waiting import Blocked, wait_for_moving
     from wmm.scenario.limits import parse_limits
@@ -101,8 +102,25 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
             waiting = {"waits": [[t, wait] for t, wait in waits]}
         except Blocked as exc:
             waiting = {"waits": None, "waits_message": str(exc)}
+    def replanned(q: np.ndarray) -> Reference | None:
+        """A plan from q, held where the first plan's margin may not hold: it keeps 0.9 of q's
+        clearance if that is less (the distance barriers still keep theirs)."""
+        margin = planner.margin
+        if resting.obstacles:
+            margin = min(margin, 0.9 * ObstacleDistances(robot, resting).clearance(q, 0.0))
+        try:
+            again = plan_path(robot, resting, q, goal.q, margin, planner.plan_time,
+                              turning_radius=planner.turning_radius, rates=rates,
+                              upright=upright, trees=planner.trees)
+        except NoPath:
+            return None
+        return timed(again.q, [])
+
     distances = ObstacleDistances(robot, world) if world.obstacles else None
-    tracking = TrackingController(robot, reference, scenario.apf(), distances=distances, plan={
+    tracking = TrackingController(robot, reference, scenario.apf(), distances=distances,
+                                  replanner=replanned, replan_after=(
+                                      math.inf if planner.replan_after is None
+                                      else planner.replan_after), plan={
         "planning_time_s": plan.planning_time, "validity_checks": plan.checks,
         "path_points": len(plan.q), "path_legs": plan.legs, "trees": plan.trees,
         "stowed": plan.stowed, **waiting,
