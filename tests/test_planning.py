@@ -251,6 +251,37 @@ def test_the_reference_stays_within_the_limits(wall) -> None:
     np.testing.assert_allclose(integral, reference.travelled(end), atol=1e-9)
 
 
+@pytest.mark.parametrize("paced", [True, False], ids=["paced", "unpaced"])
+def test_the_reference_closes_on_obstacles_no_faster_than_the_barriers_allow(paced: bool) -> None:
+    """Straight at a wall, stopping 8 cm from it: with the barriers' pace
+    (wmm.planning.reference.BarrierPace) every pair closes along every segment at
+    −Δρ_k·ṡ ≤ β α₁ (ρ_k − m) (ṡ the segment's larger knot value; ρ from a separately built
+    ObstacleDistances; 1e-9 relative);
+    without it the reference closes faster than that near the wall (by 1.5×)."""
+    from wmm.planning.reference import BarrierPace
+
+    world = parse_world([{"shape": "box", "size": [0.2, 4.0, 4.5], "position": [3.0, 0.0, 2.0]}],
+                        "wall")
+    path = np.zeros((301, ROBOT.nq))
+    path[:, 4] = 1.4  # arm up: the platform's front meets the wall first
+    path[:, 0] = np.linspace(0.0, 2.42, len(path))
+    truth = ObstacleDistances(ROBOT, world)
+    rho = np.array([truth.distances(q, 0.0) for q in path])
+    assert 0.05 < rho[-1].min() < 0.1
+    model = ObstacleDistances(ROBOT, world)
+    pace = BarrierPace(lambda q: model.distances(q, 0.0), LIMITS.alpha_position[0],
+                       LIMITS.distance_margin)
+    reference = time_parameterize(ROBOT, path, LIMITS.speed, LIMITS.torque,
+                                  pace=pace if paced else None)
+    sdot = np.maximum(reference.sdot[:-1], reference.sdot[1:])
+    closing = -np.diff(rho, axis=0) * sdot[:, None]  # per segment and pair
+    allowed = pace.share * pace.alpha * (rho[:-1] - pace.margin)
+    if paced:
+        assert np.all(closing <= allowed * (1 + 1e-9))
+    else:
+        assert np.any(closing > 1.5 * allowed)  # measured 1.82
+
+
 def test_the_reference_waits_for_a_crossing_pedestrian() -> None:
     """A person crossing the robot's way at x = 1.5 m at t = 6 s (wmm.planning.waiting): the
     reference without waits comes closer to them than the margin at some 10 ms instant; the
@@ -317,6 +348,7 @@ def test_a_planned_run_keeps_clearance_and_limits_at_every_step(moving: bool) ->
     ("trees", 0, "planner.trees must be a positive integer, got 0"),
     ("trees", 2.5, "planner.trees must be a positive integer, got 2.5"),
     ("trees", True, "planner.trees must be a positive integer, got True"),
+    ("replan_after", 0.0, "planner.replan_after must be a positive number"),
 ])
 def test_bad_planner_settings_are_one_line_errors(key: str, value, message: str) -> None:
     raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL)
@@ -436,6 +468,33 @@ class _HeldStill:
         return self.inner.recorders()
 
 
+@pytest.mark.parametrize("short_of, held", [(0.3, True), (-0.3, True), (0.05, False)])
+def test_a_turn_in_place_waits_for_the_robot_to_reach_its_point(short_of: float,
+                                                                 held: bool) -> None:
+    """A reference that turns in place by 90° at P = (0, 0): a robot at the reference's
+    configuration but 0.3 m short of (or past) P along its heading holds the clock back (the
+    step is added to lag), one 5 cm off — within hold_error — does not. (Signed by v1_ref,
+    which is zero in a turn, the old rule never held.)"""
+    from wmm.control.tracking import TrackingController
+
+    headings = np.linspace(0.0, math.pi / 2, 200)
+    path = np.zeros((len(headings), ROBOT.nq))
+    path[:, 2] = headings
+    ox, oy = ROBOT.axle.offset  # C such that P stays at the origin
+    path[:, 0] = -(np.cos(headings) * ox - np.sin(headings) * oy)
+    path[:, 1] = -(np.sin(headings) * ox + np.cos(headings) * oy)
+    reference = time_parameterize(ROBOT, path, LIMITS.speed, LIMITS.torque)
+    scenario = parse_scenario(_scenario([6.0, 0.0, 3.0, 0.0], []), ROBOT)
+    tracking = TrackingController(ROBOT, reference, scenario.apf())
+    t = reference.duration / 2
+    q = reference.at(t)[0].copy()
+    assert abs(reference.at(t)[1][0]) <= 1e-9 and abs(reference.at(t)[1][1]) > 0.01
+    q[0] -= short_of * math.cos(q[2])
+    q[1] -= short_of * math.sin(q[2])
+    tracking.after_step(ROBOT, 0.01, q, np.zeros(ROBOT.n_reduced))
+    assert tracking.lag == (0.01 if held else 0.0)
+
+
 @pytest.mark.parametrize("hold", [True, False], ids=["held-back", "running-on"])
 def test_a_reference_waits_for_a_robot_held_back(hold: bool) -> None:
     """The robot is held still for the first 6 s of a free-space plan (wmm.control.tracking):
@@ -459,3 +518,34 @@ def test_a_reference_waits_for_a_robot_held_back(hold: bool) -> None:
         assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 0.02
     else:
         assert tracking.lag == 0.0 and error.max() > 2 * 0.1
+
+
+def test_a_held_robot_replans_from_where_it_is() -> None:
+    """replan_after = 2 s: a robot held still for 6 s in front of a wall (wmm.control.tracking)
+    plans again once its reference has waited 2 s — from the configuration it is held at (the
+    new reference starts there, 1e-12) — tracks the new plan, and reaches the goal; the clock's
+    total hold is reported."""
+    raw = _scenario([6.0, 0.0, 3.0, 0.0], WALL, replan_after=2.0)
+    scenario = parse_scenario(raw, ROBOT)
+    scenario = dataclasses.replace(scenario, options=dataclasses.replace(
+        scenario.options, t_final=150.0, sample_dt=0.1))
+    controller = scenario.controller(ROBOT)
+    tracking = controller.nominal
+    first = tracking.reference
+    held = {}
+
+    def replanner(q, inner=tracking.replanner):
+        held["q"] = q
+        return inner(q)
+
+    tracking.replanner = replanner
+    result = simulate(ROBOT, _HeldStill(controller, 6.0), scenario.start_configuration(ROBOT),
+                      options=scenario.options)
+    a = result.arrays
+    assert len(tracking.replans) == 1 and tracking.replans[0][1] is True
+    assert 2.0 <= tracking.replans[0][0] <= 6.0 and tracking.start == tracking.replans[0][0]
+    assert tracking.reference is not first
+    np.testing.assert_allclose(tracking.reference.q[0], held["q"], atol=1e-12)
+    assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 0.02
+    plan = controller.report(ROBOT, a, result.extremes)["plan"]
+    assert plan["replans"] == tracking.replans and plan["reference_lag_s"] >= 2.0

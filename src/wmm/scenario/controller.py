@@ -22,6 +22,7 @@ travels with it (``recorders()``, ``report()``), so ``simulate`` needs nothing e
 from __future__ import annotations
 
 import dataclasses
+import math
 from functools import partial
 from typing import TYPE_CHECKING, Any
 
@@ -50,8 +51,13 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     from wmm.control.limits import LimitedController
     from wmm.control.tracking import TrackingController
     from wmm.planning.goal import goal_configuration
-    from wmm.planning.reference import Reference, acceleration_bounds, time_parameterize
-    from wmm.planning.roadmap import plan_path
+    from wmm.planning.reference import (
+        BarrierPace,
+        Reference,
+        acceleration_bounds,
+        time_parameterize,
+    )
+    from wmm.planning.roadmap import NoPath, plan_path
     from wmm.planning.shortcut import Rates
     from wmm.planning.waiting import Blocked, wait_for_moving
     from wmm.scenario.limits import parse_limits
@@ -75,9 +81,16 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
                      turning_radius=planner.turning_radius, rates=rates, upright=upright,
                      trees=planner.trees)
 
+    standing = World(tuple(o for o in world.obstacles if not o.moving))
+    pace = None
+    if standing.obstacles:  # the moving ones are left to the waits
+        fixed = ObstacleDistances(robot, standing)
+        pace = BarrierPace(lambda q: fixed.distances(q, 0.0), limits.alpha_position[0],
+                           limits.distance_margin)
+
     def timed(path: np.ndarray, stops: list[int]) -> Reference:
         return time_parameterize(robot, path, limits.speed, limits.torque,
-                                 planner.speed_fraction, planner.accel_fraction, stops)
+                                 planner.speed_fraction, planner.accel_fraction, stops, pace)
 
     reference = timed(plan.q, [])
     waiting: dict[str, Any] = {}
@@ -89,8 +102,25 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
             waiting = {"waits": [[t, wait] for t, wait in waits]}
         except Blocked as exc:
             waiting = {"waits": None, "waits_message": str(exc)}
+    def replanned(q: np.ndarray) -> Reference | None:
+        """A plan from q, held where the first plan's margin may not hold: it keeps 0.9 of q's
+        clearance if that is less (the distance barriers still keep theirs)."""
+        margin = planner.margin
+        if resting.obstacles:
+            margin = min(margin, 0.9 * ObstacleDistances(robot, resting).clearance(q, 0.0))
+        try:
+            again = plan_path(robot, resting, q, goal.q, margin, planner.plan_time,
+                              turning_radius=planner.turning_radius, rates=rates,
+                              upright=upright, trees=planner.trees)
+        except NoPath:
+            return None
+        return timed(again.q, [])
+
     distances = ObstacleDistances(robot, world) if world.obstacles else None
-    tracking = TrackingController(robot, reference, scenario.apf(), distances=distances, plan={
+    tracking = TrackingController(robot, reference, scenario.apf(), distances=distances,
+                                  replanner=replanned, replan_after=(
+                                      math.inf if planner.replan_after is None
+                                      else planner.replan_after), plan={
         "planning_time_s": plan.planning_time, "validity_checks": plan.checks,
         "path_points": len(plan.q), "path_legs": plan.legs, "trees": plan.trees,
         "stowed": plan.stowed, **waiting,
