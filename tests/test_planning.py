@@ -549,3 +549,19 @@ def test_a_held_robot_replans_from_where_it_is() -> None:
     assert np.linalg.norm(a["X"][-1, :3] - scenario.goal_X[:3]) <= 0.02
     plan = controller.report(ROBOT, a, result.extremes)["plan"]
     assert plan["replans"] == tracking.replans and plan["reference_lag_s"] >= 2.0
+
+
+@pytest.mark.parametrize("turns", [-2, -1, 0, 1, 3])
+def test_the_hand_over_takes_the_goal_heading_on_the_robots_branch(turns: int) -> None:
+    """A robot that ends its unwrapped reference at φ_d + 2πk + 0.01 hands over to an APF law
+    whose goal heading is φ_d + 2πk (exact to 1e-12): its heading error is 0.01 rad, not
+    2πk (room_070 turned back 1.9 rad and rested 0.6 m off); the rest of X_d is unchanged."""
+    from wmm.control.tracking import on_heading_branch
+
+    law = parse_scenario(_scenario([6.0, 0.0, 3.0, 8.3], []), ROBOT).apf()
+    heading = law.goal[3] + 2 * math.pi * turns + 0.01
+    moved = on_heading_branch(law, heading)
+    assert moved.goal[3] == pytest.approx(law.goal[3] + 2 * math.pi * turns, abs=1e-12)
+    assert moved.goal[:3].tolist() == law.goal[:3].tolist()
+    X = np.r_[law.goal[:3], heading]
+    assert moved.error(X)[3] == pytest.approx(-0.01, abs=1e-12)

@@ -20,8 +20,9 @@ dynamic loop makes v follow v_c by computed torque on the exact reduced dynamics
 which gives v̇ = v̇_des exactly (v − v_c decays like e^(−K_v t) up to the neglected v̇_c − v̇_ref),
 and joint errors with ë + K_D ė + K_P e = 0. Once the reference has ended and the tracking error
 is below ``settle_error``, the controller hands over to the paper's APF law toward X_d
-(wmm.control.apf, eq. 19) to remove what the base's nonholonomy leaves (e_y at rest): its
-Lyapunov function V = ½ eᵀ K e + ½ vᵀ SᵀMS v decreases from then on (dV/dt = −Ẋᵀ K_D Ẋ).
+(wmm.control.apf, eq. 19; its goal heading taken on the robot's 2π branch, on_heading_branch)
+to remove what the base's nonholonomy leaves (e_y at rest): its Lyapunov function
+V = ½ eᵀ K e + ½ vᵀ SᵀMS v decreases from then on (dV/dt = −Ẋᵀ K_D Ẋ).
 
 Safety is not this law's job: the limit QP (wmm.control.limits) filters its torque with the
 torque box, the speed barriers (eq. 4, joint rates), the joint ranges and the distance barriers
@@ -55,6 +56,7 @@ after the hand-over.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -70,6 +72,18 @@ from wmm.world.proximity import ObstacleDistances
 
 STANDING_SPEED = 1e-6
 """m/s: |v1_ref| at or below which the reference's base counts as standing (turns, stops)."""
+
+
+def on_heading_branch(law: APFController, heading: float) -> APFController:
+    """The APF law with its goal heading φ_d moved by the multiple of 2π nearest ``heading``.
+
+    The plan's headings are unwrapped along the path (a turn through ±π goes on past it), so
+    the robot may end the reference at φ_d + 2πk; X_d − X would then hold a heading error of
+    2πk, and the APF law would turn the robot round k times (on room_070 it turned back 1.9
+    rad, then rested 0.6 m off). Both headings describe the same goal pose."""
+    goal = law.goal.copy()
+    goal[3] += 2 * math.pi * round((heading - goal[3]) / (2 * math.pi))
+    return dataclasses.replace(law, goal=goal)
 
 
 @dataclass(frozen=True)
@@ -180,6 +194,7 @@ class TrackingController:
         base, joints, _, _ = self._errors(terms)
         if max(np.abs(base).max(), np.abs(joints).max()) < self.settle_error:
             self.handed_over = terms.t
+            self.final = on_heading_branch(self.final, float(terms.X[3]))
             return False
         return True
 
