@@ -132,8 +132,12 @@ class Tasks:
                 item = self.futures[future]
                 if future.status == "finished" or self.lost is None:
                     yield item, future.result()
-                else:
+                elif future.status == "error":
                     yield item, self.lost(item, future.exception())
+                elif future.status == "cancelled":
+                    yield item, self.lost(item, RuntimeError("the cluster cancelled the run"))
+                else:  # it finished, then its result was lost with a worker: being recomputed
+                    finished.add(future)
 
     def cancel(self) -> None:
         """Cancel the tasks not finished yet."""
