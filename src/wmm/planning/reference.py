@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -107,9 +107,18 @@ class BarrierPace:
     """m: the barrier's margin."""
     share: float = 0.5
     """β: the share of α₁ (ρ − m) the reference may close at."""
+    _last: dict[bytes, np.ndarray] = field(default_factory=dict, compare=False, repr=False)
+    """The caps of the last path (the waits retime one path many times)."""
 
     def speed_caps(self, q: np.ndarray) -> np.ndarray:
         """ṡ_max per segment of the path q (inf where no pair closes)."""
+        key = q.tobytes()
+        if key not in self._last:
+            self._last.clear()
+            self._last[key] = self._caps(q)
+        return self._last[key]
+
+    def _caps(self, q: np.ndarray) -> np.ndarray:
         rho = np.array([self.distances(state) for state in q])
         closing = -np.diff(rho, axis=0)
         room = self.share * self.alpha * np.maximum(rho[:-1] - self.margin, FLOOR)

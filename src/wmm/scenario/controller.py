@@ -57,7 +57,7 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
         acceleration_bounds,
         time_parameterize,
     )
-    from wmm.planning.roadmap import NoPath, plan_path
+    from wmm.planning.roadmap import NoPath, Plan, plan_path
     from wmm.planning.shortcut import Rates
     from wmm.planning.waiting import Blocked, wait_for_moving
     from wmm.scenario.limits import parse_limits
@@ -77,9 +77,12 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     speed = planner.speed_fraction * limits.speed
     rates = Rates(speed[0], speed[1], speed[2:], planner.accel_fraction * float(
         acceleration_bounds(robot, q0, limits.torque)[0]))
-    plan = plan_path(robot, resting, q0, goal.q, planner.margin, planner.plan_time,
-                     turning_radius=planner.turning_radius, rates=rates, upright=upright,
-                     trees=planner.trees)
+    def plan_from(q: np.ndarray, margin: float) -> Plan:
+        return plan_path(robot, resting, q, goal.q, margin, planner.plan_time,
+                         turning_radius=planner.turning_radius, rates=rates, upright=upright,
+                         trees=planner.trees)
+
+    plan = plan_from(q0, planner.margin)
 
     standing = World(tuple(o for o in world.obstacles if not o.moving))
     pace = None
@@ -102,6 +105,7 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
             waiting = {"waits": [[t, wait] for t, wait in waits]}
         except Blocked as exc:
             waiting = {"waits": None, "waits_message": str(exc)}
+
     def replanned(q: np.ndarray) -> Reference | None:
         """A plan from q, held where the first plan's margin may not hold: it keeps 0.9 of q's
         clearance if that is less (the distance barriers still keep theirs)."""
@@ -109,12 +113,9 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
         if resting.obstacles:
             margin = min(margin, 0.9 * ObstacleDistances(robot, resting).clearance(q, 0.0))
         try:
-            again = plan_path(robot, resting, q, goal.q, margin, planner.plan_time,
-                              turning_radius=planner.turning_radius, rates=rates,
-                              upright=upright, trees=planner.trees)
+            return timed(plan_from(q, margin).q, [])
         except NoPath:
             return None
-        return timed(again.q, [])
 
     distances = ObstacleDistances(robot, world) if world.obstacles else None
     tracking = TrackingController(robot, reference, scenario.apf(), distances=distances,
