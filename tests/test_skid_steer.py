@@ -271,9 +271,7 @@ def test_skid_ur5_stands_on_its_four_wheels() -> None:
 
 def test_skid_ur5_centre_of_mass_barrier(tmp_path: Path) -> None:
     """[limits] hold_com on the skid steer: the plain APF's static margin dips to 0.137 m, the
-    barrier keeps it ≥ com_margin = 0.145 m at every integrator step and the goal is reached.
-    No contact outputs (the tyre forces are modelled for differential drives) and no
-    hold_friction."""
+    barrier keeps it ≥ com_margin = 0.145 m at every integrator step and the goal is reached."""
     import tomllib
 
     from wmm.control.limits import LimitedController
@@ -295,7 +293,3 @@ def test_skid_ur5_centre_of_mass_barrier(tmp_path: Path) -> None:
     assert run.extremes["static_margin"][0] >= 0.145 - 1e-8
     assert limited.statistics.slack_evaluations == 0 and limited.statistics.solves > 0
     assert np.linalg.norm(run.arrays["X"][-1, :3] - scenario.goal_X[:3]) < 0.005
-    with pytest.raises(wmm.InputError, match="hold_friction: the tyre forces are modelled for "
-                                             "differential drives; this robot's base is "
-                                             "skid_steer"):
-        parse_scenario({**raw, "limits": {"hold_friction": True}}, skid)

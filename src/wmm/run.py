@@ -72,9 +72,8 @@ def friction_coefficient(scenario: Scenario) -> float:
 
 def record_contact(robot: Robot, scenario: Scenario, result: SimulationResult) -> None:
     """Add the ground contact's arrays at every sample to ``result.arrays`` (a robot with a
-    support polygon and a differential drive's tyres; wmm.dynamics.contact): before the summary,
-    whose outcome reads them."""
-    if robot.support is not None and robot.base_kind == "differential":
+    support polygon; wmm.dynamics.contact): before the summary, whose outcome reads them."""
+    if robot.support is not None:
         result.arrays.update(contact_history(robot, result.arrays,
                                              friction_coefficient(scenario)))
 

@@ -38,8 +38,10 @@ class Barrier(Protocol):
         """The number of rows."""
         ...
 
-    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
-        """(a, b): a is size × n_reduced, b has size entries."""
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, ...]:
+        """(a, b): a is size × n_reduced, b has size entries; or (a, b, c) for rows
+        a v̇ + c τ + b ≥ 0 that depend on the torque beyond v̇ (c: size × n_inputs; the tyre
+        forces of an omnidirectional base, whose wheel spin mode v̇ does not see)."""
         ...
 
 

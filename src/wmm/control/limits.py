@@ -64,7 +64,7 @@ from wmm.control.controller import (
 from wmm.control.friction_barrier import FrictionBarrier
 from wmm.control.zmp_barrier import ZMPBarrier
 from wmm.dynamics.contact import DEFAULT_FRICTION
-from wmm.dynamics.reduced import solve_spd
+from wmm.dynamics.reduced import solve_spd, spin_projector
 from wmm.model.robot import Robot, Terms
 
 SLACK_TOLERANCE = 1e-7
@@ -116,7 +116,7 @@ class Limits:
             out.append(PositionBarrier(joint_range_measure(index, lower, upper),
                                        2 * len(index), self.alpha_position))
         if self.hold_friction:
-            out.append(FrictionBarrier(self.friction))
+            out.append(FrictionBarrier.of(robot, self.friction))
         if self.hold_zmp:
             out.append(ZMPBarrier.of(robot, self.zmp_margin))
         if self.hold_com:
@@ -153,17 +153,20 @@ class LimitQP:
 
 
 def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP:
-    """W = (SᵀB)ᵀ (SᵀMS)⁻¹ SᵀB and the barrier rows a v̇ + b ≥ 0 as â τ ≥ b̂, ‖â_k‖ = 1."""
+    """W = (SᵀB)ᵀ (SᵀMS)⁻¹ SᵀB and the barrier rows a v̇ (+ c τ) + b ≥ 0 as â τ ≥ b̂,
+    ‖â_k‖ = 1."""
     reduced_input, n = robot.reduced_input, robot.n_reduced
     inputs = reduced_input.shape[1]
     rows = [barrier.rows(robot, terms) for barrier in barriers]
     a = np.concatenate([r[0] for r in rows]) if rows else np.zeros((0, n))
     b = np.concatenate([r[1] for r in rows]) if rows else np.zeros(0)
+    direct = np.concatenate([r[2] if len(r) == 3 else np.zeros((len(r[1]), inputs))
+                             for r in rows]) if rows else np.zeros((0, inputs))
     # P = (SᵀMS)⁻¹ SᵀB and v̇₀ = −(SᵀMS)⁻¹ Sᵀh from one Cholesky solve
     solved = solve_spd(terms.reduced_mass, np.column_stack((reduced_input, terms.S.T @ terms.h)))
     P, vdot0 = solved[:, :inputs], -solved[:, inputs]
     W = reduced_input.T @ P
-    A = a @ P
+    A = a @ P + direct
     scale = np.sqrt(np.einsum("ij,ij->i", A, A))
     scale[scale == 0.0] = 1.0
     return LimitQP(0.5 * (W + W.T), A / scale[:, None], -(b + a @ vdot0) / scale)
@@ -301,14 +304,6 @@ class LimitedController:
         stats.max_slack = max(stats.max_slack, worst)
         stats.slack_evaluations += worst > SLACK_TOLERANCE
         stats.failures += not solution.solved
-
-
-def spin_projector(robot: Robot) -> np.ndarray | None:
-    """Π = I − (SᵀB)⁺ SᵀB, the projector onto the torques that give no reduced force (None if
-    there are none: SᵀB invertible)."""
-    if robot.n_inputs == robot.n_reduced:
-        return None
-    return np.eye(robot.n_inputs) - robot.reduced_input_inverse @ robot.reduced_input
 
 
 def violations(robot: Robot, limits: Limits, arrays: Mapping[str, np.ndarray]) -> dict[str, float]:

@@ -1,11 +1,10 @@
 """Ground contact: the ground wrench, the normal loads, the tyre forces and the tip-over margins.
 
-The robot touches the floor at its support (wmm.model.support: the two driven wheels and the
-passive supports, fixed points of the platform frame on the floor z = z_f; a skid-steer or
-omnidirectional base: its wheels' contacts, for which the ground wrench, ZMP, normal loads and
-static margin below hold as they are, but the tyre forces are not modelled — their traction is
-nan, and the runs' contact outputs are left out). Everything the
-ground does to the robot follows from the whole-body motion, whatever the model's joints:
+The robot touches the floor at its support (wmm.model.support: the tyres — the two driven
+wheels of a differential drive, the four wheels of a skid-steer or omnidirectional base — and
+the passive supports, fixed points of the platform frame on the floor z = z_f). Everything the
+ground does to the robot follows from the whole-body motion, whatever the model's joints and
+base kind:
 
 Ground wrench. Pinocchio's centroidal momentum h_G = A_G(q) q̇ (linear and angular momentum at
 the centre of mass c, world axes) changes only through the external forces, the ground's and
@@ -28,14 +27,38 @@ Normal loads N_c (N, the ground pushing contact c up) from F_z and the horizonta
 for three contacts, equal one-sided springs for more (wmm.model.support.Support.loads).
 
 Tyre forces. The passive supports are taken frictionless horizontally (free casters), so the
-horizontal ground force F_xy is the driven wheels' alone. Along the heading e_f each wheel w
-carries f_w (N, the ground pushing it forward): τ_w / r for massless wheels (the wheel's own
-moment balance), and −λ_w for wheels as joints, from the wheel joint's row of eq. (9),
-λ_w = (σ_w (M q̈ + C q̇ + G)_ψw − τ_w) / r (wmm.dynamics.kkt). Sideways the two wheels carry
-e_l · F_xy = −λ_lat together; how it splits between them is statically indeterminate (both act
-on the axle line). Reported split: in proportion to the wheels' normal loads (each tyre uses
-the same share of its load sideways). Friction use of wheel w: ‖(f_w, f_lat,w)‖ / (μ N_w)
-(> 1: the tyre slips; N_w ≤ 0: no grip at all, reported as inf).
+horizontal ground force F_xy is the tyres' alone. Tyre i (at x_i, y_i in the platform frame)
+carries f_i along the heading e_f and g_i along e_l (N, the ground pushing it):
+
+- Forward, massless wheels: the wheel's own moment balance, f_i = τ_i / r with τ_i the torque
+  on that wheel, ``drive`` D τ_wheels. A skid steer's side torque drives both wheels of the side,
+  τ_side / 2 each (the model's equal split, wmm.model.skid_steer: the two wheels of a side turn
+  together without slipping forward, so the split between them is statically indeterminate;
+  equal is what the model's B assumes, and keeps it linear in τ; the side's yaw moment
+  −y_side τ_side / r does not depend on it, both wheels being at the side's y). Wheels as
+  joints: −λ_w, from the wheel joint's row of eq. (9), λ_w = (σ_w (M q̈ + C q̇ + G)_ψw − τ_w) / r
+  (wmm.dynamics.kkt). The wheel torques follow from v̇, (SᵀB)⁺ (SᵀMS v̇ + Sᵀh), but for an
+  omnidirectional base's spin mode Π τ (wmm.dynamics.reduced.spin_projector), which moves
+  nothing and is not seen in v̇: f = D ((SᵀB)⁺ (SᵀMS v̇ + Sᵀh) + Π τ) / r.
+- Mecanum wheels (roller angle β_i, wmm.model.omni_base): a roller turns freely about its axis,
+  so the ground can push wheel i only along the roller axis d_i = (cos β_i, sin β_i), with some
+  F_i. Its generalized force on v_base, F_i (cos β_i, sin β_i, x_i sin β_i − y_i cos β_i),
+  must be the wheel torque's H_iᵀ τ_i = τ_i (1, tan β_i, x_i tan β_i − y_i) / r (virtual work),
+  so F_i = τ_i / (r cos β_i): f_i = τ_i / r, g_i = f_i tan β_i. Determined, no split rule.
+- Lateral, the other tyres: Σ g_i = e_l · F_xy and the ground's moment about the vertical
+  through C, n_ō,z = Σ (x_i g_i − y_i f_i): two equations for the tyres' lateral forces,
+  statically indeterminate beyond two tyres. Reported split: g_i = N_i (a + b x_i), the share
+  of its load each tyre uses sideways varying linearly along the platform ((a, b) from the two
+  equations; for loads ≥ 0 the split minimizing Σ g_i² / N_i). Tyres on one axle (a
+  differential drive's two wheels, on which the constraint force acts at the axle) use the sum
+  alone, g_i ∝ N_i: each tyre uses the same share of its load. Where the loads cannot carry it
+  (Σ N ≤ 0; the loaded tyres on one axle while the moment needs two), the split weights every
+  tyre equally instead (the unloaded tyres then report no grip). A skid steer's lateral forces
+  are then its ICR constraint force λ spread over the four wheels: Σ g_i = −λ and
+  Σ x_i g_i = −x_ICR λ (the constraint acts on the ICR line, wmm.model.skid_steer).
+
+Friction use of tyre i: ‖(f_i, g_i)‖ / (μ N_i) (> 1: the tyre slips; N_i ≤ 0: no grip at all,
+reported as inf).
 
 Force-angle stability (Papadopoulos & Rey, 1996). For each edge of the support polygon, the
 tip-over axis â_i (counter-clockwise from above) through corner p_i, l_i = (1 − â_i â_iᵀ)(p_i − c)
@@ -56,10 +79,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wmm.dynamics.reduced import reduced_acceleration
+from wmm.dynamics.reduced import reduced_acceleration, spin_projector
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
-from wmm.model.support import Support
+from wmm.model.support import AXLE_TOLERANCE, Support
 
 DEFAULT_FRICTION = 0.6
 """μ when the scenario gives none: rubber tyres on a dry indoor floor (about 0.5–0.8)."""
@@ -90,12 +113,14 @@ def _skew(a: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class ContactMap:
     """At one state, affine maps of v̇: the ground wrench [F; n_ō] = wrench @ [v̇, 1] (6 rows)
-    and the wheels' forward forces f_r, f_l = traction @ [v̇, 1] (2 rows); N = loads @ [v̇, 1]
-    (one row per contact, the two-sided rule Support.load_map: linear, for the QP's rows);
-    the platform frame's heading R(φ) and the points c, ō."""
+    and the tyres' forward forces f = traction @ [v̇, 1] + spin @ τ (one row per tyre; ``spin``
+    is zero but on an omnidirectional base, whose wheel spin mode v̇ does not see); N =
+    loads @ [v̇, 1] (one row per contact, the two-sided rule Support.load_map: linear, for the
+    QP's rows); the platform frame's heading R(φ) and the points c, ō."""
 
     wrench: np.ndarray
     traction: np.ndarray
+    spin: np.ndarray
     loads: np.ndarray
     rotation: np.ndarray
     com: np.ndarray
@@ -123,24 +148,41 @@ def contact_map(robot: Robot, terms: Terms) -> ContactMap:
     # w = [F_z, Rᵀ(−n_ō,y, n_ō,x)] → N = L w
     moments = rotation.T @ np.vstack((-wrench[4], wrench[3]))
     loads = support.load_map @ np.vstack((wrench[2], moments))
-    traction = (_traction(robot, terms) if robot.base_kind == "differential"
-                else np.full((2, n + 1), np.nan))  # no tyre model for the other bases
-    return ContactMap(wrench, traction, loads, rotation, com, origin)
+    traction, spin = _traction(robot, terms)
+    return ContactMap(wrench, traction, spin, loads, rotation, com, origin)
 
 
-def _traction(robot: Robot, terms: Terms) -> np.ndarray:
-    """f_r, f_l (N, forward) as affine maps of v̇: τ_w / r, or −λ_w for wheels as joints."""
+def drive(robot: Robot) -> np.ndarray:
+    """D (tyres × wheel torques): the share of wheel torque j on tyre i — 1 on its own wheel,
+    1/2 on each wheel of a skid-steer side (module docstring); tyres in the support's order."""
+    sides = robot.base.input_wheel_links
+    out = np.zeros((sum(map(len, sides)), len(sides)))
+    row = 0
+    for column, links in enumerate(sides):
+        out[row:row + len(links), column] = 1.0 / len(links)
+        row += len(links)
+    return out
+
+
+def _traction(robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
+    """The tyres' forward forces (N) as an affine map of v̇ and the map of τ's spin part:
+    D τ / r, or −λ_w for wheels as joints (module docstring)."""
     n, r = robot.n_reduced, robot.axle.wheel_radius
-    # τ = (SᵀB)⁻¹ (SᵀMS v̇ + Sᵀh)
-    torque = robot.reduced_input_inverse[:2] @ np.column_stack(
+    shares = drive(robot)
+    wheels = shares.shape[1]
+    projector = spin_projector(robot)
+    spin = (np.zeros((len(shares), robot.n_inputs)) if projector is None
+            else shares @ projector[:wheels] / r)
+    # τ = (SᵀB)⁺ (SᵀMS v̇ + Sᵀh), the spin-free torques
+    torque = robot.reduced_input_inverse[:wheels] @ np.column_stack(
         (terms.reduced_mass, terms.S.T @ terms.h))
     if not robot.wheel_indices:
-        return torque / r
+        return shares @ torque / r, spin
     out = np.empty((2, n + 1))
     for w, (index, sign) in enumerate(zip(robot.wheel_indices, robot.wheel_signs, strict=True)):
         joint_row = np.append(terms.M[index] @ terms.S, terms.h[index])
         out[w] = (torque[w] - sign * joint_row) / r
-    return out
+    return out, spin
 
 
 @dataclass(frozen=True)
@@ -154,31 +196,37 @@ class ContactState:
     zmp: np.ndarray
     """The zero-moment point (x, y, world); nan when F_z ≤ 0."""
     normal_load: np.ndarray
-    """N per contact (right wheel, left wheel, passive supports)."""
+    """N per contact (the tyres — right, left wheel of a differential drive — then the passive
+    supports)."""
     wheel_force: np.ndarray
-    """2 × 2: rows right, left; columns forward f_w and lateral f_lat,w (N)."""
+    """tyres × 2: forward f_i and lateral g_i (N, platform frame)."""
     friction_use: np.ndarray
-    """‖f_t‖ / (μ N) per driven wheel (inf when N_w ≤ 0)."""
+    """‖f_t‖ / (μ N) per tyre (inf when N_i ≤ 0)."""
     tip_margin: float
     """Signed distance (m) of the ZMP to the support polygon's edge; −inf when F_z ≤ 0."""
     force_angle: float
     """min_i θ_i (rad), Papadopoulos & Rey's force angle; negative: tipping."""
 
 
-def contact_state(robot: Robot, terms: Terms, vdot: np.ndarray, mu: float) -> ContactState:
-    """The contact quantities at ``terms`` with the reduced acceleration ``vdot``."""
-    wrench, traction, com = _ground_wrench(robot, terms, vdot)
+def contact_state(robot: Robot, terms: Terms, vdot: np.ndarray, mu: float,
+                  tau: np.ndarray | None = None) -> ContactState:
+    """The contact quantities at ``terms`` with the reduced acceleration ``vdot``; ``tau``, the
+    torque behind it, matters only where v̇ does not fix it (an omnidirectional base's wheel
+    spin mode; None: no spin)."""
+    wrench, traction, com = _ground_wrench(robot, terms, vdot, tau)
     states = _evaluate(robot_support(robot), terms.q[None], wrench[None], traction[None],
                        com[None], mu)
     return ContactState(**{name: value[0] for name, value in states.items()})
 
 
-def _ground_wrench(robot: Robot, terms: Terms, vdot: np.ndarray
+def _ground_wrench(robot: Robot, terms: Terms, vdot: np.ndarray, tau: np.ndarray | None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """[F; n_ō], the wheels' forward forces and the centre of mass at ``vdot``."""
+    """[F; n_ō], the tyres' forward forces and the centre of mass at ``vdot`` (and ``tau``'s
+    spin part)."""
     cmap = contact_map(robot, terms)
     x = np.append(vdot, 1.0)
-    return cmap.wrench @ x, cmap.traction @ x, cmap.com
+    traction = cmap.traction @ x if tau is None else cmap.traction @ x + cmap.spin @ tau
+    return cmap.wrench @ x, traction, cmap.com
 
 
 def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.ndarray,
@@ -190,12 +238,14 @@ def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.
     mx, my = -moment[:, 1], moment[:, 0]
     local_moment = np.column_stack((c * mx + s * my, -s * mx + c * my))
     loads = support.loads(np.column_stack((force[:, 2], local_moment)))
-    lateral = -s * force[:, 0] + c * force[:, 1]
-    wheel_loads = loads[:, :2]
-    total = wheel_loads.sum(axis=1)
-    share = np.where((total > 0)[:, None], wheel_loads / np.where(total > 0, total, 1.0)[:, None],
-                     0.5)
-    wheel_force = np.stack((traction, lateral[:, None] * share), axis=2)
+    wheel_loads = loads[:, :support.tyres]
+    if support.roller_angles is not None:  # mecanum: along the roller axis
+        lateral = traction * np.tan(np.asarray(support.roller_angles))
+    else:
+        x, y = support.points[:support.tyres].T
+        lateral = lateral_split(x, wheel_loads, -s * force[:, 0] + c * force[:, 1],
+                                moment[:, 2] + traction @ y)
+    wheel_force = np.stack((traction, lateral), axis=2)
     grip = np.sqrt((wheel_force ** 2).sum(axis=2))
     loaded = wheel_loads > 0
     friction = np.full(wheel_loads.shape, np.inf)
@@ -213,6 +263,35 @@ def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.
     return {"force": force, "moment": moment, "zmp": zmp, "normal_load": loads,
             "wheel_force": wheel_force, "friction_use": friction, "tip_margin": margin,
             "force_angle": angle}
+
+
+def lateral_split(x: np.ndarray, loads: np.ndarray, total: np.ndarray, moment: np.ndarray
+                  ) -> np.ndarray:
+    """The tyres' lateral forces g (N × tyres) with Σ g_i = ``total`` and Σ x_i g_i = ``moment``
+    (N samples), g_i = N_i (a + b x_i); tyres on one axle: the sum alone, g_i ∝ N_i; equal
+    weights where the loads cannot carry it (module docstring)."""
+    tyres = len(x)
+    if np.ptp(x) <= AXLE_TOLERANCE:
+        load = loads.sum(axis=1)
+        share = np.where((load > 0)[:, None], loads / np.where(load > 0, load, 1.0)[:, None],
+                         1.0 / tyres)
+        return total[:, None] * share
+    offset = x - x.mean()
+    moment = moment - x.mean() * total  # about the line x = mean x
+    out = np.empty_like(loads)
+    weights = [loads, np.ones_like(loads)]  # the loads; equal where they cannot carry it
+    todo = np.ones(len(loads), dtype=bool)
+    for weight in weights:
+        w = weight[todo]
+        s0, s1, s2 = w.sum(axis=1), w @ offset, w @ offset ** 2
+        det = s0 * s2 - s1 ** 2  # Σ_{i<j} w_i w_j (x_i − x_j)²
+        good = det > 1e-12 * np.abs(w).sum(axis=1) ** 2 * np.ptp(offset) ** 2
+        rows = np.flatnonzero(todo)[good]
+        f, m, s0, s1, s2, det = (a[good] for a in (total[todo], moment[todo], s0, s1, s2, det))
+        a, b = (s2 * f - s1 * m) / det, (s0 * m - s1 * f) / det
+        out[rows] = w[good] * (a[:, None] + b[:, None] * offset)
+        todo[rows] = False
+    return out
 
 
 def force_angle(corners: np.ndarray, com: np.ndarray, force: np.ndarray,
@@ -254,11 +333,11 @@ def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
     finite = np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1) & np.isfinite(tau).all(
         axis=1)
     samples = np.flatnonzero(finite)
-    wrench, traction, com = (np.empty((len(samples), size)) for size in (6, 2, 3))
+    wrench, traction, com = (np.empty((len(samples), size)) for size in (6, support.tyres, 3))
     for row, i in enumerate(samples):
         terms = robot.terms(q[i], v[i])
         wrench[row], traction[row], com[row] = _ground_wrench(
-            robot, terms, reduced_acceleration(robot, terms, tau[i]))
+            robot, terms, reduced_acceleration(robot, terms, tau[i]), tau[i])
     states = _evaluate(support, q[samples], wrench, traction, com, mu)
     out = {}
     for name in CONTACT_ARRAYS:

@@ -39,3 +39,11 @@ def reduced_acceleration(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndar
 def configuration_acceleration(robot: Robot, terms: Terms, vdot: np.ndarray) -> np.ndarray:
     """q̈ = S v̇ + Ṡ v."""
     return terms.S @ vdot + robot.null_space_rate(terms.q, terms.v)
+
+
+def spin_projector(robot: Robot) -> np.ndarray | None:
+    """Π = I − (SᵀB)⁺ SᵀB, the projector onto the torques that give no reduced force (None if
+    there are none: SᵀB invertible; an omnidirectional base's wheel spin mode otherwise)."""
+    if robot.n_inputs == robot.n_reduced:
+        return None
+    return np.eye(robot.n_inputs) - robot.reduced_input_inverse @ robot.reduced_input

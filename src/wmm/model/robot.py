@@ -166,7 +166,8 @@ class Robot:
         else:
             links = tuple(link for side in robot.base.input_wheel_links for link in side)
             robot.support, support = wheel_support(robot.model, robot.base.yaw_joint, links,
-                                                   robot.floor_height)
+                                                   robot.floor_height,
+                                                   getattr(robot.axle, "roller_angles", None))
         robot.notes = (*built.notes, robot._geometry_note(), support)
         robot.name, robot.default_scenario = description.source.stem, description.scenario
         log_notes(Path(path), list(robot.notes))

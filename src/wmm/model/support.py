@@ -10,6 +10,12 @@ not roll or pitch.
 A skid-steer or omnidirectional base stands on its wheels alone: its support is their contacts
 (``wheel_support``; no casters).
 
+The tyres. The first ``Support.tyres`` contacts are wheels, which take horizontal force from the
+ground (the two driven wheels of a differential drive; all four wheels of a skid steer or an
+omnidirectional base); the passive supports take none (free casters). A mecanum wheel's ground
+force has one direction only, along its roller axis at ``roller_angles`` β_i from the heading
+(wmm.model.omni_base); the other tyres take lateral force too (wmm.dynamics.contact).
+
 The passive supports come from the description (``[base] casters = [[x, y], ...]``, m in the
 platform frame, wmm.model.description) or, failing that, from the URDF: the links whose name
 contains "caster" and that carry no further caster link (a swivel's wheel, not its fork; the
@@ -53,21 +59,29 @@ import pinocchio as pin
 
 from wmm.errors import InputError
 
+AXLE_TOLERANCE = 1e-6
+"""m: tyres whose x (platform frame) differ by at most this share an axle (Support.axles)."""
 CASTER_WORD = "caster"
 """A URDF link whose name contains this word is a passive support (a leaf of its chain)."""
 
 
 @dataclass(frozen=True)
 class Support:
-    """The contacts (right wheel, left wheel, passive supports) in the platform frame.
+    """The contacts (the tyres, then the passive supports) in the platform frame.
 
-    ``points`` is k × 2 (x, y from C, m); the first two rows are the driven wheels' contacts.
+    ``points`` is k × 2 (x, y from C, m); the first ``tyres`` rows are the wheels' contacts
+    (right wheel, left wheel for a differential drive).
     """
 
     names: tuple[str, ...]
     points: np.ndarray
     floor: float
     """z_f: the world height of the floor (where the wheels touch)."""
+    tyres: int = 2
+    """How many of the contacts, first in ``points``, are tyres (module docstring)."""
+    roller_angles: tuple[float, ...] | None = None
+    """Mecanum wheels: β_i (rad) per tyre, the only direction of its ground force; None: the
+    tyres take lateral force as well."""
 
     def __post_init__(self) -> None:
         points = np.asarray(self.points, dtype=float)
@@ -78,6 +92,11 @@ class Support:
             raise InputError(f"the contacts {list(self.names)} do not span a support polygon "
                              "(at least one passive support off the wheel axle is needed: "
                              "[base] casters)")
+        if not 1 <= self.tyres <= len(points) or (
+                self.roller_angles is not None and len(self.roller_angles) != self.tyres):
+            raise InputError(f"a support needs between 1 and {len(points)} tyres, with one roller "
+                             f"angle each if any (got {self.tyres} tyres, roller angles "
+                             f"{self.roller_angles})")
         points.flags.writeable = False
         object.__setattr__(self, "points", points)
 
@@ -124,6 +143,20 @@ class Support:
         for array in (normals, offsets):
             array.flags.writeable = False
         return normals, offsets
+
+    @cached_property
+    def axles(self) -> tuple[tuple[int, ...], ...]:
+        """The tyres grouped by their x in the platform frame (equal within AXLE_TOLERANCE),
+        rear to front: the tyres of one axle act on one lateral line, so they can trade lateral
+        force without changing the ground's moment."""
+        order = np.argsort(self.points[:self.tyres, 0], kind="stable")
+        groups: list[list[int]] = []
+        for index in order:
+            if groups and self.points[index, 0] - self.points[groups[-1][0], 0] <= AXLE_TOLERANCE:
+                groups[-1].append(int(index))
+            else:
+                groups.append([int(index)])
+        return tuple(tuple(sorted(group)) for group in groups)
 
     def margin(self, point: np.ndarray) -> float:
         """Signed distance (m) of a platform-frame point to the polygon's nearest edge,
@@ -185,16 +218,16 @@ def _platform_positions(model: pin.Model, yaw_joint: str, frames: list[str]) -> 
 
 
 def wheel_support(model: pin.Model, yaw_joint: str, wheel_links: tuple[str, ...],
-                  floor: float) -> tuple[Support, str]:
+                  floor: float, roller_angles: tuple[float, ...] | None = None
+                  ) -> tuple[Support, str]:
     """The support of a base that stands on its wheels alone (skid steer, omnidirectional):
-    the wheel contacts below the wheel centres, and the note."""
+    the wheel contacts below the wheel centres, all of them tyres (``roller_angles``: mecanum
+    wheels'), and the note."""
     points = _platform_positions(model, yaw_joint, list(wheel_links))[:, :2]
-    support = Support(wheel_links, points, floor)
+    support = Support(wheel_links, points, floor, len(wheel_links), roller_angles)
     corners = ", ".join(f"({x:.4g}, {y:.4g})" for x, y in support.points)
     return support, (f"support: the {len(wheel_links)} wheel contacts at {corners} m (platform "
-                     f"frame), floor z = {floor:.4g} m; static tip margin and the centre-of-mass "
-                     "and ZMP barriers only (the tyre forces are modelled for differential "
-                     "drives)")
+                     f"frame), floor z = {floor:.4g} m, all of them tyres")
 
 
 def caster_links(xml: object) -> list[str]:

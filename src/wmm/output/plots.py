@@ -8,7 +8,7 @@
 - ``top_view``: base and end-effector paths from above, start and end of both marked, platform
   heading arrows;
 - ``lateral_force``: λ(t), the constraint forces of eq. (9) (wmm.dynamics.kkt);
-- ``ground_contact``: the normal load per contact, the driven wheels' friction use (1: the
+- ``ground_contact``: the normal load per contact, the tyres' friction use (1: the
   tyre slips) and the tip margin (< 0: the ZMP is outside the support polygon) and force angle
   (wmm.dynamics.contact); a note instead for a robot without a support polygon.
 
@@ -167,14 +167,14 @@ def ground_contact(robot: Robot, arrays: dict[str, np.ndarray],
         fig, ax = plt.subplots(figsize=(7.5, 2), layout="constrained")
         ax.axis("off")
         ax.text(0.5, 0.5, "no support polygon: give [base] casters in the robot description"
-                if robot.support is None else f"no contact outputs for a {robot.base_kind} base "
-                "(the tyre forces are modelled for differential drives)", ha="center",
-                va="center")
+                if robot.support is None else "no contact outputs in these results",
+                ha="center", va="center")
         return fig
     t = arrays["t"]
     fig, axes = _time_axes(3, 8.0)
     panels = [(arrays["normal_load"], robot.support.names, "normal load N (N)", 0.0),
-              (arrays["friction_use"], ("right wheel", "left wheel"),
+              (arrays["friction_use"], ("right wheel", "left wheel")
+               if robot.base_kind == "differential" else robot.support.names[:robot.support.tyres],
                "friction use ‖f_t‖ / (μ N)", 1.0),
               (np.column_stack((arrays["tip_margin"], arrays["force_angle"])),
                ("tip margin (m)", "force angle (rad)"), "tip margin, force angle", 0.0)]

@@ -27,6 +27,15 @@ CORE_ARRAYS = ("t", "q", "v", "X", "tau", "V", "detJ", "residual", "wheel_speed"
 """The arrays every run has; the rest come from recorders (summarized by max |·|)."""
 
 
+def tyre_labels(robot: Robot) -> list[str]:
+    """The tyres' names in columns: r, l for a differential drive, else the wheel links."""
+    if robot.support is None:
+        return []
+    if robot.base_kind == "differential":
+        return ["r", "l"]
+    return [name.replace(" ", "_") for name in robot.support.names[:robot.support.tyres]]
+
+
 def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
     """CSV headers: one column per scalar, named after the array and its component."""
     components = {
@@ -37,8 +46,9 @@ def column_names(robot: Robot, arrays: dict[str, np.ndarray]) -> list[str]:
         "wheel_speed": list(robot.wheel_names),
         "normal_load": [name.replace(" ", "_") for name in robot.support.names]
         if robot.support is not None else [],
-        "wheel_force": ["r_forward", "r_lateral", "l_forward", "l_lateral"],
-        "friction_use": ["r", "l"],
+        "wheel_force": [f"{tyre}_{part}" for tyre in tyre_labels(robot)
+                        for part in ("forward", "lateral")],
+        "friction_use": tyre_labels(robot),
         "zmp": ["x", "y"],
     }
     names = []

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from wmm.control.friction_barrier import FrictionBarrier
 from wmm.control.limits import Limits
 from wmm.dynamics.contact import DEFAULT_FRICTION
 from wmm.errors import InputError, shown
@@ -255,10 +256,11 @@ def parse_limits(raw: Mapping[str, Any], robot: Robot, origin: str = "scenario")
             robot.support is None):
         raise InputError(f"{origin}: limits.hold_friction / hold_zmp / hold_com need the "
                          "robot's support polygon: give [base] casters in its description")
-    if table["hold_friction"] and robot.base_kind != "differential":
-        raise InputError(f"{origin}: limits.hold_friction: the tyre forces are modelled for "
-                         f"differential drives; this robot's base is {robot.base_kind} (its "
-                         "hold_com and hold_zmp work)")
+    if table["hold_friction"]:
+        try:
+            FrictionBarrier.of(robot, DEFAULT_FRICTION)
+        except InputError as error:
+            raise InputError(f"{origin}: {error}") from None
     return Limits(torque, speed, position,
                   _positive(f"{origin}: limits.alpha_speed", table["alpha_speed"]),
                   (_positive(f"{origin}: limits.alpha_position[0]", alpha[0]),
