@@ -3,8 +3,9 @@
 Truth from outside the code under test: the static moment balance of three contacts by hand,
 Pinocchio's centre-of-mass acceleration (forward kinematics, not the centroidal map), the
 Newton–Euler sum over the bodies (each body's m a and I ω̇ + ω × I ω), the KKT multipliers of
-eq. (9), and a tipping posture's margin from plane geometry. Tolerances: 1e-9 N (N m) for
-forces of O(10³) N, 1e-12 m for lengths.
+eq. (9), the wheel torques by hand (τ / r, τ_side / 2r, the textbook mecanum roller angles ±45°),
+and a tipping posture's margin from plane geometry. Tolerances: 1e-9 N (N m) for forces of
+O(10³) N, 1e-12 m for lengths.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wmm.dynamics.contact import contact_map, contact_state, force_angle
+from wmm.dynamics.contact import contact_map, contact_state, force_angle, lateral_split
 from wmm.dynamics.kkt import constrained_dynamics
 from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
 from wmm.errors import InputError
@@ -30,21 +31,24 @@ LENGTH_TOL = 1e-12
 PAPER = Robot.from_config("paper")
 TIAGO = Robot.from_config("tiago")
 TIAGO_WHEELS = Robot.from_config("tiago_wheels")
+SKID = Robot.from_config("skid_ur5")
+PRO = Robot.from_config("tiago_pro")
 MU = 0.6
 
 
 def _random_states(robot: Robot, count: int, seed: int
                    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(q, v, τ) within the joint limits, v ~ U(−1, 1), τ ~ U(−20, 20)."""
+    """(q, v, τ) within the joint limits, v ~ U(−1, 1), τ ~ U(−20, 20) (with four mecanum
+    wheels τ has a spin part)."""
     rng = np.random.default_rng(seed)
     return [(robot.random_configuration(rng), rng.uniform(-1.0, 1.0, robot.n_reduced),
-             rng.uniform(-20.0, 20.0, robot.n_reduced)) for _ in range(count)]
+             rng.uniform(-20.0, 20.0, robot.n_inputs)) for _ in range(count)]
 
 
 def _state(robot: Robot, q: np.ndarray, v: np.ndarray, tau: np.ndarray):
     terms = robot.terms(q, v)
     vdot = reduced_acceleration(robot, terms, tau)
-    return terms, vdot, contact_state(robot, terms, vdot, MU)
+    return terms, vdot, contact_state(robot, terms, vdot, MU, tau)
 
 
 def _platform_com(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -102,7 +106,7 @@ def _newton_euler(robot: Robot, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarr
     return force, moment
 
 
-@pytest.mark.parametrize("robot", [PAPER, TIAGO, TIAGO_WHEELS], ids=lambda r: r.name)
+@pytest.mark.parametrize("robot", [PAPER, TIAGO, TIAGO_WHEELS, SKID, PRO], ids=lambda r: r.name)
 def test_ground_wrench_is_newton_euler_for_the_whole_robot(robot: Robot) -> None:
     states = _random_states(robot, 20, 5)
     if robot is PAPER:  # and along a simulated run
@@ -151,11 +155,108 @@ def test_tyre_forces_match_the_kkt_multipliers() -> None:
             assert abs(heading @ state.force[:2] - forward.sum()) <= FORCE_TOL
             expected = tau[:2] / r if len(lam) == 1 else -lam[1:]
             assert np.max(np.abs(forward - expected)) <= FORCE_TOL
+            # the casters free: the tyres carry the ground's yaw moment about C's vertical
+            points = robot.support.points[:2]
+            yaw = points[:, 0] @ state.wheel_force[:, 1] - points[:, 1] @ forward
+            assert abs(yaw - state.moment[2]) <= FORCE_TOL
             positive = state.normal_load[:2] > 0
             use = (np.linalg.norm(state.wheel_force[positive], axis=1)
                    / (MU * state.normal_load[:2][positive]))
             assert np.allclose(state.friction_use[positive], use, rtol=1e-14)
             assert np.isinf(state.friction_use[~positive]).all()
+
+
+def _horizontal_newton_euler(robot: Robot, terms, vdot: np.ndarray
+                             ) -> tuple[np.ndarray, float]:
+    """The ground's horizontal force in the platform frame and its moment about the vertical
+    through C, from the Newton–Euler sum."""
+    q = terms.q
+    force, moment = _newton_euler(robot, q, terms.qdot,
+                                  configuration_acceleration(robot, terms, vdot))
+    yaw = moment[2] - (q[0] * force[1] - q[1] * force[0])
+    c, s = math.cos(q[2]), math.sin(q[2])
+    return np.array([c * force[0] + s * force[1], -s * force[0] + c * force[1]]), yaw
+
+
+def _tyre_wrench(robot: Robot, state) -> tuple[np.ndarray, float]:
+    """Σ of the tyre forces (platform frame) and their moment about the vertical through C."""
+    points = robot.support.points[:robot.support.tyres]
+    forward, lateral = state.wheel_force.T
+    return state.wheel_force.sum(axis=0), float(points[:, 0] @ lateral - points[:, 1] @ forward)
+
+
+def test_mecanum_tyres_push_along_their_rollers() -> None:
+    """TIAGo Pro, random states and wheel torques with a spin part: wheel i's force is
+    τ_i / (r cos β_i) along its roller axis, β = 45°, −45°, −45°, 45° (front right, front left,
+    rear right, rear left; the textbook X layout), and the four carry the Newton–Euler
+    horizontal force and yaw moment (1e-9 N, N m); the friction use is |τ_i| / (r cos 45° μ N_i)."""
+    r = PRO.axle.wheel_radius
+    slopes = np.array([1.0, -1.0, -1.0, 1.0])
+    for q, v, tau in _random_states(PRO, 30, 21):
+        terms, vdot, state = _state(PRO, q, v, tau)
+        assert np.max(np.abs(state.wheel_force[:, 0] - tau[:4] / r)) <= FORCE_TOL
+        assert np.max(np.abs(state.wheel_force[:, 1] - slopes * tau[:4] / r)) <= FORCE_TOL
+        force, yaw = _horizontal_newton_euler(PRO, terms, vdot)
+        total, moment = _tyre_wrench(PRO, state)
+        assert np.max(np.abs(total - force)) <= FORCE_TOL and abs(moment - yaw) <= FORCE_TOL
+        loaded = state.normal_load > 0
+        use = np.abs(tau[:4][loaded]) / (r * math.cos(math.pi / 4) * MU
+                                         * state.normal_load[loaded])
+        assert np.allclose(state.friction_use[loaded], use, rtol=1e-12)
+        assert np.isinf(state.friction_use[~loaded]).all()
+
+
+def test_skid_steer_tyres_carry_the_icr_constraint_force() -> None:
+    """skid_ur5, random states and side torques: each wheel pushes forward with τ_side / 2r;
+    the lateral forces add up to −λ of the KKT solve and act on the ICR line x_ICR = 0
+    (Σ x_i g_i = 0); all four carry the Newton–Euler horizontal force and yaw moment
+    (1e-9 N, N m); each axle's two wheels use the same share of their loads sideways."""
+    r = SKID.axle.wheel_radius
+    sides = [0 if SKID.support.points[i, 1] < 0 else 1 for i in range(4)]  # right: y < 0
+    x = SKID.support.points[:, 0]
+    for q, v, tau in _random_states(SKID, 30, 23):
+        terms, vdot, state = _state(SKID, q, v, tau)
+        forward, lateral = state.wheel_force.T
+        assert np.max(np.abs(forward - tau[sides] / (2 * r))) <= FORCE_TOL
+        lam = float(np.atleast_1d(constrained_dynamics(SKID, q, terms.qdot, tau).lam)[0])
+        assert abs(lateral.sum() + lam) <= FORCE_TOL and abs(x @ lateral) <= FORCE_TOL
+        force, yaw = _horizontal_newton_euler(SKID, terms, vdot)
+        total, moment = _tyre_wrench(SKID, state)
+        assert np.max(np.abs(total - force)) <= FORCE_TOL and abs(moment - yaw) <= FORCE_TOL
+        if (state.normal_load > 0).all():
+            share = lateral / state.normal_load
+            for axle in SKID.support.axles:
+                assert abs(share[axle[0]] - share[axle[1]]) <= 1e-12 * np.abs(share).max()
+
+
+def test_contact_does_not_depend_on_what_else_used_the_robots_data() -> None:
+    """The centre-of-mass barrier's pin.centerOfMass(q, v, a) on robot.data once left
+    Pinocchio's later Ȧ_G wrong there (the yaw moment 9 N m off); the contact uses a Data of its
+    own: the same state before and after (1e-12)."""
+    from wmm.control.com_barrier import CentreOfMassMeasure
+
+    measure = CentreOfMassMeasure(PAPER, 0.01)
+    for q, v, tau in _random_states(PAPER, 5, 31):
+        before = _state(PAPER, q, v, tau)[2]
+        measure(PAPER, PAPER.terms(q, v))
+        after = _state(PAPER, q, v, tau)[2]
+        assert np.max(np.abs(after.moment - before.moment)) <= 1e-12
+
+
+def test_lateral_split_by_hand() -> None:
+    """Two axles at x = ∓0.3 m, loads 100, 300 N (rear right, front right) and 200, 400 N:
+    g_i = N_i (a + b x_i) with Σ g = 50 N, Σ x g = 6 N m. By hand: Σ N = 1000, Σ N x = 120,
+    Σ N x² = 90, so 1000 a + 120 b = 50, 120 a + 90 b = 6: a = 0.05, b = 0. With the rear axle
+    unloaded the loads cannot carry the moment: equal weights, g = a + b x with 4 a = 50,
+    0.36 b = 6. One axle: in proportion to the loads, equal for Σ N ≤ 0."""
+    x = np.array([-0.3, 0.3, -0.3, 0.3])
+    loads = np.array([[100.0, 300.0, 200.0, 400.0], [0.0, 300.0, 0.0, 400.0]])
+    split = lateral_split(x, loads, np.array([50.0, 50.0]), np.array([6.0, 6.0]))
+    assert np.max(np.abs(split[0] - 0.05 * loads[0])) <= 1e-12
+    assert np.max(np.abs(split[1] - (12.5 + 6.0 / 0.36 * x))) <= 1e-12
+    one = lateral_split(np.zeros(2), np.array([[100.0, 300.0], [-10.0, 5.0]]),
+                        np.array([40.0, 40.0]), np.zeros(2))
+    assert np.max(np.abs(one - [[10.0, 30.0], [20.0, 20.0]])) <= 1e-12
 
 
 def test_arm_stretched_over_the_side_tips_with_the_closed_form_margin() -> None:

@@ -73,6 +73,7 @@ Their measure β = θ_min ‖f_r‖ scales it by the load.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -127,10 +128,24 @@ class ContactMap:
     origin: np.ndarray
 
 
+_CENTROIDAL_DATA: weakref.WeakKeyDictionary[Robot, pin.Data] = weakref.WeakKeyDictionary()
+
+
+def _centroidal_data(robot: Robot) -> pin.Data:
+    """A Pinocchio Data of the robot's own for the centroidal map: on a Data that
+    pin.centerOfMass(model, data, q, v, a) has used (wmm.control.com_barrier), a later
+    computeCentroidalMapTimeVariation gives a wrong Ȧ_G (Pinocchio 4.1.0; A_G and the centre
+    of mass stay right), which tests/test_contact.py shows."""
+    data = _CENTROIDAL_DATA.get(robot)
+    if data is None:
+        data = _CENTROIDAL_DATA[robot] = robot.model.createData()
+    return data
+
+
 def contact_map(robot: Robot, terms: Terms) -> ContactMap:
     """The affine maps of v̇ at ``terms`` (module docstring), from Pinocchio's centroidal map."""
     support = robot_support(robot)
-    model, data = robot.model, robot.data
+    model, data = robot.model, _centroidal_data(robot)
     q, v, S = terms.q, terms.v, terms.S
     n = robot.n_reduced
     pin.computeCentroidalMapTimeVariation(model, data, q, terms.qdot)
