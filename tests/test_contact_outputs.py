@@ -107,3 +107,37 @@ def test_robot_without_supports_has_no_contact(tmp_path: Path) -> None:
     assert any("no passive supports" in note for note in robot.notes)
     with pytest.raises(InputError, match="need the robot's support polygon"):
         parse_limits({"hold_zmp": True}, robot)
+
+
+@pytest.mark.parametrize("name", ["skid_ur5_reach", "tiago_pro_reach"])
+def test_four_wheel_runs_write_every_tyres_contact(name: str, tmp_path: Path) -> None:
+    """A skid-steer and an omnidirectional run write the contact of their four tyres: arrays
+    per wheel, CSV columns named after the wheel links, the summary's loads per wheel and the
+    friction use from the arrays; the plot has the friction panel."""
+    from wmm.files.data import robots_dir
+
+    source = (robots_dir() / "scenarios" / f"{name}.toml").read_text()
+    scenario, out = tmp_path / f"{name}.toml", tmp_path / "out"
+    scenario.write_text(source.replace("t_final = ", "sample_dt = 0.05\nt_final = 2.0 #"))
+    assert main(["simulate", str(scenario), "--out", str(out), "--no-replay", "-q"]) == 0
+    robot = Robot.from_config(name.rsplit("_", 1)[0])
+    wheels = robot.support.names
+    assert len(wheels) == robot.support.tyres == 4
+    with np.load(out / "results.npz") as npz:
+        arrays = {key: npz[key] for key in npz.files}
+    assert arrays["wheel_force"].shape == (41, 4, 2) and arrays["friction_use"].shape == (41, 4)
+    assert np.isfinite(arrays["friction_use"]).all()
+    summary = json.loads((out / "summary.json").read_text())
+    contact = summary["contact"]
+    assert set(contact["min_normal_load_N"]) == set(wheels)
+    assert contact["max_friction_use"] == arrays["friction_use"].max() < 1
+    assert not contact["tipped"] and not contact["slipped"] and summary["outcome"] != "tipped"
+    assert contact["min_tip_margin_m"] == arrays["tip_margin"].min() > 0.1
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    for wheel in wheels:
+        assert {f"friction_use_{wheel}", f"wheel_force_{wheel}_forward",
+                f"wheel_force_{wheel}_lateral", f"normal_load_{wheel}"} <= set(header)
+    csv = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)
+    assert np.allclose(csv[:, header.index(f"wheel_force_{wheels[3]}_lateral")],
+                       arrays["wheel_force"][:, 3, 1], rtol=1e-9, atol=1e-9)
+    assert (out / "ground_contact.png").stat().st_size > 10_000

@@ -17,8 +17,10 @@ import numpy as np
 import pytest
 
 from wmm.control.com_barrier import CentreOfMassMeasure
+from wmm.control.friction_barrier import FrictionBarrier
 from wmm.control.limits import LimitedController, Limits
 from wmm.dynamics.contact import contact_history, contact_state
+from wmm.dynamics.reduced import reduced_acceleration
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
 from wmm.scenario.limits import parse_limits
@@ -73,6 +75,189 @@ def test_friction_rows_keep_the_wheels_gripping() -> None:
     held = _run(limited, mu)
     assert held["friction_use"].max() <= 1.0 + 1e-9
     assert limited.statistics.slack_evaluations == 0 and held["v"][-1, 0] > 0.5
+
+
+SKID = Robot.from_config("skid_ur5")
+PRO = Robot.from_config("tiago_pro")
+
+
+def _two_sided_loads(robot: Robot, q: np.ndarray, state) -> np.ndarray:
+    """Gᵀ(GGᵀ)⁻¹w from the state's wrench: the loads the QP's rows use."""
+    support = robot.support
+    c, s = math.cos(q[2]), math.sin(q[2])
+    force, moment = state.force, state.moment
+    mx, my = -moment[1], moment[0]
+    w = np.array([force[2], c * mx + s * my, -s * mx + c * my])
+    G = np.vstack((np.ones(len(support.points)), support.points.T))
+    return np.linalg.pinv(G) @ w
+
+
+def _rows_at(robot: Robot, barrier: FrictionBarrier, terms: Terms, vdot: np.ndarray,
+             tau: np.ndarray) -> np.ndarray:
+    a, b, c = barrier.rows(robot, terms)
+    return a @ vdot + b + c @ tau
+
+
+def test_skid_steer_friction_rows_hold_iff_a_split_exists() -> None:
+    """skid_ur5 at random states, side torques and μ: the 24 rows are all ≥ 0 exactly when a
+    linear program finds lateral forces g with Σ g = e_l·F, Σ (x g − y f) = n_ō,z and
+    |f_i| + |g_i| ≤ μ N_i for every wheel (the two-sided loads); both outcomes occur."""
+    from scipy.optimize import linprog
+
+    rng = np.random.default_rng(41)
+    points = SKID.support.points
+    outcomes = {True: 0, False: 0}
+    for _ in range(80):
+        q, v = SKID.random_configuration(rng), rng.uniform(-1, 1, SKID.n_reduced)
+        tau, mu = rng.uniform(-20, 20, SKID.n_inputs), rng.uniform(0.05, 1.0)
+        terms = SKID.terms(q, v)
+        vdot = reduced_acceleration(SKID, terms, tau)
+        state = contact_state(SKID, terms, vdot, mu, tau)
+        barrier = FrictionBarrier.of(SKID, mu)
+        assert barrier.size == 24
+        values = _rows_at(SKID, barrier, terms, vdot, tau)
+        if np.abs(values).min() < 1e-7 * np.abs(values).max():
+            continue  # on the boundary: the LP's tolerance decides
+        forward = state.wheel_force[:, 0]
+        room = mu * _two_sided_loads(SKID, q, state) - np.abs(forward)
+        c, s = math.cos(q[2]), math.sin(q[2])
+        lateral = -s * state.force[0] + c * state.force[1]
+        found = (room >= 0).all() and linprog(
+            np.zeros(4), A_eq=np.vstack((np.ones(4), points[:, 0])),
+            b_eq=[lateral, state.moment[2] + points[:, 1] @ forward],
+            bounds=list(zip(-room, room, strict=True)), method="highs").status == 0
+        assert found == bool((values >= 0).all())
+        outcomes[found] += 1
+    assert min(outcomes.values()) >= 10, outcomes
+
+
+def test_mecanum_friction_rows_are_the_roller_forces() -> None:
+    """TIAGo Pro at random states and wheel torques with a spin part: the 8 rows are
+    μ N_i ∓ τ_i / (r cos 45°) (1e-9 N), and the limit QP's normalized rows are these divided by
+    the norm of their gradient in τ (P = ∂v̇/∂τ from the reduced dynamics column by column)."""
+    from wmm.control.limits import limit_qp
+
+    rng = np.random.default_rng(43)
+    r, mu = PRO.axle.wheel_radius, 0.4
+    barrier = FrictionBarrier.of(PRO, mu)
+    for _ in range(10):
+        q, v = PRO.random_configuration(rng), rng.uniform(-1, 1, PRO.n_reduced)
+        tau = rng.uniform(-20, 20, PRO.n_inputs)
+        terms = PRO.terms(q, v)
+        vdot = reduced_acceleration(PRO, terms, tau)
+        state = contact_state(PRO, terms, vdot, mu, tau)
+        along = tau[:4] / (r * math.cos(math.pi / 4))
+        loads = mu * _two_sided_loads(PRO, q, state)
+        hand = np.concatenate((loads - along, loads + along))
+        values = _rows_at(PRO, barrier, terms, vdot, tau)
+        assert np.max(np.abs(values - hand)) <= 1e-9
+        problem = limit_qp(PRO, terms, [barrier])
+        free = reduced_acceleration(PRO, terms, np.zeros(PRO.n_inputs))
+        P = np.column_stack([reduced_acceleration(PRO, terms, unit) - free
+                             for unit in np.eye(PRO.n_inputs)])
+        a, _b, c = barrier.rows(PRO, terms)
+        norm = np.linalg.norm(a @ P + c, axis=1)
+        assert np.allclose((problem.A @ tau - problem.b) * norm, hand, rtol=1e-9, atol=1e-9)
+
+
+class Drive:
+    """Constant extra wheel torques on top of holding the arm at its start posture: the arm's
+    acceleration −25 e − 10 ė through the reduced dynamics (τ = (SᵀB)⁺ (SᵀMS a + Sᵀh)), the
+    base's zero, then ``wheels`` added to the wheel torques."""
+
+    def __init__(self, robot: Robot, q0: np.ndarray, wheels: list[float]):
+        self.q0, self.wheels = q0, np.array(wheels)
+
+    def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
+        arm, k = list(robot.arm_indices), robot.base_columns
+        a = np.zeros(robot.n_reduced)
+        a[k:] = -25.0 * (terms.q[arm] - self.q0[arm]) - 10.0 * terms.v[k:]
+        tau = robot.reduced_input_inverse @ (terms.reduced_mass @ a + terms.S.T @ terms.h)
+        tau[:len(self.wheels)] += self.wheels
+        return tau
+
+    def lyapunov(self, terms: Terms) -> float:
+        return 0.0
+
+    def error(self, X: np.ndarray) -> np.ndarray:
+        return np.zeros(4)
+
+
+def _grip(mu: float) -> dict[str, object]:
+    """Recorders at every integrator step: the tyres' friction use (the reported split) and the
+    pyramid use of the best split, max(|f_i| / μN_i, (|G_a| + Σ_a |f_i|) / μN_a) over the tyres
+    and axles (≤ 1 iff some split of each axle's lateral force G_a lies in its tyres' pyramids;
+    inf where a tyre carries no load)."""
+
+    def state(robot: Robot, terms: Terms, tau: np.ndarray):
+        return contact_state(robot, terms, reduced_acceleration(robot, terms, tau), mu, tau)
+
+    def pyramid(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float:
+        contact = state(robot, terms, tau)
+        loads = contact.normal_load[:robot.support.tyres]
+        if (loads <= 0).any():
+            return math.inf
+        forward, lateral = np.abs(contact.wheel_force[:, 0]), contact.wheel_force[:, 1]
+        axles = [(abs(lateral[list(a)].sum()) + forward[list(a)].sum()) / (mu * loads[list(a)].sum())
+                 for a in robot.support.axles]
+        return float(max(*(forward / (mu * loads)), *axles))
+
+    return {"friction_use": lambda robot, terms, tau, t: float(
+        state(robot, terms, tau).friction_use.max()), "pyramid_use": pyramid}
+
+
+def _start(robot: Robot) -> np.ndarray:
+    from wmm.files.data import robots_dir
+    from wmm.scenario.scenario import load_scenario
+
+    scenario = load_scenario(robots_dir() / "scenarios" / f"{robot.name}_reach.toml", robot)
+    return scenario.start_configuration(robot)
+
+
+def _drive_limits(robot: Robot, mu: float) -> Limits:
+    return Limits(np.full(robot.n_inputs, 1e3), np.full(robot.n_reduced, np.inf), {}, 2.0,
+                  (1.0, 1.0), 1e3, friction=mu, hold_friction=True)
+
+
+def test_friction_rows_keep_a_turning_skid_steer_gripping() -> None:
+    """skid_ur5 driven with τ_r = 8, τ_l = 4 N m on μ = 0.2 for 2 s: the plain run's tyres slip
+    (friction use up to 59, the inner wheels nearly unloaded); with hold_friction some split of
+    each axle's lateral force lies within the wheels' pyramids at every integrator step (zero
+    slack), and it still drives and turns. The reported split (by the loads) may still exceed 1
+    slightly (docs/contact.md)."""
+    mu, q0 = 0.2, _start(SKID)
+    options = SimulationOptions(t_final=2.0, sample_dt=0.01)
+    plain = simulate(SKID, Drive(SKID, q0, [8.0, 4.0]), q0, options=options,
+                     recorders=_grip(mu))
+    assert plain.extremes["friction_use"][1] > 10 and plain.extremes["pyramid_use"][1] > 2
+    limited = LimitedController(Drive(SKID, q0, [8.0, 4.0]), SKID, _drive_limits(SKID, mu))
+    held = simulate(SKID, limited, q0, options=options,
+                    recorders={**limited.recorders(), **_grip(mu)})
+    assert held.extremes["pyramid_use"][1] <= 1.0 + 1e-9
+    assert held.extremes["friction_use"][1] < 1.1
+    assert limited.statistics.slack_evaluations == 0 and limited.statistics.solves > 0
+    assert held.arrays["v"][-1, 0] > 1.0 and held.arrays["v"][-1, 1] > 0.5
+
+
+def test_friction_rows_take_the_spin_out_of_mecanum_wheels() -> None:
+    """TIAGo Pro pushed forward with 0.5 N m per wheel plus 3 N m of the spin mode (1, 1, −1, −1)
+    on μ = 0.3 for 2 s: the spin moves nothing but loads the rollers (friction use 1.70); with
+    hold_friction the rows, which see τ's spin part, hold every wheel's use ≤ 1 at every
+    integrator step (exact: one force direction per wheel; 0.59 here) with zero slack, the QP
+    taking the spin out (its least-spin rule, wmm.control.limits) and nothing else: the motion
+    equals the plain run's (1e-9)."""
+    mu, q0 = 0.3, _start(PRO)
+    wheels = [3.5, 3.5, -2.5, -2.5]
+    options = SimulationOptions(t_final=2.0, sample_dt=0.01)
+    plain = simulate(PRO, Drive(PRO, q0, wheels), q0, options=options, recorders=_grip(mu))
+    assert plain.extremes["friction_use"][1] > 1.5
+    limited = LimitedController(Drive(PRO, q0, wheels), PRO, _drive_limits(PRO, mu))
+    held = simulate(PRO, limited, q0, options=options,
+                    recorders={**limited.recorders(), **_grip(mu)})
+    assert held.extremes["friction_use"][1] <= 1.0 + 1e-9
+    assert limited.statistics.slack_evaluations == 0 and limited.statistics.solves > 0
+    assert np.abs(held.arrays["v"] - plain.arrays["v"]).max() <= 1e-9
+    assert held.arrays["v"][-1, 0] > 0.5
 
 
 def test_contact_keys_of_the_limits_section() -> None:
