@@ -198,8 +198,8 @@ def _grip(mu: float) -> dict[str, object]:
         if (loads <= 0).any():
             return math.inf
         forward, lateral = np.abs(contact.wheel_force[:, 0]), contact.wheel_force[:, 1]
-        axles = [(abs(lateral[list(a)].sum()) + forward[list(a)].sum()) / (mu * loads[list(a)].sum())
-                 for a in robot.support.axles]
+        axles = [(abs(lateral[list(a)].sum()) + forward[list(a)].sum())
+                 / (mu * loads[list(a)].sum()) for a in robot.support.axles]
         return float(max(*(forward / (mu * loads)), *axles))
 
     return {"friction_use": lambda robot, terms, tau, t: float(
