@@ -1,6 +1,6 @@
 """Cost of the ground-contact outputs and QP rows, as ratios to one ``pin.aba`` call.
 
-Prints ``name=value`` lines, per robot (paper, tiago):
+Prints ``name=value`` lines, per robot (paper, tiago, skid_ur5, tiago_pro):
 
 * ``aba_us_<robot>``: one pin.aba call (the baseline, microseconds, timed in this run);
 * ``zmp_rows_over_aba_<robot>``, ``friction_rows_over_aba_<robot>``: one call of the QP rows
@@ -47,7 +47,7 @@ def robot_lines(name: str) -> list[str]:
     q, v = robot.random_configuration(rng), rng.uniform(-1, 1, robot.n_reduced)
     aba = aba_time(robot, q, v)
     terms = robot.terms(q, v)
-    zmp, friction = ZMPBarrier.of(robot, 0.02), FrictionBarrier(0.6)
+    zmp, friction = ZMPBarrier.of(robot, 0.02), FrictionBarrier.of(robot, 0.6)
     zmp_rows = best_of(lambda: zmp.rows(robot, terms), 500)
     friction_rows = best_of(lambda: friction.rows(robot, terms), 500)
     return [f"aba_us_{name}={aba * 1e6:.2f}",
@@ -56,7 +56,7 @@ def robot_lines(name: str) -> list[str]:
 
 
 def main() -> None:
-    for name in ("paper", "tiago"):
+    for name in ("paper", "tiago", "skid_ur5", "tiago_pro"):
         print("\n".join(robot_lines(name)), flush=True)
     robot = Robot.from_config("paper")
     scenario = load_scenario(None, robot)
