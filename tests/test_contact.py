@@ -306,3 +306,28 @@ def test_history_of_a_run_equals_the_state_sample_by_sample() -> None:
         for name in CONTACT_ARRAYS:
             assert np.allclose(history[name][i], getattr(state, name), rtol=1e-12, atol=1e-12)
     assert all(np.isnan(history[name][-1]).all() for name in CONTACT_ARRAYS)
+
+
+def test_the_centroidal_map_is_right_whatever_ran_on_the_robots_data() -> None:
+    """contact_map's wrench against Newton–Euler (FORCE_TOL) after Pinocchio calls that leave
+    the centre of mass's velocity in robot.data (centerOfMass with q̇, as the CoM barrier does;
+    computeAllTerms) and after contact_history: in Pinocchio 4.1 computeCentroidalMapTimeVariation
+    is wrong on such a Data (the module docstring), so contact_map must not use it."""
+    from wmm.dynamics.contact import contact_history
+
+    (qa, va, _), (q, v, tau) = _random_states(PAPER, 2, 11)
+    terms = PAPER.terms(q, v)
+    vdot = reduced_acceleration(PAPER, terms, tau)
+    qddot = configuration_acceleration(PAPER, terms, vdot)
+    force, moment = _newton_euler(PAPER, q, terms.qdot, qddot)
+    origin = np.array([q[0], q[1], PAPER.support.floor])
+    expected = np.concatenate((force, moment - np.cross(origin, force)))
+    qdot_a = PAPER.null_space(qa) @ va
+    for stale in (lambda: pin.centerOfMass(PAPER.model, PAPER.data, qa, qdot_a),
+                  lambda: pin.computeAllTerms(PAPER.model, PAPER.data, qa, qdot_a),
+                  lambda: contact_history(PAPER, {name: RUN[name][::50]
+                                                  for name in ("q", "v", "tau")}, MU)):
+        stale()
+        wrench = contact_state(PAPER, PAPER.terms(q, v), vdot, MU)
+        assert np.max(np.abs(np.concatenate((wrench.force, wrench.moment)) - expected)) \
+            <= FORCE_TOL

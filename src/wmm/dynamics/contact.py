@@ -45,6 +45,16 @@ equivalent force f*_i = f_i + l̂_i × n_i / ‖l_i‖ and θ_i = σ_i arccos(f�
 f*_i passes inside the axis ((l_i × f*_i) · â_i > 0). ``force_angle`` is min_i θ_i (rad); at rest
 θ_i = atan(d_i / h), d_i the horizontal distance of c to edge i, h its height above the floor.
 Their measure β = θ_min ‖f_r‖ scales it by the load.
+
+Two routes to the ground wrench. ``contact_map`` needs the wrench as an affine map of v̇ (for the
+QP's rows), so it takes Pinocchio's centroidal map A_G, Ȧ_G (computeCentroidalMapTimeVariation).
+``contact_history`` needs it at one v̇ per sample, so it takes ḣ_G itself, one forward pass at
+q̈ (computeCentroidalMomentumTimeVariation): the same wrench at a fraction of the cost, and each
+route checks the other in the tests. Each runs on a Data of its own, never ``robot.data``: in
+Pinocchio 4.1, computeCentroidalMapTimeVariation returns a wrong Ȧ_G q̇ (off by 60 N in our
+tests) on a Data where the centre of mass's velocity was computed before (data.vcom[0] ≠ 0:
+centerOfMass with q̇ — the CoM barrier does it —, computeAllTerms, computeCentroidalMomentum*),
+so contact_map keeps ``robot.centroidal_data`` for it alone.
 """
 
 from __future__ import annotations
@@ -56,7 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wmm.dynamics.reduced import reduced_acceleration
+from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
 from wmm.model.support import Support
@@ -105,7 +115,7 @@ class ContactMap:
 def contact_map(robot: Robot, terms: Terms) -> ContactMap:
     """The affine maps of v̇ at ``terms`` (module docstring), from Pinocchio's centroidal map."""
     support = robot_support(robot)
-    model, data = robot.model, robot.data
+    model, data = robot.model, robot.centroidal_data  # its own Data: the module docstring
     q, v, S = terms.q, terms.v, terms.S
     n = robot.n_reduced
     pin.computeCentroidalMapTimeVariation(model, data, q, terms.qdot)
@@ -123,14 +133,15 @@ def contact_map(robot: Robot, terms: Terms) -> ContactMap:
     # w = [F_z, Rᵀ(−n_ō,y, n_ō,x)] → N = L w
     moments = rotation.T @ np.vstack((-wrench[4], wrench[3]))
     loads = support.load_map @ np.vstack((wrench[2], moments))
-    traction = (_traction(robot, terms) if robot.base_kind == "differential"
-                else np.full((2, n + 1), np.nan))  # no tyre model for the other bases
-    return ContactMap(wrench, traction, loads, rotation, com, origin)
+    return ContactMap(wrench, _traction(robot, terms), loads, rotation, com, origin)
 
 
 def _traction(robot: Robot, terms: Terms) -> np.ndarray:
-    """f_r, f_l (N, forward) as affine maps of v̇: τ_w / r, or −λ_w for wheels as joints."""
+    """f_r, f_l (N, forward) as affine maps of v̇: τ_w / r, or −λ_w for wheels as joints;
+    nan for the bases without a tyre model."""
     n, r = robot.n_reduced, robot.axle.wheel_radius
+    if robot.base_kind != "differential":
+        return np.full((2, n + 1), np.nan)
     # τ = (SᵀB)⁻¹ (SᵀMS v̇ + Sᵀh)
     torque = robot.reduced_input_inverse[:2] @ np.column_stack(
         (terms.reduced_mass, terms.S.T @ terms.h))
@@ -247,18 +258,27 @@ left × forward, lateral)."""
 def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
                     ) -> dict[str, np.ndarray]:
     """The contact arrays at every sample of a run (its q, v, τ): v̇ from the reduced dynamics
-    under the recorded τ, as the simulator integrated it (nan at a sample that is not finite,
-    e.g. the last of a diverged run)."""
+    under the recorded τ, as the simulator integrated it, and ḣ_G at q̈ = S v̇ + Ṡ v (nan at a
+    sample that is not finite, e.g. the last of a diverged run)."""
     support = robot_support(robot)
     q, v, tau = arrays["q"], arrays["v"], arrays["tau"]
     finite = np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1) & np.isfinite(tau).all(
         axis=1)
     samples = np.flatnonzero(finite)
-    wrench, traction, com = (np.empty((len(samples), size)) for size in (6, 2, 3))
+    momentum_rate, traction, com = (np.empty((len(samples), size)) for size in (6, 2, 3))
+    model = robot.model
+    data = model.createData()  # not robot.data nor robot.centroidal_data: the module docstring
     for row, i in enumerate(samples):
         terms = robot.terms(q[i], v[i])
-        wrench[row], traction[row], com[row] = _ground_wrench(
-            robot, terms, reduced_acceleration(robot, terms, tau[i]))
+        vdot = reduced_acceleration(robot, terms, tau[i])
+        qddot = configuration_acceleration(robot, terms, vdot)
+        momentum_rate[row] = pin.computeCentroidalMomentumTimeVariation(
+            model, data, terms.q, terms.qdot, qddot).vector
+        com[row] = data.com[0]
+        traction[row] = _traction(robot, terms) @ np.append(vdot, 1.0)
+    force = momentum_rate[:, :3] - pin.computeTotalMass(model) * model.gravity.linear
+    origin = np.column_stack((q[samples, :2], np.full(len(samples), support.floor)))
+    wrench = np.hstack((force, momentum_rate[:, 3:] + np.cross(com - origin, force)))
     states = _evaluate(support, q[samples], wrench, traction, com, mu)
     out = {}
     for name in CONTACT_ARRAYS:

@@ -59,6 +59,10 @@ class Robot:
                  params: Mapping[str, float] | None = None, urdf_path: Path | None = None):
         self.model = model
         self.data = model.createData()
+        self.centroidal_data = model.createData()
+        """computeCentroidalMapTimeVariation's own Data: in Pinocchio 4.1 it returns a wrong
+        Ȧ_G on a Data where the centre of mass's velocity was computed before (data.vcom[0]
+        not zero: centerOfMass with q̇, computeAllTerms, computeCentroidalMomentum*)."""
         self.visual_model = visual_model
         self.collision_model = collision_model
         self.urdf_path = urdf_path
