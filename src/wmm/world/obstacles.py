@@ -63,6 +63,8 @@ class Obstacle:
 
     def position(self, t: float) -> np.ndarray:
         """p(t), the centre at time t."""
+        if len(self.times) == 1:
+            return self.points[0] + self.drift * t
         interpolated = [np.interp(t, self.times, self.points[:, axis]) for axis in range(3)]
         return np.array(interpolated) + self.drift * t
 

@@ -92,6 +92,7 @@ class ObstacleDistances:
         self.geometry_data = pin.GeometryData(geometry)
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = GJK_TOLERANCE
+        self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
         self._measured = False
@@ -100,10 +101,9 @@ class ObstacleDistances:
     def _place_obstacles(self, t: float) -> None:
         if self._time == t:
             return
-        for k, obstacle in enumerate(self.world.obstacles):
-            if obstacle.moving or self._time is None:
-                self.geometry.geometryObjects[self.obstacle_ids[k]].placement = \
-                    obstacle.placement(t)
+        for k in range(len(self.obstacle_ids)) if self._time is None else self._moving:
+            self.geometry.geometryObjects[self.obstacle_ids[k]].placement = \
+                self.world.obstacles[k].placement(t)
         self._time = t
 
     def _place(self, q: np.ndarray, t: float) -> None:
