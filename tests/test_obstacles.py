@@ -23,7 +23,7 @@ from wmm.output.results import summarize
 from wmm.scenario.scenario import parse_scenario
 from wmm.simulation.simulate import simulate
 from wmm.world.obstacles import parse_world
-from wmm.world.proximity import EE_RADIUS, ObstacleDistances
+from wmm.world.proximity import EE_RADIUS, GJK_TOLERANCE, ObstacleDistances
 
 BASE = {
     "start": {"X": [1.0, 0.0, 3.732, 0.0], "fixed": {"theta1": 0.0}},
@@ -121,6 +121,36 @@ def test_sphere_distances_match_closed_forms(robot: wmm.Robot) -> None:
     q[2] = 0.4
     assert distances.distances(q, 0.0)[pair("platform_0", 2)] == pytest.approx(
         0.3 - 0.1, abs=1e-9)
+
+
+def test_a_composed_robots_pairs_are_its_bodies_against_the_obstacles() -> None:
+    """skid_ur5 (a UR5 mounted on a base: Pinocchio's composition gives its collision model 39
+    arm × base pairs): every (body, obstacle) distance equals coal's on that body's placed shape
+    alone (1e-9 m), and the clear check is not fooled by the robot touching itself."""
+    import coal
+    import pinocchio as pin
+
+    robot = wmm.Robot.from_config("skid_ur5")
+    assert len(robot.collision_model.collisionPairs) > 0  # what the composition leaves
+    world = parse_world([{"shape": "box", "size": [0.3, 1.5, 1.5], "position": [2.5, 0.0, 0.5]}],
+                        "t")
+    distances = ObstacleDistances(robot, world)
+    q = pin.neutral(robot.model)
+    rho = distances.distances(q, 0.0)
+    geometry, placed = distances.geometry, distances.geometry_data.oMg
+    obstacle = distances.obstacle_ids[0]
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = GJK_TOLERANCE
+    for (body, _), value in zip(distances.pairs, rho, strict=True):
+        expected = coal.distance(
+            geometry.geometryObjects[body].geometry,
+            coal.Transform3s(placed[body].rotation, placed[body].translation),
+            geometry.geometryObjects[obstacle].geometry,
+            coal.Transform3s(placed[obstacle].rotation, placed[obstacle].translation),
+            request, coal.DistanceResult())
+        assert value == pytest.approx(expected, abs=1e-9)
+    assert rho.min() > 1.0  # the whole robot stands more than 1 m from the box
+    assert distances.clear(q, 0.0, 0.5)
 
 
 def test_gradient_and_rate_match_finite_differences(robot: wmm.Robot) -> None:
