@@ -229,20 +229,6 @@ def test_skid_steer_tyres_carry_the_icr_constraint_force() -> None:
                 assert abs(share[axle[0]] - share[axle[1]]) <= 1e-12 * np.abs(share).max()
 
 
-def test_contact_does_not_depend_on_what_else_used_the_robots_data() -> None:
-    """The centre-of-mass barrier's pin.centerOfMass(q, v, a) on robot.data once left
-    Pinocchio's later Ȧ_G wrong there (the yaw moment 9 N m off); the contact uses a Data of its
-    own: the same state before and after (1e-12)."""
-    from wmm.control.com_barrier import CentreOfMassMeasure
-
-    measure = CentreOfMassMeasure(PAPER, 0.01)
-    for q, v, tau in _random_states(PAPER, 5, 31):
-        before = _state(PAPER, q, v, tau)[2]
-        measure(PAPER, PAPER.terms(q, v))
-        after = _state(PAPER, q, v, tau)[2]
-        assert np.max(np.abs(after.moment - before.moment)) <= 1e-12
-
-
 def test_lateral_split_by_hand() -> None:
     """Two axles at x = ∓0.3 m, loads 100, 300 N (rear right, front right) and 200, 400 N:
     g_i = N_i (a + b x_i) with Σ g = 50 N, Σ x g = 6 N m. By hand: Σ N = 1000, Σ N x = 120,
@@ -407,3 +393,28 @@ def test_history_of_a_run_equals_the_state_sample_by_sample() -> None:
         for name in CONTACT_ARRAYS:
             assert np.allclose(history[name][i], getattr(state, name), rtol=1e-12, atol=1e-12)
     assert all(np.isnan(history[name][-1]).all() for name in CONTACT_ARRAYS)
+
+
+def test_the_centroidal_map_is_right_whatever_ran_on_the_robots_data() -> None:
+    """contact_map's wrench against Newton–Euler (FORCE_TOL) after Pinocchio calls that leave
+    the centre of mass's velocity in robot.data (centerOfMass with q̇, as the CoM barrier does;
+    computeAllTerms) and after contact_history: in Pinocchio 4.1 computeCentroidalMapTimeVariation
+    is wrong on such a Data (the module docstring), so contact_map must not use it."""
+    from wmm.dynamics.contact import contact_history
+
+    (qa, va, _), (q, v, tau) = _random_states(PAPER, 2, 11)
+    terms = PAPER.terms(q, v)
+    vdot = reduced_acceleration(PAPER, terms, tau)
+    qddot = configuration_acceleration(PAPER, terms, vdot)
+    force, moment = _newton_euler(PAPER, q, terms.qdot, qddot)
+    origin = np.array([q[0], q[1], PAPER.support.floor])
+    expected = np.concatenate((force, moment - np.cross(origin, force)))
+    qdot_a = PAPER.null_space(qa) @ va
+    for stale in (lambda: pin.centerOfMass(PAPER.model, PAPER.data, qa, qdot_a),
+                  lambda: pin.computeAllTerms(PAPER.model, PAPER.data, qa, qdot_a),
+                  lambda: contact_history(PAPER, {name: RUN[name][::50]
+                                                  for name in ("q", "v", "tau")}, MU)):
+        stale()
+        wrench = contact_state(PAPER, PAPER.terms(q, v), vdot, MU)
+        assert np.max(np.abs(np.concatenate((wrench.force, wrench.moment)) - expected)) \
+            <= FORCE_TOL

@@ -68,19 +68,28 @@ equivalent force f*_i = f_i + l̂_i × n_i / ‖l_i‖ and θ_i = σ_i arccos(f�
 f*_i passes inside the axis ((l_i × f*_i) · â_i > 0). ``force_angle`` is min_i θ_i (rad); at rest
 θ_i = atan(d_i / h), d_i the horizontal distance of c to edge i, h its height above the floor.
 Their measure β = θ_min ‖f_r‖ scales it by the load.
+
+Two routes to the ground wrench. ``contact_map`` needs the wrench as an affine map of v̇ (for the
+QP's rows), so it takes Pinocchio's centroidal map A_G, Ȧ_G (computeCentroidalMapTimeVariation).
+``contact_history`` needs it at one v̇ per sample, so it takes ḣ_G itself, one forward pass at
+q̈ (computeCentroidalMomentumTimeVariation): the same wrench at a fraction of the cost, and each
+route checks the other in the tests. Each runs on a Data of its own, never ``robot.data``: in
+Pinocchio 4.1, computeCentroidalMapTimeVariation returns a wrong Ȧ_G q̇ (off by 60 N in our
+tests) on a Data where the centre of mass's velocity was computed before (data.vcom[0] ≠ 0:
+centerOfMass with q̇ — the CoM barrier does it —, computeAllTerms, computeCentroidalMomentum*),
+so contact_map keeps ``robot.centroidal_data`` for it alone.
 """
 
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from wmm.dynamics.reduced import reduced_acceleration, spin_projector
+from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration, spin_projector
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
 from wmm.model.support import AXLE_TOLERANCE, Support
@@ -128,24 +137,10 @@ class ContactMap:
     origin: np.ndarray
 
 
-_CENTROIDAL_DATA: weakref.WeakKeyDictionary[Robot, pin.Data] = weakref.WeakKeyDictionary()
-
-
-def _centroidal_data(robot: Robot) -> pin.Data:
-    """A Pinocchio Data of the robot's own for the centroidal map: on a Data that
-    pin.centerOfMass(model, data, q, v, a) has used (wmm.control.com_barrier), a later
-    computeCentroidalMapTimeVariation gives a wrong Ȧ_G (Pinocchio 4.1.0; A_G and the centre
-    of mass stay right), which tests/test_contact.py shows."""
-    data = _CENTROIDAL_DATA.get(robot)
-    if data is None:
-        data = _CENTROIDAL_DATA[robot] = robot.model.createData()
-    return data
-
-
 def contact_map(robot: Robot, terms: Terms) -> ContactMap:
     """The affine maps of v̇ at ``terms`` (module docstring), from Pinocchio's centroidal map."""
     support = robot_support(robot)
-    model, data = robot.model, _centroidal_data(robot)
+    model, data = robot.model, robot.centroidal_data  # its own Data: the module docstring
     q, v, S = terms.q, terms.v, terms.S
     n = robot.n_reduced
     pin.computeCentroidalMapTimeVariation(model, data, q, terms.qdot)
@@ -341,18 +336,29 @@ left × forward, lateral)."""
 def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
                     ) -> dict[str, np.ndarray]:
     """The contact arrays at every sample of a run (its q, v, τ): v̇ from the reduced dynamics
-    under the recorded τ, as the simulator integrated it (nan at a sample that is not finite,
-    e.g. the last of a diverged run)."""
+    under the recorded τ, as the simulator integrated it, and ḣ_G at q̈ = S v̇ + Ṡ v (nan at a
+    sample that is not finite, e.g. the last of a diverged run)."""
     support = robot_support(robot)
     q, v, tau = arrays["q"], arrays["v"], arrays["tau"]
     finite = np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1) & np.isfinite(tau).all(
         axis=1)
     samples = np.flatnonzero(finite)
-    wrench, traction, com = (np.empty((len(samples), size)) for size in (6, support.tyres, 3))
+    momentum_rate, traction, com = (np.empty((len(samples), size))
+                                    for size in (6, support.tyres, 3))
+    model = robot.model
+    data = model.createData()  # not robot.data nor robot.centroidal_data: the module docstring
     for row, i in enumerate(samples):
         terms = robot.terms(q[i], v[i])
-        wrench[row], traction[row], com[row] = _ground_wrench(
-            robot, terms, reduced_acceleration(robot, terms, tau[i]), tau[i])
+        vdot = reduced_acceleration(robot, terms, tau[i])
+        qddot = configuration_acceleration(robot, terms, vdot)
+        momentum_rate[row] = pin.computeCentroidalMomentumTimeVariation(
+            model, data, terms.q, terms.qdot, qddot).vector
+        com[row] = data.com[0]
+        forward, spin = _traction(robot, terms)
+        traction[row] = forward @ np.append(vdot, 1.0) + spin @ tau[i]
+    force = momentum_rate[:, :3] - pin.computeTotalMass(model) * model.gravity.linear
+    origin = np.column_stack((q[samples, :2], np.full(len(samples), support.floor)))
+    wrench = np.hstack((force, momentum_rate[:, 3:] + np.cross(com - origin, force)))
     states = _evaluate(support, q[samples], wrench, traction, com, mu)
     out = {}
     for name in CONTACT_ARRAYS:
