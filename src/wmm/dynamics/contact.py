@@ -83,6 +83,7 @@ so contact_map keeps ``robot.centroidal_data`` for it alone.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -174,15 +175,31 @@ def drive(robot: Robot) -> np.ndarray:
     return out
 
 
+_TYRE_MAPS: weakref.WeakKeyDictionary[Robot, tuple[np.ndarray, np.ndarray]] = (
+    weakref.WeakKeyDictionary())
+
+
+def _tyre_maps(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """D and the forward forces per unit of τ's spin part, D Π / r (zero without a spin mode):
+    constant, computed once per robot."""
+    maps = _TYRE_MAPS.get(robot)
+    if maps is None:
+        shares = drive(robot)
+        projector = spin_projector(robot)
+        spin = (np.zeros((len(shares), robot.n_inputs)) if projector is None
+                else shares @ projector[:shares.shape[1]] / robot.axle.wheel_radius)
+        for array in (shares, spin):
+            array.flags.writeable = False
+        maps = _TYRE_MAPS[robot] = (shares, spin)
+    return maps
+
+
 def _traction(robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
     """The tyres' forward forces (N) as an affine map of v̇ and the map of τ's spin part:
     D τ / r, or −λ_w for wheels as joints (module docstring)."""
     n, r = robot.n_reduced, robot.axle.wheel_radius
-    shares = drive(robot)
+    shares, spin = _tyre_maps(robot)
     wheels = shares.shape[1]
-    projector = spin_projector(robot)
-    spin = (np.zeros((len(shares), robot.n_inputs)) if projector is None
-            else shares @ projector[:wheels] / r)
     # τ = (SᵀB)⁺ (SᵀMS v̇ + Sᵀh), the spin-free torques
     torque = robot.reduced_input_inverse[:wheels] @ np.column_stack(
         (terms.reduced_mass, terms.S.T @ terms.h))
