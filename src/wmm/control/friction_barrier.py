@@ -44,56 +44,57 @@ from wmm.model.robot import Robot, Terms
 
 @dataclass(frozen=True)
 class FrictionBarrier:
-    """The friction rows for tyre friction coefficient ``mu``; ``size`` of them for the robot
-    it was made for (:meth:`of`)."""
+    """The friction rows for tyre friction coefficient ``mu``: ``combination`` times the basis
+    [N_i, f_i, e_l · F_xy, n_ō,z] (each an affine map of v̇ and τ, wmm.dynamics.contact), a
+    constant matrix for the robot it was made for (:meth:`of`)."""
 
     mu: float
     size: int
+    combination: np.ndarray
 
     @classmethod
     def of(cls, robot: Robot, mu: float) -> FrictionBarrier:
         """The rows for ``robot``'s tyres; an InputError where the lateral split is open."""
         support = robot_support(robot)
-        if support.roller_angles is not None:
-            return cls(mu, 2 * support.tyres)
-        axles = support.axles
-        if len(axles) > 2:
-            x = [round(float(p), 6) for p in support.points[:support.tyres, 0]]
-            raise InputError(f"limits.hold_friction: the tyres of {robot.name!r} stand on "
-                             f"{len(axles)} axles (x = {x} m in the platform frame); the "
-                             "friction rows need one or two (their lateral forces are then fixed)")
-        return cls(mu, 2 * support.tyres + sum(2 ** (len(axle) + 1) for axle in axles))
-
-    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(a, b, c): the rows a v̇ + c τ + b ≥ 0."""
-        support = robot_support(robot)
-        cmap = contact_map(robot, terms)
-        tyres, n = support.tyres, terms.v.size
-        # every map on [v̇, 1, τ]
-        torque = np.zeros((1, robot.n_inputs))
-        loads = self.mu * np.hstack((cmap.loads[:tyres], np.repeat(torque, tyres, axis=0)))
-        forward = np.hstack((cmap.traction, cmap.spin))
-        if support.roller_angles is not None:
+        tyres = support.tyres
+        loads, forward = np.eye(2 * tyres + 2)[:tyres], np.eye(2 * tyres + 2)[tyres:2 * tyres]
+        lateral, yaw = np.eye(2 * tyres + 2)[2 * tyres], np.eye(2 * tyres + 2)[2 * tyres + 1]
+        if support.roller_angles is not None:  # the force along the roller, f_i / cos β_i
             along = forward / np.cos(np.asarray(support.roller_angles))[:, None]
-            stacked = np.vstack((loads - along, loads + along))
-            return stacked[:, :n], stacked[:, n], stacked[:, n + 1:]
-        wrench = np.hstack((cmap.wrench, np.repeat(torque, 6, axis=0)))
-        heading = cmap.rotation[:, 0]
-        lateral = heading[0] * wrench[1] - heading[1] * wrench[0]
-        x, y = support.points[:tyres].T
+            return cls(mu, 2 * tyres, np.vstack((mu * loads - along, mu * loads + along)))
         axles = support.axles
+        x, y = support.points[:tyres].T
+        if len(axles) > 2:
+            raise InputError(f"limits.hold_friction: the tyres of {robot.name!r} stand on "
+                             f"{len(axles)} axles (x = {[round(float(p), 6) for p in x]} m in "
+                             "the platform frame); the friction rows need one or two (their "
+                             "lateral forces are then fixed)")
         if len(axles) == 1:
             totals = [lateral]
-        else:  # rear (x_b), front (x_a)
+        else:  # rear (x_b), front (x_a); m = n_ō,z + Σ y_i f_i
             x_b, x_a = (float(x[list(axle)].mean()) for axle in axles)
-            moment = wrench[5] + y @ forward
+            moment = yaw + y @ forward
             totals = [(x_a * lateral - moment) / (x_a - x_b),
                       (moment - x_b * lateral) / (x_a - x_b)]
-        rows = [loads - forward, loads + forward]
+        rows = [mu * loads - forward, mu * loads + forward]
         for axle, total in zip(axles, totals, strict=True):
             index = list(axle)
             signs = np.array(list(itertools.product((-1.0, 1.0), repeat=len(axle) + 1)))
-            rows.append(loads[index].sum(axis=0) - signs[:, :-1] @ forward[index]
+            rows.append(mu * loads[index].sum(axis=0) - signs[:, :-1] @ forward[index]
                         - signs[:, -1:] * total)
-        stacked = np.vstack(rows)
+        combination = np.vstack(rows)
+        return cls(mu, len(combination), combination)
+
+    def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(a, b, c): the rows a v̇ + c τ + b ≥ 0."""
+        cmap = contact_map(robot, terms)
+        tyres, n = len(cmap.traction), terms.v.size
+        basis = np.zeros((2 * tyres + 2, n + 1 + robot.n_inputs))
+        basis[:tyres, :n + 1] = cmap.loads[:tyres]
+        basis[tyres:2 * tyres, :n + 1] = cmap.traction
+        basis[tyres:2 * tyres, n + 1:] = cmap.spin
+        heading = cmap.rotation[:, 0]
+        basis[2 * tyres, :n + 1] = heading[0] * cmap.wrench[1] - heading[1] * cmap.wrench[0]
+        basis[2 * tyres + 1, :n + 1] = cmap.wrench[5]
+        stacked = self.combination @ basis
         return stacked[:, :n], stacked[:, n], stacked[:, n + 1:]
