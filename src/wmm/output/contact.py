@@ -7,8 +7,8 @@ of wmm.dynamics.contact.contact_history, taken over every sample:
   wmm.dynamics.contact.DEFAULT_FRICTION);
 - ``min_tip_margin_m`` and ``min_tip_margin_t_s``: the ZMP's least distance to the support
   polygon's edge (negative: outside) and when; ``min_force_angle_rad`` and its time;
-- ``max_friction_use`` and ``max_friction_use_t_s``: the largest ‖f_t‖ / (μ N) over both
-  driven wheels (None: a wheel carried no load, N ≤ 0, so no finite value);
+- ``max_friction_use`` and ``max_friction_use_t_s``: the largest ‖f_t‖ / (μ N) over every
+  tyre (None: a wheel carried no load, N ≤ 0, so no finite value);
 - ``min_normal_load_N`` per contact;
 - ``tipped`` (some tip margin < 0; the outcome is then "tipped", wmm.world.outcome) and
   ``slipped`` (some friction use > 1, or a wheel without load that must carry a force).
