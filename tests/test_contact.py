@@ -395,6 +395,24 @@ def test_history_of_a_run_equals_the_state_sample_by_sample() -> None:
     assert all(np.isnan(history[name][-1]).all() for name in CONTACT_ARRAYS)
 
 
+@pytest.mark.parametrize("robot", [SKID, PRO], ids=lambda r: r.name)
+def test_history_of_four_tyres_equals_the_state(robot: Robot) -> None:
+    """contact_history on random states and torques (a mecanum τ with its spin part) against
+    contact_state with the same τ (1e-12 relative, 1e-9 absolute): the history's own route to the
+    wrench and its traction, spin included."""
+    from wmm.dynamics.contact import CONTACT_ARRAYS, contact_history
+
+    states = _random_states(robot, 12, 37)
+    arrays = {name: np.array([state[k] for state in states])
+              for k, name in enumerate(("q", "v", "tau"))}
+    history = contact_history(robot, arrays, MU)
+    assert history["wheel_force"].shape == (12, 4, 2)
+    for i, (q, v, tau) in enumerate(states):
+        state = _state(robot, q, v, tau)[2]
+        for name in CONTACT_ARRAYS:
+            assert np.allclose(history[name][i], getattr(state, name), rtol=1e-12, atol=1e-9)
+
+
 def test_the_centroidal_map_is_right_whatever_ran_on_the_robots_data() -> None:
     """contact_map's wrench against Newton–Euler (FORCE_TOL) after Pinocchio calls that leave
     the centre of mass's velocity in robot.data (centerOfMass with q̇, as the CoM barrier does;
