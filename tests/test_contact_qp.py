@@ -260,6 +260,31 @@ def test_friction_rows_take_the_spin_out_of_mecanum_wheels() -> None:
     assert held.arrays["v"][-1, 0] > 0.5
 
 
+def test_friction_rows_refuse_tyres_on_three_axles() -> None:
+    """A skid steer whose front left wheel sits 0.1 mm ahead of the front right one stands on
+    three axles: its axles' lateral totals are open, so hold_friction is an InputError (its
+    contact outputs still work)."""
+    import copy
+
+    from wmm.model.support import Support
+
+    skewed = copy.copy(SKID)
+    support = SKID.support
+    points = support.points.copy()
+    points[2, 0] += 1e-4  # front left (the order of skid_ur5's wheel links)
+    assert support.names[2] == "front_left_wheel_link"
+    skewed.support = Support(support.names, points, support.floor, 4)
+    assert len(skewed.support.axles) == 3 and len(SKID.support.axles) == 2
+    with pytest.raises(InputError, match=r"scenario: limits.hold_friction: the tyres of "
+                                         r"'skid_ur5' stand on 3 axles \(x = \[0.256, -0.256, "
+                                         r"0.2561, -0.256\] m"):
+        parse_limits({"hold_friction": True}, skewed)
+    rng = np.random.default_rng(47)
+    terms = skewed.terms(SKID.random_configuration(rng), rng.uniform(-1, 1, SKID.n_reduced))
+    state = contact_state(skewed, terms, np.zeros(skewed.n_reduced), 0.6)
+    assert np.isfinite(state.friction_use).all()
+
+
 def test_contact_keys_of_the_limits_section() -> None:
     limits = parse_limits({"friction": 0.8, "hold_zmp": True, "zmp_margin": 0.03}, ROBOT)
     assert (limits.friction, limits.hold_friction, limits.hold_zmp, limits.zmp_margin) == (
