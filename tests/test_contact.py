@@ -305,6 +305,14 @@ def test_contacts_on_a_line_are_refused() -> None:
                 np.array([[0.0, -0.2], [0.0, 0.2], [0.0, 0.0]]), 0.0)
 
 
+def test_support_tyres_must_fit_its_contacts() -> None:
+    points = np.array([[0.2, -0.2], [0.2, 0.2], [-0.2, 0.0]])
+    for tyres, angles in ((0, None), (4, None), (2, (0.5,))):
+        with pytest.raises(InputError, match="a support needs between 1 and 3 tyres"):
+            Support(("a", "b", "c"), points, 0.0, tyres, angles)
+    assert Support(("a", "b", "c"), points, 0.0, 3).axles == ((2,), (0, 1))
+
+
 def test_contact_map_is_affine_in_vdot() -> None:
     """The map the QP rows use gives the wrench of contact_state at any v̇, and the two-sided
     loads Gᵀ(GGᵀ)⁻¹w, which are the loads wherever no contact lifts."""
