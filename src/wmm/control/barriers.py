@@ -11,7 +11,9 @@ Each barrier keeps a safe set {h ≥ 0} forward invariant; its rows are linear i
   ḧ + (α₁ + α₂) ḣ + α₁ α₂ h ≥ 0, keeps {h ≥ 0, ψ₁ ≥ 0} forward invariant
   (:class:`PositionBarrier`).
 
-A new kind of limit is a new :class:`Barrier`: a fixed number of rows at each state.
+A new kind of limit is a new :class:`Barrier`: a fixed number of rows at each state. A row may
+also depend on τ beyond v̇ (a v̇ + c τ + b ≥ 0: the tyre forces of four mecanum wheels, whose
+spin mode moves nothing, wmm.control.friction_barrier); the QP adds c to its rows in τ.
 """
 
 from __future__ import annotations
