@@ -76,6 +76,7 @@ class ObstacleDistances:
         if robot.collision_model is None:
             raise InputError("obstacles need the robot's collision model (from its URDF)")
         geometry = robot.collision_model.copy()
+        geometry.removeAllCollisionPairs()  # pin.appendModel ([[mount]]) pairs base and part
         ee_frame = robot.model.frames[robot.ee_id]
         geometry.addGeometryObject(pin.GeometryObject(
             "ee", ee_frame.parentJoint, robot.ee_id, ee_frame.placement, coal.Sphere(EE_RADIUS)))
