@@ -2,7 +2,10 @@
 
 Along the path q_k (wmm.planning.roadmap) the reduced coordinates σ advance by
 Δσ_k = [Δs_k, Δφ_k, Δθ_k]: the signed forward travel of the axle midpoint P (its arc length, the
-integral of v1), the heading change (of v2) and the joint changes (of θ̇); v = dσ/dt. With a path
+integral of v1), the heading change (of v2) and the joint changes (of θ̇); v = dσ/dt. On a
+holonomic base the base's part is [R(φ̄_k)ᵀ Δp_k, Δφ_k] (of v_x, v_y, ω: the body-frame
+displacement at the segment's mid heading, wmm.planning.base_motion) and there are no cusps;
+the rest below holds unchanged, with c = (V_max, Vy_max, W_max, joint rates). With a path
 parameter s (the cumulative index, ds = 1 per segment) and its rate ṡ, v = σ'(s) ṡ and, for the
 reference's own acceleration, v̇ ≈ σ'(s) s̈. The bounds
 
@@ -39,6 +42,14 @@ along the planned path, not a runtime derivative),
 which keeps the reference's own ψ₁ positive with a margin: the barrier rows stay inactive
 along it, and the filter acts only on what the tracking adds.
 
+The speed barriers' pace. The limit QP keeps |v_i| ≤ c_i by the rows v̇_i ≤ α (c_i − v_i)
+(and the mirror one; wmm.control.barriers.SpeedBarrier): near its cap a reference may accelerate
+only that fast. With ``speed_alpha`` = α, a_i ≤ α (1 − f) c_i as well, so wherever |v_i| ≤ f c_i
+the reference's own rows hold and the filter does not bend it (without it, on the holonomic
+omni_ur5 whose 30 N m wheels allow ω̇ ≈ 8 rad/s², the filter held ω at half the reference's and
+the robot fell 0.4 m behind; the paper robot's 2 N m motors give a_i within 10 % of this bound
+on its base axes, and its planned runs are timed without it).
+
 Acceleration bounds. Moving axis i alone at acceleration a needs τ = (SᵀB)⁻¹(SᵀMS e_i a + Sᵀh),
 so with gravity g = (SᵀB)⁻¹ SᵀG held, a_i = min_j (τ_max,j − |g_j|)/|((SᵀB)⁻¹ SᵀMS)_ji|, taken
 at the start and goal configurations and scaled by ``accel_fraction`` (every axis accelerating at
@@ -55,28 +66,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wmm.model.robot import Robot
-
-ROUNDING = 1e-12
-"""m: P's travel below this is rounding (a turn in place moves C about P, not P)."""
-
-
-def _axle_forward(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """Signed forward travel of the axle midpoint P between consecutive rows of q."""
-    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
-    ox, oy = robot.axle.offset
-    p = np.stack([q[:, 0] + c * ox - s * oy, q[:, 1] + s * ox + c * oy], axis=1)
-    heading = (q[1:, 2] + q[:-1, 2]) / 2
-    forward = np.diff(p[:, 0]) * np.cos(heading) + np.diff(p[:, 1]) * np.sin(heading)
-    return np.where(np.abs(forward) > ROUNDING, forward, 0.0)  # a turn in place: exactly 0
+from wmm.planning.base_motion import base_motion
 
 
 def reduced_steps(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """Δσ_k, (N − 1) × n_reduced: [Δs of P, Δφ, Δθ of the driven joints]."""
-    steps = np.empty((len(q) - 1, robot.n_reduced))
-    steps[:, 0] = _axle_forward(robot, q)
-    steps[:, 1] = np.diff(q[:, 2])
-    steps[:, 2:] = np.diff(q[:, list(robot.arm_indices)], axis=0)
-    return steps
+    """Δσ_k, (N − 1) × n_reduced: the base's steps (wmm.planning.base_motion: [Δs of P, Δφ] for
+    an axle, [R(φ̄)ᵀΔp, Δφ] for a holonomic base), then Δθ of the driven joints."""
+    return np.hstack([base_motion(robot).steps(q),
+                      np.diff(q[:, list(robot.arm_indices)], axis=0)])
 
 
 def acceleration_bounds(robot: Robot, q: np.ndarray, torque: np.ndarray) -> np.ndarray:
@@ -159,6 +156,16 @@ class Reference:
         q = self.q[k] + fraction * (self.q[k + 1] - self.q[k])
         return q, self.steps[k] * (sdot + sddot * tau), self.steps[k] * sddot
 
+    def configuration_rates(self, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q̇_ref, q̈_ref): the time derivatives of ``at``'s q_ref, Δq_k (ṡ_k + s̈_k τ) and
+        Δq_k s̈_k (zero outside [0, duration])."""
+        if time >= self.duration or time < 0.0:
+            rest = np.zeros(self.q.shape[1])
+            return rest, rest.copy()
+        k, tau, sdot, sddot = self._segment(time)
+        dq = self.q[k + 1] - self.q[k]
+        return dq * (sdot + sddot * tau), dq * sddot
+
     def waiting(self, knot: int, delay: float) -> Reference:
         """This reference with a wait of ``delay`` s at ``knot`` (where ṡ = 0: a stop of the
         timing pass), as a segment of zero length: q held, v = v̇ = 0."""
@@ -183,15 +190,20 @@ class Reference:
 
 def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np.ndarray,
                       speed_fraction: float = 0.8, accel_fraction: float = 0.3,
-                      stops: Sequence[int] = (), pace: BarrierPace | None = None) -> Reference:
+                      stops: Sequence[int] = (), pace: BarrierPace | None = None,
+                      speed_alpha: float | None = None) -> Reference:
     """The fastest reference along the path q within f·speed and the acceleration bounds, at
     rest at the knots ``stops`` too (indices into q once its zero steps are dropped: into the
-    returned Reference.q), and with ``pace`` no faster than the distance barriers allow."""
+    returned Reference.q), with ``pace`` no faster than the distance barriers allow, and with
+    ``speed_alpha`` (the speed barriers' α) accelerating no faster than they allow: a_i ≤
+    α (1 − f) c_i (module docstring)."""
     steps = reduced_steps(robot, q)
     keep = np.abs(steps).max(axis=1) > 1e-12
     steps, q = steps[keep], np.vstack([q[:1], q[1:][keep]])
     accel = accel_fraction * np.minimum(acceleration_bounds(robot, q[0], torque),
                                         acceleration_bounds(robot, q[-1], torque))
+    if speed_alpha is not None:
+        accel = np.minimum(accel, speed_alpha * (1.0 - speed_fraction) * speed)
     rate, bend = np.abs(steps), np.abs(np.diff(steps, axis=0))  # |σ'|, |σ''| (per ds = 1)
     with np.errstate(divide="ignore"):
         sdot_max = np.min(np.where(rate > 0, speed_fraction * speed / rate, np.inf), axis=1)
@@ -203,8 +215,7 @@ def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np
     v2 = np.zeros(n + 1)  # ṡ² at the path points; at rest at both ends
     cap = np.minimum(np.r_[sdot_max, 0.0], np.r_[0.0, sdot_max]) ** 2
     cap[1:-1] = np.minimum(cap[1:-1], curve_max)  # |σ''| ṡ² ≤ a/2 at the interior points
-    cusp = np.r_[False, steps[1:, 0] * steps[:-1, 0] < 0, False]
-    cap[cusp] = 0.0  # v1 reverses: the robot stops there
+    cap[base_motion(robot).cusps(steps)] = 0.0  # v1 reverses (an axle's cusp): a stop
     cap[0] = cap[-1] = 0.0
     cap[list(stops)] = 0.0
     for k in range(n):  # forward: accelerate as allowed

@@ -6,7 +6,9 @@ radius ρ, times the driven joints θ (their URDF ranges, unbounded ones on [−
 differential drive can follow every Reeds–Shepp path of P: along it the lateral velocity of P is
 zero (the rolling constraint, eq. 1), the forward speed is v1 and the yaw rate v2 = v1 κ with
 |κ| ≤ 1/ρ; a small ρ (default 0.2 m) lets the planner turn almost in place, which a differential
-drive can (v1 = 0), while keeping the distance metric a true path length.
+drive can (v1 = 0), while keeping the distance metric a true path length. An omnidirectional
+base plans its platform point C in SE(2) with straight local paths instead (it drives any of
+them); wmm.planning.base_motion holds what differs between the two.
 
 Validity: every body of the robot's collision model (the same one wmm.world.proximity uses,
 plus the end-effector ball) clears every obstacle by at least ``margin``, and with ``upright``
@@ -20,7 +22,9 @@ no path within it is :class:`NoPath`, never a crash.
 Reeds–Shepp paths of a small radius wind (each tree edge keeps its random end headings), so
 with the reference's rates given the path is then made a turn–drive–turn polyline and shortcut
 for time (wmm.planning.shortcut): a differential drive turns in place, so this is drivable too,
-and every leg and turn is checked with the same validity.
+and every leg and turn is checked with the same validity. A holonomic base keeps OMPL's
+simplified path (straight SE(2) segments, already drivable); its candidates are compared by
+their time at the speed limits.
 
 A second kind of plan, the **stowed** one, is how a mobile manipulator crosses a door: the arm
 goes to its most compact posture (least horizontal reach from P, among sampled postures valid
@@ -46,6 +50,7 @@ import numpy as np
 
 from wmm.dynamics.contact import static_margin
 from wmm.model.robot import Robot
+from wmm.planning.base_motion import base_motion
 from wmm.planning.reference import reduced_steps
 from wmm.planning.shortcut import Rates, Shortcutter, polyline_from_path, shortcut
 from wmm.world.obstacles import World
@@ -76,25 +81,12 @@ class Plan:
     planning_time: float
     checks: int
     legs: int | None = None
-    """Turn–drive–turn legs after shortcutting (None: the Reeds–Shepp path is kept)."""
+    """Turn–drive–turn legs after shortcutting (None: OMPL's path is kept: a Reeds–Shepp one
+    that could not be made legs, or a holonomic base's)."""
     trees: int = 1
     """Plans made (random trees grown), the fastest kept."""
     stowed: bool = False
     """The kept plan is the stowed one: arm to the stowed posture, drive, arm to the goal."""
-
-
-def _axle(robot: Robot, q: np.ndarray) -> tuple[float, float]:
-    """P = C + R(φ) o: the axle midpoint, the point Reeds–Shepp curves describe."""
-    c, s = math.cos(q[2]), math.sin(q[2])
-    ox, oy = robot.axle.offset
-    return q[0] + c * ox - s * oy, q[1] + s * ox + c * oy
-
-
-def _base(robot: Robot, px: float, py: float, phi: float) -> tuple[float, float]:
-    """C from P and φ (the inverse of _axle)."""
-    c, s = math.cos(phi), math.sin(phi)
-    ox, oy = robot.axle.offset
-    return px - (c * ox - s * oy), py - (s * ox + c * oy)
 
 
 class _Search:
@@ -106,12 +98,13 @@ class _Search:
                  upright: float | None):
         self.robot, self.margin, self.time, self.upright = robot, margin, time, upright
         self.turning_radius, self.resolution = turning_radius, resolution
+        self.motion = base_motion(robot)
         self.arm = list(robot.arm_indices)
         self.lower = robot.model.lowerPositionLimit[self.arm].copy()
         self.upper = robot.model.upperPositionLimit[self.arm].copy()
         self.lower[~np.isfinite(self.lower)] = -math.pi
         self.upper[~np.isfinite(self.upper)] = math.pi
-        points = [np.array(_axle(robot, q_start)), np.array(_axle(robot, q_goal))]
+        points = [np.array(self.motion.point(q_start)), np.array(self.motion.point(q_goal))]
         points += [o.position(time)[:2] for o in world.obstacles]
         self.low = np.min(points, axis=0) - WORKSPACE_MARGIN
         self.high = np.max(points, axis=0) + WORKSPACE_MARGIN
@@ -132,7 +125,7 @@ class _Search:
         from ompl import geometric as og
 
         arm = self.arm
-        base = ob.ReedsSheppStateSpace(self.turning_radius)
+        base = self.motion.state_space(self.turning_radius)
         bounds = ob.RealVectorBounds(2)
         for k in range(2):
             bounds.setLow(k, float(self.low[k]))
@@ -155,14 +148,14 @@ class _Search:
             pose = state[0] if arm_free else state
             q = template.copy()
             q[2] = pose.getYaw()
-            q[0], q[1] = _base(self.robot, pose.getX(), pose.getY(), q[2])
+            q[0], q[1] = self.motion.platform(pose.getX(), pose.getY(), q[2])
             if arm_free:
                 q[arm] = [state[1][k] for k in range(len(arm))]
             return q
 
         def fill(state: Any, q: np.ndarray) -> None:
             pose = state[0] if arm_free else state
-            pose.setXY(*_axle(self.robot, q))
+            pose.setXY(*self.motion.point(q))
             pose.setYaw(float(q[2]))
             if arm_free:
                 for k, index in enumerate(arm):
@@ -282,9 +275,14 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     finalists += [] if stowed is None else [(stowed, True)]
     if not finalists:
         raise NoPath(f"{failure} ({search.checks} validity checks)")
-    shortcut_plans = [(*_turn_drive_turn(robot, q, search.stands, search.distances, resolution,
-                                         rates, shortcuts, rng), kept)
-                      for q, kept in finalists]
+    shortcut_plans: list[tuple[float, int | None, np.ndarray, bool]]
+    if search.motion.holonomic:  # OMPL's straight SE(2) segments are drivable as they are
+        shortcut_plans = [(_full_speed_time(robot, q, rates), None, q, kept)
+                          for q, kept in finalists]
+    else:
+        shortcut_plans = [(*_turn_drive_turn(robot, q, search.stands, search.distances,
+                                             resolution, rates, shortcuts, rng), kept)
+                          for q, kept in finalists]
     _, legs, dense, kept_stowed = min(shortcut_plans, key=lambda plan: plan[0])
     return Plan(dense, perf_counter() - started, search.checks, legs, grown, kept_stowed)
 
@@ -292,8 +290,7 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
 def _full_speed_time(robot: Robot, q: np.ndarray, rates: Rates) -> float:
     """Σ_k max(|Δs_k|/V, |Δφ_k|/W, |Δθ_k|/Θ) along the path: its time at the speed limits."""
     steps = np.abs(reduced_steps(robot, q))
-    limits = np.r_[rates.forward, rates.turn, rates.joints]
-    return float((steps / limits).max(axis=1).sum())
+    return float((steps / rates.axes()).max(axis=1).sum())
 
 
 def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> float:
@@ -302,7 +299,7 @@ def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> 
     if distances is None:
         return 1.0
     distances.clear(q, 0.0, 0.0)  # places the bodies at q
-    p = np.array(_axle(robot, q))
+    p = np.array(base_motion(robot).point(q))
     radii = []
     for placement, body in zip(distances.geometry_data.oMg, distances.geometry.geometryObjects,
                                strict=True):
@@ -324,18 +321,18 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], 
     (wmm.planning.shortcut.Polyline.duration), its number of legs and its dense configurations;
     (the time at full speed, None, q) if q cannot be made one (a Reeds–Shepp step whose turn in
     place would graze the margin)."""
-    arm = list(robot.arm_indices)
+    arm, motion = list(robot.arm_indices), base_motion(robot)
     template = q[0].copy()
 
     def configuration(p: np.ndarray, heading: float, joints: np.ndarray) -> np.ndarray:
         state = template.copy()
-        state[0], state[1] = _base(robot, float(p[0]), float(p[1]), heading)
+        state[0], state[1] = motion.platform(float(p[0]), float(p[1]), heading)
         state[2], state[arm] = heading, joints
         return state
 
     reach = max(_reach(distances, robot, state) for state in q[::max(1, len(q) // 20)])
     cutter = Shortcutter(valid, configuration, reach, resolution)
-    points = np.array([_axle(robot, state) for state in q])
+    points = np.array([motion.point(state) for state in q])
     try:
         line = polyline_from_path(cutter, points, q[:, arm], q[:, 2], spacing=0.25)
     except ValueError:

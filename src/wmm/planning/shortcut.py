@@ -34,23 +34,29 @@ from typing import Any
 
 import numpy as np
 
+from wmm.planning.base_motion import wrap_angle
+
 Valid = Callable[[np.ndarray], bool]
 """Whether a configuration q (rows of the plan's layout) is collision-free with the margin."""
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
 class Rates:
     """The reference's limits for the estimate: V (m/s), W (rad/s), joint rates Θ (rad/s),
-    the base's acceleration a (m/s²)."""
+    the base's acceleration a (m/s²), and for a holonomic base its lateral speed V_y (m/s)."""
 
     forward: float
     turn: float
     joints: np.ndarray
     acceleration: float
+    lateral: float | None = None
+    """V_y of a holonomic base (v = [v_x, v_y, ω, θ̇]); None: a base with an axle (v1, v2)."""
+
+    def axes(self) -> np.ndarray:
+        """The limits in the order of the reduced steps (wmm.planning.reference.reduced_steps):
+        [V, W, Θ], or [V, V_y, W, Θ] for a holonomic base."""
+        lateral = [] if self.lateral is None else [self.lateral]
+        return np.r_[self.forward, lateral, self.turn, self.joints]
 
     @property
     def stop(self) -> float:
@@ -81,8 +87,8 @@ class Polyline:
             d = b - a
             if np.hypot(*d) > 1e-9:
                 ahead = math.atan2(d[1], d[0])
-                facing = ahead if abs(_wrap(ahead - hint)) <= math.pi / 2 else ahead + math.pi
-                previous = previous + _wrap(facing - previous)
+                facing = ahead if abs(wrap_angle(ahead - hint)) <= math.pi / 2 else ahead + math.pi
+                previous = previous + wrap_angle(facing - previous)
             out.append(previous)
         return out
 
@@ -90,7 +96,7 @@ class Polyline:
         """(from, to) heading at every vertex (unwrapped: to − from is the turn in place)."""
         legs = self.headings()
         before = [self.start_heading, *legs]
-        after = [*legs, legs[-1] + _wrap(self.goal_heading - legs[-1]) if legs
+        after = [*legs, legs[-1] + wrap_angle(self.goal_heading - legs[-1]) if legs
                  else self.goal_heading]
         return list(zip(before, after, strict=True))
 
