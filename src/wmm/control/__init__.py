@@ -9,11 +9,13 @@
   joint-range and distance barriers; :mod:`wmm.control.active_set`: its exact QP solver (numba);
 - :mod:`wmm.control.friction_barrier`, :mod:`wmm.control.zmp_barrier`,
   :mod:`wmm.control.com_barrier`: the ground contact's rows (friction pyramid, ZMP, centre of
-  mass over the support polygon).
+  mass over the support polygon);
+- :mod:`wmm.control.tracking`, :mod:`wmm.control.holonomic_tracking`: following a planned
+  reference (wmm.planning) on a base with an axle, and on an omnidirectional one.
 
-May import :mod:`wmm.world`, :mod:`wmm.dynamics`, :mod:`wmm.model` and :mod:`wmm.files`
-(docs/architecture.md). Only the light names are re-exported here; the QP and the obstacle
-terms (numba, coal) are imported from their modules, on the path that needs them.
+May import :mod:`wmm.planning`, :mod:`wmm.world`, :mod:`wmm.dynamics`, :mod:`wmm.model` and
+:mod:`wmm.files` (docs/architecture.md). Only the light names are re-exported here; the QP and
+the obstacle terms (numba, coal) are imported from their modules, on the path that needs them.
 """
 
 from wmm.control.apf import APFController

@@ -161,14 +161,19 @@ class TrackingController:
         step, self._last_step = t - self._last_step, t
         if self.handed_over is not None or self._clock(t) >= self.reference.duration:
             return
-        (e_x, _, e_phi), joints, v_ref, _ = self._errors_at(q, t)
-        behind = np.r_[e_x, e_phi, joints] * np.sign(v_ref)  # > 0: the reference is ahead
-        if abs(v_ref[0]) <= STANDING_SPEED:  # a turn in place (or a stop): reach its point first
-            behind[0] = abs(e_x)
-        if behind.max() > self.hold_error:
+        if self._behind(*self._errors_at(q, t)[:3]) > self.hold_error:
             self.lag += step
             if self.replanner is not None and self.lag >= self.replan_after:
                 self._replan(t, q)
+
+    def _behind(self, base: np.ndarray, joints: np.ndarray, v_ref: np.ndarray) -> float:
+        """How far the reference is ahead along its own motion: the largest of e_x, e_φ and
+        e_θ signed by the reference's velocity on that axis (|e_x| where its base stands)."""
+        e_x, _, e_phi = base
+        behind = np.r_[e_x, e_phi, joints] * np.sign(v_ref)  # > 0: the reference is ahead
+        if abs(v_ref[0]) <= STANDING_SPEED:  # a turn in place (or a stop): reach its point first
+            behind[0] = abs(e_x)
+        return float(behind.max())
 
     def _clock(self, t: float) -> float:
         """τ: the current reference's time at simulation time t."""
