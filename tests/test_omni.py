@@ -184,19 +184,6 @@ def test_roller_angles_only_for_omnidirectional_bases(tmp_path: Path) -> None:
         wmm.Robot.from_config(_description(tmp_path, text))
 
 
-def test_the_planner_is_refused_for_an_omnidirectional_base(pro: wmm.Robot) -> None:
-    import tomllib
-
-    from wmm.scenario.controller import scenario_controller
-    from wmm.scenario.scenario import parse_scenario
-
-    raw = tomllib.loads((robots_dir() / "scenarios" / "tiago_pro_reach.toml").read_text())
-    raw["planner"] = {"method": "plan"}
-    with pytest.raises(wmm.InputError, match="plans Reeds–Shepp paths of an axle.*this robot's "
-                                             "base is omnidirectional"):
-        scenario_controller(pro, parse_scenario(raw, pro))
-
-
 def test_tiago_pro_reaches_its_goal(tmp_path: Path) -> None:
     """`wmm simulate --robot tiago_pro`: the readable closed loop (the kernel knows the
     differential drive only), every sample's V non-increasing."""

@@ -11,8 +11,9 @@ Innermost first:
 
 With ``[planner] method = "plan"`` the stack is instead: a goal configuration and a
 whole-body OMPL plan to it (wmm.planning), timed within the limits, tracked and then settled by
-wmm.control.tracking, inside the limit QP with the distance barriers — on by default (the
-robot's default limits when the scenario has no ``[limits]``). No path within the planning time
+wmm.control.tracking (wmm.control.holonomic_tracking on an omnidirectional base), inside the
+limit QP with the distance barriers — on by default (the robot's default limits when the
+scenario has no ``[limits]``). No path within the planning time
 raises wmm.planning.roadmap.NoPath (the run's outcome ``no_path``).
 
 The result is one :class:`~wmm.control.controller.Controller`; what it records and reports
@@ -29,7 +30,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from wmm.control.controller import Controller
-from wmm.errors import InputError
 from wmm.model.robot import Robot
 
 if TYPE_CHECKING:
@@ -43,11 +43,8 @@ so that the barrier acts only when the motion, not the posture, shifts the load.
 
 def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     """Plan, time and track (see the module docstring); raises NoPath."""
-    if robot.base_kind == "omnidirectional":
-        raise InputError("planner.method = 'plan' plans Reeds–Shepp paths of an axle: for "
-                         "differential-drive and skid-steer bases; this robot's base is "
-                         "omnidirectional")
     from wmm.control.distance_barrier import distance_barrier
+    from wmm.control.holonomic_tracking import HolonomicTrackingController
     from wmm.control.limits import LimitedController
     from wmm.control.tracking import TrackingController
     from wmm.planning.goal import goal_configuration
@@ -74,9 +71,10 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     resting = world.at_rest()
     goal = goal_configuration(robot, resting, scenario.goal_X, q0, planner.margin,
                               upright=upright)
-    speed = planner.speed_fraction * limits.speed
-    rates = Rates(speed[0], speed[1], speed[2:], planner.accel_fraction * float(
-        acceleration_bounds(robot, q0, limits.torque)[0]))
+    speed, holonomic = planner.speed_fraction * limits.speed, robot.base_kind == "omnidirectional"
+    rates = Rates(speed[0], speed[robot.base_columns - 1], speed[robot.base_columns:],
+                  planner.accel_fraction * float(acceleration_bounds(robot, q0, limits.torque)[0]),
+                  float(speed[1]) if holonomic else None)
     def plan_from(q: np.ndarray, margin: float) -> Plan:
         return plan_path(robot, resting, q, goal.q, margin, planner.plan_time,
                          turning_radius=planner.turning_radius, rates=rates, upright=upright,
@@ -93,7 +91,8 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
 
     def timed(path: np.ndarray, stops: list[int]) -> Reference:
         return time_parameterize(robot, path, limits.speed, limits.torque,
-                                 planner.speed_fraction, planner.accel_fraction, stops, pace)
+                                 planner.speed_fraction, planner.accel_fraction, stops, pace,
+                                 limits.alpha_speed if holonomic else None)
 
     reference = timed(plan.q, [])
     waiting: dict[str, Any] = {}
@@ -118,7 +117,8 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
             return None
 
     distances = ObstacleDistances(robot, world) if world.obstacles else None
-    tracking = TrackingController(robot, reference, scenario.apf(), distances=distances,
+    tracker = HolonomicTrackingController if holonomic else TrackingController
+    tracking = tracker(robot, reference, scenario.apf(), distances=distances,
                                   replanner=replanned, replan_after=(
                                       math.inf if planner.replan_after is None
                                       else planner.replan_after), plan={
