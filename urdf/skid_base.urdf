@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
 <!-- A four-wheel skid-steer base of Husky-like dimensions (robots/skid_ur5.toml mounts a UR5 on
-     it): wmm's own, written the way real ones are, the root base_link at axle height (the floor
-     is 0.1651 m below it, found from the wheel contacts).
+     it; robots/omni_ur5.toml reads the same base as a mecanum one): wmm's own, written the way
+     real ones are, the root base_link at axle height (the floor is 0.1651 m below it, found from
+     the wheel contacts).
      Platform: 0.8 x 0.45 x 0.25 m box, 46 kg, from 0.065 m below to 0.185 m above the axle.
      Wheels: radius 0.1651 m, width 0.1143 m, 2.637 kg solid discs, wheelbase 0.512 m, track
      0.5708 m (Clearpath Husky's published figures); each on a continuous joint with an effort and
