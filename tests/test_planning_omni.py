@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import wmm
@@ -93,6 +94,39 @@ def test_holonomic_timing_against_a_hand_computation() -> None:
     assert vdot[1] == pytest.approx(0.1, rel=1e-9)
     unpaced = time_parameterize(ROBOT, q, LIMITS.speed, LIMITS.torque, F, A_FRACTION)
     assert unpaced.duration < 0.6 * reference.duration  # the torque bound alone: 3.4 s
+
+
+def test_the_holonomic_law_gives_the_pd_acceleration_in_q() -> None:
+    """Off its reference (0.05 m, −0.03 m, 0.1 rad and 0.05 rad on a joint, a random v) the
+    torque gives, by Pinocchio's forward dynamics on the full model (pin.aba, m = 0),
+    q̈ = q̈_ref + K_D (q̇_ref − q̇) + K_P (q_ref − q), with q̇_ref, q̈_ref by central differences
+    of the reference's q_ref(t) inside a segment (step 1e-5 s; 1e-6 relative); and the heading
+    error is wrapped (the same state 2π on gives the same torque, 1e-9)."""
+    q = np.tile(_posture(), (41, 1))
+    q[:, 0], q[:, 1] = np.linspace(0.0, 0.3, 41), np.linspace(0.0, 0.2, 41)
+    q[:, 2] = np.linspace(0.0, 0.4, 41)
+    reference = time_parameterize(ROBOT, q, LIMITS.speed, LIMITS.torque, F, A_FRACTION,
+                                  speed_alpha=LIMITS.alpha_speed)
+    tracking = HolonomicTrackingController(ROBOT, reference, SCENARIO.apf())
+    t = 0.5 * (reference.t[12] + reference.t[13])  # inside a segment: q_ref(t) is smooth
+    state = reference.at(t)[0] + np.r_[0.05, -0.03, 0.1, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0]
+    v = np.random.default_rng(3).uniform(-0.2, 0.2, ROBOT.n_reduced)
+    terms = ROBOT.terms(state, v)
+    terms.t = t
+    tau = tracking.torque(ROBOT, terms)
+    qddot = pin.aba(ROBOT.model, ROBOT.model.createData(), state, terms.qdot,
+                    ROBOT.input_matrix(state) @ tau)
+    h = 1e-5
+    ahead, here, behind = (reference.at(t + d)[0] for d in (h, 0.0, -h))
+    qdot_ref, qddot_ref = (ahead - behind) / (2 * h), (ahead - 2 * here + behind) / h ** 2
+    g = tracking.gains
+    expected = qddot_ref + g.K_D * (qdot_ref - terms.qdot) + g.K_P * (here - state)
+    np.testing.assert_allclose(qddot, expected, rtol=1e-6, atol=1e-6)
+    turned = state.copy()
+    turned[2] += 2 * math.pi
+    again = ROBOT.terms(turned, v)
+    again.t = t
+    np.testing.assert_allclose(tracking.torque(ROBOT, again), tau, atol=1e-9)
 
 
 def test_rates_follow_the_reduced_steps() -> None:
