@@ -47,6 +47,7 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     from wmm.control.holonomic_tracking import HolonomicTrackingController
     from wmm.control.limits import LimitedController
     from wmm.control.tracking import TrackingController
+    from wmm.planning.base_motion import base_motion
     from wmm.planning.goal import goal_configuration
     from wmm.planning.reference import (
         BarrierPace,
@@ -71,7 +72,7 @@ def planned_controller(robot: Robot, scenario: Scenario) -> Controller:
     resting = world.at_rest()
     goal = goal_configuration(robot, resting, scenario.goal_X, q0, planner.margin,
                               upright=upright)
-    speed, holonomic = planner.speed_fraction * limits.speed, robot.base_kind == "omnidirectional"
+    speed, holonomic = planner.speed_fraction * limits.speed, base_motion(robot).holonomic
     rates = Rates(speed[0], speed[robot.base_columns - 1], speed[robot.base_columns:],
                   planner.accel_fraction * float(acceleration_bounds(robot, q0, limits.torque)[0]),
                   float(speed[1]) if holonomic else None)
