@@ -4,6 +4,7 @@
 - :mod:`wmm.model.base`: the differential drive's constraint geometry (S, Ṡ, wheel inputs);
 - :mod:`wmm.model.description`: robot description files (``robots/*.toml``), URDF loading;
 - :mod:`wmm.model.mount`: ``[[mount]]``, parts composed onto a base (pin.appendModel);
+- :mod:`wmm.model.collision_boxes`: ``[collision] meshes = "box"``, collision meshes as boxes;
 - :mod:`wmm.model.joint_roles`: passive joints, driven wheels, whether they fit the base kind;
 - :mod:`wmm.model.omni_base`, :mod:`wmm.model.omni_robot`: the omnidirectional (mecanum) base;
 - :mod:`wmm.model.skid_steer`: the skid-steer base as a differential drive about its ICR line;

@@ -27,6 +27,9 @@ A description (``robots/tiago.toml``, ``robots/paper.toml``)::
     xyz = [0.15, 0.0, 0.15]         # m
     rpy = [0.0, 0.0, 0.0]           # degrees
     prefix = "arm_"                 # put before every link and joint name of the part
+    [collision]
+    meshes = "mesh"                 # or "box": each collision mesh replaced by its bounding
+                                    # box (conservative distances; wmm.model.collision_boxes)
 
 The planar base (eq. 1–4) needs q = [x, y, φ, ...] with x, y prismatic along world X, Y and φ
 revolute about Z, joints 1–3 of the model (:mod:`wmm.model.base`). A URDF with a fixed root (TIAGo's
@@ -84,6 +87,7 @@ from wmm.files.paths import given_path
 from wmm.files.tomlfile import check_sections, float_array, is_number, read_toml
 from wmm.model.base import DiffDriveBase
 from wmm.model.base_layout import align_wheel_axes, floor_height
+from wmm.model.collision_boxes import MESH_KINDS, replace_meshes
 from wmm.model.inertia import check_urdf_inertias
 from wmm.model.joint_roles import (
     BASE_KINDS,
@@ -102,7 +106,8 @@ _PACKAGE = "package://"
 _SECTIONS = {"robot": {"urdf", "ee_frame", "scenario"},
              "base": {"wheel_joints", "planar_joints", "wheel_radius", "track", "wheels",
                       "kind", "roller_angles", "icr_offset", "casters"},
-             "lock": {"prefixes", "values"}, "inertia": {"accept"}, "mount": MOUNT_KEYS}
+             "lock": {"prefixes", "values"}, "inertia": {"accept"}, "mount": MOUNT_KEYS,
+             "collision": {"meshes"}}
 _PLANAR = (("x", pin.JointModelPX, 10.0), ("y", pin.JointModelPY, 10.0),
            ("phi", pin.JointModelRZ, math.pi))
 """The added base joints: name, type, symmetric position limit (the paper URDF's limits)."""
@@ -160,6 +165,9 @@ class RobotDescription:
     """m, x_ICR of a skid-steer base in the platform frame (None: the wheels' mean x)."""
     casters: tuple[tuple[float, float], ...] | None = None
     """The passive supports' contact points (x, y) in the platform frame (wmm.model.support)."""
+    collision_meshes: str = "mesh"
+    """"mesh": the URDF's collision meshes; "box": their bounding boxes
+    (wmm.model.collision_boxes)."""
 
 
 def _names(where: str, value: Any, size: int | None = None) -> tuple[str, ...]:
@@ -226,6 +234,10 @@ def read_description(path: str | Path) -> RobotDescription:
                          "'skid_steer'")
     if not omni and "roller_angles" in base:
         raise InputError(f"{path}: base.roller_angles is for base.kind = 'omnidirectional'")
+    meshes = raw.get("collision", {}).get("meshes", "mesh")
+    if meshes not in MESH_KINDS:
+        raise InputError(f"{path}: collision.meshes must be one of {list(MESH_KINDS)}, got "
+                         f"{shown(meshes)}")
     if base.get("wheels", "locked") not in _WHEELS:
         raise InputError(f"{path}: base.wheels must be one of {list(_WHEELS)}, got "
                          f"{shown(base['wheels'])}")
@@ -258,6 +270,7 @@ def read_description(path: str | Path) -> RobotDescription:
         roller_angles=_roller_angles(path, base, omni),
         icr_offset=float(base["icr_offset"]) if "icr_offset" in base else None,
         casters=_points(f"{path}: base.casters", base["casters"]) if "casters" in base else None,
+        collision_meshes=meshes,
     )
 
 
@@ -569,6 +582,9 @@ def build_model(description: RobotDescription) -> BuiltModel:
         planar = description.planar_joints
         notes.append(f"the floor (the wheel contacts) is at z = {floor:.6g} m of the URDF's "
                      "frame; z_A is measured from the URDF's origin")
+    if description.collision_meshes == "box" and collision is not None:
+        notes.append(f"collision.meshes = 'box': {replace_meshes(collision)} collision meshes "
+                     "replaced by their bounding boxes")
     if not model.existFrame(description.ee_frame):
         raise InputError(f"{description.source}: unknown end-effector frame "
                          f"{shown(description.ee_frame)}")
