@@ -1,0 +1,80 @@
+"""Cost of one obstacle distance evaluation per state, collision meshes against their boxes.
+
+For each robot with mesh collision links (TIAGo Pro, omni_ur5's UR5) in the world of its
+planned scenario (tiago_pro_plan, omni_ur5_plan: one box), built as described
+(``collision.meshes = "mesh"``) and with ``collision.meshes = "box"``
+(wmm.model.collision_boxes): one ``ObstacleDistances.distances`` call, every (body, obstacle)
+pair, at each of 30 postures (the scenario's base pose, the arm drawn within its limits),
+timed in batches alternating with one pin.aba call on the same model (bench_dynamics.paired).
+
+Prints ``name=value`` lines per robot and collision model: ``pairs``, ``meshes`` (mesh bodies),
+``aba_us`` (the baseline), ``distance_us`` (one evaluation, all pairs), ``distance_over_aba``;
+then ``box_speedup_<robot>`` (mesh time over box time).
+
+Usage: python benchmarks/bench_collision.py
+"""
+
+from __future__ import annotations
+
+import itertools
+import tempfile
+from pathlib import Path
+
+import coal
+import numpy as np
+from bench_dynamics import aba_call, paired
+
+import wmm
+from wmm.files.data import robots_dir
+from wmm.scenario.scenario import load_scenario
+from wmm.world.proximity import ObstacleDistances
+
+ROBOTS = {"tiago_pro": "tiago_pro_plan", "omni_ur5": "omni_ur5_plan"}
+POSTURES = 30
+
+
+def boxed(name: str, folder: Path) -> Path:
+    """The bundled description ``name`` with ``[collision] meshes = "box"`` (in ``folder``)."""
+    text = (robots_dir() / f"{name}.toml").read_text()
+    path = folder / f"{name}_boxes.toml"
+    path.write_text(text.replace('urdf = "../', f'urdf = "{robots_dir()}/../')
+                    + '\n[collision]\nmeshes = "box"\n')
+    return path
+
+
+def distance_cost(label: str, robot: wmm.Robot, scenario_name: str) -> float:
+    """Print and return one distance evaluation's time (s)."""
+    rng = np.random.default_rng(0)
+    scenario = load_scenario(scenario_name, robot)
+    start = scenario.start_configuration(robot)
+    arm = list(robot.arm_indices)
+    postures = []
+    for _ in range(POSTURES):
+        q = start.copy()
+        q[arm] = robot.random_configuration(rng)[arm]
+        postures.append(q)
+    distances = ObstacleDistances(robot, scenario.world)
+    cycle = itertools.cycle(postures)
+    aba, cost = paired(aba_call(robot, rng)[0], lambda: distances.distances(next(cycle), 0.0),
+                       POSTURES)
+    meshes = sum(isinstance(distances.geometry.geometryObjects[b].geometry,
+                            coal.BVHModelBase | coal.ConvexBase) for b, _ in distances.pairs)
+    print(f"{label}_pairs={len(distances.pairs)}")
+    print(f"{label}_meshes={meshes}")
+    print(f"{label}_aba_us={aba * 1e6:.2f}")
+    print(f"{label}_distance_us={cost * 1e6:.1f}")
+    print(f"{label}_distance_over_aba={cost / aba:.0f}")
+    return cost
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as folder:
+        for name, scenario in ROBOTS.items():
+            mesh = distance_cost(f"{name}_mesh", wmm.Robot.from_config(name), scenario)
+            box = distance_cost(f"{name}_box", wmm.Robot.from_config(boxed(name, Path(folder))),
+                                scenario)
+            print(f"box_speedup_{name}={mesh / box:.0f}")
+
+
+if __name__ == "__main__":
+    main()
