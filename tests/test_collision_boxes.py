@@ -18,6 +18,7 @@ import pytest
 import trimesh
 
 import wmm
+from wmm.cli import main
 from wmm.errors import InputError
 from wmm.files.data import robots_dir
 from wmm.world.obstacles import World, parse_obstacle
@@ -184,3 +185,11 @@ def test_a_robot_without_meshes_is_unaffected(tmp_path: Path) -> None:
         world = _world(rng, q)
         assert np.array_equal(ObstacleDistances(default, world).distances(q, 0.0),
                               ObstacleDistances(boxed, world).distances(q, 0.0))
+
+
+def test_a_bad_value_stops_the_cli_with_one_line(tmp_path: Path, capsys) -> None:
+    path = _variant(tmp_path, TIAGO_PRO + '[collision]\nmeshes = "boxes"\n')
+    assert main(["simulate", "--robot", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"wmm: error: {path}: collision.meshes must be one of ['mesh', 'box'], "
+                   "got 'boxes'")
