@@ -19,8 +19,9 @@ without a limit violation.
 
 Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer
 (wmm.sweep.runner: open_client, Tasks). Prints ``name=value`` lines per run and per planner
-(success over each suite and kind), ``suite_wall_s`` (the wall time of all runs, the cluster's
-start included), then a Markdown table, then the last lines ``plan_success=``,
+(success over each suite and kind; ``<planner>.runs_wall_s``, the runs' own wall times added up,
+and for "plan" ``plan.planning_s``, their planning), ``suite_wall_s`` (the wall time of all
+runs, the cluster's start included), then a Markdown table, then the last lines ``plan_success=``,
 ``plan_collisions=`` and ``plan_limit_violations=`` (over every world run).
 
 Usage: python benchmarks/bench_obstacles.py [--suite classic|rooms|all] [--only GLOB]
@@ -168,6 +169,10 @@ def main() -> None:
         print(f"{m}.collisions={sum(r['outcome'] == 'collided' for r in mine)}")
         print(f"{m}.tipped={sum(r['outcome'] == 'tipped' for r in mine)}")
         print(f"{m}.limit_violations={sum(r['violation'] for r in mine)}")
+        print(f"{m}.runs_wall_s={sum(r['wall'] for r in mine):.1f}")
+        planning = [r["planning"] for r in mine if r["planning"] is not None]
+        if planning:
+            print(f"{m}.planning_s={sum(planning):.1f}")
     print(f"suite_wall_s={time.perf_counter() - started:.1f}")
     print()
     print(_table(rows, planners))
