@@ -17,7 +17,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wmm.dynamics.contact import contact_map, contact_state, force_angle, lateral_split
+from wmm.dynamics.contact import (
+    contact_map,
+    contact_state,
+    force_angle,
+    lateral_split,
+    standing_test,
+    static_margin,
+)
 from wmm.dynamics.kkt import constrained_dynamics
 from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
 from wmm.errors import InputError
@@ -266,6 +273,30 @@ def test_arm_stretched_over_the_side_tips_with_the_closed_form_margin() -> None:
     q[3] = 0.0
     state = contact_state(PAPER, PAPER.terms(q, np.zeros(4)), np.zeros(4), MU)
     assert state.tip_margin > 0 and state.force_angle > 0 and (state.normal_load > 0).all()
+
+
+@pytest.mark.parametrize("robot", [PAPER, TIAGO], ids=["paper", "tiago"])
+def test_the_standing_test_answers_as_static_margin(robot: Robot) -> None:
+    """standing_test(robot, b)(q) ⇔ static_margin(robot, q) ≥ b (no tolerance: the same
+    boolean), on 20000 random postures with the base anywhere within ±50 m at any heading,
+    for bounds across the margins met (both answers occur), and at the boundary itself: b the
+    margin at q (≥ holds) and the next float above it (it does not)."""
+    rng = np.random.default_rng(7)
+    states = []
+    for _ in range(20000):
+        q = robot.random_configuration(rng)
+        q[:2] = rng.uniform(-50.0, 50.0, 2)
+        q[2] = rng.uniform(-4 * math.pi, 4 * math.pi)
+        states.append((q, static_margin(robot, q)))
+    margins = np.array([m for _, m in states])
+    for bound in np.quantile(margins, [0.02, 0.3, 0.5, 0.7, 0.98]):
+        test = standing_test(robot, float(bound))
+        answers = [test(q) for q, _ in states]
+        assert answers == [m >= bound for _, m in states]
+        assert 0 < sum(answers) < len(answers)
+    for q, margin in states[:500]:
+        assert standing_test(robot, margin)(q)
+        assert not standing_test(robot, math.nextafter(margin, math.inf))(q)
 
 
 def test_force_angle_of_a_square_at_rest() -> None:

@@ -84,7 +84,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,6 +115,47 @@ def static_margin(robot: Robot, q: np.ndarray) -> float:
     c = pin.centerOfMass(robot.model, robot.data, q)[:2] - q[:2]
     cos, sin = math.cos(q[2]), math.sin(q[2])
     return support.margin(np.array([cos * c[0] + sin * c[1], -sin * c[0] + cos * c[1]]))
+
+
+MARGIN_ROUNDING = 1e-12
+"""The band around the bound, relative to 1 + s (standing_test), in which ``standing_test``
+defers to static_margin: 500 times the two evaluations' largest rounding difference, 2⁻⁵⁰ s."""
+
+
+def standing_test(robot: Robot, bound: float) -> Callable[[np.ndarray], bool]:
+    """The predicate q ↦ static_margin(robot, q) ≥ bound, the same boolean at every q, at a
+    fraction of its cost (no arrays but Pinocchio's centre of mass, on a Data of its own).
+
+    It computes the platform-frame point p = Rᵀ(φ)(c_xy − q_xy) with the same floating-point
+    operations as static_margin, then m̃ = min_e (u_e,x p_x + u_e,y p_y − c_e) in Python floats,
+    where static_margin takes ``normals @ p`` (BLAS: its products may be fused or summed in
+    another order). Each evaluation of an edge's term is within 3·2⁻⁵³(|u_x p_x| + |u_y p_y| +
+    |c_e|) ≤ 2⁻⁵¹ s of the exact value, s = |p_x| + |p_y| + max_e |c_e| (|u_e| = 1), so the
+    two margins differ by less than 2⁻⁵⁰ s, and the min of terms by no more than the worst term.
+    Where |m̃ − bound| > MARGIN_ROUNDING (1 + s) both margins are on the same side of the bound;
+    within that band (no state of the classic worlds' plans came there) static_margin decides."""
+    normals, offsets = robot_support(robot).edges
+    edges = tuple(zip(normals[:, 0].tolist(), normals[:, 1].tolist(), offsets.tolist(),
+                      strict=True))
+    scale = 1.0 + float(np.abs(offsets).max())
+    model, data, center_of_mass = robot.model, robot.model.createData(), pin.centerOfMass
+
+    def stands(q: np.ndarray) -> bool:
+        cx, cy, _ = center_of_mass(model, data, q).tolist()
+        x, y, phi = q.tolist()[:3]
+        dx, dy = cx - x, cy - y
+        cos, sin = math.cos(phi), math.sin(phi)
+        px, py = cos * dx + sin * dy, -sin * dx + cos * dy
+        margin = math.inf
+        for ux, uy, c in edges:
+            term = ux * px + uy * py - c
+            if term < margin:
+                margin = term
+        if abs(margin - bound) > MARGIN_ROUNDING * (scale + abs(px) + abs(py)):
+            return margin >= bound
+        return static_margin(robot, q) >= bound
+
+    return stands
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
