@@ -12,7 +12,8 @@ them); wmm.planning.base_motion holds what differs between the two.
 
 Validity: every body of the robot's collision model (the same one wmm.world.proximity uses,
 plus the end-effector ball) clears every obstacle by at least ``margin``, and with ``upright``
-the robot stands: its static tip margin (wmm.dynamics.contact.static_margin) is at least that.
+the robot stands: its static tip margin (wmm.dynamics.contact.static_margin) is at least that
+(tested by wmm.dynamics.contact.standing_test: the same answer at a fraction of the cost).
 Obstacles are placed where they are at ``time``; planned runs pass the world at rest and leave
 the moving obstacles to the time law (wmm.planning.waiting). OMPL checks the local paths at
 a resolution of ``resolution`` (m or rad in its metric), then the path is shortcut and smoothed
@@ -48,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from wmm.dynamics.contact import static_margin
+from wmm.dynamics.contact import standing_test
 from wmm.model.robot import Robot
 from wmm.planning.base_motion import base_motion
 from wmm.planning.reference import reduced_steps
@@ -67,6 +68,8 @@ STOW_SAMPLES = 256
 uniform between, a third each), besides the start's and the goal's."""
 STOW_INSET = 0.02
 """Share of each joint's range kept between a sampled posture and the joint's limits."""
+ANSWERS_KEPT = 1 << 17
+"""Validity answers kept (about 100 bytes each) before the store is emptied (_Search.stands)."""
 
 
 class NoPath(RuntimeError):
@@ -96,7 +99,7 @@ class _Search:
     def __init__(self, robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarray,
                  margin: float, time: float, turning_radius: float, resolution: float,
                  upright: float | None):
-        self.robot, self.margin, self.time, self.upright = robot, margin, time, upright
+        self.robot, self.margin, self.time = robot, margin, time
         self.turning_radius, self.resolution = turning_radius, resolution
         self.motion = base_motion(robot)
         self.arm = list(robot.arm_indices)
@@ -109,12 +112,25 @@ class _Search:
         self.low = np.min(points, axis=0) - WORKSPACE_MARGIN
         self.high = np.max(points, axis=0) + WORKSPACE_MARGIN
         self.distances = ObstacleDistances(robot, world) if world.obstacles else None
+        self.standing = None if upright is None else standing_test(robot, upright)
+        self.answers: dict[bytes, bool] = {}
         self.checks = 0
 
     def stands(self, q: np.ndarray) -> bool:
-        """Clear of the obstacles by ``margin`` and, with ``upright``, standing by that."""
-        return ((self.distances is None or self.distances.clear(q, self.time, self.margin))
-                and (self.upright is None or static_margin(self.robot, q) >= self.upright))
+        """With ``upright``, standing by that, and clear of the obstacles by ``margin`` (the
+        tip margin first: the cheaper test, and the one that rejects more states). Both tests
+        are functions of q alone, so the answer is kept for q's exact values (OMPL's motion
+        checks and the shortcuts' legs and turns meet the same states again: 10–20 % of the
+        checks), up to ANSWERS_KEPT configurations."""
+        key = q.tobytes()
+        answer = self.answers.get(key)
+        if answer is None:
+            if len(self.answers) >= ANSWERS_KEPT:
+                self.answers.clear()
+            answer = self.answers[key] = (
+                (self.standing is None or self.standing(q))
+                and (self.distances is None or self.distances.clear(q, self.time, self.margin)))
+        return answer
 
     def connect(self, q_a: np.ndarray, q_b: np.ndarray, time_limit: float,
                 arm_free: bool = True) -> np.ndarray | None:
@@ -144,13 +160,17 @@ class _Search:
             space.addSubspace(joints, 1.0)
         template = np.array(q_a, dtype=float)
 
+        platform, joint_range = self.motion.platform, range(len(arm))
+
         def configuration(state: Any) -> np.ndarray:
             pose = state[0] if arm_free else state
+            yaw = pose.getYaw()
             q = template.copy()
-            q[2] = pose.getYaw()
-            q[0], q[1] = self.motion.platform(pose.getX(), pose.getY(), q[2])
+            q[0], q[1] = platform(pose.getX(), pose.getY(), yaw)
+            q[2] = yaw
             if arm_free:
-                q[arm] = [state[1][k] for k in range(len(arm))]
+                joints = state[1]
+                q[arm] = [joints[k] for k in joint_range]
             return q
 
         def fill(state: Any, q: np.ndarray) -> None:
