@@ -38,6 +38,9 @@ from wmm.planning.base_motion import wrap_angle
 
 Valid = Callable[[np.ndarray], bool]
 """Whether a configuration q (rows of the plan's layout) is collision-free with the margin."""
+Steps = tuple[np.ndarray, Callable[[Any], np.ndarray]]
+"""A leg's or a turn's checked steps: their parameters (fractions of the leg, headings of the
+turn) and the configuration at a parameter."""
 
 
 @dataclass(frozen=True)
@@ -122,25 +125,38 @@ class Shortcutter:
         self._cache: dict[tuple[str, bytes], bool] = {}
 
     def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
-            jb: np.ndarray) -> list[np.ndarray]:
-        """Configurations along a leg (P from a to b at a fixed heading, joints ja → jb)."""
+            jb: np.ndarray) -> Steps:
+        """The configurations along a leg (P from a to b at a fixed heading, joints ja → jb),
+        as the fractions w ∈ [0, 1] and the configuration at a fraction."""
         steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
                                      np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
-        return [self.configuration(a + (b - a) * w, heading, ja + (jb - ja) * w)
-                for w in np.linspace(0.0, 1.0, steps + 1)]
+        travel, turning = b - a, jb - ja
+        return (np.linspace(0.0, 1.0, steps + 1),
+                lambda w: self.configuration(a + travel * w, heading, ja + turning * w))
 
-    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray
-             ) -> list[np.ndarray]:
+    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> Steps:
+        """The configurations along a turn in place, as the headings and the configuration at
+        a heading."""
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return [self.configuration(p, h, joints) for h in np.linspace(start, end, steps + 1)]
+        return (np.linspace(start, end, steps + 1),
+                lambda heading: self.configuration(p, heading, joints))
 
-    def clear(self, states: Callable[..., list[np.ndarray]], *motion: Any) -> bool:
+    def clear(self, states: Callable[..., Steps], *motion: Any) -> bool:
         """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
-        (every 8th first), cached by the motion's numbers."""
+        (every 8th first, then all), each configuration made when first checked, cached by the
+        motion's numbers."""
         tag = (states.__name__, np.hstack(motion).tobytes())
         if tag not in self._cache:
-            made = states(*motion)
-            self._cache[tag] = all(self.valid(q) for q in [*made[::8], *made])
+            values, make = states(*motion)
+            made: dict[int, np.ndarray] = {}
+
+            def state(k: int) -> np.ndarray:
+                if k not in made:
+                    made[k] = make(values[k])
+                return made[k]
+
+            self._cache[tag] = all(self.valid(state(k)) for k in
+                                   [*range(0, len(values), 8), *range(len(values))])
         return self._cache[tag]
 
     def polyline_clear(self, line: Polyline) -> list[int]:
@@ -161,11 +177,12 @@ class Shortcutter:
         headings, turns = line.headings(), line.turns()
         out: list[np.ndarray] = []
         for k in range(len(line.points)):
-            turn = self.turn(line.points[k], *turns[k], line.joints[k])
-            out += turn[1:] if out else turn
+            angles, turn = self.turn(line.points[k], *turns[k], line.joints[k])
+            out += [turn(h) for h in (angles[1:] if out else angles)]
             if k < len(headings):
-                out += self.leg(line.points[k], line.points[k + 1], headings[k],
-                                line.joints[k], line.joints[k + 1])[1:]
+                fractions, leg = self.leg(line.points[k], line.points[k + 1], headings[k],
+                                          line.joints[k], line.joints[k + 1])
+                out += [leg(w) for w in fractions[1:]]
         return out
 
 
