@@ -42,7 +42,7 @@ process, nor on the machine's load (but for a search that hits ``time_limit``).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from time import perf_counter
 from typing import Any
@@ -158,20 +158,17 @@ class _Search:
             space = ob.CompoundStateSpace()
             space.addSubspace(base, 1.0)
             space.addSubspace(joints, 1.0)
-        template = np.array(q_a, dtype=float)
-
+        build = _builder(np.array(q_a, dtype=float), arm)
         platform, joint_range = self.motion.platform, range(len(arm))
 
         def configuration(state: Any) -> np.ndarray:
             pose = state[0] if arm_free else state
             yaw = pose.getYaw()
-            q = template.copy()
-            q[0], q[1] = platform(pose.getX(), pose.getY(), yaw)
-            q[2] = yaw
-            if arm_free:
-                joints = state[1]
-                q[arm] = [joints[k] for k in joint_range]
-            return q
+            x, y = platform(pose.getX(), pose.getY(), yaw)
+            if not arm_free:
+                return build(x, y, yaw, None)
+            joints = state[1]
+            return build(x, y, yaw, [joints[k] for k in joint_range])
 
         def fill(state: Any, q: np.ndarray) -> None:
             pose = state[0] if arm_free else state
@@ -307,6 +304,24 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     return Plan(dense, perf_counter() - started, search.checks, legs, grown, kept_stowed)
 
 
+def _builder(template: np.ndarray, arm: list[int]
+             ) -> Callable[[float, float, float, Sequence[float] | None], np.ndarray]:
+    """q from (x, y, φ) and the driven joints' values (None: the template's), the other
+    coordinates the template's; made from a list (cheaper than an array's copy and index
+    assignment, the same numbers)."""
+    row = template.tolist()
+
+    def build(x: float, y: float, yaw: float, joints: Sequence[float] | None) -> np.ndarray:
+        values = row.copy()
+        values[0], values[1], values[2] = x, y, yaw
+        if joints is not None:
+            for index, value in zip(arm, joints, strict=True):
+                values[index] = value
+        return np.array(values)
+
+    return build
+
+
 def _full_speed_time(robot: Robot, q: np.ndarray, rates: Rates) -> float:
     """Σ_k max(|Δs_k|/V, |Δφ_k|/W, |Δθ_k|/Θ) along the path: its time at the speed limits."""
     steps = np.abs(reduced_steps(robot, q))
@@ -342,13 +357,10 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], 
     (the time at full speed, None, q) if q cannot be made one (a Reeds–Shepp step whose turn in
     place would graze the margin)."""
     arm, motion = list(robot.arm_indices), base_motion(robot)
-    template = q[0].copy()
+    build = _builder(q[0], arm)
 
-    def configuration(p: np.ndarray, heading: float, joints: np.ndarray) -> np.ndarray:
-        state = template.copy()
-        state[0], state[1] = motion.platform(float(p[0]), float(p[1]), heading)
-        state[2], state[arm] = heading, joints
-        return state
+    def configuration(px: float, py: float, heading: float, joints: list[float]) -> np.ndarray:
+        return build(*motion.platform(px, py, heading), heading, joints)
 
     reach = max(_reach(distances, robot, state) for state in q[::max(1, len(q) // 20)])
     cutter = Shortcutter(valid, configuration, reach, resolution)

@@ -38,9 +38,12 @@ from wmm.planning.base_motion import wrap_angle
 
 Valid = Callable[[np.ndarray], bool]
 """Whether a configuration q (rows of the plan's layout) is collision-free with the margin."""
-Steps = tuple[np.ndarray, Callable[[Any], np.ndarray]]
+Configure = Callable[[float, float, float, list[float]], np.ndarray]
+"""q from P = (x, y), the heading and the driven joints' values."""
+Steps = tuple[list[float], Callable[[float], np.ndarray]]
 """A leg's or a turn's checked steps: their parameters (fractions of the leg, headings of the
-turn) and the configuration at a parameter."""
+turn) and the configuration at a parameter (its numbers as Python floats: the same arithmetic
+as the arrays', at less cost)."""
 
 
 @dataclass(frozen=True)
@@ -116,9 +119,8 @@ class Polyline:
 class Shortcutter:
     """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
 
-    def __init__(self, valid: Valid, to_configuration: Callable[[np.ndarray, float, np.ndarray],
-                                                                np.ndarray],
-                 body_radius: float, resolution: float):
+    def __init__(self, valid: Valid, to_configuration: Configure, body_radius: float,
+                 resolution: float):
         self.valid, self.configuration = valid, to_configuration
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
@@ -130,16 +132,19 @@ class Shortcutter:
         as the fractions w ∈ [0, 1] and the configuration at a fraction."""
         steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
                                      np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
-        travel, turning = b - a, jb - ja
-        return (np.linspace(0.0, 1.0, steps + 1),
-                lambda w: self.configuration(a + travel * w, heading, ja + turning * w))
+        (ax, ay), (tx, ty) = a.tolist(), (b - a).tolist()
+        start, turning = ja.tolist(), (jb - ja).tolist()
+        return (np.linspace(0.0, 1.0, steps + 1).tolist(),
+                lambda w: self.configuration(ax + tx * w, ay + ty * w, heading, [
+                    j + d * w for j, d in zip(start, turning, strict=True)]))
 
     def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> Steps:
         """The configurations along a turn in place, as the headings and the configuration at
         a heading."""
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return (np.linspace(start, end, steps + 1),
-                lambda heading: self.configuration(p, heading, joints))
+        (x, y), values = p.tolist(), joints.tolist()
+        return (np.linspace(start, end, steps + 1).tolist(),
+                lambda heading: self.configuration(x, y, heading, values))
 
     def clear(self, states: Callable[..., Steps], *motion: Any) -> bool:
         """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
