@@ -222,7 +222,8 @@ class _Search:
             q[arm] = posture
             return q
 
-        reach = [_reach(self.distances, self.robot, at(q_start, p)) for p in postures]
+        reach_at = _reach(self.distances, self.robot)
+        reach = [reach_at(at(q_start, p)) for p in postures]
         for k in np.argsort(reach, kind="stable"):
             if self.stands(at(q_start, postures[k])) and self.stands(at(q_goal, postures[k])):
                 return postures[k]
@@ -328,24 +329,33 @@ def _full_speed_time(robot: Robot, q: np.ndarray, rates: Rates) -> float:
     return float((steps / rates.axes()).max(axis=1).sum())
 
 
-def _reach(distances: ObstacleDistances | None, robot: Robot, q: np.ndarray) -> float:
-    """Largest horizontal distance from P at q of a corner of a body's bounding box (its local
-    AABB, placed): a bound of what a turn in place sweeps."""
+def _reach(distances: ObstacleDistances | None, robot: Robot) -> Callable[[np.ndarray], float]:
+    """q ↦ the largest horizontal distance from P at q of a corner of a body's bounding box
+    (its local AABB, placed): a bound of what a turn in place sweeps (1 without obstacles).
+    The boxes' corners are taken once."""
     if distances is None:
-        return 1.0
-    distances.clear(q, 0.0, 0.0)  # places the bodies at q
-    p = np.array(base_motion(robot).point(q))
-    radii = []
-    for placement, body in zip(distances.geometry_data.oMg, distances.geometry.geometryObjects,
-                               strict=True):
+        return lambda q: 1.0
+    point = base_motion(robot).point
+    bodies = []
+    for index, body in enumerate(distances.geometry.geometryObjects):
         if body.parentJoint == 0:
             continue  # an obstacle
         body.geometry.computeLocalAABB()
         box = body.geometry.aabb_local
-        corners = np.array(np.meshgrid(*zip(box.min_, box.max_, strict=True))).reshape(3, -1)
-        placed = placement.rotation @ corners + placement.translation[:, None]
-        radii.append(np.hypot(*(placed[:2] - p[:, None])).max())
-    return float(max(radii))
+        bodies.append((index, np.array(np.meshgrid(*zip(box.min_, box.max_, strict=True)))
+                       .reshape(3, -1)))
+
+    def reach(q: np.ndarray) -> float:
+        distances.clear(q, 0.0, 0.0)  # places the bodies at q
+        p = np.array(point(q))
+        radii = []
+        for index, corners in bodies:
+            placement = distances.geometry_data.oMg[index]
+            placed = placement.rotation @ corners + placement.translation[:, None]
+            radii.append(np.hypot(*(placed[:2] - p[:, None])).max())
+        return float(max(radii))
+
+    return reach
 
 
 def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], bool],
@@ -362,7 +372,8 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], 
     def configuration(px: float, py: float, heading: float, joints: list[float]) -> np.ndarray:
         return build(*motion.platform(px, py, heading), heading, joints)
 
-    reach = max(_reach(distances, robot, state) for state in q[::max(1, len(q) // 20)])
+    reach_at = _reach(distances, robot)
+    reach = max(reach_at(state) for state in q[::max(1, len(q) // 20)])
     cutter = Shortcutter(valid, configuration, reach, resolution)
     points = np.array([motion.point(state) for state in q])
     try:
