@@ -168,7 +168,8 @@ def test_the_stowed_plan_crosses_a_door_with_the_arm_held_compact() -> None:
     joints = q[1:][base_moves][:, 3:]
     np.testing.assert_allclose(joints, joints[[0]].repeat(len(joints), 0), atol=1e-12)
     stowed = q[1:][base_moves][0]
-    assert _reach(distances, ROBOT, stowed) < 0.6 and _reach(distances, ROBOT, q0) > 1.0
+    reach = _reach(distances, ROBOT)
+    assert reach(stowed) < 0.6 and reach(q0) > 1.0
     assert q[:, 0].min() < 2.5 and q[:, 0].max() > 3.5  # it went through the wall's line
 
 
