@@ -29,11 +29,24 @@ moves at most ‖v_j‖ + ‖ω_j‖ R_b, the obstacle at ‖ṗ_o‖. The pairs
 margin + c/α₁ + δ are found by coal's collision test with that security margin per pair
 (wmm.world.proximity ``closer_than``), and only their distances are computed. δ (``buffer``)
 covers the change of c between two evaluations of the rows.
+
+Coal only where a pair may be within reach. Every point of body b moves, from a state 0 to a
+state 1, by at most d_b = ‖o₁ − o₀‖ + ‖R₁ − R₀‖₂ R_b (its joint's origin o and rotation R,
+‖R₁ − R₀‖₂ = ‖R₀ᵀR₁ − I‖₂ = 2 sin(θ/2) = √(3 − tr R₀ᵀR₁) for the angle θ of R₀ᵀR₁), an obstacle
+(which only translates) by ‖p_o(t₁) − p_o(t₀)‖; so ρ₁ ≥ ρ₀ − d_b − ‖Δp_o‖ (the distance between
+two sets is 1-Lipschitz in the largest displacement of their points). With every pair's ρ₀ from
+coal at a reference state, a state where each pair's bound is at least its reach plus ``SURE``
+has no pair within reach — coal's test would find none (``SURE`` ≫ its tolerance) — and needs no
+coal call. Else the distances are measured (the new reference; cheaper than the collision test)
+and where one is within reach (+ SURE) coal's test decides as before; while pairs stay within
+reach the reference is refreshed only every ``REFRESH_CALLS`` calls. The pairs found, hence the
+rows, are those of the collision test at every state.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import coal
 import numpy as np
@@ -43,6 +56,12 @@ from wmm.control.barriers import PositionBarrier
 from wmm.control.limits import Limits
 from wmm.model.robot import Robot, Terms
 from wmm.world.proximity import ObstacleDistances
+
+SURE = 1e-3
+"""m: a pair whose distance bound exceeds its reach by this is out of reach without coal's test
+(whose tolerance is ~1e-6 m)."""
+REFRESH_CALLS = 20
+"""Calls between two measurements of the reference distances while some pair is within reach."""
 
 
 def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
@@ -87,6 +106,13 @@ class DistanceMeasure:
         self._moving_joints = sorted(set(self._joints))
         self._joint_of_pair = np.searchsorted(self._moving_joints, self._joints)
         self._obstacle_of_pair = np.array([k for _, k in distances.pairs])
+        obstacles = distances.world.obstacles
+        self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
+        self._moving_obstacles = [k for k, o in enumerate(obstacles) if o.moving]
+        self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
+        """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
+        self._reference: _Reference | None = None
+        self._since_reference = 0
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
@@ -95,22 +121,69 @@ class DistanceMeasure:
         twists = [self._data.v[j] for j in self._moving_joints]
         linear = np.array([math.hypot(*twist.linear) for twist in twists])
         angular = np.array([math.hypot(*twist.angular) for twist in twists])
-        obstacles = np.array([math.hypot(*o.velocity(terms.t))
-                              for o in self.distances.world.obstacles])
+        obstacles = self._obstacle_speed
+        for k in self._waypoint_obstacles:
+            obstacles[k] = math.hypot(*self.distances.world.obstacles[k].velocity(terms.t))
         speed = (linear[self._joint_of_pair] + angular[self._joint_of_pair] * self._radius
                  + obstacles[self._obstacle_of_pair])
         return self.margin + speed / self.alpha + self.buffer
+
+    def near(self, terms: Terms, reach: np.ndarray) -> list[int]:
+        """The pairs closer than ``reach`` by coal's collision test (``closer_than``), with coal
+        asked only where the bound of the module docstring does not rule every pair out (after
+        the forward kinematics)."""
+        reference = self._reference
+        if reference is not None and bool(np.all(self._bound(reference, terms.t) >= reach + SURE)):
+            return []
+        self._since_reference += 1
+        if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
+            distances = self.distances.distances(terms.q, terms.t)
+            reference = self._reference = _Reference(
+                *self._placements(), self._obstacle_positions(terms.t), distances,
+                bool(np.any(distances < reach + SURE)))
+            self._since_reference = 0
+            if not reference.near:
+                return []
+        return self.distances.closer_than(terms.q, terms.t, reach)
+
+    def _bound(self, reference: _Reference, t: float) -> np.ndarray:
+        """ρ₀ − d_b − ‖Δp_o‖ per pair (module docstring): a lower bound of its distance now."""
+        origins, rotations = self._placements()
+        turn = np.sqrt(np.maximum(
+            3.0 - np.einsum("kij,kij->k", reference.rotations, rotations), 0.0))
+        shift = origins - reference.origins
+        joint = self._joint_of_pair
+        moved = np.sqrt(np.einsum("ki,ki->k", shift, shift))[joint] + turn[joint] * self._radius
+        if self._moving_obstacles:
+            step = self._obstacle_positions(t) - reference.obstacles
+            travel = np.zeros(len(self.distances.world.obstacles))
+            travel[self._moving_obstacles] = np.sqrt(np.einsum("ki,ki->k", step, step))
+            moved += travel[self._obstacle_of_pair]
+        return reference.distances - moved
+
+    def _placements(self) -> tuple[np.ndarray, np.ndarray]:
+        """The moving joints' origins (rows) and rotations, after the forward kinematics."""
+        placements = [self._data.oMi[j] for j in self._moving_joints]
+        return (np.array([p.translation for p in placements]),
+                np.array([p.rotation for p in placements]))
+
+    def _obstacle_positions(self, t: float) -> np.ndarray:
+        """The moving obstacles' centres (rows) at t."""
+        obstacles = self.distances.world.obstacles
+        return np.array([obstacles[k].position(t) for k in self._moving_obstacles])
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot,
                               robot.null_space_rate(terms.q, terms.v))
         reach = self.reach(terms)
-        near = self.distances.closer_than(terms.q, terms.t, reach)
+        near = self.near(terms, reach)
         self.rows_computed += len(near)
         placements = self.distances.geometry_data.oMg
         h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)
         dh = np.zeros((self.size, len(terms.v)))
+        if not near:
+            return h, dh, drift, rate
         for k, proximity in zip(near, self.distances.proximities(terms.q, terms.t, pairs=near),
                                 strict=True):
             point = (placements[self.distances.pairs[k][0]].translation if self._sphere[k]
@@ -120,6 +193,18 @@ class DistanceMeasure:
             drift[k] = proximity.normal @ _point_drift(self._data, self._joints[k], point)
             rate[k] = proximity.rate
         return h, dh, drift, rate
+
+
+@dataclass(frozen=True)
+class _Reference:
+    """Every pair's distance at a reference state, with the placements motion is bounded from."""
+
+    origins: np.ndarray
+    rotations: np.ndarray
+    obstacles: np.ndarray
+    distances: np.ndarray
+    near: bool
+    """Whether some pair was within its reach (+ SURE) there."""
 
 
 def distance_barrier(distances: ObstacleDistances, limits: Limits) -> PositionBarrier:

@@ -1,0 +1,117 @@
+"""Cost of a planned run's closed loop per right-hand side, as a ratio to one ``pin.aba``.
+
+A planned run ("plan" in bench_obstacles.py) is the global plan tracked inside the limit QP
+(wmm.control.limits: speed, joint-range, obstacle-distance and centre-of-mass barriers) on the
+readable loop (wmm.simulation.simulate.ClosedLoop, RK4). Its time goes to the right-hand sides
+and to the records at every step end; this script runs one world's planned run as
+bench_obstacles.py does (at least T_FINAL, SETTLE after its timed reference) and prints
+``name=value`` lines:
+
+* ``aba_us``: one ``pin.aba`` on the paper's robot, timed in this process (the baseline);
+* ``rhs``, ``steps``, ``wall_s``: the run's right-hand-side evaluations, RK4 steps and wall
+  time (simulate only, the planning excluded);
+* ``wall_per_rhs_over_aba``: wall_s / (rhs × aba): the run's cost per right-hand side, the
+  records included, in ``pin.aba`` calls;
+* ``outcome``, ``time_to_goal_s``, ``min_clearance_m``: what the run achieved.
+
+``--save FILE.npz`` writes the run's arrays and extremes; ``--compare FILE.npz`` prints, per
+record, the largest absolute difference from such a file (``diff.<record>=``, 0 when
+bit-identical) — the proof that a faster loop computes the same run.
+
+Usage: python benchmarks/bench_planned.py [--world random_03] [--save F] [--compare F]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import timeit
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from bench_obstacles import SCENARIOS, SETTLE, T_FINAL
+
+import wmm
+from wmm.output.results import summarize
+from wmm.run import record_contact
+from wmm.scenario.controller import scenario_controller
+from wmm.scenario.scenario import parse_scenario
+from wmm.simulation.simulate import SimulationResult, simulate
+from wmm.world.proximity import ObstacleDistances
+
+
+def planned_run(world: str) -> tuple[SimulationResult, dict]:
+    """The world's planned run as bench_obstacles.run makes it, and its summary."""
+    path = SCENARIOS / f"{world}.toml"
+    robot = wmm.load_paper_robot()
+    raw = tomllib.loads(path.read_text())
+    raw.setdefault("planner", {})["method"] = "plan"
+    scenario = parse_scenario(raw, robot, path.name)
+    scenario = dataclasses.replace(scenario, options=dataclasses.replace(
+        scenario.options, t_final=max(scenario.options.t_final, T_FINAL)))
+    distances = ObstacleDistances(robot, scenario.world)
+    controller = scenario_controller(robot, scenario)
+    tracking = controller.nominal  # type: ignore[attr-defined]
+    options = dataclasses.replace(scenario.options, t_final=min(
+        scenario.options.t_final, tracking.reference.duration + SETTLE))
+    result = simulate(robot, controller, scenario.start_configuration(robot), options=options,
+                      recorders={"clearance": lambda robot, terms, tau, t:
+                                 distances.clearance(terms.q, t)})
+    record_contact(robot, scenario, result)
+    return result, summarize(robot, result, scenario.goal_X)
+
+
+def aba_seconds() -> float:
+    """Best time of one pin.aba on the paper's robot at a generic state."""
+    robot = wmm.load_paper_robot()
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(0)
+    q = pin.randomConfiguration(model) if model.nq != model.nv else rng.normal(size=model.nq)
+    qdot = rng.normal(size=model.nv)
+    return min(timeit.repeat(lambda: pin.aba(model, data, q, qdot, qdot),
+                             number=20000, repeat=7)) / 20000
+
+
+def compare(result: SimulationResult, file: Path) -> None:
+    """Print diff.<record>= the largest |new − saved| per array and extreme."""
+    saved = np.load(file)
+    mine = {**{f"arrays.{k}": v for k, v in result.arrays.items()},
+            **{f"extremes.{k}": v for k, v in result.extremes.items()}}
+    for name in sorted(set(saved.files) | set(mine)):
+        if name not in saved.files or name not in mine:
+            print(f"diff.{name}=missing")
+        elif saved[name].shape != mine[name].shape:
+            print(f"diff.{name}=shape {saved[name].shape} vs {mine[name].shape}")
+        else:
+            print(f"diff.{name}={float(np.abs(saved[name] - mine[name]).max(initial=0.0)):.3e}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--world", default="random_03")
+    parser.add_argument("--save", type=Path)
+    parser.add_argument("--compare", type=Path)
+    args = parser.parse_args()
+    aba = aba_seconds()
+    result, summary = planned_run(args.world)
+    aba = min(aba, aba_seconds())  # before and after the run: the machine's load changes
+    print(f"world={args.world}")
+    print(f"aba_us={aba * 1e6:.3f}")
+    print(f"rhs={result.rhs_evaluations}")
+    print(f"steps={result.steps}")
+    print(f"wall_s={result.wall_time:.2f}")
+    print(f"wall_per_rhs_over_aba={result.wall_time / (result.rhs_evaluations * aba):.1f}")
+    print(f"outcome={summary['outcome']}")
+    print(f"time_to_goal_s={summary['time_to_goal_s']}")
+    print(f"min_clearance_m={summary['min_clearance_m']}")
+    if args.save:
+        np.savez(args.save, **{f"arrays.{k}": v for k, v in result.arrays.items()},
+                 **{f"extremes.{k}": v for k, v in result.extremes.items()})
+    if args.compare:
+        compare(result, args.compare)
+
+
+if __name__ == "__main__":
+    main()
