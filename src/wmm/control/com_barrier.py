@@ -19,8 +19,6 @@ wmm.control.barriers.PositionBarrier with the joint ranges' gains ``alpha_positi
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pinocchio as pin
 
@@ -41,20 +39,15 @@ class CentreOfMassMeasure:
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        model, data, q, v, S = robot.model, robot.data, terms.q, terms.v, terms.S
-        drift_q = robot.null_space_rate(q, v)
+        from wmm.control.barrier_kernels import com_rows  # numba: imported where rows are built
+
+        model, data, q = robot.model, robot.data, terms.q
+        drift_q = robot.null_space_rate(q, terms.v)
         pin.centerOfMass(model, data, q, terms.qdot, drift_q)
-        com, velocity, accel = data.com[0][:2], data.vcom[0][:2], data.acom[0][:2]
-        jacobian = pin.jacobianCenterOfMass(model, data, q)[:2] @ S
-        c, s = math.cos(q[2]), math.sin(q[2])
-        normals = self.normals @ np.array([[c, s], [-s, c]])  # rows n_e = R u_e
-        turned = np.column_stack((-normals[:, 1], normals[:, 0]))  # J n_e
-        d, d_rate = com - q[:2], velocity - terms.qdot[:2]
-        phi_rate = terms.qdot[2]
-        h = normals @ d - self.offsets - self.margin
-        dh = np.outer(turned @ d, S[2]) + normals @ (jacobian - S[:2])
-        drift = (-phi_rate ** 2 * (normals @ d) + 2 * phi_rate * (turned @ d_rate)
-                 + normals @ (accel - drift_q[:2]))
+        h, dh, drift = np.empty(self.size), np.empty((self.size, len(terms.v))), np.empty(self.size)
+        com_rows(self.normals, self.offsets, self.margin, data.com[0], data.vcom[0],
+                 data.acom[0], pin.jacobianCenterOfMass(model, data, q), terms.S, q, terms.qdot,
+                 drift_q, h, dh, drift)
         return h, dh, drift, self._no_rate
 
 

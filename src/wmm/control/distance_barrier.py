@@ -116,56 +116,41 @@ class DistanceMeasure:
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
-    def reach(self, terms: Terms) -> np.ndarray:
-        """margin + c/α₁ + δ per pair at this state (after the forward kinematics)."""
-        twists = [self._data.v[j] for j in self._moving_joints]
-        linear = np.array([math.hypot(*twist.linear) for twist in twists])
-        angular = np.array([math.hypot(*twist.angular) for twist in twists])
-        obstacles = self._obstacle_speed
-        for k in self._waypoint_obstacles:
-            obstacles[k] = math.hypot(*self.distances.world.obstacles[k].velocity(terms.t))
-        speed = (linear[self._joint_of_pair] + angular[self._joint_of_pair] * self._radius
-                 + obstacles[self._obstacle_of_pair])
-        return self.margin + speed / self.alpha + self.buffer
+    def near(self, terms: Terms) -> tuple[np.ndarray, list[int]]:
+        """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
+        collision test (``closer_than``), coal asked only where the bound of the module
+        docstring does not rule every pair out (after the forward kinematics)."""
+        from wmm.control.barrier_kernels import distance_screen  # numba: where rows are built
 
-    def near(self, terms: Terms, reach: np.ndarray) -> list[int]:
-        """The pairs closer than ``reach`` by coal's collision test (``closer_than``), with coal
-        asked only where the bound of the module docstring does not rule every pair out (after
-        the forward kinematics)."""
-        reference = self._reference
-        if reference is not None and bool(np.all(self._bound(reference, terms.t) >= reach + SURE)):
-            return []
+        data, joints = self._data, self._moving_joints
+        twists = [data.v[j].vector.tolist() for j in joints]
+        linear = np.array([math.hypot(x, y, z) for x, y, z, _, _, _ in twists])
+        angular = np.array([math.hypot(x, y, z) for _, _, _, x, y, z in twists])
+        placements = np.array([data.oMi[j].homogeneous for j in joints])
+        for k in self._waypoint_obstacles:
+            self._obstacle_speed[k] = math.hypot(
+                *self.distances.world.obstacles[k].velocity(terms.t))
+        reference, reach = self._reference, np.empty(self.size)
+        travel = np.zeros(len(self._obstacle_speed))
+        if reference is not None and self._moving_obstacles:
+            step = self._obstacle_positions(terms.t) - reference.obstacles
+            travel[self._moving_obstacles] = np.sqrt(np.einsum("ki,ki->k", step, step))
+        before, measured = ((placements, np.zeros(0)) if reference is None
+                            else (reference.placements, reference.distances))
+        if distance_screen(linear, angular, self._obstacle_speed, self._joint_of_pair,
+                           self._obstacle_of_pair, self._radius, self.margin, self.alpha,
+                           self.buffer, placements, before, measured, travel, SURE, reach):
+            return reach, []
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
             distances = self.distances.distances(terms.q, terms.t)
             reference = self._reference = _Reference(
-                *self._placements(), self._obstacle_positions(terms.t), distances,
+                placements, self._obstacle_positions(terms.t), distances,
                 bool(np.any(distances < reach + SURE)))
             self._since_reference = 0
             if not reference.near:
-                return []
-        return self.distances.closer_than(terms.q, terms.t, reach)
-
-    def _bound(self, reference: _Reference, t: float) -> np.ndarray:
-        """ρ₀ − d_b − ‖Δp_o‖ per pair (module docstring): a lower bound of its distance now."""
-        origins, rotations = self._placements()
-        turn = np.sqrt(np.maximum(
-            3.0 - np.einsum("kij,kij->k", reference.rotations, rotations), 0.0))
-        shift = origins - reference.origins
-        joint = self._joint_of_pair
-        moved = np.sqrt(np.einsum("ki,ki->k", shift, shift))[joint] + turn[joint] * self._radius
-        if self._moving_obstacles:
-            step = self._obstacle_positions(t) - reference.obstacles
-            travel = np.zeros(len(self.distances.world.obstacles))
-            travel[self._moving_obstacles] = np.sqrt(np.einsum("ki,ki->k", step, step))
-            moved += travel[self._obstacle_of_pair]
-        return reference.distances - moved
-
-    def _placements(self) -> tuple[np.ndarray, np.ndarray]:
-        """The moving joints' origins (rows) and rotations, after the forward kinematics."""
-        placements = [self._data.oMi[j] for j in self._moving_joints]
-        return (np.array([p.translation for p in placements]),
-                np.array([p.rotation for p in placements]))
+                return reach, []
+        return reach, self.distances.closer_than(terms.q, terms.t, reach)
 
     def _obstacle_positions(self, t: float) -> np.ndarray:
         """The moving obstacles' centres (rows) at t."""
@@ -176,8 +161,7 @@ class DistanceMeasure:
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot,
                               robot.null_space_rate(terms.q, terms.v))
-        reach = self.reach(terms)
-        near = self.near(terms, reach)
+        reach, near = self.near(terms)
         self.rows_computed += len(near)
         placements = self.distances.geometry_data.oMg
         h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)
@@ -199,9 +183,10 @@ class DistanceMeasure:
 class _Reference:
     """Every pair's distance at a reference state, with the placements motion is bounded from."""
 
-    origins: np.ndarray
-    rotations: np.ndarray
+    placements: np.ndarray
+    """The moving joints' placements (homogeneous 4 × 4 matrices)."""
     obstacles: np.ndarray
+    """The moving obstacles' centres (rows)."""
     distances: np.ndarray
     near: bool
     """Whether some pair was within its reach (+ SURE) there."""

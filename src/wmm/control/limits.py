@@ -64,7 +64,7 @@ from wmm.control.controller import (
 from wmm.control.friction_barrier import FrictionBarrier
 from wmm.control.zmp_barrier import ZMPBarrier
 from wmm.dynamics.contact import DEFAULT_FRICTION
-from wmm.dynamics.reduced import solve_spd, spin_projector
+from wmm.dynamics.reduced import spin_projector
 from wmm.model.robot import Robot, Terms
 
 SLACK_TOLERANCE = 1e-7
@@ -154,7 +154,9 @@ class LimitQP:
 
 def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP:
     """W = (SᵀB)ᵀ (SᵀMS)⁻¹ SᵀB and the barrier rows a v̇ (+ c τ) + b ≥ 0 as â τ ≥ b̂,
-    ‖â_k‖ = 1."""
+    ‖â_k‖ = 1 (compiled: wmm.control.qp_assembly)."""
+    from wmm.control.qp_assembly import assemble  # numba: imported where a QP is built
+
     reduced_input, n = robot.reduced_input, robot.n_reduced
     inputs = reduced_input.shape[1]
     rows = [barrier.rows(robot, terms) for barrier in barriers]
@@ -162,14 +164,11 @@ def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP
     b = np.concatenate([r[1] for r in rows]) if rows else np.zeros(0)
     direct = np.concatenate([r[2] if len(r) == 3 else np.zeros((len(r[1]), inputs))
                              for r in rows]) if rows else np.zeros((0, inputs))
-    # P = (SᵀMS)⁻¹ SᵀB and v̇₀ = −(SᵀMS)⁻¹ Sᵀh from one Cholesky solve
-    solved = solve_spd(terms.reduced_mass, np.column_stack((reduced_input, terms.S.T @ terms.h)))
-    P, vdot0 = solved[:, :inputs], -solved[:, inputs]
-    W = reduced_input.T @ P
-    A = a @ P + direct
-    scale = np.sqrt(np.einsum("ij,ij->i", A, A))
-    scale[scale == 0.0] = 1.0
-    return LimitQP(0.5 * (W + W.T), A / scale[:, None], -(b + a @ vdot0) / scale)
+    W, A, b_hat = np.empty((inputs, inputs)), np.empty((len(b), inputs)), np.empty(len(b))
+    if not assemble(terms.reduced_mass, reduced_input, terms.S.T @ terms.h, a, b, direct,
+                    W, A, b_hat):
+        raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
+    return LimitQP(W, A, b_hat)
 
 
 @dataclass
@@ -194,6 +193,7 @@ class LimitedController:
         self.statistics = QPStatistics()
         self.last: Solution | None = None
         self._last_terms: Terms | None = None
+        self._last_state: tuple[float, bytes, bytes, bytes] | None = None
         n, p = robot.n_inputs, sum(b.size for b in self.barriers)
         self._n, self._p = n, p
         self._spin = spin_projector(robot)
@@ -230,18 +230,29 @@ class LimitedController:
         return self.solve(robot, terms).tau
 
     def solve(self, robot: Robot, terms: Terms) -> Solution:
-        """The QP at this state; asked again with the same ``terms`` object, the same answer."""
+        """The QP at this state; asked again with the same ``terms`` object, the same answer.
+
+        The same QP at the same state is not solved twice either: the simulator records each
+        step's end state and the next step's first stage evaluates it again. The QP is a
+        function of (t, q, v) and τ_nom (its rows depend on the state only), and its optimum is
+        unique, so where both repeat the last evaluation's, so does its solution (counted in
+        the statistics as the evaluation it stands for). τ_nom is evaluated each time: the
+        nominal controller's discrete state may have changed in between (``after_step``)."""
         if self.last is not None and terms is self._last_terms:
             return self.last
         tau_nominal = self.nominal.torque(robot, terms)
-        problem = limit_qp(robot, terms, self.barriers)
-        if ((np.abs(tau_nominal) <= self.limits.torque).all()
-                and (problem.A @ tau_nominal >= problem.b).all()):
-            solution = Solution(tau_nominal, self._no_slack, True, False)
+        state = (terms.t, terms.q.tobytes(), terms.v.tobytes(), tau_nominal.tobytes())
+        if self.last is not None and state == self._last_state:
+            solution = self.last
         else:
-            solution = self._solve_qp(problem, tau_nominal)
+            problem = limit_qp(robot, terms, self.barriers)
+            if ((np.abs(tau_nominal) <= self.limits.torque).all()
+                    and (problem.A @ tau_nominal >= problem.b).all()):
+                solution = Solution(tau_nominal, self._no_slack, True, False)
+            else:
+                solution = self._solve_qp(problem, tau_nominal)
         self._record(solution)
-        self.last, self._last_terms = solution, terms
+        self.last, self._last_terms, self._last_state = solution, terms, state
         return solution
 
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:

@@ -1,0 +1,78 @@
+"""The barrier rows' small-matrix algebra, in numba: the centre-of-mass measure.
+
+The math is documented where it is used (wmm.control.com_barrier); Pinocchio does the
+rigid-body work and these functions only combine its output. The readable numpy formulation
+is kept as the reference in tests/test_qp_assembly.py: the two agree to round-off.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def com_rows(normals, offsets, margin, com, com_rate, com_accel, com_jacobian, S, q, qdot,
+             drift_q, h, dh, drift):
+    """Fill h_e, ∂h_e/∂q·S (rows of dh) and the drift of ḧ_e for every support edge e (inward
+    unit normal u_e = normals[e] and offset c_e in the platform frame) from the centre of mass
+    c, ċ, c̈⁰ (world), its Jacobian J_c (3 × nv, world), S, q, q̇ = S v and Ṡ v."""
+    c, s = math.cos(q[2]), math.sin(q[2])
+    phi_rate = qdot[2]
+    d0, d1 = com[0] - q[0], com[1] - q[1]
+    r0, r1 = com_rate[0] - qdot[0], com_rate[1] - qdot[1]
+    e0, e1 = com_accel[0] - drift_q[0], com_accel[1] - drift_q[1]
+    nv, nr = S.shape
+    shifted = np.empty((2, nr))  # J_c,xy S − S_xy
+    for row in range(2):
+        for col in range(nr):
+            value = 0.0
+            for k in range(nv):
+                value += com_jacobian[row, k] * S[k, col]
+            shifted[row, col] = value - S[row, col]
+    for e in range(len(offsets)):
+        n0 = normals[e, 0] * c - normals[e, 1] * s  # n_e = R(φ) u_e
+        n1 = normals[e, 0] * s + normals[e, 1] * c
+        along = n0 * d0 + n1 * d1
+        across = -n1 * d0 + n0 * d1  # (J n_e)ᵀ d
+        h[e] = along - offsets[e] - margin
+        for col in range(nr):
+            dh[e, col] = across * S[2, col] + n0 * shifted[0, col] + n1 * shifted[1, col]
+        drift[e] = (-phi_rate * phi_rate * along + 2.0 * phi_rate * (-n1 * r0 + n0 * r1)
+                    + n0 * e0 + n1 * e1)
+
+
+@njit(cache=True)
+def distance_screen(linear, angular, obstacle_speed, joint_of_pair, obstacle_of_pair, radius,
+                    margin, alpha, buffer, placements, reference_placements,
+                    reference_distances, obstacle_travel, sure, reach):
+    """Fill every pair's reach = margin + c/α₁ + δ, c = ‖v_j‖ + ‖ω_j‖ R_b + ‖ṗ_o‖ (per moving
+    joint j its speeds ``linear``, ``angular``; per obstacle o ``obstacle_speed``); return
+    whether every pair's distance bound ρ₀ − ‖o_j − o_j,0‖ − √(3 − tr R_j,0ᵀR_j) R_b − ‖Δp_o‖
+    (the joints' placements o, R as homogeneous 4 × 4 matrices, now and at the reference, the
+    reference's distances, the obstacles' travel since) is at least its reach + ``sure`` (False
+    without a reference: ``reference_distances`` empty)."""
+    for k in range(len(reach)):
+        j = joint_of_pair[k]
+        speed = linear[j] + angular[j] * radius[k] + obstacle_speed[obstacle_of_pair[k]]
+        reach[k] = margin + speed / alpha + buffer
+    if len(reference_distances) == 0:
+        return False
+    joints = len(linear)
+    shift, turn = np.empty(joints), np.empty(joints)
+    for j in range(joints):
+        squared, trace = 0.0, 0.0
+        for i in range(3):
+            step = placements[j, i, 3] - reference_placements[j, i, 3]
+            squared += step * step
+            for c in range(3):
+                trace += reference_placements[j, i, c] * placements[j, i, c]
+        shift[j], turn[j] = math.sqrt(squared), math.sqrt(max(3.0 - trace, 0.0))
+    for k in range(len(reach)):
+        j = joint_of_pair[k]
+        moved = shift[j] + turn[j] * radius[k] + obstacle_travel[obstacle_of_pair[k]]
+        if reference_distances[k] - moved < reach[k] + sure:
+            return False
+    return True

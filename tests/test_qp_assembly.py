@@ -1,0 +1,117 @@
+"""The compiled limit-QP assembly and barrier rows against their readable formulations.
+
+The readable formulations (numpy and LAPACK, the modules' arithmetic before they were
+compiled) are kept here as the reference; the compiled code sums in another order, so the two
+agree to round-off: 1e-12 on the normalized rows (entries of order 1) and relative 1e-12 on W
+and the unnormalized rows (entries up to ~1e2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wmm import load_paper_robot
+from wmm.control.barriers import PositionBarrier
+from wmm.control.com_barrier import CentreOfMassMeasure
+from wmm.control.limits import LimitedController, limit_qp
+from wmm.dynamics.contact import robot_support
+from wmm.dynamics.reduced import solve_spd
+from wmm.model.robot import Robot, Terms
+from wmm.scenario.limits import parse_limits
+from wmm.scenario.scenario import parse_scenario
+
+ROBOT = load_paper_robot()
+TOL = 1e-12
+
+
+def _states(count: int, seed: int, robot: Robot = ROBOT):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = robot.random_configuration(rng)
+        terms = robot.terms(q, rng.uniform(-0.5, 0.5, robot.n_reduced))
+        terms.t = float(rng.uniform(0.0, 5.0))
+        yield terms
+
+
+def readable_limit_qp(robot: Robot, terms: Terms, barriers) -> tuple[np.ndarray, ...]:
+    """W, Â, b̂ as limit_qp computed them with numpy and LAPACK."""
+    reduced_input, inputs = robot.reduced_input, robot.reduced_input.shape[1]
+    rows = [barrier.rows(robot, terms) for barrier in barriers]
+    a = np.concatenate([r[0] for r in rows])
+    b = np.concatenate([r[1] for r in rows])
+    direct = np.concatenate([r[2] if len(r) == 3 else np.zeros((len(r[1]), inputs))
+                             for r in rows])
+    solved = solve_spd(terms.reduced_mass, np.column_stack((reduced_input, terms.S.T @ terms.h)))
+    P, vdot0 = solved[:, :inputs], -solved[:, inputs]
+    W = reduced_input.T @ P
+    A = a @ P + direct
+    scale = np.sqrt(np.einsum("ij,ij->i", A, A))
+    scale[scale == 0.0] = 1.0
+    return 0.5 * (W + W.T), A / scale[:, None], -(b + a @ vdot0) / scale
+
+
+def readable_com_measure(measure: CentreOfMassMeasure, robot: Robot, terms: Terms):
+    """(h, ∂h/∂q·S, drift) of the centre-of-mass barrier with numpy (its module docstring)."""
+    model, data, q, S = robot.model, robot.model.createData(), terms.q, terms.S
+    drift_q = robot.null_space_rate(q, terms.v)
+    pin.centerOfMass(model, data, q, terms.qdot, drift_q)
+    com, velocity, accel = data.com[0][:2], data.vcom[0][:2], data.acom[0][:2]
+    jacobian = pin.jacobianCenterOfMass(model, data, q)[:2] @ S
+    c, s = math.cos(q[2]), math.sin(q[2])
+    normals = measure.normals @ np.array([[c, s], [-s, c]])
+    turned = np.column_stack((-normals[:, 1], normals[:, 0]))
+    d, d_rate = com - q[:2], velocity - terms.qdot[:2]
+    phi_rate = terms.qdot[2]
+    h = normals @ d - measure.offsets - measure.margin
+    dh = np.outer(turned @ d, S[2]) + normals @ (jacobian - S[:2])
+    drift = (-phi_rate ** 2 * (normals @ d) + 2 * phi_rate * (turned @ d_rate)
+             + normals @ (accel - drift_q[:2]))
+    return h, dh, drift
+
+
+def _close(fast: np.ndarray, readable: np.ndarray, relative: bool = False) -> None:
+    scale = max(1.0, float(np.abs(readable).max(initial=0.0))) if relative else 1.0
+    assert fast.shape == readable.shape
+    assert np.abs(fast - readable).max(initial=0.0) <= TOL * scale
+
+
+def test_limit_qp_equals_the_readable_assembly():
+    """Speed, joint-range and centre-of-mass rows (every kind of row of a planned run but the
+    distances, tested in test_limits.py) through the compiled assembly."""
+    limits = dataclasses.replace(parse_limits({}, ROBOT), hold_com=True)
+    controller = LimitedController(parse_scenario({}, ROBOT).apf(), ROBOT, limits)
+    for terms in _states(50, 7):
+        problem = limit_qp(ROBOT, terms, controller.barriers)
+        W, A, b = readable_limit_qp(ROBOT, terms, controller.barriers)
+        _close(problem.W, W, relative=True)
+        _close(problem.A, A)
+        _close(problem.b, b, relative=True)
+        assert np.array_equal(problem.W, problem.W.T)
+
+
+def test_limit_qp_refuses_a_mass_matrix_that_is_not_positive_definite():
+    terms = next(_states(1, 2))
+    terms.reduced_mass = -terms.reduced_mass
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        limit_qp(ROBOT, terms, [])
+
+
+def test_com_rows_equal_the_readable_formula():
+    measure = CentreOfMassMeasure(ROBOT, 0.02)
+    assert robot_support(ROBOT).edges[0].shape[0] == measure.size
+    barrier = PositionBarrier(measure, measure.size, (1.0, 2.0))
+    for terms in _states(50, 11):
+        h, dh, drift, rate = measure(ROBOT, terms)
+        h_ref, dh_ref, drift_ref = readable_com_measure(measure, ROBOT, terms)
+        _close(h, h_ref)
+        _close(dh, dh_ref)
+        _close(drift, drift_ref, relative=True)
+        assert not rate.any()
+        a, b = barrier.rows(ROBOT, terms)
+        _close(a, dh_ref)
+        _close(b, drift_ref + 3.0 * (dh_ref @ terms.v) + 2.0 * h_ref, relative=True)
