@@ -137,13 +137,25 @@ class TrackingController:
     replans: list[list[float | bool]] = field(default_factory=list)
     """[time, found] of every replanning."""
     _last_step: float = 0.0
+    _last_errors: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
 
     def error(self, X: np.ndarray) -> np.ndarray:
         return self.final.error(X)
 
     def _errors(self, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Base error [e_x, e_y, e_φ], joint error e_θ, and the reference (v_ref, v̇_ref)."""
-        return self._errors_at(terms.q, terms.t)
+        return self._errors_once(terms.q, terms.t)
+
+    def _errors_once(self, q: np.ndarray, t: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``_errors_at``, computed once per (reference, clock, q): a step's end state is asked
+        for by the torque, the records and ``after_step``, and again by the next step's first
+        stage (the returned arrays are read only)."""
+        key = (self.reference, self._clock(t), q.tobytes())
+        cached = self._last_errors
+        if cached is None or cached[0] is not key[0] or cached[1:3] != key[1:]:
+            cached = self._last_errors = (*key, self._errors_at(q, t))
+        return cached[3]
 
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -161,7 +173,7 @@ class TrackingController:
         step, self._last_step = t - self._last_step, t
         if self.handed_over is not None or self._clock(t) >= self.reference.duration:
             return
-        if self._behind(*self._errors_at(q, t)[:3]) > self.hold_error:
+        if self._behind(*self._errors_once(q, t)[:3]) > self.hold_error:
             self.lag += step
             if self.replanner is not None and self.lag >= self.replan_after:
                 self._replan(t, q)

@@ -262,19 +262,31 @@ class _Recorder:
     def last_time(self) -> float:
         return float(self.t[self.count - 1]) if self.count else 0.0
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        n, nq = self.count, self.loop.robot.nq
-        out = {"t": self.t[:n].copy(), "q": self.y[:n, :nq].copy(), "v": self.y[:n, nq:].copy()}
+    def flat(self) -> np.ndarray:
+        """The samples so far, one row each: t, y, the compiled loop's table, the records."""
+        n = self.count
+        rows = np.array(self.rows[:n]) if self.layout else np.zeros((n, 0))
+        return np.hstack((self.t[:n, None], self.y[:n], self.table[:n], rows))
+
+    def split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
+        """Rows laid out as ``flat``'s, as the named records (copies)."""
+        n, nq, size = len(flat), self.loop.robot.nq, self.y.shape[1]
+        out = {"t": flat[:, 0].copy(), "q": flat[:, 1:1 + nq].copy(),
+               "v": flat[:, 1 + nq:1 + size].copy()}
+        start = 1 + size
         if self.fast:
+            width = self.table.shape[1]
             out.update({name: values.copy() for name, values in
-                        self.fast.split(self.table[:n]).items()})
-        table = np.array(self.rows[:n]) if self.layout else np.zeros((n, 0))
-        start = 0
+                        self.fast.split(flat[:, start:start + width]).items()})
+            start += width
         for name, shape in self.layout:
             size = math.prod(shape)
-            out[name] = table[:, start:start + size].reshape(n, *shape).copy()
+            out[name] = flat[:, start:start + size].reshape(n, *shape).copy()
             start += size
         return out
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return self.split(self.flat())
 
 
 class _StepExtremes:
@@ -292,6 +304,9 @@ class _StepExtremes:
         self.states: list[np.ndarray] = []
         self.low: dict[str, np.ndarray] = {}
         self.high: dict[str, np.ndarray] = {}
+        self.flat_low: np.ndarray | None = None
+        self.flat_high: np.ndarray | None = None
+        """The steps' extremes so far, laid out as the scratch recorder's ``flat`` rows."""
 
     def add(self, t: float, y: np.ndarray) -> None:
         self.times.append(t)
@@ -315,11 +330,20 @@ class _StepExtremes:
         scratch.count = 0
         scratch.rows.clear()
         scratch.record(np.array(self.times), np.array(self.states))
-        self.fold(scratch.arrays())
+        flat = scratch.flat()
+        low, high = flat.min(axis=0), flat.max(axis=0)
+        if self.flat_low is None or self.flat_high is None:
+            self.flat_low, self.flat_high = low, high
+        else:
+            np.minimum(self.flat_low, low, out=self.flat_low)
+            np.maximum(self.flat_high, high, out=self.flat_high)
         self.times.clear()
         self.states.clear()
 
     def result(self) -> dict[str, np.ndarray]:
+        if self.flat_low is not None and self.flat_high is not None:
+            self.fold(self.scratch.split(np.stack((self.flat_low, self.flat_high))))
+            self.flat_low = self.flat_high = None
         return {name: np.stack((self.low[name], self.high[name])) for name in self.low}
 
 
