@@ -256,7 +256,9 @@ class LimitedController:
         return solution
 
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
-        """The nominal controller's, if it has one."""
+        """The nominal controller's, if it has one; after it τ_nom is evaluated anew, even for
+        the same ``terms`` object."""
+        self._last_terms = None
         hook = controller_after_step(self.nominal)
         if hook is not None:
             hook(robot, t, q, v)

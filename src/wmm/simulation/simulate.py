@@ -123,11 +123,19 @@ class ClosedLoop:
         self.robot, self.controller = robot, controller
         self.evaluations = 0
         self._nq = robot.nq
+        self._last: tuple[float, bytes, Terms] | None = None
 
     def state_terms(self, t: float, y: np.ndarray) -> Terms:
-        """Pinocchio's terms at the state y = [q, v] at time t."""
+        """Pinocchio's terms at the state y = [q, v] at time t; the same object when asked
+        again at the same (t, y) (a step's end state: its records, then the next step's first
+        stage). Terms are never written to; a controller that keeps state between steps must
+        not take the same object for the same answer after ``after_step``."""
+        last, key = self._last, y.tobytes()
+        if last is not None and last[0] == t and last[1] == key:
+            return last[2]
         terms = self.robot.terms(y[: self._nq], y[self._nq:])
         terms.t = t
+        self._last = (t, key, terms)
         return terms
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -491,7 +499,9 @@ def _adaptive_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np
 def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndarray,
                options: SimulationOptions):
     """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it).
-    Yields after every step, with the sample when the step ends on one."""
+    Yields after every step, with the sample when the step ends on one. A step ends at the time
+    the next one starts from, computed as that one computes it (t + h may differ from it by an
+    ulp): its end state is then evaluated at one (t, y), by the records and the next stage."""
     per_sample = round(options.sample_dt / options.rk4_step)
     h, y = options.rk4_step, y0.copy()
     no_time, no_state = np.zeros(0), np.zeros((0, len(y0)))
@@ -504,5 +514,5 @@ def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndar
             k4 = loop(t + h, y + h * k3)
             y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             if step < per_sample - 1:
-                yield t + h, no_time, no_state, y
+                yield samples[index - 1] + (step + 1) * h, no_time, no_state, y
         yield samples[index], samples[index:index + 1], y[None], y
