@@ -11,7 +11,8 @@ bench_obstacles.py does (at least T_FINAL, SETTLE after its timed reference) and
 * ``rhs``, ``steps``, ``wall_s``: the run's right-hand-side evaluations, RK4 steps and wall
   time (simulate only, the planning excluded);
 * ``wall_per_rhs_over_aba``: wall_s / (rhs × aba): the run's cost per right-hand side, the
-  records included, in ``pin.aba`` calls;
+  records included, in ``pin.aba`` calls; ``cpu_per_rhs_over_aba`` the same in CPU time
+  (``cpu_s``, the process's; the aba timed in CPU time too), steadier on a shared machine;
 * ``outcome``, ``time_to_goal_s``, ``min_clearance_m``: what the run achieved.
 
 ``--save FILE.npz`` writes the run's arrays and extremes; ``--compare FILE.npz`` prints, per
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import time
 import timeit
 import tomllib
 from pathlib import Path
@@ -63,15 +65,15 @@ def planned_run(world: str) -> tuple[SimulationResult, dict]:
     return result, summarize(robot, result, scenario.goal_X)
 
 
-def aba_seconds() -> float:
-    """Best time of one pin.aba on the paper's robot at a generic state."""
+def aba_seconds(timer=time.perf_counter) -> float:
+    """Best time of one pin.aba on the paper's robot at a generic state (wall, or ``timer``)."""
     robot = wmm.load_paper_robot()
     model, data = robot.model, robot.model.createData()
     rng = np.random.default_rng(0)
     q = pin.randomConfiguration(model) if model.nq != model.nv else rng.normal(size=model.nq)
     qdot = rng.normal(size=model.nv)
     return min(timeit.repeat(lambda: pin.aba(model, data, q, qdot, qdot),
-                             number=20000, repeat=7)) / 20000
+                             number=20000, repeat=7, timer=timer)) / 20000
 
 
 def compare(result: SimulationResult, file: Path) -> None:
@@ -94,15 +96,19 @@ def main() -> None:
     parser.add_argument("--save", type=Path)
     parser.add_argument("--compare", type=Path)
     args = parser.parse_args()
-    aba = aba_seconds()
+    aba, aba_cpu = aba_seconds(), aba_seconds(time.process_time)
     result, summary = planned_run(args.world)
     aba = min(aba, aba_seconds())  # before and after the run: the machine's load changes
+    aba_cpu = min(aba_cpu, aba_seconds(time.process_time))
+    rhs = result.rhs_evaluations
     print(f"world={args.world}")
     print(f"aba_us={aba * 1e6:.3f}")
-    print(f"rhs={result.rhs_evaluations}")
+    print(f"rhs={rhs}")
     print(f"steps={result.steps}")
     print(f"wall_s={result.wall_time:.2f}")
-    print(f"wall_per_rhs_over_aba={result.wall_time / (result.rhs_evaluations * aba):.1f}")
+    print(f"cpu_s={result.cpu_time:.2f}")
+    print(f"wall_per_rhs_over_aba={result.wall_time / (rhs * aba):.1f}")
+    print(f"cpu_per_rhs_over_aba={result.cpu_time / (rhs * aba_cpu):.1f}")
     print(f"outcome={summary['outcome']}")
     print(f"time_to_goal_s={summary['time_to_goal_s']}")
     print(f"min_clearance_m={summary['min_clearance_m']}")

@@ -16,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 from wmm import load_paper_robot
-from wmm.control.barriers import PositionBarrier
+from wmm.control.barriers import PositionBarrier, joint_range_measure
 from wmm.control.com_barrier import CentreOfMassMeasure
 from wmm.control.limits import LimitedController, limit_qp
 from wmm.dynamics.contact import robot_support
@@ -115,3 +115,19 @@ def test_com_rows_equal_the_readable_formula():
         a, b = barrier.rows(ROBOT, terms)
         _close(a, dh_ref)
         _close(b, drift_ref + 3.0 * (dh_ref @ terms.v) + 2.0 * h_ref, relative=True)
+
+
+def test_joint_range_rows_equal_the_readable_formula():
+    """h = [q_j − lo_j, hi_j − q_j], rows [S_j; −S_j], drift [(Ṡv)_j; −(Ṡv)_j]: the signed
+    form is exact (±1 products, a + (−b) = a − b), so the two are bit-identical."""
+    index = np.array([3, 4])  # the arm's joints
+    lower, upper = np.array([-1.0, 0.3]), np.array([1.5, 1.3])
+    measure = joint_range_measure(index, lower, upper)
+    for terms in _states(20, 5):
+        h, dh, drift, rate = measure(ROBOT, terms)
+        q, rows = terms.q[index], terms.S[index]
+        nsr = ROBOT.null_space_rate(terms.q, terms.v)[index]
+        assert np.array_equal(h, np.concatenate((q - lower, upper - q)))
+        assert np.array_equal(dh, np.concatenate((rows, -rows)))
+        assert np.array_equal(drift, np.concatenate((nsr, -nsr)))
+        assert not rate.any()

@@ -86,15 +86,18 @@ class PositionBarrier:
 
 
 def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
-    """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``."""
+    """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``: the rows
+    σ_k (q_j, S_j, (Ṡv)_j) with σ = [1…, −1…] and h = σ q_j + [−lo, hi] (exact)."""
+    take = np.concatenate((index, index))
+    sign = np.concatenate((np.ones(len(index)), -np.ones(len(index))))
+    offset = np.concatenate((-np.asarray(lower, dtype=float), upper))
+    signs = sign[:, None]
     no_rate = np.zeros(2 * len(index))
     no_rate.flags.writeable = False
 
     def measure(robot: Robot, terms: Terms
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        rows, drift = terms.S[index], robot.null_space_rate(terms.q, terms.v)[index]
-        q = terms.q[index]
-        return (np.concatenate((q - lower, upper - q)), np.concatenate((rows, -rows)),
-                np.concatenate((drift, -drift)), no_rate)
+        drift = robot.null_space_rate(terms.q, terms.v)[take]
+        return sign * terms.q[take] + offset, signs * terms.S[take], sign * drift, no_rate
 
     return measure

@@ -36,16 +36,17 @@ class CentreOfMassMeasure:
         self.size = len(self.offsets)
         self._no_rate = np.zeros(self.size)
         self._no_rate.flags.writeable = False
+        from wmm.control.barrier_kernels import com_rows  # numba: imported where rows are built
+
+        self._rows = com_rows
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        from wmm.control.barrier_kernels import com_rows  # numba: imported where rows are built
-
         model, data, q = robot.model, robot.data, terms.q
         drift_q = robot.null_space_rate(q, terms.v)
         pin.centerOfMass(model, data, q, terms.qdot, drift_q)
         h, dh, drift = np.empty(self.size), np.empty((self.size, len(terms.v))), np.empty(self.size)
-        com_rows(self.normals, self.offsets, self.margin, data.com[0], data.vcom[0],
+        self._rows(self.normals, self.offsets, self.margin, data.com[0], data.vcom[0],
                  data.acom[0], pin.jacobianCenterOfMass(model, data, q), terms.S, q, terms.qdot,
                  drift_q, h, dh, drift)
         return h, dh, drift, self._no_rate

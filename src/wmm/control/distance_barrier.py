@@ -113,6 +113,9 @@ class DistanceMeasure:
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
         self._since_reference = 0
+        from wmm.control.barrier_kernels import distance_screen  # numba: where rows are built
+
+        self._screen = distance_screen
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
@@ -120,8 +123,6 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
-        from wmm.control.barrier_kernels import distance_screen  # numba: where rows are built
-
         data, joints = self._data, self._moving_joints
         twists = [data.v[j].vector.tolist() for j in joints]
         linear = np.array([math.hypot(x, y, z) for x, y, z, _, _, _ in twists])
@@ -137,9 +138,9 @@ class DistanceMeasure:
             travel[self._moving_obstacles] = np.sqrt(np.einsum("ki,ki->k", step, step))
         before, measured = ((placements, np.zeros(0)) if reference is None
                             else (reference.placements, reference.distances))
-        if distance_screen(linear, angular, self._obstacle_speed, self._joint_of_pair,
-                           self._obstacle_of_pair, self._radius, self.margin, self.alpha,
-                           self.buffer, placements, before, measured, travel, SURE, reach):
+        if self._screen(linear, angular, self._obstacle_speed, self._joint_of_pair,
+                        self._obstacle_of_pair, self._radius, self.margin, self.alpha,
+                        self.buffer, placements, before, measured, travel, SURE, reach):
             return reach, []
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
