@@ -131,3 +131,6 @@ def test_joint_range_rows_equal_the_readable_formula():
         assert np.array_equal(dh, np.concatenate((rows, -rows)))
         assert np.array_equal(drift, np.concatenate((nsr, -nsr)))
         assert not rate.any()
+        a, b = PositionBarrier(measure, 4, (1.5, 0.5)).rows(ROBOT, terms)
+        assert np.array_equal(a, dh)
+        _close(b, drift + 2.0 * (dh @ terms.v + rate) + 0.75 * h, relative=True)

@@ -76,3 +76,16 @@ def distance_screen(linear, angular, obstacle_speed, joint_of_pair, obstacle_of_
         if reference_distances[k] - moved < reach[k] + sure:
             return False
     return True
+
+
+@njit(cache=True)
+def hocbf_offsets(h, dh, drift, rate, v, alpha_sum, alpha_product):
+    """b = drift + (α₁ + α₂) (∂h/∂q·S v + rate) + α₁ α₂ h, per row of a relative-degree-2
+    measure (wmm.control.barriers.PositionBarrier)."""
+    b = np.empty(len(h))
+    for k in range(len(h)):
+        rate_k = rate[k]
+        for c in range(len(v)):
+            rate_k += dh[k, c] * v[c]
+        b[k] = drift[k] + alpha_sum * rate_k + alpha_product * h[k]
+    return b

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Protocol
+from typing import Protocol, cast
 
 import numpy as np
 
@@ -82,7 +82,14 @@ class PositionBarrier:
     def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
         h, dh, drift, rate = self.measure(robot, terms)
         a1, a2 = self.alpha
-        return dh, drift + (a1 + a2) * (dh @ terms.v + rate) + a1 * a2 * h
+        return dh, self._offsets(h, dh, drift, rate, terms.v, a1 + a2, a1 * a2)
+
+    @cached_property
+    def _offsets(self) -> Callable[..., np.ndarray]:
+        """The row offsets b, compiled (wmm.control.barrier_kernels.hocbf_offsets)."""
+        from wmm.control.barrier_kernels import hocbf_offsets  # numba: where rows are built
+
+        return cast(Callable[..., np.ndarray], hocbf_offsets)
 
 
 def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:

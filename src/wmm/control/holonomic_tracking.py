@@ -46,8 +46,7 @@ class HolonomicTrackingController(TrackingController):
         c, s = math.cos(q[2]), math.sin(q[2])
         dx, dy = q_ref[0] - q[0], q_ref[1] - q[1]
         base = np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(q_ref[2] - q[2])])
-        arm = list(self.robot.arm_indices)
-        return base, q_ref[arm] - q[arm], v_ref, a_ref
+        return base, (q_ref - q)[self._arm], v_ref, a_ref
 
     def _behind(self, base: np.ndarray, joints: np.ndarray, v_ref: np.ndarray) -> float:
         """The largest error signed by the reference's velocity on its axis (> 0: ahead)."""

@@ -162,8 +162,11 @@ def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP
     rows = [barrier.rows(robot, terms) for barrier in barriers]
     a = np.concatenate([r[0] for r in rows]) if rows else np.zeros((0, n))
     b = np.concatenate([r[1] for r in rows]) if rows else np.zeros(0)
-    direct = np.concatenate([r[2] if len(r) == 3 else np.zeros((len(r[1]), inputs))
-                             for r in rows]) if rows else np.zeros((0, inputs))
+    direct, start = np.zeros((len(b), inputs)), 0
+    for r in rows:
+        if len(r) == 3:
+            direct[start:start + len(r[1])] = r[2]
+        start += len(r[1])
     W, A, b_hat = np.empty((inputs, inputs)), np.empty((len(b), inputs)), np.empty(len(b))
     if not assemble(terms.reduced_mass, reduced_input, terms.S.T @ terms.h, a, b, direct,
                     W, A, b_hat):

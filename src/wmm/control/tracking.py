@@ -60,6 +60,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -165,8 +166,12 @@ class TrackingController:
         c, s = math.cos(phi), math.sin(phi)
         d = p_ref - p
         base = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], phi_ref - phi])
-        arm = list(self.robot.arm_indices)
-        return base, q_ref[arm] - q[arm], v_ref, a_ref
+        return base, (q_ref - q)[self._arm], v_ref, a_ref
+
+    @cached_property
+    def _arm(self) -> np.ndarray:
+        """The arm joints' positions in q."""
+        return np.array(self.robot.arm_indices, dtype=np.int64)
 
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Hold the reference's clock back by this step while the error exceeds hold_error."""

@@ -142,7 +142,7 @@ class Reference:
 
     def _segment(self, time: float) -> tuple[int, float, float, float]:
         """(k, τ, ṡ_k, s̈_k) at ``time`` within [0, duration]."""
-        k = int(np.clip(np.searchsorted(self.t, time, side="right") - 1, 0, len(self.t) - 2))
+        k = min(max(int(self.t.searchsorted(time, side="right")) - 1, 0), len(self.t) - 2)
         return (k, time - self.t[k], float(self.sdot[k]),
                 0.5 * float(self.sdot[k + 1] ** 2 - self.sdot[k] ** 2))
 
