@@ -45,10 +45,11 @@ class CentreOfMassMeasure:
         model, data, q = robot.model, robot.data, terms.q
         drift_q = robot.null_space_rate(q, terms.v)
         pin.centerOfMass(model, data, q, terms.qdot, drift_q)
+        com, velocity, accel = data.com[0], data.vcom[0], data.acom[0]
+        jacobian = pin.jacobianCenterOfMass(model, data, True)  # at centerOfMass's kinematics
         h, dh, drift = np.empty(self.size), np.empty((self.size, len(terms.v))), np.empty(self.size)
-        self._rows(self.normals, self.offsets, self.margin, data.com[0], data.vcom[0],
-                 data.acom[0], pin.jacobianCenterOfMass(model, data, q), terms.S, q, terms.qdot,
-                 drift_q, h, dh, drift)
+        self._rows(self.normals, self.offsets, self.margin, com, velocity, accel, jacobian,
+                   terms.S, q, terms.qdot, drift_q, h, dh, drift)
         return h, dh, drift, self._no_rate
 
 

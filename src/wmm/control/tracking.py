@@ -224,12 +224,14 @@ class TrackingController:
         if not self._tracking(terms):
             return self.final.torque(robot, terms)
         g = self.gains
-        (e_x, e_y, e_phi), e_theta, v_ref, a_ref = self._errors(terms)
-        v1_c = v_ref[0] * math.cos(e_phi) + g.k_x * e_x
-        v2_c = (v_ref[1] + g.k_y * v_ref[0] * e_y
-                + (g.k_phi * abs(v_ref[0]) + g.k_phi0) * math.sin(e_phi))
+        base, e_theta, v_ref, a_ref = self._errors(terms)
+        (e_x, e_y, e_phi), (v1_ref, v2_ref) = base.tolist(), v_ref[:2].tolist()
+        v1_c = v1_ref * math.cos(e_phi) + g.k_x * e_x
+        v2_c = (v2_ref + g.k_y * v1_ref * e_y
+                + (g.k_phi * abs(v1_ref) + g.k_phi0) * math.sin(e_phi))
+        (a1_ref, a2_ref), (v1, v2) = a_ref[:2].tolist(), terms.v[:2].tolist()
         vdot = np.empty(robot.n_reduced)
-        vdot[:2] = a_ref[:2] + g.K_v * (np.array([v1_c, v2_c]) - terms.v[:2])
+        vdot[0], vdot[1] = a1_ref + g.K_v * (v1_c - v1), a2_ref + g.K_v * (v2_c - v2)
         vdot[2:] = a_ref[2:] + g.K_D * (v_ref[2:] - terms.v[2:]) + g.K_P * e_theta
         generalized = terms.reduced_mass @ vdot + terms.S.T @ terms.h
         return robot.reduced_input_inverse @ generalized
