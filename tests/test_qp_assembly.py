@@ -18,12 +18,14 @@ import pytest
 from wmm import load_paper_robot
 from wmm.control.barriers import PositionBarrier, joint_range_measure
 from wmm.control.com_barrier import CentreOfMassMeasure
+from wmm.control.distance_barrier import DistanceMeasure
 from wmm.control.limits import LimitedController, limit_qp
 from wmm.dynamics.contact import robot_support
 from wmm.dynamics.reduced import solve_spd
 from wmm.model.robot import Robot, Terms
 from wmm.scenario.limits import parse_limits
 from wmm.scenario.scenario import parse_scenario
+from wmm.world.proximity import ObstacleDistances
 
 ROBOT = load_paper_robot()
 TOL = 1e-12
@@ -134,3 +136,44 @@ def test_joint_range_rows_equal_the_readable_formula():
         a, b = PositionBarrier(measure, 4, (1.5, 0.5)).rows(ROBOT, terms)
         assert np.array_equal(a, dh)
         _close(b, drift + 2.0 * (dh @ terms.v + rate) + 0.75 * h, relative=True)
+
+
+class _CountingDistances(ObstacleDistances):
+    """Counts coal's collision tests."""
+
+    tests = 0
+
+    def closer_than(self, q: np.ndarray, t: float, reach: np.ndarray) -> list[int]:
+        self.tests += 1
+        return super().closer_than(q, t, reach)
+
+
+def test_distance_pairs_within_reach_are_coals_with_its_test_skipped_where_none_can_be():
+    """Along a random walk toward a wall, past a column and a moving ball (0.01 s, 4 ± 10 mm
+    forward and ≤ 0.02 rad per step), the pairs the distance barrier finds within reach are
+    those of coal's collision test at every state (its bound only skips the test where it would
+    find none), and the test was skipped at most states where no pair is within reach."""
+    world = parse_scenario({"obstacles": [
+        {"shape": "box", "size": [0.2, 3.0, 3.0], "position": [3.2, 0.0, 1.5]},
+        {"shape": "cylinder", "size": [0.3, 1.0], "position": [2.0, 1.6, 0.5]},
+        {"shape": "sphere", "size": [0.25], "position": [0.5, -2.5, 0.6],
+         "velocity": [0.3, 0.0, 0.0]}]}, ROBOT).world
+    screened = DistanceMeasure(_CountingDistances(ROBOT, world), 0.05, alpha=1.0, buffer=0.1)
+    truth = ObstacleDistances(ROBOT, world)
+    rng = np.random.default_rng(4)
+    q = np.zeros(ROBOT.nq)
+    q[3], q[4] = 0.3, 0.8
+    steps, near_states, tests = 400, 0, 0
+    forward, jitter = np.r_[0.004, 0.0, 0.0, 0.0, 0.0], np.r_[0.01, 0.01, 0.02, 0.02, 0.02]
+    for k in range(steps):
+        q = q + forward + rng.uniform(-1, 1, ROBOT.nq) * jitter
+        terms = ROBOT.terms(q, rng.uniform(-0.3, 0.3, ROBOT.n_reduced))
+        terms.t = 0.01 * k
+        before = screened.distances.tests  # type: ignore[attr-defined]
+        screened(ROBOT, terms)
+        tests += screened.distances.tests - before  # type: ignore[attr-defined]
+        reach, near = screened.near(terms)  # the call's pairs (after its forward kinematics)
+        assert near == truth.closer_than(terms.q, terms.t, reach)
+        near_states += bool(near)
+    assert 0 < near_states < steps
+    assert tests - near_states < (steps - near_states) // 4  # measured: 7 of 261
