@@ -24,7 +24,7 @@ from wmm.dynamics.reduced import reduced_acceleration
 from wmm.output.results import time_to_goal
 from wmm.scenario.limits import PAPER_LIMITS, parse_limits
 from wmm.scenario.scenario import parse_scenario
-from wmm.simulation.simulate import simulate
+from wmm.simulation.simulate import ClosedLoop, simulate
 from wmm.world.proximity import EE_RADIUS, ObstacleDistances
 
 ROBOT = load_paper_robot()
@@ -120,6 +120,48 @@ def test_qp_matches_the_exact_active_set_optimum(paper):
         assert np.allclose(solution.tau, exact, atol=OPT_TOL)
         active_seen += solution.active
     assert active_seen >= 3  # the check covers states where the QP changes the torque
+
+
+@dataclasses.dataclass
+class _ShiftedAPF:
+    """The APF law plus a torque offset that ``after_step`` changes (a discrete state)."""
+
+    law: object
+    offset: np.ndarray
+
+    def torque(self, robot, terms):
+        return self.law.torque(robot, terms) + self.offset
+
+    def after_step(self, robot, t, q, v):
+        self.offset = self.offset + 1.0
+
+
+def test_the_step_ends_qp_is_reused_by_the_next_stage_unless_the_nominal_changed(paper):
+    """The step end's QP (the record's) serves the next stage at the same (t, q, v) and τ_nom
+    — the same solution, counted as an evaluation — and the terms object is the loop's same
+    one; after ``after_step`` changed τ_nom the QP is solved anew, as a fresh filter would."""
+    limits = Limits(np.array([2.0, 2.0, 3.0, 105.0]), np.array([0.2, 0.2, 0.25, 0.25]),
+                    {4: (0.25, 1.4)}, 2.0, (1.0, 1.0), 1e4)
+    nominal = _ShiftedAPF(paper.apf(), np.zeros(4))
+    controller = LimitedController(nominal, ROBOT, limits)
+    loop = ClosedLoop(ROBOT, controller)
+    reused = changed = 0
+    for terms in _states(6, 5):
+        y = np.concatenate((terms.q, np.clip(terms.v, -0.15, 0.15)))
+        record = loop.state_terms(1.5, y)
+        first = controller.solve(ROBOT, record)
+        assert loop.state_terms(1.5, y) is record
+        assert loop.state_terms(1.5 + 1e-12, y) is not record
+        evaluations = controller.statistics.evaluations
+        again = controller.solve(ROBOT, dataclasses.replace(record))  # another terms object
+        assert again is first and controller.statistics.evaluations == evaluations + 1
+        controller.after_step(ROBOT, 1.5, y[:ROBOT.nq], y[ROBOT.nq:])
+        shifted = controller.solve(ROBOT, loop.state_terms(1.5, y))
+        fresh = LimitedController(_ShiftedAPF(paper.apf(), nominal.offset), ROBOT, limits)
+        assert np.allclose(shifted.tau, fresh.solve(ROBOT, record).tau, atol=OPT_TOL, rtol=0)
+        reused += first.active
+        changed += not np.allclose(shifted.tau, first.tau)
+    assert reused >= 3 and changed >= 3  # active QPs, and torques the offset changed
 
 
 def test_infeasible_barrier_uses_slack_and_keeps_the_torque_box(paper):
