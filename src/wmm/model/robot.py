@@ -446,15 +446,15 @@ class Robot:
         This is the simulator's hot path: S is filled in place from a template, and J is
         J_lin S with the constant φ row S[2] (see task_jacobian).
         """
-        q = self._vector(q, self.nq, "q")
-        v = self._vector(v, self.n_reduced, "v")
         model, data = self.model, self.data
-        S = self.null_space(q)
+        q = self._vector(q, model.nq, "q")
+        v = self._vector(v, self.n_reduced, "v")
+        S = self.axle.null_space(q, self._null_space_template.copy())  # null_space(q), checked
         qdot = S @ v
         M = pin.crba(model, data, q).copy()
-        h = pin.rnea(model, data, q, qdot, self.axle.drift(q, v, np.zeros(self.nv))).copy()
+        h = pin.rnea(model, data, q, qdot, self.axle.drift(q, v, np.zeros(model.nv))).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
-        J = np.empty((4, self.n_reduced))
+        J = np.empty((4, len(v)))
         J[:3] = pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD)[:3] @ S
         J[3] = S[_YAW]
         X = np.empty(4)

@@ -254,11 +254,20 @@ class _Recorder:
                 for name, record in self.extra.items()}
 
     def _append(self, row: dict[str, np.ndarray]) -> None:
+        if row:
+            self.rows.append(self._values(row))
+
+    def _values(self, row: dict[str, np.ndarray]) -> np.ndarray:
+        """The records of one sample as one vector (the first sets ``layout``)."""
         values = [np.asarray(value, dtype=float) for value in row.values()]
         if not self.layout:
             self.layout = [(name, value.shape) for name, value in zip(row, values, strict=True)]
-        if values:
-            self.rows.append(np.concatenate([value.ravel() for value in values]))
+        return np.concatenate([value.ravel() for value in values])
+
+    def flat_row(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The row ``flat`` would hold for the state y at t, recorded on the readable loop
+        without the buffers."""
+        return np.concatenate(((t,), y, self._values(self._readable(self.readable, t, y))))
 
     @property
     def floats(self) -> int:
@@ -317,6 +326,10 @@ class _StepExtremes:
         """The steps' extremes so far, laid out as the scratch recorder's ``flat`` rows."""
 
     def add(self, t: float, y: np.ndarray) -> None:
+        if self.chunk == 1:  # the readable loop: this step's row, folded at once
+            row = self.scratch.flat_row(t, y)
+            self._fold_flat(row, row)
+            return
         self.times.append(t)
         self.states.append(np.array(y))
         if len(self.times) >= self.chunk:
@@ -339,14 +352,16 @@ class _StepExtremes:
         scratch.rows.clear()
         scratch.record(np.array(self.times), np.array(self.states))
         flat = scratch.flat()
-        low, high = flat.min(axis=0), flat.max(axis=0)
+        self._fold_flat(flat.min(axis=0), flat.max(axis=0))
+        self.times.clear()
+        self.states.clear()
+
+    def _fold_flat(self, low: np.ndarray, high: np.ndarray) -> None:
         if self.flat_low is None or self.flat_high is None:
-            self.flat_low, self.flat_high = low, high
+            self.flat_low, self.flat_high = low.copy(), high.copy()
         else:
             np.minimum(self.flat_low, low, out=self.flat_low)
             np.maximum(self.flat_high, high, out=self.flat_high)
-        self.times.clear()
-        self.states.clear()
 
     def result(self) -> dict[str, np.ndarray]:
         if self.flat_low is not None and self.flat_high is not None:
