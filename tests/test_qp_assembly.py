@@ -177,3 +177,27 @@ def test_distance_pairs_within_reach_are_coals_with_its_test_skipped_where_none_
         near_states += bool(near)
     assert 0 < near_states < steps
     assert tests - near_states < (steps - near_states) // 4  # measured: 7 of 261
+
+
+def readable_point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
+    """p̈ at v̇ = 0 of a body-fixed point, with numpy (wmm.control.distance_barrier)."""
+    R = data.oMi[joint].rotation
+    omega, v_o = R @ data.v[joint].angular, R @ data.v[joint].linear
+    alpha, a_o = R @ data.a[joint].angular, R @ data.a[joint].linear
+    r = point - data.oMi[joint].translation
+    return a_o + np.cross(omega, v_o) + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
+
+
+def test_normal_drift_equals_the_readable_formula():
+    from wmm.control.barrier_kernels import normal_drift
+
+    data, rng = ROBOT.model.createData(), np.random.default_rng(8)
+    for terms in _states(20, 9):
+        pin.forwardKinematics(ROBOT.model, data, terms.q, terms.qdot,
+                              ROBOT.null_space_rate(terms.q, terms.v))
+        for joint in range(1, ROBOT.model.njoints):
+            point, normal = rng.normal(size=3), rng.normal(size=3)
+            fast = normal_drift(normal, data.oMi[joint].homogeneous, data.v[joint].vector,
+                                data.a[joint].vector, point)
+            readable = normal @ readable_point_drift(data, joint, point)
+            assert abs(fast - readable) <= TOL * max(1.0, abs(readable))

@@ -64,22 +64,6 @@ REFRESH_CALLS = 20
 """Calls between two measurements of the reference distances while some pair is within reach."""
 
 
-def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
-    """Classical acceleration of the body-fixed ``point`` (world) after forwardKinematics."""
-    placement = data.oMi[joint]
-    R = placement.rotation
-    omega, v_o = R @ data.v[joint].angular, R @ data.v[joint].linear
-    alpha, a_o = R @ data.a[joint].angular, R @ data.a[joint].linear
-    r = point - placement.translation
-    return a_o + _cross(omega, v_o) + _cross(alpha, r) + _cross(omega, _cross(omega, r))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (np.cross costs ~50 µs of axis handling per call)."""
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]))
-
-
 def _body_radius(geometry: pin.GeometryObject) -> float:
     """R_b: the radius about its parent joint's origin within which the body lies."""
     shape = geometry.geometry
@@ -113,9 +97,9 @@ class DistanceMeasure:
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
         self._since_reference = 0
-        from wmm.control.barrier_kernels import distance_screen  # numba: where rows are built
+        from wmm.control.barrier_kernels import distance_screen, normal_drift  # numba
 
-        self._screen = distance_screen
+        self._screen, self._normal_drift = distance_screen, normal_drift
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
@@ -175,7 +159,10 @@ class DistanceMeasure:
                      else proximity.body_point)
             h[k] = proximity.distance - self.margin
             dh[k] = proximity.gradient
-            drift[k] = proximity.normal @ _point_drift(self._data, self._joints[k], point)
+            joint = self._joints[k]
+            drift[k] = self._normal_drift(proximity.normal, self._data.oMi[joint].homogeneous,
+                                          self._data.v[joint].vector, self._data.a[joint].vector,
+                                          point)
             rate[k] = proximity.rate
         return h, dh, drift, rate
 
