@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Protocol
+from typing import Protocol, cast
 
 import numpy as np
 
@@ -82,19 +82,29 @@ class PositionBarrier:
     def rows(self, robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
         h, dh, drift, rate = self.measure(robot, terms)
         a1, a2 = self.alpha
-        return dh, drift + (a1 + a2) * (dh @ terms.v + rate) + a1 * a2 * h
+        return dh, self._offsets(h, dh, drift, rate, terms.v, a1 + a2, a1 * a2)
+
+    @cached_property
+    def _offsets(self) -> Callable[..., np.ndarray]:
+        """The row offsets b, compiled (wmm.control.barrier_kernels.hocbf_offsets)."""
+        from wmm.control.barrier_kernels import hocbf_offsets  # numba: where rows are built
+
+        return cast(Callable[..., np.ndarray], hocbf_offsets)
 
 
 def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
-    """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``."""
+    """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``: the rows
+    σ_k (q_j, S_j, (Ṡv)_j) with σ = [1…, −1…] and h = σ q_j + [−lo, hi] (exact)."""
+    take = np.concatenate((index, index))
+    sign = np.concatenate((np.ones(len(index)), -np.ones(len(index))))
+    offset = np.concatenate((-np.asarray(lower, dtype=float), upper))
+    signs = sign[:, None]
     no_rate = np.zeros(2 * len(index))
     no_rate.flags.writeable = False
 
     def measure(robot: Robot, terms: Terms
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        rows, drift = terms.S[index], robot.null_space_rate(terms.q, terms.v)[index]
-        q = terms.q[index]
-        return (np.concatenate((q - lower, upper - q)), np.concatenate((rows, -rows)),
-                np.concatenate((drift, -drift)), no_rate)
+        drift = robot.null_space_rate(terms.q, terms.v)[take]
+        return sign * terms.q[take] + offset, signs * terms.S[take], sign * drift, no_rate
 
     return measure

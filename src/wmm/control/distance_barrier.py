@@ -29,11 +29,24 @@ moves at most ‖v_j‖ + ‖ω_j‖ R_b, the obstacle at ‖ṗ_o‖. The pairs
 margin + c/α₁ + δ are found by coal's collision test with that security margin per pair
 (wmm.world.proximity ``closer_than``), and only their distances are computed. δ (``buffer``)
 covers the change of c between two evaluations of the rows.
+
+Coal only where a pair may be within reach. Every point of body b moves, from a state 0 to a
+state 1, by at most d_b = ‖o₁ − o₀‖ + ‖R₁ − R₀‖₂ R_b (its joint's origin o and rotation R,
+‖R₁ − R₀‖₂ = ‖R₀ᵀR₁ − I‖₂ = 2 sin(θ/2) = √(3 − tr R₀ᵀR₁) for the angle θ of R₀ᵀR₁), an obstacle
+(which only translates) by ‖p_o(t₁) − p_o(t₀)‖; so ρ₁ ≥ ρ₀ − d_b − ‖Δp_o‖ (the distance between
+two sets is 1-Lipschitz in the largest displacement of their points). With every pair's ρ₀ from
+coal at a reference state, a state where each pair's bound is at least its reach plus ``SURE``
+has no pair within reach — coal's test would find none (``SURE`` ≫ its tolerance) — and needs no
+coal call. Else the distances are measured (the new reference; cheaper than the collision test)
+and where one is within reach (+ SURE) coal's test decides as before; while pairs stay within
+reach the reference is refreshed only every ``REFRESH_CALLS`` calls. The pairs found, hence the
+rows, are those of the collision test at every state.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import coal
 import numpy as np
@@ -44,21 +57,11 @@ from wmm.control.limits import Limits
 from wmm.model.robot import Robot, Terms
 from wmm.world.proximity import ObstacleDistances
 
-
-def _point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
-    """Classical acceleration of the body-fixed ``point`` (world) after forwardKinematics."""
-    placement = data.oMi[joint]
-    R = placement.rotation
-    omega, v_o = R @ data.v[joint].angular, R @ data.v[joint].linear
-    alpha, a_o = R @ data.a[joint].angular, R @ data.a[joint].linear
-    r = point - placement.translation
-    return a_o + _cross(omega, v_o) + _cross(alpha, r) + _cross(omega, _cross(omega, r))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (np.cross costs ~50 µs of axis handling per call)."""
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]))
+SURE = 1e-3
+"""m: a pair whose distance bound exceeds its reach by this is out of reach without coal's test
+(whose tolerance is ~1e-6 m)."""
+REFRESH_CALLS = 20
+"""Calls between two measurements of the reference distances while some pair is within reach."""
 
 
 def _body_radius(geometry: pin.GeometryObject) -> float:
@@ -87,39 +90,94 @@ class DistanceMeasure:
         self._moving_joints = sorted(set(self._joints))
         self._joint_of_pair = np.searchsorted(self._moving_joints, self._joints)
         self._obstacle_of_pair = np.array([k for _, k in distances.pairs])
+        obstacles = distances.world.obstacles
+        self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
+        self._moving_obstacles = [k for k, o in enumerate(obstacles) if o.moving]
+        self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
+        """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
+        self._reference: _Reference | None = None
+        self._since_reference = 0
+        from wmm.control.barrier_kernels import distance_screen, normal_drift  # numba
+
+        self._screen, self._normal_drift = distance_screen, normal_drift
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
-    def reach(self, terms: Terms) -> np.ndarray:
-        """margin + c/α₁ + δ per pair at this state (after the forward kinematics)."""
-        twists = [self._data.v[j] for j in self._moving_joints]
-        linear = np.array([math.hypot(*twist.linear) for twist in twists])
-        angular = np.array([math.hypot(*twist.angular) for twist in twists])
-        obstacles = np.array([math.hypot(*o.velocity(terms.t))
-                              for o in self.distances.world.obstacles])
-        speed = (linear[self._joint_of_pair] + angular[self._joint_of_pair] * self._radius
-                 + obstacles[self._obstacle_of_pair])
-        return self.margin + speed / self.alpha + self.buffer
+    def near(self, terms: Terms) -> tuple[np.ndarray, list[int]]:
+        """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
+        collision test (``closer_than``), coal asked only where the bound of the module
+        docstring does not rule every pair out (after the forward kinematics)."""
+        data, joints = self._data, self._moving_joints
+        twists = [data.v[j].vector.tolist() for j in joints]
+        linear = np.array([math.hypot(x, y, z) for x, y, z, _, _, _ in twists])
+        angular = np.array([math.hypot(x, y, z) for _, _, _, x, y, z in twists])
+        placements = np.array([data.oMi[j].homogeneous for j in joints])
+        for k in self._waypoint_obstacles:
+            self._obstacle_speed[k] = math.hypot(
+                *self.distances.world.obstacles[k].velocity(terms.t))
+        reference, reach = self._reference, np.empty(self.size)
+        travel = np.zeros(len(self._obstacle_speed))
+        if reference is not None and self._moving_obstacles:
+            step = self._obstacle_positions(terms.t) - reference.obstacles
+            travel[self._moving_obstacles] = np.sqrt(np.einsum("ki,ki->k", step, step))
+        before, measured = ((placements, np.zeros(0)) if reference is None
+                            else (reference.placements, reference.distances))
+        if self._screen(linear, angular, self._obstacle_speed, self._joint_of_pair,
+                        self._obstacle_of_pair, self._radius, self.margin, self.alpha,
+                        self.buffer, placements, before, measured, travel, SURE, reach):
+            return reach, []
+        self._since_reference += 1
+        if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
+            distances = self.distances.distances(terms.q, terms.t)
+            reference = self._reference = _Reference(
+                placements, self._obstacle_positions(terms.t), distances,
+                bool(np.any(distances < reach + SURE)))
+            self._since_reference = 0
+            if not reference.near:
+                return reach, []
+        return reach, self.distances.closer_than(terms.q, terms.t, reach)
+
+    def _obstacle_positions(self, t: float) -> np.ndarray:
+        """The moving obstacles' centres (rows) at t."""
+        obstacles = self.distances.world.obstacles
+        return np.array([obstacles[k].position(t) for k in self._moving_obstacles])
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot,
                               robot.null_space_rate(terms.q, terms.v))
-        reach = self.reach(terms)
-        near = self.distances.closer_than(terms.q, terms.t, reach)
+        reach, near = self.near(terms)
         self.rows_computed += len(near)
         placements = self.distances.geometry_data.oMg
         h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)
         dh = np.zeros((self.size, len(terms.v)))
+        if not near:
+            return h, dh, drift, rate
         for k, proximity in zip(near, self.distances.proximities(terms.q, terms.t, pairs=near),
                                 strict=True):
             point = (placements[self.distances.pairs[k][0]].translation if self._sphere[k]
                      else proximity.body_point)
             h[k] = proximity.distance - self.margin
             dh[k] = proximity.gradient
-            drift[k] = proximity.normal @ _point_drift(self._data, self._joints[k], point)
+            joint = self._joints[k]
+            drift[k] = self._normal_drift(proximity.normal, self._data.oMi[joint].homogeneous,
+                                          self._data.v[joint].vector, self._data.a[joint].vector,
+                                          point)
             rate[k] = proximity.rate
         return h, dh, drift, rate
+
+
+@dataclass(frozen=True)
+class _Reference:
+    """Every pair's distance at a reference state, with the placements motion is bounded from."""
+
+    placements: np.ndarray
+    """The moving joints' placements (homogeneous 4 × 4 matrices)."""
+    obstacles: np.ndarray
+    """The moving obstacles' centres (rows)."""
+    distances: np.ndarray
+    near: bool
+    """Whether some pair was within its reach (+ SURE) there."""
 
 
 def distance_barrier(distances: ObstacleDistances, limits: Limits) -> PositionBarrier:

@@ -60,6 +60,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -137,13 +138,25 @@ class TrackingController:
     replans: list[list[float | bool]] = field(default_factory=list)
     """[time, found] of every replanning."""
     _last_step: float = 0.0
+    _last_errors: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
 
     def error(self, X: np.ndarray) -> np.ndarray:
         return self.final.error(X)
 
     def _errors(self, terms: Terms) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Base error [e_x, e_y, e_φ], joint error e_θ, and the reference (v_ref, v̇_ref)."""
-        return self._errors_at(terms.q, terms.t)
+        return self._errors_once(terms.q, terms.t)
+
+    def _errors_once(self, q: np.ndarray, t: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``_errors_at``, computed once per (reference, clock, q): a step's end state is asked
+        for by the torque, the records and ``after_step``, and again by the next step's first
+        stage (the returned arrays are read only)."""
+        key = (self.reference, self._clock(t), q.tobytes())
+        cached = self._last_errors
+        if cached is None or cached[0] is not key[0] or cached[1:3] != key[1:]:
+            cached = self._last_errors = (*key, self._errors_at(q, t))
+        return cached[3]
 
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -153,15 +166,19 @@ class TrackingController:
         c, s = math.cos(phi), math.sin(phi)
         d = p_ref - p
         base = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], phi_ref - phi])
-        arm = list(self.robot.arm_indices)
-        return base, q_ref[arm] - q[arm], v_ref, a_ref
+        return base, (q_ref - q)[self._arm], v_ref, a_ref
+
+    @cached_property
+    def _arm(self) -> np.ndarray:
+        """The arm joints' positions in q."""
+        return np.array(self.robot.arm_indices, dtype=np.int64)
 
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Hold the reference's clock back by this step while the error exceeds hold_error."""
         step, self._last_step = t - self._last_step, t
         if self.handed_over is not None or self._clock(t) >= self.reference.duration:
             return
-        if self._behind(*self._errors_at(q, t)[:3]) > self.hold_error:
+        if self._behind(*self._errors_once(q, t)[:3]) > self.hold_error:
             self.lag += step
             if self.replanner is not None and self.lag >= self.replan_after:
                 self._replan(t, q)
@@ -207,12 +224,14 @@ class TrackingController:
         if not self._tracking(terms):
             return self.final.torque(robot, terms)
         g = self.gains
-        (e_x, e_y, e_phi), e_theta, v_ref, a_ref = self._errors(terms)
-        v1_c = v_ref[0] * math.cos(e_phi) + g.k_x * e_x
-        v2_c = (v_ref[1] + g.k_y * v_ref[0] * e_y
-                + (g.k_phi * abs(v_ref[0]) + g.k_phi0) * math.sin(e_phi))
+        base, e_theta, v_ref, a_ref = self._errors(terms)
+        (e_x, e_y, e_phi), (v1_ref, v2_ref) = base.tolist(), v_ref[:2].tolist()
+        v1_c = v1_ref * math.cos(e_phi) + g.k_x * e_x
+        v2_c = (v2_ref + g.k_y * v1_ref * e_y
+                + (g.k_phi * abs(v1_ref) + g.k_phi0) * math.sin(e_phi))
+        (a1_ref, a2_ref), (v1, v2) = a_ref[:2].tolist(), terms.v[:2].tolist()
         vdot = np.empty(robot.n_reduced)
-        vdot[:2] = a_ref[:2] + g.K_v * (np.array([v1_c, v2_c]) - terms.v[:2])
+        vdot[0], vdot[1] = a1_ref + g.K_v * (v1_c - v1), a2_ref + g.K_v * (v2_c - v2)
         vdot[2:] = a_ref[2:] + g.K_D * (v_ref[2:] - terms.v[2:]) + g.K_P * e_theta
         generalized = terms.reduced_mass @ vdot + terms.S.T @ terms.h
         return robot.reduced_input_inverse @ generalized

@@ -123,11 +123,19 @@ class ClosedLoop:
         self.robot, self.controller = robot, controller
         self.evaluations = 0
         self._nq = robot.nq
+        self._last: tuple[float, bytes, Terms] | None = None
 
     def state_terms(self, t: float, y: np.ndarray) -> Terms:
-        """Pinocchio's terms at the state y = [q, v] at time t."""
+        """Pinocchio's terms at the state y = [q, v] at time t; the same object when asked
+        again at the same (t, y) (a step's end state: its records, then the next step's first
+        stage). Terms are never written to; a controller that keeps state between steps must
+        not take the same object for the same answer after ``after_step``."""
+        last, key = self._last, y.tobytes()
+        if last is not None and last[0] == t and last[1] == key:
+            return last[2]
         terms = self.robot.terms(y[: self._nq], y[self._nq:])
         terms.t = t
+        self._last = (t, key, terms)
         return terms
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -246,11 +254,20 @@ class _Recorder:
                 for name, record in self.extra.items()}
 
     def _append(self, row: dict[str, np.ndarray]) -> None:
+        if row:
+            self.rows.append(self._values(row))
+
+    def _values(self, row: dict[str, np.ndarray]) -> np.ndarray:
+        """The records of one sample as one vector (the first sets ``layout``)."""
         values = [np.asarray(value, dtype=float) for value in row.values()]
         if not self.layout:
             self.layout = [(name, value.shape) for name, value in zip(row, values, strict=True)]
-        if values:
-            self.rows.append(np.concatenate([value.ravel() for value in values]))
+        return np.concatenate([value.ravel() for value in values])
+
+    def flat_row(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The row ``flat`` would hold for the state y at t, recorded on the readable loop
+        without the buffers."""
+        return np.concatenate(((t,), y, self._values(self._readable(self.readable, t, y))))
 
     @property
     def floats(self) -> int:
@@ -262,19 +279,31 @@ class _Recorder:
     def last_time(self) -> float:
         return float(self.t[self.count - 1]) if self.count else 0.0
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        n, nq = self.count, self.loop.robot.nq
-        out = {"t": self.t[:n].copy(), "q": self.y[:n, :nq].copy(), "v": self.y[:n, nq:].copy()}
+    def flat(self) -> np.ndarray:
+        """The samples so far, one row each: t, y, the compiled loop's table, the records."""
+        n = self.count
+        rows = np.array(self.rows[:n]) if self.layout else np.zeros((n, 0))
+        return np.hstack((self.t[:n, None], self.y[:n], self.table[:n], rows))
+
+    def split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
+        """Rows laid out as ``flat``'s, as the named records (copies)."""
+        n, nq, size = len(flat), self.loop.robot.nq, self.y.shape[1]
+        out = {"t": flat[:, 0].copy(), "q": flat[:, 1:1 + nq].copy(),
+               "v": flat[:, 1 + nq:1 + size].copy()}
+        start = 1 + size
         if self.fast:
+            width = self.table.shape[1]
             out.update({name: values.copy() for name, values in
-                        self.fast.split(self.table[:n]).items()})
-        table = np.array(self.rows[:n]) if self.layout else np.zeros((n, 0))
-        start = 0
+                        self.fast.split(flat[:, start:start + width]).items()})
+            start += width
         for name, shape in self.layout:
             size = math.prod(shape)
-            out[name] = table[:, start:start + size].reshape(n, *shape).copy()
+            out[name] = flat[:, start:start + size].reshape(n, *shape).copy()
             start += size
         return out
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return self.split(self.flat())
 
 
 class _StepExtremes:
@@ -292,8 +321,15 @@ class _StepExtremes:
         self.states: list[np.ndarray] = []
         self.low: dict[str, np.ndarray] = {}
         self.high: dict[str, np.ndarray] = {}
+        self.flat_low: np.ndarray | None = None
+        self.flat_high: np.ndarray | None = None
+        """The steps' extremes so far, laid out as the scratch recorder's ``flat`` rows."""
 
     def add(self, t: float, y: np.ndarray) -> None:
+        if self.chunk == 1:  # the readable loop: this step's row, folded at once
+            row = self.scratch.flat_row(t, y)
+            self._fold_flat(row, row)
+            return
         self.times.append(t)
         self.states.append(np.array(y))
         if len(self.times) >= self.chunk:
@@ -315,11 +351,22 @@ class _StepExtremes:
         scratch.count = 0
         scratch.rows.clear()
         scratch.record(np.array(self.times), np.array(self.states))
-        self.fold(scratch.arrays())
+        flat = scratch.flat()
+        self._fold_flat(flat.min(axis=0), flat.max(axis=0))
         self.times.clear()
         self.states.clear()
 
+    def _fold_flat(self, low: np.ndarray, high: np.ndarray) -> None:
+        if self.flat_low is None or self.flat_high is None:
+            self.flat_low, self.flat_high = low.copy(), high.copy()
+        else:
+            np.minimum(self.flat_low, low, out=self.flat_low)
+            np.maximum(self.flat_high, high, out=self.flat_high)
+
     def result(self) -> dict[str, np.ndarray]:
+        if self.flat_low is not None and self.flat_high is not None:
+            self.fold(self.scratch.split(np.stack((self.flat_low, self.flat_high))))
+            self.flat_low = self.flat_high = None
         return {name: np.stack((self.low[name], self.high[name])) for name in self.low}
 
 
@@ -467,7 +514,9 @@ def _adaptive_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np
 def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndarray,
                options: SimulationOptions):
     """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it).
-    Yields after every step, with the sample when the step ends on one."""
+    Yields after every step, with the sample when the step ends on one. A step ends at the time
+    the next one starts from, computed as that one computes it (t + h may differ from it by an
+    ulp): its end state is then evaluated at one (t, y), by the records and the next stage."""
     per_sample = round(options.sample_dt / options.rk4_step)
     h, y = options.rk4_step, y0.copy()
     no_time, no_state = np.zeros(0), np.zeros((0, len(y0)))
@@ -480,5 +529,5 @@ def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndar
             k4 = loop(t + h, y + h * k3)
             y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             if step < per_sample - 1:
-                yield t + h, no_time, no_state, y
+                yield samples[index - 1] + (step + 1) * h, no_time, no_state, y
         yield samples[index], samples[index:index + 1], y[None], y
