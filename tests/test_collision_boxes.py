@@ -121,7 +121,8 @@ def test_box_distances_are_conservative_within_the_box_diagonal(
     for _ in range(12):
         q = meshes.random_configuration(rng)
         world = _world(rng, q)
-        with_meshes, with_boxes = ObstacleDistances(meshes, world), ObstacleDistances(boxes, world)
+        with_meshes = ObstacleDistances(meshes, world)
+        with_boxes = ObstacleDistances(boxes, world, compiled=False)  # coal on both: same shapes
         assert with_meshes.pairs == with_boxes.pairs
         rho_mesh, rho_box = with_meshes.distances(q, 0.0), with_boxes.distances(q, 0.0)
         for k, (body, obstacle) in enumerate(with_boxes.pairs):

@@ -20,6 +20,15 @@ and cylinder side–cylinder side. Box–box and cylinder–box pairs (platform 
 boxes) have kinks where the nearest feature changes (edges, parallel faces): ρ stays
 Lipschitz, its gradient jumps there.
 
+With the joint Jacobians J S of the state computed once (one per carrying joint), the pairs'
+point Jacobians, gradients and rates are one compiled call (``_witness_jacobians``).
+
+Two paths give ρ, n and the witnesses. When every control body is a box, cylinder or sphere
+(the paper's robot, the skid steer) the compiled GJK of wmm.world.convex_distance measures all
+pairs of a state in one call, coal only the pairs it leaves unsolved (touching, penetrating);
+a robot with a mesh body uses coal's ``computeDistances`` throughout. The compiled ρ agree
+with coal's to its GJK tolerance (tests/test_convex_distance.py).
+
 ``ObstacleDistances.proximities(q, t)`` is the interface for constraint-based controllers
 (e.g. a CBF ρ̇ + α ρ ≥ 0 is linear in v through ``gradient``).
 """
@@ -31,12 +40,13 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from wmm.errors import InputError
 from wmm.model.robot import Robot
+from wmm.world.convex_distance import bounding_radius, pair_distances, shape_parameters
 from wmm.world.obstacles import World
 
-_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 EE_RADIUS = 0.06
 """Radius of the end-effector control sphere (the URDF's visual ball)."""
 GJK_TOLERANCE = 1e-10
@@ -63,14 +73,46 @@ class Proximity:
     """∂ρ/∂t = −nᵀ ṗ_obstacle, so ρ̇ = gradient · v + rate."""
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+@njit(cache=True)
+def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):  # type: ignore[no-untyped-def]
+    """Per pair m, from the world-frame J S of its joint (slot slots[m]: the spatial velocity
+    at the world origin, (v_O, ω)): J_p S = (J S)_v − [p]× (J S)_ω, the gradient nᵀ J_p S and
+    the rate −nᵀ ṗ_obstacle."""
+    count, columns = len(slots), joint_jacobians.shape[2]
+    point_jacobians = np.empty((count, 3, columns))
+    gradients = np.zeros((count, columns))
+    rates = np.empty(count)
+    for m in range(count):
+        js, n = joint_jacobians[slots[m]], normals[m]
+        px, py, pz = points[m, 0], points[m, 1], points[m, 2]
+        for c in range(columns):
+            point_jacobians[m, 0, c] = js[0, c] - (py * js[5, c] - pz * js[4, c])
+            point_jacobians[m, 1, c] = js[1, c] - (pz * js[3, c] - px * js[5, c])
+            point_jacobians[m, 2, c] = js[2, c] - (px * js[4, c] - py * js[3, c])
+            for i in range(3):
+                gradients[m, c] += n[i] * point_jacobians[m, i, c]
+        rates[m] = -(n[0] * velocities[m, 0] + n[1] * velocities[m, 1] + n[2] * velocities[m, 2])
+    return point_jacobians, gradients, rates
+
+
+class _Shapes:
+    """The compiled path's flat arrays: every geometry's kind, size, bounding radius and
+    placement (4 × 4; bodies from Pinocchio's placements, obstacles from their motion)."""
+
+    def __init__(self, parameters: list[tuple[int, np.ndarray]], pairs: np.ndarray):
+        self.kinds = np.array([kind for kind, _ in parameters], dtype=np.int64)
+        self.sizes = np.array([size for _, size in parameters])
+        self.bounds = np.array([bounding_radius(kind, size) for kind, size in parameters])
+        self.placements = np.zeros((len(parameters), 4, 4))
+        self.first, self.second = pairs[:, 0].copy(), pairs[:, 1].copy()
 
 
 class ObstacleDistances:
-    """Robot control bodies × obstacles, evaluated with Pinocchio and coal."""
+    """Robot control bodies × obstacles, evaluated with Pinocchio and coal (or the compiled GJK
+    when every body is a primitive shape)."""
 
-    def __init__(self, robot: Robot, world: World):
+    def __init__(self, robot: Robot, world: World, compiled: bool = True):
+        """``compiled=False`` keeps coal's path for primitive bodies too (the reference)."""
         self.robot, self.world = robot, world
         self.model, self.data = robot.model, robot.model.createData()
         if robot.collision_model is None:
@@ -93,19 +135,58 @@ class ObstacleDistances:
         self.geometry_data = pin.GeometryData(geometry)
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = GJK_TOLERANCE
+        self._bodies = len(bodies)
+        joints = sorted({geometry.geometryObjects[b].parentJoint for b in bodies})
+        self._slot = np.array([joints.index(geometry.geometryObjects[b].parentJoint)
+                               for b, _ in self.pairs], dtype=np.int64)
+        self._carried = np.zeros((len(joints), 1, self.model.nv))
+        """Per carrying joint, the columns of data.J of the joints supporting it."""
+        for slot, joint in enumerate(joints):
+            for support in self.model.supports[joint]:
+                start, width = self.model.idx_vs[support], self.model.nvs[support]
+                self._carried[slot, 0, start:start + width] = 1.0
+        self._obstacle_of_pair = np.array([k for _, k in self.pairs], dtype=np.int64)
+        parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
+        primitive = compiled and all(p is not None for p in parameters)
+        self._shapes = None if not primitive else _Shapes(
+            parameters,  # type: ignore[arg-type]
+            np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
+                     ).reshape(-1, 2))
+        count = len(self.pairs)
+        self._distance, self._normal = np.empty(count), np.empty((count, 3))
+        self._body_point, self._obstacle_point = np.empty((count, 3)), np.empty((count, 3))
+        self._exact = np.zeros(count, dtype=bool)
+        """Which entries of _distance are ρ (the others: bounding-ball lower bounds)."""
+        self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
+        self._velocity = np.zeros((len(world.obstacles), 3))
         self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
         self._measured = False
         self._margin: float | None = None
 
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled GJK measures the pairs (every body a box, cylinder or sphere)."""
+        return self._shapes is not None
+
     def _place_obstacles(self, t: float) -> None:
         if self._time == t:
             return
         for k in range(len(self.obstacle_ids)) if self._time is None else self._moving:
-            self.geometry.geometryObjects[self.obstacle_ids[k]].placement = \
-                self.world.obstacles[k].placement(t)
+            obstacle = self.world.obstacles[k]
+            placement = obstacle.placement(t)
+            self.geometry.geometryObjects[self.obstacle_ids[k]].placement = placement
+            self._velocity[k] = obstacle.velocity(t)
+            if self._shapes is not None:
+                self._shapes.placements[self.obstacle_ids[k]] = placement.homogeneous
         self._time = t
+
+    def _place_bodies(self) -> None:
+        """The compiled path's copy of the bodies' placements (after updateGeometryPlacements)."""
+        if self._shapes is not None:
+            placed = self.geometry_data.oMg.tolist()[:self._bodies]  # tolist: one call
+            self._shapes.placements[:self._bodies] = [placement.homogeneous for placement in placed]
 
     def _place(self, q: np.ndarray, t: float) -> None:
         """Kinematics, joint Jacobians and every body's placement at (q, t), once per state."""
@@ -115,20 +196,58 @@ class ObstacleDistances:
         self._place_obstacles(t)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        self._place_bodies()
+        self._exact.fill(False)
         self._state, self._measured = state, False
 
-    def _update(self, q: np.ndarray, t: float) -> None:
-        """Every pair's distance at (q, t), once per state (the obstacle controller and the
-        distance barriers ask at the same state)."""
+    def _keep(self, k: int, result: coal.DistanceResult) -> None:
+        """Pair k's distance, normal (obstacle → body: minus coal's) and witnesses from coal."""
+        self._distance[k] = result.min_distance
+        self._normal[k] = -np.asarray(result.normal)
+        self._body_point[k] = result.getNearestPoint1()
+        self._obstacle_point[k] = result.getNearestPoint2()
+        self._exact[k] = True
+
+    def _update(self, q: np.ndarray, t: float, reach: np.ndarray | None = None,
+                least: bool = False) -> None:
+        """The distances at (q, t) of every pair k with ρ_k < reach[k] (with ``least``: also
+        the least ρ; no reach: every pair), once per state as far as already known (the obstacle controller and the
+        distance barriers ask at the same state). Coal's path measures every pair; the compiled
+        one leaves lower bounds where the bounding balls are far enough apart, and coal the
+        pairs it does not solve."""
         self._place(q, t)
-        if not self._measured:
+        reach = self._everywhere if reach is None else reach
+        if self._measured and (self._least_exact() if least else
+                               bool(np.all(self._exact | (self._distance >= reach)))):
+            return
+        if self._shapes is None:
             pin.computeDistances(self.geometry, self.geometry_data)
-            self._measured = True
+            for k, result in enumerate(self.geometry_data.distanceResults):
+                self._keep(k, result)
+        else:
+            shapes = self._shapes
+            unsolved = pair_distances(
+                shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
+                shapes.second, reach, least,
+                self._distance, self._normal, self._body_point, self._obstacle_point,
+                self._exact, GJK_TOLERANCE)
+            for k in np.flatnonzero(unsolved).tolist():
+                self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+        self._measured = True
+
+    def _least_exact(self) -> bool:
+        """Whether the least entry of _distance is a ρ (then it is the least ρ: the others are
+        ρ or lower bounds of ρ)."""
+        return len(self._distance) == 0 or bool(self._exact[np.argmin(self._distance)])
 
     def closer_than(self, q: np.ndarray, t: float, reach: np.ndarray) -> list[int]:
-        """The pairs k (indices into ``pairs``) with ρ_k < reach[k] at (q, t): coal's collision
-        test with a security margin per pair (bounding volumes first), far cheaper than the
-        distances; then only these pairs' distances are computed (``proximities(pairs=...)``)."""
+        """The pairs k (indices into ``pairs``) with ρ_k < reach[k] at (q, t). The compiled
+        path measures every pair (one call); coal's path runs its collision test with a security
+        margin per pair (bounding volumes first), far cheaper than its distances, and then only
+        these pairs' distances are computed (``proximities(pairs=...)``)."""
+        if self._shapes is not None:
+            self._update(q, t, np.asarray(reach, dtype=float))
+            return np.flatnonzero(self._distance < reach).tolist()
         self._place(q, t)
         for request, margin in zip(self.geometry_data.collisionRequests, reach, strict=True):
             request.security_margin = float(margin)
@@ -140,12 +259,13 @@ class ObstacleDistances:
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
         self._update(q, t)
-        return np.array([result.min_distance for result in self.geometry_data.distanceResults])
+        return self._distance.copy()
 
     def clear(self, q: np.ndarray, t: float, margin: float) -> bool:
         """Whether every pair is at least ``margin`` apart at (q, t): coal's collision test with
         that security margin, stopping at the first pair closer than it (much cheaper than
-        every distance; the planners' validity check)."""
+        every distance; the planners' validity check — on both paths: one C++ call with the
+        kinematics, faster than the compiled path's placement copy)."""
         self._place_obstacles(t)
         if margin != self._margin:
             for request in self.geometry_data.collisionRequests:
@@ -157,35 +277,36 @@ class ObstacleDistances:
 
     def clearance(self, q: np.ndarray, t: float) -> float:
         """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
-        return float(self.distances(q, t).min(initial=np.inf))
+        self._update(q, t, least=True)
+        return float(self._distance.min(initial=np.inf))
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
         """Every pair with ρ < ``within`` (or only the pairs listed, whatever their distance),
         with witness points, normal, Jacobians and rate."""
         if pairs is None:
-            self._update(q, t)
-            results = list(enumerate(self.geometry_data.distanceResults))
+            self._reach.fill(within)
+            self._update(q, t, self._reach)
+            chosen = np.flatnonzero(self._distance < within)
+        elif self._shapes is not None:
+            self._reach.fill(-np.inf)
+            self._reach[pairs] = np.inf
+            self._update(q, t, self._reach)
+            chosen = np.array(pairs, dtype=np.int64)
         else:
             self._place(q, t)
-            results = [(k, pin.computeDistance(self.geometry, self.geometry_data, k))
-                       for k in pairs]
-        S = self.robot.null_space(q)
-        out = []
-        for k, result in results:
-            if result.min_distance >= within:
-                continue
-            body, obstacle_index = self.pairs[k]
-            normal = -np.asarray(result.normal)
-            point = np.asarray(result.getNearestPoint1())
-            joint = self.geometry.geometryObjects[body].parentJoint
-            jacobian = pin.getJointJacobian(self.model, self.data, joint, _WORLD)
-            lever = point - self.data.oMi[joint].translation
-            point_jacobian = (jacobian[:3] - _skew(lever) @ jacobian[3:]) @ S
-            obstacle = self.world.obstacles[obstacle_index]
-            out.append(Proximity(self.body_names[body], obstacle_index,
-                                 float(result.min_distance), normal, point,
-                                 np.asarray(result.getNearestPoint2()), point_jacobian,
-                                 normal @ point_jacobian,
-                                 float(-normal @ obstacle.velocity(t))))
-        return out
+            for k in pairs:
+                self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+            chosen = np.array(pairs, dtype=np.int64)
+        if len(chosen) == 0:
+            return []
+        joint_jacobians = (self._carried * self.data.J) @ self.robot.null_space(q)
+        normals, points = self._normal[chosen], self._body_point[chosen]
+        point_jacobians, gradients, rates = _witness_jacobians(
+            joint_jacobians, self._slot[chosen], points, normals,
+            self._velocity[self._obstacle_of_pair[chosen]])
+        return [Proximity(self.body_names[self.pairs[k][0]], self.pairs[k][1],
+                          float(self._distance[k]), normals[m], points[m],
+                          self._obstacle_point[k].copy(), point_jacobians[m], gradients[m],
+                          float(rates[m]))
+                for m, k in enumerate(chosen.tolist())]

@@ -1,0 +1,329 @@
+"""Distance between convex primitive shapes by GJK, compiled (numba), many pairs in one call.
+
+Shapes (coal's, centred at their origin): a box with half extents (a, b, c); a cylinder of
+radius r and half length h about its z axis; a sphere of radius r. Each is a *core* C plus a
+radius: the sphere is its centre (a point) swept by r, box and cylinder are their own core
+with radius 0. A shape placed by (R, t) has the support function (the core's point farthest
+along a world direction d)::
+
+    s(d) = R s_loc(Rᵀ d) + t,   box:      s_loc(u) = (sgn u_x a, sgn u_y b, sgn u_z c)
+                                cylinder: s_loc(u) = (r u_x/‖u_xy‖, r u_y/‖u_xy‖, sgn u_z h)
+                                          (the disc centre when u_xy = 0)
+                                sphere:   s_loc(u) = 0
+
+GJK (Gilbert–Johnson–Keerthi, in van den Bergen's distance form) walks the Minkowski
+difference M = C_A − C_B, whose support is s_M(d) = s_A(d) − s_B(−d): with v ∈ M the point of
+the current simplex nearest the origin, it adds w = s_M(−v) and keeps the smallest sub-simplex
+whose hull holds the new nearest point (Voronoi regions of segment, triangle, tetrahedron). The
+separating plane through w bounds the core distance δ = min ‖M‖ from both sides::
+
+    vᵀw / ‖v‖ ≤ δ ≤ ‖v‖,
+
+so it stops once ‖v‖ − vᵀw/‖v‖ ≤ tolerance (wmm.world.proximity.GJK_TOLERANCE): δ is then ‖v‖ to that tolerance (for boxes
+it is exact after finitely many steps; a cylinder's rim makes it iterative). With the
+simplex weights λ_i (v = Σ λ_i w_i, w_i = a_i − b_i) the core witnesses are Σ λ_i a_i and
+Σ λ_i b_i, and with n = v/‖v‖::
+
+    ρ = δ − r_A − r_B,   p_A = Σ λ_i a_i − r_A n,   p_B = Σ λ_i b_i + r_B n,
+
+so p_A − p_B = ρ n and sphere pairs are as exact as the point's. Where the nearest features
+are parallel (box faces, a cylinder's end face on a box face) the witnesses are not unique:
+ρ is still exact, the witnesses some valid pair. When the cores touch or overlap (δ below
+CONTACT, the origin inside a tetrahedron), the shapes touch or penetrate (ρ ≤ 0) or the iteration
+does not settle, the pair is reported unsolved: the caller asks coal (penetration depths are
+EPA's business), so a collision's numbers are coal's.
+
+A caller that needs ρ only where it is below a reach skips the pairs whose bounding balls
+(radius R about each origin) are that far apart, ‖t_A − t_B‖ − R_A − R_B ≥ reach: a lower
+bound of ρ (``pair_distances``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import coal
+import numpy as np
+from numba import njit
+
+SPHERE, BOX, CYLINDER = 0, 1, 2
+"""Shape kinds of the compiled path."""
+CONTACT = 1e-9
+"""Core distance (m) below which a pair counts as touching: left to coal."""
+MAX_ITERATIONS = 200
+
+
+def shape_parameters(shape: coal.CollisionGeometry) -> tuple[int, np.ndarray] | None:
+    """(kind, [size₀, size₁, size₂]) of a coal primitive the compiled path handles, else None:
+    box (a, b, c) half extents, cylinder (r, h, 0), sphere (r, 0, 0)."""
+    if isinstance(shape, coal.ShapeBase) and shape.getSweptSphereRadius() != 0.0:
+        return None
+    if isinstance(shape, coal.Box):
+        return BOX, np.array(shape.halfSide, dtype=float)
+    if isinstance(shape, coal.Cylinder):
+        return CYLINDER, np.array([shape.radius, shape.halfLength, 0.0])
+    if isinstance(shape, coal.Sphere):
+        return SPHERE, np.array([shape.radius, 0.0, 0.0])
+    return None
+
+
+def bounding_radius(kind: int, size: np.ndarray) -> float:
+    """Radius of the smallest ball about the shape's origin holding it."""
+    if kind == BOX:
+        return float(np.linalg.norm(size))
+    if kind == CYLINDER:
+        return math.hypot(size[0], size[1])
+    return float(size[0])
+
+
+@njit(cache=True)
+def _support(kind, size, rotation, translation, dx, dy, dz):  # type: ignore[no-untyped-def]
+    """The core's point farthest along the world direction d (see the module docstring)."""
+    ux = rotation[0, 0] * dx + rotation[1, 0] * dy + rotation[2, 0] * dz
+    uy = rotation[0, 1] * dx + rotation[1, 1] * dy + rotation[2, 1] * dz
+    uz = rotation[0, 2] * dx + rotation[1, 2] * dy + rotation[2, 2] * dz
+    sx = sy = sz = 0.0
+    if kind == BOX:
+        sx = size[0] if ux >= 0.0 else -size[0]
+        sy = size[1] if uy >= 0.0 else -size[1]
+        sz = size[2] if uz >= 0.0 else -size[2]
+    elif kind == CYLINDER:
+        rim = math.sqrt(ux * ux + uy * uy)
+        if rim > 0.0:
+            sx, sy = size[0] * ux / rim, size[0] * uy / rim
+        sz = size[1] if uz >= 0.0 else -size[1]
+    return (rotation[0, 0] * sx + rotation[0, 1] * sy + rotation[0, 2] * sz + translation[0],
+            rotation[1, 0] * sx + rotation[1, 1] * sy + rotation[1, 2] * sz + translation[1],
+            rotation[2, 0] * sx + rotation[2, 1] * sy + rotation[2, 2] * sz + translation[2])
+
+
+@njit(cache=True)
+def _triangle(w, i, j, k, weights):  # type: ignore[no-untyped-def]
+    """Weights (indices i, j, k) of the triangle point nearest the origin: its Voronoi regions
+    (Ericson, Real-Time Collision Detection §5.1.5) with the query point at the origin."""
+    abx, aby, abz = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2]
+    acx, acy, acz = w[k, 0] - w[i, 0], w[k, 1] - w[i, 1], w[k, 2] - w[i, 2]
+    d1 = -(abx * w[i, 0] + aby * w[i, 1] + abz * w[i, 2])
+    d2 = -(acx * w[i, 0] + acy * w[i, 1] + acz * w[i, 2])
+    if d1 <= 0.0 and d2 <= 0.0:
+        weights[i] = 1.0
+        return
+    d3 = -(abx * w[j, 0] + aby * w[j, 1] + abz * w[j, 2])
+    d4 = -(acx * w[j, 0] + acy * w[j, 1] + acz * w[j, 2])
+    if d3 >= 0.0 and d4 <= d3:
+        weights[j] = 1.0
+        return
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        s = d1 / (d1 - d3)
+        weights[i], weights[j] = 1.0 - s, s
+        return
+    d5 = -(abx * w[k, 0] + aby * w[k, 1] + abz * w[k, 2])
+    d6 = -(acx * w[k, 0] + acy * w[k, 1] + acz * w[k, 2])
+    if d6 >= 0.0 and d5 <= d6:
+        weights[k] = 1.0
+        return
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        s = d2 / (d2 - d6)
+        weights[i], weights[k] = 1.0 - s, s
+        return
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
+        s = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        weights[j], weights[k] = 1.0 - s, s
+        return
+    total = va + vb + vc
+    if total <= 0.0:  # a degenerate (flat) triangle: its nearest edge
+        _nearest_edge(w, i, j, k, weights)
+        return
+    weights[i], weights[j], weights[k] = va / total, vb / total, vc / total
+
+
+@njit(cache=True)
+def _segment_weight(w, i, j):  # type: ignore[no-untyped-def]
+    """s ∈ [0, 1] of the point (1 − s) w_i + s w_j nearest the origin, and its squared norm."""
+    ex, ey, ez = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2]
+    length2 = ex * ex + ey * ey + ez * ez
+    s = 0.0 if length2 <= 0.0 else -(w[i, 0] * ex + w[i, 1] * ey + w[i, 2] * ez) / length2
+    s = min(max(s, 0.0), 1.0)
+    x, y, z = w[i, 0] + s * ex, w[i, 1] + s * ey, w[i, 2] + s * ez
+    return s, x * x + y * y + z * z
+
+
+@njit(cache=True)
+def _nearest_edge(w, i, j, k, weights):  # type: ignore[no-untyped-def]
+    best, first, second, weight = np.inf, i, j, 0.0
+    for a, b in ((i, j), (j, k), (i, k)):
+        s, norm2 = _segment_weight(w, a, b)
+        if norm2 < best:
+            best, first, second, weight = norm2, a, b, s
+    weights[first], weights[second] = 1.0 - weight, weight
+
+
+@njit(cache=True)
+def _point(points, weights, count):  # type: ignore[no-untyped-def]
+    x = y = z = 0.0
+    for i in range(count):
+        x += weights[i] * points[i, 0]
+        y += weights[i] * points[i, 1]
+        z += weights[i] * points[i, 2]
+    return x, y, z
+
+
+@njit(cache=True)
+def _separates(w, i, j, k, m):  # type: ignore[no-untyped-def]
+    """Whether the plane of face (i, j, k) has the origin on the other side from vertex m (or on
+    it, or the tetrahedron is flat: the face is then searched too)."""
+    abx, aby, abz = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2]
+    acx, acy, acz = w[k, 0] - w[i, 0], w[k, 1] - w[i, 1], w[k, 2] - w[i, 2]
+    nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+    origin_side = -(nx * w[i, 0] + ny * w[i, 1] + nz * w[i, 2])
+    vertex_side = (nx * (w[m, 0] - w[i, 0]) + ny * (w[m, 1] - w[i, 1])
+                   + nz * (w[m, 2] - w[i, 2]))
+    return origin_side * vertex_side <= 0.0
+
+
+@njit(cache=True)
+def _nearest(w, count, weights, trial):  # type: ignore[no-untyped-def]
+    """Weights of the simplex point nearest the origin (``trial``: scratch); False when the
+    origin is inside the tetrahedron (the cores overlap)."""
+    weights[:] = 0.0
+    if count == 1:
+        weights[0] = 1.0
+    elif count == 2:
+        weights[1] = _segment_weight(w, 0, 1)[0]
+        weights[0] = 1.0 - weights[1]
+    elif count == 3:
+        _triangle(w, 0, 1, 2, weights)
+    else:
+        best, found = np.inf, False
+        for i, j, k, m in ((0, 1, 2, 3), (0, 1, 3, 2), (0, 2, 3, 1), (1, 2, 3, 0)):
+            if _separates(w, i, j, k, m):
+                trial[:] = 0.0
+                _triangle(w, i, j, k, trial)
+                x, y, z = _point(w, trial, 4)
+                if x * x + y * y + z * z < best:
+                    best, found = x * x + y * y + z * z, True
+                    weights[:] = trial
+        return found
+    return True
+
+
+@njit(cache=True)
+def _keep(w, a, b, weights, count):  # type: ignore[no-untyped-def]
+    """Drop the vertices of zero weight (in place); the number kept."""
+    kept = 0
+    for i in range(count):
+        if weights[i] > 0.0:
+            w[kept], a[kept], b[kept], weights[kept] = w[i], a[i], b[i], weights[i]
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def gjk(kind_a, size_a, rotation_a, translation_a, kind_b, size_b, rotation_b,  # type: ignore[no-untyped-def]
+        translation_b, tolerance, work):
+    """Core distance δ of shapes A and B (their core witnesses in work[12], work[13]), or −1
+    when the cores touch (δ < CONTACT), overlap or the iteration does not settle. ``work``:
+    a (14, 4) scratch (simplex w, a, b rows 0–11, weights, trial weights)."""
+    w, a, b = work[0:4, :3], work[4:8, :3], work[8:12, :3]
+    weights, trial = work[12], work[13]
+    vx = translation_a[0] - translation_b[0]  # a point of M: the difference of the centres
+    vy = translation_a[1] - translation_b[1]
+    vz = translation_a[2] - translation_b[2]
+    if vx * vx + vy * vy + vz * vz == 0.0:
+        vx = 1.0
+    count, started = 0, False
+    for _ in range(MAX_ITERATIONS):
+        ax, ay, az = _support(kind_a, size_a, rotation_a, translation_a, -vx, -vy, -vz)
+        bx, by, bz = _support(kind_b, size_b, rotation_b, translation_b, vx, vy, vz)
+        wx, wy, wz = ax - bx, ay - by, az - bz
+        norm2 = vx * vx + vy * vy + vz * vz
+        if count > 0:
+            if math.sqrt(norm2) - (vx * wx + vy * wy + vz * wz) / math.sqrt(norm2) <= tolerance:
+                break
+            repeated = False
+            for i in range(count):
+                if w[i, 0] == wx and w[i, 1] == wy and w[i, 2] == wz:
+                    repeated = True
+            if repeated:  # no new support point: v is as near as this arithmetic gets
+                break
+        w[count, 0], w[count, 1], w[count, 2] = wx, wy, wz
+        a[count, 0], a[count, 1], a[count, 2] = ax, ay, az
+        b[count, 0], b[count, 1], b[count, 2] = bx, by, bz
+        count += 1
+        if not _nearest(w, count, weights, trial):
+            return -1.0
+        count = _keep(w, a, b, weights, count)
+        vx, vy, vz = _point(w, weights, count)
+        if vx * vx + vy * vy + vz * vz < CONTACT * CONTACT:
+            return -1.0
+        if started and vx * vx + vy * vy + vz * vz >= norm2:  # no progress: rounding's limit
+            break
+        started = True
+    else:
+        return -1.0
+    ax, ay, az = _point(a, weights, count)
+    bx, by, bz = _point(b, weights, count)
+    work[12, 0], work[12, 1], work[12, 2] = ax, ay, az
+    work[13, 0], work[13, 1], work[13, 2] = bx, by, bz
+    return math.sqrt(vx * vx + vy * vy + vz * vz)
+
+
+@njit(cache=True)
+def _lower_bound(bounds, placements, i, j):  # type: ignore[no-untyped-def]
+    """‖t_i − t_j‖ − R_i − R_j ≤ ρ: the bounding balls' distance."""
+    dx = placements[i, 0, 3] - placements[j, 0, 3]
+    dy = placements[i, 1, 3] - placements[j, 1, 3]
+    dz = placements[i, 2, 3] - placements[j, 2, 3]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - bounds[i] - bounds[j]
+
+
+@njit(cache=True)
+def _radius(kinds, sizes, i):  # type: ignore[no-untyped-def]
+    return sizes[i, 0] if kinds[i] == SPHERE else 0.0
+
+
+@njit(cache=True)
+def _core_distance(kinds, sizes, placements, i, j, tolerance, work):  # type: ignore[no-untyped-def]
+    return gjk(kinds[i], sizes[i], placements[i, :3, :3], placements[i, :3, 3], kinds[j],
+               sizes[j], placements[j, :3, :3], placements[j, :3, 3], tolerance, work)
+
+
+@njit(cache=True)
+def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrink,  # type: ignore[no-untyped-def]
+                   distance, normal, first_point, second_point, exact, tolerance):
+    """For each pair k (shapes first[k], second[k]; placements (R | t) as 4 × 4): signed
+    distance ρ, unit normal n from the second shape to the first, witness points, into the
+    output arrays, and exact[k] = True; a pair already exact is kept. A pair whose bounding balls are at least reach[k]
+    apart (with ``shrink``: or at least the least ρ found so far) gets that lower bound instead
+    and exact[k] = False. Returns the unsolved pairs (ρ ≤ 0, or the cores touching: see
+    ``gjk``; exact False, ρ NaN) as a boolean mask."""
+    unsolved = np.zeros(len(first), dtype=np.bool_)
+    work = np.zeros((14, 4))
+    least = np.inf
+    for k in range(len(first)):
+        if exact[k]:  # measured before at this state
+            least = min(least, distance[k])
+            continue
+        i, j = first[k], second[k]
+        bound = _lower_bound(bounds, placements, i, j)
+        if bound >= reach[k] or (shrink and bound >= least):
+            distance[k] = bound
+            continue
+        delta = _core_distance(kinds, sizes, placements, i, j, tolerance, work)
+        radius_a, radius_b = _radius(kinds, sizes, i), _radius(kinds, sizes, j)
+        if delta - radius_a - radius_b <= 0.0:  # touching or penetrating (δ = −1: the cores)
+            unsolved[k] = True
+            distance[k] = np.nan
+            continue
+        exact[k] = True
+        distance[k] = delta - radius_a - radius_b
+        least = min(least, distance[k])
+        for axis in range(3):
+            n = (work[12, axis] - work[13, axis]) / delta
+            normal[k, axis] = n
+            first_point[k, axis] = work[12, axis] - radius_a * n
+            second_point[k, axis] = work[13, axis] + radius_b * n
+    return unsolved

@@ -1,0 +1,233 @@
+"""The compiled GJK (wmm.world.convex_distance) and the compiled path of ObstacleDistances.
+
+Truth from outside the code under test: coal's distances, witnesses and normals (GJK_TOLERANCE
+on both sides); closed-form distances of the point-to-shape and of degenerate (parallel) pairs;
+the duality bound of the separating plane, from an independent support function; Pinocchio's
+frame Jacobians at the witness points; coal's path of ObstacleDistances (compiled=False).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import wmm
+from wmm.world.convex_distance import pair_distances, shape_parameters
+from wmm.world.obstacles import parse_world
+from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
+
+KINDS = ("sphere", "box", "cylinder")
+PAIRS_PER_KIND = 60
+
+
+def _shape(kind: str, rng: np.random.Generator) -> coal.ShapeBase:
+    if kind == "sphere":
+        return coal.Sphere(rng.uniform(0.05, 0.5))
+    if kind == "box":
+        return coal.Box(*rng.uniform(0.05, 1.0, 3))
+    return coal.Cylinder(rng.uniform(0.05, 0.5), rng.uniform(0.1, 1.5))
+
+
+def _solve(shapes: list[coal.ShapeBase], placements: list[pin.SE3]) -> dict[str, np.ndarray]:
+    """pair_distances over the pairs (shapes[2m], shapes[2m+1])."""
+    parameters = [shape_parameters(s) for s in shapes]
+    kinds = np.array([p[0] for p in parameters])  # type: ignore[index]
+    sizes = np.array([p[1] for p in parameters])  # type: ignore[index]
+    count = len(shapes) // 2
+    out = {"distance": np.empty(count), "normal": np.empty((count, 3)),
+           "first": np.empty((count, 3)), "second": np.empty((count, 3)),
+           "exact": np.zeros(count, dtype=bool)}
+    out["unsolved"] = pair_distances(
+        kinds, sizes, np.zeros(len(shapes)), np.array([p.homogeneous for p in placements]),
+        np.arange(0, 2 * count, 2), np.arange(1, 2 * count, 2), np.full(count, np.inf), False,
+        out["distance"], out["normal"], out["first"], out["second"], out["exact"],
+        GJK_TOLERANCE)
+    return out
+
+
+def _surface_distance(shape: coal.ShapeBase, placement: pin.SE3, point: np.ndarray) -> float:
+    """Signed distance of a point to the shape's surface (closed forms)."""
+    x = placement.actInv(point)
+    if isinstance(shape, coal.Sphere):
+        return float(np.linalg.norm(x) - shape.radius)
+    if isinstance(shape, coal.Box):
+        excess = np.abs(x) - shape.halfSide
+    else:
+        excess = np.array([math.hypot(x[0], x[1]) - shape.radius, abs(x[2]) - shape.halfLength])
+    return float(np.linalg.norm(np.maximum(excess, 0.0)) + min(excess.max(), 0.0))
+
+
+def _support_value(shape: coal.ShapeBase, placement: pin.SE3, d: np.ndarray) -> float:
+    """h(d) = max over the shape of dᵀx (closed forms, not the kernel's)."""
+    u = placement.rotation.T @ d
+    centre = float(d @ placement.translation)
+    if isinstance(shape, coal.Sphere):
+        return centre + shape.radius * float(np.linalg.norm(d))
+    if isinstance(shape, coal.Box):
+        return centre + float(np.abs(u) @ shape.halfSide)
+    return centre + shape.radius * math.hypot(u[0], u[1]) + shape.halfLength * abs(u[2])
+
+
+@pytest.fixture(scope="module")
+def random_pairs() -> tuple[list, list, dict]:
+    """PAIRS_PER_KIND random placed pairs of each ordered kind pair (9 × 60), seed 3."""
+    rng = np.random.default_rng(3)
+    shapes, placements = [], []
+    for first, second in itertools.product(KINDS, KINDS):
+        for _ in range(PAIRS_PER_KIND):
+            shapes += [_shape(first, rng), _shape(second, rng)]
+            placements += [pin.SE3(pin.exp3(rng.normal(size=3) * 2), rng.uniform(-1.5, 1.5, 3))
+                           for _ in range(2)]
+    return shapes, placements, _solve(shapes, placements)
+
+
+def test_random_pairs_match_coal(random_pairs: tuple[list, list, dict]) -> None:
+    """540 pairs: ρ equal to coal's (1e-12 m where a sphere is in the pair, else 5e-10 m: coal's
+    GJK and ours stop at GJK_TOLERANCE = 1e-10; measured 2.1e-10); witnesses on their shapes'
+    surfaces (1e-9 m), p_A − p_B = ρ n (1e-12); n equal to coal's (1e-9 with a sphere or for
+    box–box, else 1e-4: a cylinder's rim bends the normal by ~√(2 tol / r))."""
+    shapes, placements, out = random_pairs
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = GJK_TOLERANCE
+    checked = 0
+    for m in range(len(shapes) // 2):
+        a, b = shapes[2 * m], shapes[2 * m + 1]
+        pa, pb = placements[2 * m], placements[2 * m + 1]
+        result = coal.DistanceResult()
+        expected = coal.distance(a, coal.Transform3s(pa.rotation, pa.translation),
+                                 b, coal.Transform3s(pb.rotation, pb.translation), request, result)
+        if out["unsolved"][m]:
+            assert expected <= 1e-9  # only touching or penetrating pairs are left to coal
+            continue
+        checked += 1
+        sphere = isinstance(a, coal.Sphere) or isinstance(b, coal.Sphere)
+        boxes = isinstance(a, coal.Box) and isinstance(b, coal.Box)
+        rho, n = out["distance"][m], out["normal"][m]
+        assert rho == pytest.approx(expected, abs=1e-12 if sphere else 5e-10)
+        assert abs(_surface_distance(a, pa, out["first"][m])) <= 1e-9
+        assert abs(_surface_distance(b, pb, out["second"][m])) <= 1e-9
+        np.testing.assert_allclose(out["first"][m] - out["second"][m], rho * n, atol=1e-12)
+        np.testing.assert_allclose(n, -np.asarray(result.normal),
+                                   atol=1e-9 if sphere or boxes else 1e-4)
+    assert checked >= 0.9 * len(shapes) // 2
+
+
+def test_the_separating_plane_brackets_the_distance(random_pairs: tuple[list, list, dict]) -> None:
+    """Duality: for the unit n, ρ ≥ −h_A(−n) − h_B(n) (the slab between the support planes);
+    ρ ≤ ‖p_A − p_B‖ with the witnesses on the shapes. The two agree to 1e-10 m: the distance is
+    exact to the tolerance, without coal."""
+    shapes, placements, out = random_pairs
+    for m in np.flatnonzero(~out["unsolved"]):
+        a, b, n = shapes[2 * m], shapes[2 * m + 1], out["normal"][m]
+        lower = -_support_value(a, placements[2 * m], -n) - _support_value(
+            b, placements[2 * m + 1], n)
+        assert out["distance"][m] - lower <= 1e-10
+        assert out["distance"][m] - lower >= -1e-12
+
+
+def test_degenerate_pairs_are_exact() -> None:
+    """Parallel box faces, a cylinder's end face on a box face, parallel cylinder sides and a
+    cylinder's end face over another's: ρ exact (1e-12 m) though the witnesses are not unique;
+    touching pairs are left to coal."""
+    box, cylinder = coal.Box(1.0, 2.0, 0.5), coal.Cylinder(0.3, 1.0)
+    turn = pin.utils.rotate("x", np.pi / 2)
+    cases = [  # (shape A, placement A, shape B, placement B, distance)
+        (box, pin.SE3(np.eye(3), np.array([0.2, 0.3, 0.85])), box, pin.SE3.Identity(), 0.35),
+        (cylinder, pin.SE3(np.eye(3), np.array([0.1, -0.2, 0.9])), box, pin.SE3.Identity(), 0.15),
+        (cylinder, pin.SE3(turn, np.array([0.0, 0.0, 0.8])), cylinder,
+         pin.SE3(turn, np.array([0.1, 0.0, 0.0])), math.hypot(0.1, 0.8) - 0.6),
+        (cylinder, pin.SE3(np.eye(3), np.array([0.05, 0.0, 1.4])), cylinder, pin.SE3.Identity(),
+         0.4),
+        (box, pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.5])), box, pin.SE3.Identity(), 0.0),
+    ]
+    shapes = [s for case in cases for s in (case[0], case[2])]
+    placements = [p for case in cases for p in (case[1], case[3])]
+    out = _solve(shapes, placements)
+    for m, case in enumerate(cases[:-1]):
+        assert not out["unsolved"][m]
+        assert out["distance"][m] == pytest.approx(case[4], abs=1e-12)
+        np.testing.assert_allclose(out["first"][m] - out["second"][m],
+                                   out["distance"][m] * out["normal"][m], atol=1e-12)
+    assert out["unsolved"][-1]  # touching faces
+
+
+def _random_world(rng: np.random.Generator, q: np.ndarray, robot: wmm.Robot) -> list[dict]:
+    """Spheres, yawed boxes and cylinders round the robot's base and end effector."""
+    ee = robot.task(q)[:3]
+    obstacles = []
+    for i in range(6):
+        centre = (ee if i % 2 else np.array([q[0], q[1], 0.3])) + rng.uniform(-1.2, 1.2, 3)
+        shape = KINDS[i % 3]
+        size = {"sphere": [rng.uniform(0.1, 0.4)], "box": list(rng.uniform(0.2, 1.0, 3)),
+                "cylinder": [rng.uniform(0.1, 0.4), rng.uniform(0.5, 2.0)]}[shape]
+        obstacles.append({"shape": shape, "size": size, "position": list(centre),
+                          "yaw": float(rng.uniform(0, 360)), "velocity": list(rng.normal(size=3))})
+    return obstacles
+
+
+def test_compiled_proximities_match_coals(robot: wmm.Robot) -> None:
+    """The paper's robot in 20 random worlds (seed 11): the compiled path's ρ equal coal's path's
+    (5e-10 m, both GJK at 1e-10); with a sphere in the pair also n, witnesses, point Jacobians
+    and gradients (1e-9); for every pair J_p S equals Pinocchio's frame Jacobian at the witness
+    times S (1e-10), the gradient nᵀ J_p S and the rate −nᵀ ṗ_obstacle (1e-12)."""
+    rng = np.random.default_rng(11)
+    sphere_pairs = 0
+    for _ in range(20):
+        q = robot.random_configuration(rng)
+        world = parse_world(_random_world(rng, q, robot), "t")
+        compiled, reference = ObstacleDistances(robot, world), \
+            ObstacleDistances(robot, world, compiled=False)
+        assert compiled.compiled and not reference.compiled
+        S = robot.null_space(q)
+        ours, theirs = compiled.proximities(q, 0.7), reference.proximities(q, 0.7)
+        assert [(p.body, p.obstacle) for p in ours] == [(p.body, p.obstacle) for p in theirs]
+        for mine, coals in zip(ours, theirs, strict=True):
+            assert mine.distance == pytest.approx(coals.distance, abs=5e-10)
+            body = compiled.geometry.geometryObjects[compiled.body_names.index(mine.body)]
+            frame = pin.SE3(np.eye(3), mine.body_point)
+            jacobian = pin.getFrameJacobian(
+                robot.model, compiled.data, body.parentJoint,
+                compiled.data.oMi[body.parentJoint].actInv(frame),
+                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3] @ S
+            np.testing.assert_allclose(mine.point_jacobian, jacobian, atol=1e-10)
+            np.testing.assert_allclose(mine.gradient, mine.normal @ mine.point_jacobian,
+                                       atol=1e-12)
+            velocity = world.obstacles[mine.obstacle].velocity(0.7)
+            assert mine.rate == pytest.approx(-mine.normal @ velocity, abs=1e-12)
+            if mine.body == "ee" or world.obstacles[mine.obstacle].shape == "sphere":
+                sphere_pairs += 1
+                np.testing.assert_allclose(mine.normal, coals.normal, atol=1e-9)
+                np.testing.assert_allclose(mine.body_point, coals.body_point, atol=1e-9)
+                np.testing.assert_allclose(mine.obstacle_point, coals.obstacle_point, atol=1e-9)
+                np.testing.assert_allclose(mine.point_jacobian, coals.point_jacobian, atol=1e-9)
+                np.testing.assert_allclose(mine.gradient, coals.gradient, atol=1e-9)
+        np.testing.assert_allclose(compiled.distances(q, 0.7), reference.distances(q, 0.7),
+                                   atol=5e-10)
+        assert compiled.clearance(q, 0.7) == pytest.approx(reference.clearance(q, 0.7),
+                                                           abs=5e-10)
+        reach = rng.uniform(0.0, 1.0, len(compiled.pairs))
+        near = compiled.closer_than(q, 0.7, reach)
+        assert near == reference.closer_than(q, 0.7, reach)
+    assert sphere_pairs > 20
+
+
+def test_reach_and_least_give_the_same_numbers(robot: wmm.Robot) -> None:
+    """The culled evaluations (proximities within a reach, the clearance) return the same ρ as
+    every pair measured, bit for bit."""
+    rng = np.random.default_rng(12)
+    for _ in range(10):
+        q = robot.random_configuration(rng)
+        world = parse_world(_random_world(rng, q, robot), "t")
+        culled, full = ObstacleDistances(robot, world), ObstacleDistances(robot, world)
+        everything = full.distances(q, 0.0)
+        assert culled.clearance(q, 0.0) == everything.min()
+        for p in culled.proximities(q, 0.0, within=0.5):
+            assert p.distance == everything[culled.pairs.index(
+                (culled.body_names.index(p.body), p.obstacle))]
+        assert len(culled.proximities(q, 0.0, within=0.5)) == int(np.sum(everything < 0.5))
+        np.testing.assert_array_equal(culled.distances(q, 0.0), everything)
