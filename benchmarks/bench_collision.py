@@ -11,6 +11,12 @@ Prints ``name=value`` lines per robot and collision model: ``pairs``, ``meshes``
 ``aba_us`` (the baseline), ``distance_us`` (one evaluation, all pairs), ``distance_over_aba``;
 then ``box_speedup_<robot>`` (mesh time over box time).
 
+Then the paper's robot in a classic world (benchmarks/scenarios/random_03.toml) at 30 postures
+near its start: one ``proximities`` evaluation (every pair, and within the APF's influence
+distance ρ₀) and one ``distances`` evaluation, each state new (kinematics included), on coal's
+path (``compiled=False``) and on the compiled GJK (wmm.world.convex_distance):
+``paper_<coal|compiled>_<what>_over_aba`` and ``paper_<what>_speedup`` (coal over compiled).
+
 Usage: python benchmarks/bench_collision.py
 """
 
@@ -18,6 +24,7 @@ from __future__ import annotations
 
 import itertools
 import tempfile
+import tomllib
 from pathlib import Path
 
 import coal
@@ -26,11 +33,12 @@ from bench_dynamics import aba_call, paired
 
 import wmm
 from wmm.files.data import robots_dir
-from wmm.scenario.scenario import load_scenario
+from wmm.scenario.scenario import load_scenario, parse_scenario
 from wmm.world.proximity import ObstacleDistances
 
 ROBOTS = {"tiago_pro": "tiago_pro_plan", "omni_ur5": "omni_ur5_plan"}
 POSTURES = 30
+CLASSIC = Path(__file__).parent / "scenarios" / "random_03.toml"
 
 
 def boxed(name: str, folder: Path) -> Path:
@@ -67,6 +75,30 @@ def distance_cost(label: str, robot: wmm.Robot, scenario_name: str) -> float:
     return cost
 
 
+def paper_costs() -> None:
+    """Print the paper robot's proximity costs on both paths, over one pin.aba."""
+    robot = wmm.load_paper_robot()
+    scenario = parse_scenario(tomllib.loads(CLASSIC.read_text()), robot, CLASSIC.name)
+    rng = np.random.default_rng(0)
+    start = scenario.start_configuration(robot)
+    postures = [start + rng.normal(scale=0.3, size=start.shape) for _ in range(POSTURES)]
+    rho0 = scenario.planner.rho0
+    costs: dict[str, dict[str, float]] = {}
+    for path in ("coal", "compiled"):
+        distances = ObstacleDistances(robot, scenario.world, compiled=path == "compiled")
+        for what, call in (("proximities", lambda q: distances.proximities(q, 0.0)),
+                           ("proximities_rho0",
+                            lambda q: distances.proximities(q, 0.0, within=rho0)),
+                           ("distances", lambda q: distances.distances(q, 0.0))):
+            cycle = itertools.cycle(postures)
+            aba, cost = paired(aba_call(robot, rng)[0], lambda: call(next(cycle)), POSTURES)
+            costs.setdefault(what, {})[path] = cost
+            print(f"paper_{path}_{what}_over_aba={cost / aba:.1f}")
+    print(f"paper_pairs={len(distances.pairs)}")
+    for what, cost in costs.items():
+        print(f"paper_{what}_speedup={cost['coal'] / cost['compiled']:.2f}")
+
+
 def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for name, scenario in ROBOTS.items():
@@ -74,6 +106,7 @@ def main() -> None:
             box = distance_cost(f"{name}_box", wmm.Robot.from_config(boxed(name, Path(folder))),
                                 scenario)
             print(f"box_speedup_{name}={mesh / box:.0f}")
+    paper_costs()
 
 
 if __name__ == "__main__":

@@ -160,6 +160,7 @@ class ObstacleDistances:
         self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
         self._velocity = np.zeros((len(world.obstacles), 3))
         self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
+        self._yaws = [obstacle.placement(0.0).rotation for obstacle in world.obstacles]
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
         self._measured = False
@@ -175,7 +176,7 @@ class ObstacleDistances:
             return
         for k in range(len(self.obstacle_ids)) if self._time is None else self._moving:
             obstacle = self.world.obstacles[k]
-            placement = obstacle.placement(t)
+            placement = pin.SE3(self._yaws[k], obstacle.position(t))  # = obstacle.placement(t)
             self.geometry.geometryObjects[self.obstacle_ids[k]].placement = placement
             self._velocity[k] = obstacle.velocity(t)
             if self._shapes is not None:
