@@ -25,7 +25,9 @@ from __future__ import annotations
 import itertools
 import tempfile
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import coal
 import numpy as np
@@ -75,6 +77,17 @@ def distance_cost(label: str, robot: wmm.Robot, scenario_name: str) -> float:
     return cost
 
 
+def _evaluations(distances: ObstacleDistances, rho0: float) -> dict[str, Callable[..., Any]]:
+    return {"proximities": lambda q: distances.proximities(q, 0.0),
+            "proximities_rho0": lambda q: distances.proximities(q, 0.0, within=rho0),
+            "distances": lambda q: distances.distances(q, 0.0)}
+
+
+def _cycling(call: Callable[[np.ndarray], Any], postures: list[np.ndarray]) -> Callable[[], Any]:
+    cycle = itertools.cycle(postures)
+    return lambda: call(next(cycle))
+
+
 def paper_costs() -> None:
     """Print the paper robot's proximity costs on both paths, over one pin.aba."""
     robot = wmm.load_paper_robot()
@@ -86,15 +99,11 @@ def paper_costs() -> None:
     costs: dict[str, dict[str, float]] = {}
     for path in ("coal", "compiled"):
         distances = ObstacleDistances(robot, scenario.world, compiled=path == "compiled")
-        for what, call in (("proximities", lambda q: distances.proximities(q, 0.0)),
-                           ("proximities_rho0",
-                            lambda q: distances.proximities(q, 0.0, within=rho0)),
-                           ("distances", lambda q: distances.distances(q, 0.0))):
-            cycle = itertools.cycle(postures)
-            aba, cost = paired(aba_call(robot, rng)[0], lambda: call(next(cycle)), POSTURES)
+        for what, call in _evaluations(distances, rho0).items():
+            aba, cost = paired(aba_call(robot, rng)[0], _cycling(call, postures), POSTURES)
             costs.setdefault(what, {})[path] = cost
             print(f"paper_{path}_{what}_over_aba={cost / aba:.1f}")
-    print(f"paper_pairs={len(distances.pairs)}")
+    print(f"paper_pairs={len(scenario.world.obstacles) * 6}")
     for what, cost in costs.items():
         print(f"paper_{what}_speedup={cost['coal'] / cost['compiled']:.2f}")
 

@@ -19,8 +19,9 @@ separating plane through w bounds the core distance δ = min ‖M‖ from both s
 
     vᵀw / ‖v‖ ≤ δ ≤ ‖v‖,
 
-so it stops once ‖v‖ − vᵀw/‖v‖ ≤ tolerance (wmm.world.proximity.GJK_TOLERANCE): δ is then ‖v‖ to that tolerance (for boxes
-it is exact after finitely many steps; a cylinder's rim makes it iterative). With the
+so it stops once ‖v‖ − vᵀw/‖v‖ ≤ tolerance (wmm.world.proximity.GJK_TOLERANCE): δ is then
+‖v‖ to that tolerance (for boxes it is exact after finitely many steps; a cylinder's rim makes
+it iterative). With the
 simplex weights λ_i (v = Σ λ_i w_i, w_i = a_i − b_i) the core witnesses are Σ λ_i a_i and
 Σ λ_i b_i, and with n = v/‖v‖::
 
@@ -77,7 +78,7 @@ def bounding_radius(kind: int, size: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _support(kind, size, rotation, translation, dx, dy, dz):  # type: ignore[no-untyped-def]
+def _support(kind, size, rotation, translation, dx, dy, dz):
     """The core's point farthest along the world direction d (see the module docstring)."""
     ux = rotation[0, 0] * dx + rotation[1, 0] * dy + rotation[2, 0] * dz
     uy = rotation[0, 1] * dx + rotation[1, 1] * dy + rotation[2, 1] * dz
@@ -98,7 +99,7 @@ def _support(kind, size, rotation, translation, dx, dy, dz):  # type: ignore[no-
 
 
 @njit(cache=True)
-def _triangle(w, i, j, k, weights):  # type: ignore[no-untyped-def]
+def _triangle(w, i, j, k, weights):
     """Weights (indices i, j, k) of the triangle point nearest the origin: its Voronoi regions
     (Ericson, Real-Time Collision Detection §5.1.5) with the query point at the origin."""
     abx, aby, abz = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2]
@@ -141,7 +142,7 @@ def _triangle(w, i, j, k, weights):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _segment_weight(w, i, j):  # type: ignore[no-untyped-def]
+def _segment_weight(w, i, j):
     """s ∈ [0, 1] of the point (1 − s) w_i + s w_j nearest the origin, and its squared norm."""
     ex, ey, ez = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2]
     length2 = ex * ex + ey * ey + ez * ez
@@ -152,7 +153,7 @@ def _segment_weight(w, i, j):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _nearest_edge(w, i, j, k, weights):  # type: ignore[no-untyped-def]
+def _nearest_edge(w, i, j, k, weights):
     best, first, second, weight = np.inf, i, j, 0.0
     for a, b in ((i, j), (j, k), (i, k)):
         s, norm2 = _segment_weight(w, a, b)
@@ -162,7 +163,7 @@ def _nearest_edge(w, i, j, k, weights):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _point(points, weights, count):  # type: ignore[no-untyped-def]
+def _point(points, weights, count):
     x = y = z = 0.0
     for i in range(count):
         x += weights[i] * points[i, 0]
@@ -172,7 +173,7 @@ def _point(points, weights, count):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _separates(w, i, j, k, m):  # type: ignore[no-untyped-def]
+def _separates(w, i, j, k, m):
     """Whether the plane of face (i, j, k) has the origin on the other side from vertex m (or on
     it, or the tetrahedron is flat: the face is then searched too)."""
     abx, aby, abz = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2]
@@ -185,7 +186,7 @@ def _separates(w, i, j, k, m):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _nearest(w, count, weights, trial):  # type: ignore[no-untyped-def]
+def _nearest(w, count, weights, trial):
     """Weights of the simplex point nearest the origin (``trial``: scratch); False when the
     origin is inside the tetrahedron (the cores overlap)."""
     weights[:] = 0.0
@@ -211,7 +212,7 @@ def _nearest(w, count, weights, trial):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _keep(w, a, b, weights, count):  # type: ignore[no-untyped-def]
+def _keep(w, a, b, weights, count):
     """Drop the vertices of zero weight (in place); the number kept."""
     kept = 0
     for i in range(count):
@@ -222,7 +223,7 @@ def _keep(w, a, b, weights, count):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def gjk(kind_a, size_a, rotation_a, translation_a, kind_b, size_b, rotation_b,  # type: ignore[no-untyped-def]
+def gjk(kind_a, size_a, rotation_a, translation_a, kind_b, size_b, rotation_b,
         translation_b, tolerance, work):
     """Core distance δ of shapes A and B (their core witnesses in work[12], work[13]), or −1
     when the cores touch (δ < CONTACT), overlap or the iteration does not settle. ``work``:
@@ -272,7 +273,7 @@ def gjk(kind_a, size_a, rotation_a, translation_a, kind_b, size_b, rotation_b,  
 
 
 @njit(cache=True)
-def _lower_bound(bounds, placements, i, j):  # type: ignore[no-untyped-def]
+def _lower_bound(bounds, placements, i, j):
     """‖t_i − t_j‖ − R_i − R_j ≤ ρ: the bounding balls' distance."""
     dx = placements[i, 0, 3] - placements[j, 0, 3]
     dy = placements[i, 1, 3] - placements[j, 1, 3]
@@ -281,25 +282,25 @@ def _lower_bound(bounds, placements, i, j):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _radius(kinds, sizes, i):  # type: ignore[no-untyped-def]
+def _radius(kinds, sizes, i):
     return sizes[i, 0] if kinds[i] == SPHERE else 0.0
 
 
 @njit(cache=True)
-def _core_distance(kinds, sizes, placements, i, j, tolerance, work):  # type: ignore[no-untyped-def]
+def _core_distance(kinds, sizes, placements, i, j, tolerance, work):
     return gjk(kinds[i], sizes[i], placements[i, :3, :3], placements[i, :3, 3], kinds[j],
                sizes[j], placements[j, :3, :3], placements[j, :3, 3], tolerance, work)
 
 
 @njit(cache=True)
-def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrink,  # type: ignore[no-untyped-def]
+def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrink,
                    distance, normal, first_point, second_point, exact, tolerance):
     """For each pair k (shapes first[k], second[k]; placements (R | t) as 4 × 4): signed
     distance ρ, unit normal n from the second shape to the first, witness points, into the
-    output arrays, and exact[k] = True; a pair already exact is kept. A pair whose bounding balls are at least reach[k]
-    apart (with ``shrink``: or at least the least ρ found so far) gets that lower bound instead
-    and exact[k] = False. Returns the unsolved pairs (ρ ≤ 0, or the cores touching: see
-    ``gjk``; exact False, ρ NaN) as a boolean mask."""
+    output arrays, and exact[k] = True; a pair already exact is kept. A pair whose bounding
+    balls are at least reach[k] apart (with ``shrink``: or at least the least ρ found so far)
+    gets that lower bound instead and exact[k] = False. Returns the unsolved pairs (ρ ≤ 0, or
+    the cores touching: see ``gjk``; exact False, ρ NaN) as a boolean mask."""
     unsolved = np.zeros(len(first), dtype=np.bool_)
     work = np.zeros((14, 4))
     least = np.inf

@@ -74,7 +74,7 @@ class Proximity:
 
 
 @njit(cache=True)
-def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):  # type: ignore[no-untyped-def]
+def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):
     """Per pair m, from the world-frame J S of its joint (slot slots[m]: the spatial velocity
     at the world origin, (v_O, ω)): J_p S = (J S)_v − [p]× (J S)_ω, the gradient nᵀ J_p S and
     the rate −nᵀ ṗ_obstacle."""
@@ -212,10 +212,10 @@ class ObstacleDistances:
     def _update(self, q: np.ndarray, t: float, reach: np.ndarray | None = None,
                 least: bool = False) -> None:
         """The distances at (q, t) of every pair k with ρ_k < reach[k] (with ``least``: also
-        the least ρ; no reach: every pair), once per state as far as already known (the obstacle controller and the
-        distance barriers ask at the same state). Coal's path measures every pair; the compiled
-        one leaves lower bounds where the bounding balls are far enough apart, and coal the
-        pairs it does not solve."""
+        the least ρ; no reach: every pair), once per state as far as already known (the
+        obstacle controller and the distance barriers ask at the same state). Coal's path
+        measures every pair; the compiled one leaves lower bounds where the bounding balls are
+        far enough apart, and coal the pairs it does not solve."""
         self._place(q, t)
         reach = self._everywhere if reach is None else reach
         if self._measured and (self._least_exact() if least else
