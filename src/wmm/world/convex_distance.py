@@ -78,24 +78,25 @@ def bounding_radius(kind: int, size: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _support(kind, size, rotation, translation, dx, dy, dz):
-    """The core's point farthest along the world direction d (see the module docstring)."""
-    ux = rotation[0, 0] * dx + rotation[1, 0] * dy + rotation[2, 0] * dz
-    uy = rotation[0, 1] * dx + rotation[1, 1] * dy + rotation[2, 1] * dz
-    uz = rotation[0, 2] * dx + rotation[1, 2] * dy + rotation[2, 2] * dz
+def _support(kinds, sizes, placements, index, dx, dy, dz):
+    """The core of shape ``index``: its point farthest along the world direction d (see the
+    module docstring)."""
+    ux = placements[index, 0, 0] * dx + placements[index, 1, 0] * dy + placements[index, 2, 0] * dz
+    uy = placements[index, 0, 1] * dx + placements[index, 1, 1] * dy + placements[index, 2, 1] * dz
+    uz = placements[index, 0, 2] * dx + placements[index, 1, 2] * dy + placements[index, 2, 2] * dz
     sx = sy = sz = 0.0
-    if kind == BOX:
-        sx = size[0] if ux >= 0.0 else -size[0]
-        sy = size[1] if uy >= 0.0 else -size[1]
-        sz = size[2] if uz >= 0.0 else -size[2]
-    elif kind == CYLINDER:
+    a, b, c = sizes[index, 0], sizes[index, 1], sizes[index, 2]
+    if kinds[index] == BOX:
+        sx, sy, sz = (a if ux >= 0.0 else -a), (b if uy >= 0.0 else -b), (c if uz >= 0.0 else -c)
+    elif kinds[index] == CYLINDER:
         rim = math.sqrt(ux * ux + uy * uy)
         if rim > 0.0:
-            sx, sy = size[0] * ux / rim, size[0] * uy / rim
-        sz = size[1] if uz >= 0.0 else -size[1]
-    return (rotation[0, 0] * sx + rotation[0, 1] * sy + rotation[0, 2] * sz + translation[0],
-            rotation[1, 0] * sx + rotation[1, 1] * sy + rotation[1, 2] * sz + translation[1],
-            rotation[2, 0] * sx + rotation[2, 1] * sy + rotation[2, 2] * sz + translation[2])
+            sx, sy = a * ux / rim, a * uy / rim
+        sz = b if uz >= 0.0 else -b
+    p = placements
+    return (p[index, 0, 0] * sx + p[index, 0, 1] * sy + p[index, 0, 2] * sz + p[index, 0, 3],
+            p[index, 1, 0] * sx + p[index, 1, 1] * sy + p[index, 1, 2] * sz + p[index, 1, 3],
+            p[index, 2, 0] * sx + p[index, 2, 1] * sy + p[index, 2, 2] * sz + p[index, 2, 3])
 
 
 @njit(cache=True)
@@ -217,36 +218,35 @@ def _keep(w, a, b, weights, count):
     kept = 0
     for i in range(count):
         if weights[i] > 0.0:
-            w[kept], a[kept], b[kept], weights[kept] = w[i], a[i], b[i], weights[i]
+            for axis in range(3):
+                w[kept, axis], a[kept, axis], b[kept, axis] = w[i, axis], a[i, axis], b[i, axis]
+            weights[kept] = weights[i]
             kept += 1
     return kept
 
 
 @njit(cache=True)
-def gjk(kind_a, size_a, rotation_a, translation_a, kind_b, size_b, rotation_b,
-        translation_b, tolerance, work):
-    """Core distance δ of shapes A and B (their core witnesses in work[12], work[13]), or −1
-    when the cores touch (δ < CONTACT), overlap or the iteration does not settle. ``work``:
-    a (14, 4) scratch (simplex w, a, b rows 0–11, weights, trial weights)."""
-    w, a, b = work[0:4, :3], work[4:8, :3], work[8:12, :3]
-    weights, trial = work[12], work[13]
-    vx = translation_a[0] - translation_b[0]  # a point of M: the difference of the centres
-    vy = translation_a[1] - translation_b[1]
-    vz = translation_a[2] - translation_b[2]
+def gjk(kinds, sizes, placements, i, j, tolerance, w, a, b, weights, trial):
+    """Core distance δ of shapes i and j (placements (R | t) as 4 × 4) and their core witnesses,
+    (δ, a_x, a_y, a_z, b_x, b_y, b_z); δ = −1 when the cores touch (δ < CONTACT), overlap or the
+    iteration does not settle. Scratch: w, a, b (4 × 3, the simplex), weights, trial (4)."""
+    vx = placements[i, 0, 3] - placements[j, 0, 3]  # a point of M: the centres' difference
+    vy = placements[i, 1, 3] - placements[j, 1, 3]
+    vz = placements[i, 2, 3] - placements[j, 2, 3]
     if vx * vx + vy * vy + vz * vz == 0.0:
         vx = 1.0
     count, started = 0, False
     for _ in range(MAX_ITERATIONS):
-        ax, ay, az = _support(kind_a, size_a, rotation_a, translation_a, -vx, -vy, -vz)
-        bx, by, bz = _support(kind_b, size_b, rotation_b, translation_b, vx, vy, vz)
+        ax, ay, az = _support(kinds, sizes, placements, i, -vx, -vy, -vz)
+        bx, by, bz = _support(kinds, sizes, placements, j, vx, vy, vz)
         wx, wy, wz = ax - bx, ay - by, az - bz
         norm2 = vx * vx + vy * vy + vz * vz
         if count > 0:
             if math.sqrt(norm2) - (vx * wx + vy * wy + vz * wz) / math.sqrt(norm2) <= tolerance:
                 break
             repeated = False
-            for i in range(count):
-                if w[i, 0] == wx and w[i, 1] == wy and w[i, 2] == wz:
+            for m in range(count):
+                if w[m, 0] == wx and w[m, 1] == wy and w[m, 2] == wz:
                     repeated = True
             if repeated:  # no new support point: v is as near as this arithmetic gets
                 break
@@ -255,21 +255,19 @@ def gjk(kind_a, size_a, rotation_a, translation_a, kind_b, size_b, rotation_b,
         b[count, 0], b[count, 1], b[count, 2] = bx, by, bz
         count += 1
         if not _nearest(w, count, weights, trial):
-            return -1.0
+            return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         count = _keep(w, a, b, weights, count)
         vx, vy, vz = _point(w, weights, count)
         if vx * vx + vy * vy + vz * vz < CONTACT * CONTACT:
-            return -1.0
+            return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if started and vx * vx + vy * vy + vz * vz >= norm2:  # no progress: rounding's limit
             break
         started = True
     else:
-        return -1.0
+        return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     ax, ay, az = _point(a, weights, count)
     bx, by, bz = _point(b, weights, count)
-    work[12, 0], work[12, 1], work[12, 2] = ax, ay, az
-    work[13, 0], work[13, 1], work[13, 2] = bx, by, bz
-    return math.sqrt(vx * vx + vy * vy + vz * vz)
+    return math.sqrt(vx * vx + vy * vy + vz * vz), ax, ay, az, bx, by, bz
 
 
 @njit(cache=True)
@@ -287,12 +285,6 @@ def _radius(kinds, sizes, i):
 
 
 @njit(cache=True)
-def _core_distance(kinds, sizes, placements, i, j, tolerance, work):
-    return gjk(kinds[i], sizes[i], placements[i, :3, :3], placements[i, :3, 3], kinds[j],
-               sizes[j], placements[j, :3, :3], placements[j, :3, 3], tolerance, work)
-
-
-@njit(cache=True)
 def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrink,
                    distance, normal, first_point, second_point, exact, tolerance):
     """For each pair k (shapes first[k], second[k]; placements (R | t) as 4 × 4): signed
@@ -302,7 +294,8 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
     gets that lower bound instead and exact[k] = False. Returns the unsolved pairs (ρ ≤ 0, or
     the cores touching: see ``gjk``; exact False, ρ NaN) as a boolean mask."""
     unsolved = np.zeros(len(first), dtype=np.bool_)
-    work = np.zeros((14, 4))
+    w, a, b, weights, trial = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), \
+        np.zeros(4), np.zeros(4)
     least = np.inf
     for k in range(len(first)):
         if exact[k]:  # measured before at this state
@@ -313,7 +306,8 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
         if bound >= reach[k] or (shrink and bound >= least):
             distance[k] = bound
             continue
-        delta = _core_distance(kinds, sizes, placements, i, j, tolerance, work)
+        delta, ax, ay, az, bx, by, bz = gjk(kinds, sizes, placements, i, j, tolerance, w, a, b,
+                                            weights, trial)
         radius_a, radius_b = _radius(kinds, sizes, i), _radius(kinds, sizes, j)
         if delta - radius_a - radius_b <= 0.0:  # touching or penetrating (δ = −1: the cores)
             unsolved[k] = True
@@ -322,9 +316,9 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
         exact[k] = True
         distance[k] = delta - radius_a - radius_b
         least = min(least, distance[k])
-        for axis in range(3):
-            n = (work[12, axis] - work[13, axis]) / delta
+        for axis, core_a, core_b in ((0, ax, bx), (1, ay, by), (2, az, bz)):
+            n = (core_a - core_b) / delta
             normal[k, axis] = n
-            first_point[k, axis] = work[12, axis] - radius_a * n
-            second_point[k, axis] = work[13, axis] + radius_b * n
+            first_point[k, axis] = core_a - radius_a * n
+            second_point[k, axis] = core_b + radius_b * n
     return unsolved

@@ -160,7 +160,11 @@ class ObstacleDistances:
         self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
         self._velocity = np.zeros((len(world.obstacles), 3))
         self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
+        self._waypointed = {k for k, obstacle in enumerate(world.obstacles)
+                            if len(obstacle.times) > 1}
+        """The obstacles whose velocity changes (the others keep their constant w)."""
         self._yaws = [obstacle.placement(0.0).rotation for obstacle in world.obstacles]
+        self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
         self._measured = False
@@ -172,15 +176,21 @@ class ObstacleDistances:
         return self._shapes is not None
 
     def _place_obstacles(self, t: float) -> None:
+        """The obstacles at time t: every one the first time, then the moving ones (their
+        velocity too where waypoints make it change)."""
         if self._time == t:
             return
-        for k in range(len(self.obstacle_ids)) if self._time is None else self._moving:
-            obstacle = self.world.obstacles[k]
-            placement = pin.SE3(self._yaws[k], obstacle.position(t))  # = obstacle.placement(t)
-            self.geometry.geometryObjects[self.obstacle_ids[k]].placement = placement
-            self._velocity[k] = obstacle.velocity(t)
+        first = self._time is None
+        for k in range(len(self.obstacle_ids)) if first else self._moving:
+            obstacle, index = self.world.obstacles[k], self.obstacle_ids[k]
+            position = obstacle.position(t)
+            self._obstacle_objects[k].placement = pin.SE3(self._yaws[k], position)
+            if first or k in self._waypointed:
+                self._velocity[k] = obstacle.velocity(t)
             if self._shapes is not None:
-                self._shapes.placements[self.obstacle_ids[k]] = placement.homogeneous
+                self._shapes.placements[index, :3, :3] = self._yaws[k]
+                self._shapes.placements[index, :3, 3] = position
+                self._shapes.placements[index, 3, 3] = 1.0
         self._time = t
 
     def _place_bodies(self) -> None:
@@ -232,8 +242,9 @@ class ObstacleDistances:
                 shapes.second, reach, least,
                 self._distance, self._normal, self._body_point, self._obstacle_point,
                 self._exact, GJK_TOLERANCE)
-            for k in np.flatnonzero(unsolved).tolist():
-                self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+            if unsolved.any():
+                for k in np.flatnonzero(unsolved).tolist():
+                    self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
         self._measured = True
 
     def _least_exact(self) -> bool:
