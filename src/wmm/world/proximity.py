@@ -10,8 +10,9 @@ body, i.e. minus coal's normal).
 
 Derivative. For convex shapes with a unique witness pair, the envelope theorem gives
 dρ = nᵀ (dp_b − dp_o) with p_b the body-fixed point at the witness location, so with
-J_p = J_lin − [p_b − o_j]× J_ang the world-aligned linear Jacobian of that point (joint j
-carries body b) and q̇ = S v::
+J_p = J_v − [p_b]× J_ω the world-aligned linear Jacobian of that point ((J_v, J_ω): the columns
+of Pinocchio's world-frame data.J, the spatial velocity at the world origin, of the joints
+supporting the joint that carries body b) and q̇ = S v::
 
     ρ̇ = (nᵀ J_p S) v − nᵀ ṗ_obstacle(t)        (gradient · v + rate)
 
@@ -95,6 +96,16 @@ def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):
     return point_jacobians, gradients, rates
 
 
+def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
+    """Per joint, 1 on the columns of data.J of the joints supporting it, else 0: (m, 1, nv)."""
+    mask = np.zeros((len(joints), 1, model.nv))
+    for slot, joint in enumerate(joints):
+        for support in model.supports[joint]:
+            start, width = model.idx_vs[support], model.nvs[support]
+            mask[slot, 0, start:start + width] = 1.0
+    return mask
+
+
 class _Shapes:
     """The compiled path's flat arrays: every geometry's kind, size, bounding radius and
     placement (4 × 4; bodies from Pinocchio's placements, obstacles from their motion)."""
@@ -139,12 +150,7 @@ class ObstacleDistances:
         joints = sorted({geometry.geometryObjects[b].parentJoint for b in bodies})
         self._slot = np.array([joints.index(geometry.geometryObjects[b].parentJoint)
                                for b, _ in self.pairs], dtype=np.int64)
-        self._carried = np.zeros((len(joints), 1, self.model.nv))
-        """Per carrying joint, the columns of data.J of the joints supporting it."""
-        for slot, joint in enumerate(joints):
-            for support in self.model.supports[joint]:
-                start, width = self.model.idx_vs[support], self.model.nvs[support]
-                self._carried[slot, 0, start:start + width] = 1.0
+        self._carried = _supporting_columns(self.model, joints)
         self._obstacle_of_pair = np.array([k for _, k in self.pairs], dtype=np.int64)
         parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
         primitive = compiled and all(p is not None for p in parameters)
@@ -163,7 +169,7 @@ class ObstacleDistances:
         self._waypointed = {k for k, obstacle in enumerate(world.obstacles)
                             if len(obstacle.times) > 1}
         """The obstacles whose velocity changes (the others keep their constant w)."""
-        self._yaws = [obstacle.placement(0.0).rotation for obstacle in world.obstacles]
+        self._rotations = [obstacle.placement(0.0).rotation for obstacle in world.obstacles]
         self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
@@ -184,11 +190,11 @@ class ObstacleDistances:
         for k in range(len(self.obstacle_ids)) if first else self._moving:
             obstacle, index = self.world.obstacles[k], self.obstacle_ids[k]
             position = obstacle.position(t)
-            self._obstacle_objects[k].placement = pin.SE3(self._yaws[k], position)
+            self._obstacle_objects[k].placement = pin.SE3(self._rotations[k], position)
             if first or k in self._waypointed:
                 self._velocity[k] = obstacle.velocity(t)
             if self._shapes is not None:
-                self._shapes.placements[index, :3, :3] = self._yaws[k]
+                self._shapes.placements[index, :3, :3] = self._rotations[k]
                 self._shapes.placements[index, :3, 3] = position
                 self._shapes.placements[index, 3, 3] = 1.0
         self._time = t
