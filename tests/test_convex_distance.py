@@ -210,6 +210,9 @@ def test_compiled_proximities_match_coals(robot: wmm.Robot) -> None:
                                    atol=5e-10)
         assert compiled.clearance(q, 0.7) == pytest.approx(reference.clearance(q, 0.7),
                                                            abs=5e-10)
+        for k, obstacle in enumerate(world.obstacles):  # placed as Obstacle.placement, exactly
+            placed = compiled.geometry.geometryObjects[compiled.obstacle_ids[k]].placement
+            np.testing.assert_array_equal(placed.homogeneous, obstacle.placement(0.7).homogeneous)
         reach = rng.uniform(0.0, 1.0, len(compiled.pairs))
         near = compiled.closer_than(q, 0.7, reach)
         assert near == reference.closer_than(q, 0.7, reach)

@@ -154,23 +154,31 @@ class ObstacleDistances:
         self._obstacle_of_pair = np.array([k for _, k in self.pairs], dtype=np.int64)
         parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
         primitive = compiled and all(p is not None for p in parameters)
-        self._shapes = None if not primitive else _Shapes(
-            parameters,  # type: ignore[arg-type]
-            np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
-                     ).reshape(-1, 2))
         count = len(self.pairs)
         self._distance, self._normal = np.empty(count), np.empty((count, 3))
         self._body_point, self._obstacle_point = np.empty((count, 3)), np.empty((count, 3))
         self._exact = np.zeros(count, dtype=bool)
         """Which entries of _distance are ρ (the others: bounding-ball lower bounds)."""
         self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
-        self._velocity = np.zeros((len(world.obstacles), 3))
-        self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
-        self._waypointed = {k for k, obstacle in enumerate(world.obstacles)
-                            if len(obstacle.times) > 1}
+        obstacles = world.obstacles
+        self._every_obstacle = np.arange(len(obstacles))
+        self._moving = np.array([k for k, o in enumerate(obstacles) if o.moving], dtype=np.int64)
+        self._waypointed = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
         """The obstacles whose velocity changes (the others keep their constant w)."""
-        self._rotations = [obstacle.placement(0.0).rotation for obstacle in world.obstacles]
+        self._starts = np.array([o.points[0] for o in obstacles]).reshape(-1, 3)
+        self._drifts = np.array([o.drift for o in obstacles]).reshape(-1, 3)
+        self._positions, self._velocity = self._starts.copy(), self._drifts.copy()
+        self._rotations = [o.placement(0.0).rotation for o in obstacles]
         self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
+        self._obstacle_index = np.array(self.obstacle_ids, dtype=np.int64)
+        self._shapes = None if not primitive else _Shapes(
+            parameters,  # type: ignore[arg-type]
+            np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
+                     ).reshape(-1, 2))
+        if self._shapes is not None:
+            for index, rotation in zip(self.obstacle_ids, self._rotations, strict=True):
+                self._shapes.placements[index, :3, :3] = rotation
+                self._shapes.placements[index, 3, 3] = 1.0
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
         self._measured = False
@@ -182,21 +190,21 @@ class ObstacleDistances:
         return self._shapes is not None
 
     def _place_obstacles(self, t: float) -> None:
-        """The obstacles at time t: every one the first time, then the moving ones (their
-        velocity too where waypoints make it change)."""
+        """The obstacles at time t: every one the first time, then the moving ones; the centres
+        p_0 + w t of those without waypoints in one step (bit for bit Obstacle.position), the
+        velocity anew only where waypoints make it change."""
         if self._time == t:
             return
         first = self._time is None
-        for k in range(len(self.obstacle_ids)) if first else self._moving:
-            obstacle, index = self.world.obstacles[k], self.obstacle_ids[k]
-            position = obstacle.position(t)
-            self._obstacle_objects[k].placement = pin.SE3(self._rotations[k], position)
-            if first or k in self._waypointed:
-                self._velocity[k] = obstacle.velocity(t)
-            if self._shapes is not None:
-                self._shapes.placements[index, :3, :3] = self._rotations[k]
-                self._shapes.placements[index, :3, 3] = position
-                self._shapes.placements[index, 3, 3] = 1.0
+        moving = self._every_obstacle if first else self._moving
+        self._positions[moving] = self._starts[moving] + self._drifts[moving] * t
+        for k in self._waypointed:
+            self._positions[k] = self.world.obstacles[k].position(t)
+            self._velocity[k] = self.world.obstacles[k].velocity(t)
+        for k in moving.tolist():
+            self._obstacle_objects[k].placement = pin.SE3(self._rotations[k], self._positions[k])
+        if self._shapes is not None:
+            self._shapes.placements[self._obstacle_index[moving], :3, 3] = self._positions[moving]
         self._time = t
 
     def _place_bodies(self) -> None:
