@@ -210,6 +210,7 @@ def test_compiled_proximities_match_coals(robot: wmm.Robot) -> None:
                                    atol=5e-10)
         assert compiled.clearance(q, 0.7) == pytest.approx(reference.clearance(q, 0.7),
                                                            abs=5e-10)
+        assert compiled.clear(q, 0.7, -np.inf)  # a coal call: coal's copy of the poses at 0.7
         for k, obstacle in enumerate(world.obstacles):  # placed as Obstacle.placement, exactly
             placed = compiled.geometry.geometryObjects[compiled.obstacle_ids[k]].placement
             np.testing.assert_array_equal(placed.homogeneous, obstacle.placement(0.7).homogeneous)

@@ -96,6 +96,25 @@ def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):
     return point_jacobians, gradients, rates
 
 
+@njit(cache=True)
+def _place_shapes(placements, joint_placements, carriers, fixed, movers, starts, drifts, t):
+    """Bodies b: ᵒM_b = ᵒM_j(b) · ʲM_b (as updateGeometryPlacements: R = R_j R_b,
+    p = R_j p_b + p_j); the obstacles ``movers`` without waypoints: centre p_0 + w t."""
+    for b in range(len(carriers)):
+        for row in range(3):
+            for column in range(4):
+                value = 0.0
+                for inner in range(3):
+                    value += joint_placements[carriers[b], row, inner] * fixed[b, inner, column]
+                if column == 3:
+                    value += joint_placements[carriers[b], row, 3]
+                placements[b, row, column] = value
+        placements[b, 3, 3] = 1.0
+    for m in range(len(movers)):
+        for axis in range(3):
+            placements[movers[m], axis, 3] = starts[m, axis] + drifts[m, axis] * t
+
+
 def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
     """Per joint, 1 on the columns of data.J of the joints supporting it, else 0: (m, 1, nv)."""
     mask = np.zeros((len(joints), 1, model.nv))
@@ -108,19 +127,34 @@ def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
 
 class _Shapes:
     """The compiled path's flat arrays: every geometry's kind, size, bounding radius and
-    placement (4 × 4; bodies from Pinocchio's placements, obstacles from their motion)."""
+    placement (4 × 4; bodies from their joints' placements, obstacles from their motion)."""
 
-    def __init__(self, parameters: list[tuple[int, np.ndarray]], pairs: np.ndarray):
+    def __init__(self, geometry: pin.GeometryModel, parameters: list[tuple[int, np.ndarray]],
+                 pairs: np.ndarray, joints: list[int], world: World, obstacle_ids: list[int]):
         self.kinds = np.array([kind for kind, _ in parameters], dtype=np.int64)
         self.sizes = np.array([size for _, size in parameters])
         self.bounds = np.array([bounding_radius(kind, size) for kind, size in parameters])
         self.placements = np.zeros((len(parameters), 4, 4))
         self.first, self.second = pairs[:, 0].copy(), pairs[:, 1].copy()
+        bodies = geometry.geometryObjects[:len(parameters) - len(obstacle_ids)]
+        self.carriers = np.array([joints.index(body.parentJoint) for body in bodies],
+                                 dtype=np.int64)
+        self.fixed = np.array([body.placement.homogeneous for body in bodies]).reshape(-1, 4, 4)
+        self.joint_placements = np.zeros((len(joints), 4, 4))
+        for index, obstacle in zip(obstacle_ids, world.obstacles, strict=True):
+            self.placements[index] = obstacle.placement(0.0).homogeneous
+        self.movers = [k for k, o in enumerate(world.obstacles) if o.moving and len(o.times) == 1]
+        """The moving obstacles without waypoints (centre p_0 + w t: placed compiled)."""
+        self.mover_index = np.array([obstacle_ids[k] for k in self.movers], dtype=np.int64)
+        self.starts = np.array([world.obstacles[k].points[0] for k in self.movers]).reshape(-1, 3)
+        self.drifts = np.array([world.obstacles[k].drift for k in self.movers]).reshape(-1, 3)
 
 
 class ObstacleDistances:
     """Robot control bodies × obstacles, evaluated with Pinocchio and coal (or the compiled GJK
-    when every body is a primitive shape)."""
+    when every body is a primitive shape). On the compiled path the GeometryModel's obstacle
+    poses (and so geometry_data.oMg of the obstacles) follow the time only at a coal call:
+    ``clear``, or a pair left to coal; the bodies' placements are Pinocchio's at every state."""
 
     def __init__(self, robot: Robot, world: World, compiled: bool = True):
         """``compiled=False`` keeps coal's path for primitive bodies too (the reference)."""
@@ -146,7 +180,6 @@ class ObstacleDistances:
         self.geometry_data = pin.GeometryData(geometry)
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = GJK_TOLERANCE
-        self._bodies = len(bodies)
         joints = sorted({geometry.geometryObjects[b].parentJoint for b in bodies})
         self._slot = np.array([joints.index(geometry.geometryObjects[b].parentJoint)
                                for b, _ in self.pairs], dtype=np.int64)
@@ -160,25 +193,18 @@ class ObstacleDistances:
         self._exact = np.zeros(count, dtype=bool)
         """Which entries of _distance are ρ (the others: bounding-ball lower bounds)."""
         self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
-        obstacles = world.obstacles
-        self._every_obstacle = np.arange(len(obstacles))
-        self._moving = np.array([k for k, o in enumerate(obstacles) if o.moving], dtype=np.int64)
-        self._waypointed = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
+        self._velocity = np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)
+        self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
+        self._waypointed = [k for k, o in enumerate(world.obstacles) if len(o.times) > 1]
         """The obstacles whose velocity changes (the others keep their constant w)."""
-        self._starts = np.array([o.points[0] for o in obstacles]).reshape(-1, 3)
-        self._drifts = np.array([o.drift for o in obstacles]).reshape(-1, 3)
-        self._positions, self._velocity = self._starts.copy(), self._drifts.copy()
-        self._rotations = [o.placement(0.0).rotation for o in obstacles]
         self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
-        self._obstacle_index = np.array(self.obstacle_ids, dtype=np.int64)
+        self._joints = joints
         self._shapes = None if not primitive else _Shapes(
-            parameters,  # type: ignore[arg-type]
+            geometry, parameters,  # type: ignore[arg-type]
             np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
-                     ).reshape(-1, 2))
-        if self._shapes is not None:
-            for index, rotation in zip(self.obstacle_ids, self._rotations, strict=True):
-                self._shapes.placements[index, :3, :3] = rotation
-                self._shapes.placements[index, 3, 3] = 1.0
+                     ).reshape(-1, 2), joints, world, self.obstacle_ids)
+        self._objects_time: float | None = 0.0
+        """The time of the obstacles' poses in the GeometryModel (coal's copy)."""
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
         self._measured = False
@@ -190,28 +216,24 @@ class ObstacleDistances:
         return self._shapes is not None
 
     def _place_obstacles(self, t: float) -> None:
-        """The obstacles at time t: every one the first time, then the moving ones; the centres
-        p_0 + w t of those without waypoints in one step (bit for bit Obstacle.position), the
-        velocity anew only where waypoints make it change."""
+        """The obstacles' velocities at time t (anew only where waypoints make them change);
+        on coal's path their poses too."""
         if self._time == t:
             return
-        first = self._time is None
-        moving = self._every_obstacle if first else self._moving
-        self._positions[moving] = self._starts[moving] + self._drifts[moving] * t
         for k in self._waypointed:
-            self._positions[k] = self.world.obstacles[k].position(t)
             self._velocity[k] = self.world.obstacles[k].velocity(t)
-        for k in moving.tolist():
-            self._obstacle_objects[k].placement = pin.SE3(self._rotations[k], self._positions[k])
-        if self._shapes is not None:
-            self._shapes.placements[self._obstacle_index[moving], :3, 3] = self._positions[moving]
         self._time = t
+        if self._shapes is None:
+            self._pose_obstacles()
 
-    def _place_bodies(self) -> None:
-        """The compiled path's copy of the bodies' placements (after updateGeometryPlacements)."""
-        if self._shapes is not None:
-            placed = self.geometry_data.oMg.tolist()[:self._bodies]  # tolist: one call
-            self._shapes.placements[:self._bodies] = [placement.homogeneous for placement in placed]
+    def _pose_obstacles(self) -> None:
+        """coal's copy of the moving obstacles' poses at the current time, before a coal call
+        (the compiled path places its own copy: ``_place``)."""
+        if self._time is None or self._objects_time == self._time:
+            return
+        for k in self._moving:
+            self._obstacle_objects[k].placement = self.world.obstacles[k].placement(self._time)
+        self._objects_time = self._time
 
     def _place(self, q: np.ndarray, t: float) -> None:
         """Kinematics, joint Jacobians and every body's placement at (q, t), once per state."""
@@ -221,7 +243,13 @@ class ObstacleDistances:
         self._place_obstacles(t)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
-        self._place_bodies()
+        if self._shapes is not None:
+            shapes, placed = self._shapes, self.data.oMi.tolist()  # tolist: one call
+            shapes.joint_placements[:] = [placed[joint].homogeneous for joint in self._joints]
+            _place_shapes(shapes.placements, shapes.joint_placements, shapes.carriers,
+                          shapes.fixed, shapes.mover_index, shapes.starts, shapes.drifts, t)
+            for k in self._waypointed:
+                shapes.placements[self.obstacle_ids[k], :3, 3] = self.world.obstacles[k].position(t)
         self._exact.fill(False)
         self._state, self._measured = state, False
 
@@ -257,6 +285,9 @@ class ObstacleDistances:
                 self._distance, self._normal, self._body_point, self._obstacle_point,
                 self._exact, GJK_TOLERANCE)
             if unsolved.any():
+                self._pose_obstacles()
+                pin.updateGeometryPlacements(self.model, self.data, self.geometry,
+                                             self.geometry_data)
                 for k in np.flatnonzero(unsolved).tolist():
                     self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
         self._measured = True
@@ -293,6 +324,7 @@ class ObstacleDistances:
         every distance; the planners' validity check — on both paths: one C++ call with the
         kinematics, faster than the compiled path's placement copy)."""
         self._place_obstacles(t)
+        self._pose_obstacles()
         if margin != self._margin:
             for request in self.geometry_data.collisionRequests:
                 request.security_margin = margin
