@@ -17,7 +17,7 @@ import pinocchio as pin
 import pytest
 
 import wmm
-from wmm.world.convex_distance import pair_distances, shape_parameters
+from wmm.world.convex_distance import bounding_radius, pair_distances, shape_parameters
 from wmm.world.obstacles import parse_world
 from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
 
@@ -33,20 +33,24 @@ def _shape(kind: str, rng: np.random.Generator) -> coal.ShapeBase:
     return coal.Cylinder(rng.uniform(0.05, 0.5), rng.uniform(0.1, 1.5))
 
 
-def _solve(shapes: list[coal.ShapeBase], placements: list[pin.SE3]) -> dict[str, np.ndarray]:
-    """pair_distances over the pairs (shapes[2m], shapes[2m+1])."""
+def _solve(shapes: list[coal.ShapeBase], placements: list[pin.SE3],
+           reach: float = np.inf) -> dict[str, np.ndarray]:
+    """pair_distances over the pairs (shapes[2m], shapes[2m+1]), bounding radii from
+    convex_distance.bounding_radius."""
     parameters = [shape_parameters(s) for s in shapes]
     kinds = np.array([p[0] for p in parameters])  # type: ignore[index]
     sizes = np.array([p[1] for p in parameters])  # type: ignore[index]
     count = len(shapes) // 2
     out = {"distance": np.empty(count), "normal": np.empty((count, 3)),
            "first": np.empty((count, 3)), "second": np.empty((count, 3)),
-           "exact": np.zeros(count, dtype=bool)}
-    out["unsolved"] = pair_distances(
-        kinds, sizes, np.zeros(len(shapes)), np.array([p.homogeneous for p in placements]),
-        np.arange(0, 2 * count, 2), np.arange(1, 2 * count, 2), np.full(count, np.inf), False,
+           "exact": np.zeros(count, dtype=bool), "unsolved": np.zeros(count, dtype=bool)}
+    bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
+    left = pair_distances(
+        kinds, sizes, bounds, np.array([p.homogeneous for p in placements]),
+        np.arange(0, 2 * count, 2), np.arange(1, 2 * count, 2), np.full(count, reach), False,
         out["distance"], out["normal"], out["first"], out["second"], out["exact"],
-        GJK_TOLERANCE)
+        out["unsolved"], GJK_TOLERANCE)
+    assert left == out["unsolved"].sum()
     return out
 
 
@@ -128,6 +132,22 @@ def test_the_separating_plane_brackets_the_distance(random_pairs: tuple[list, li
             b, placements[2 * m + 1], n)
         assert out["distance"][m] - lower <= 1e-10
         assert out["distance"][m] - lower >= -1e-12
+
+
+def test_a_reach_leaves_lower_bounds_beyond_it(random_pairs: tuple[list, list, dict]) -> None:
+    """With reach 0.3 m: the pairs nearer than it are measured bit for bit as without a reach;
+    the others get a lower bound of ρ that is at least the reach (bounding balls or the
+    separating plane)."""
+    shapes, placements, full = random_pairs
+    culled = _solve(shapes, placements, reach=0.3)
+    measured = full["exact"] & (full["distance"] < 0.3)
+    assert np.array_equal(culled["exact"], measured)
+    np.testing.assert_array_equal(culled["distance"][measured], full["distance"][measured])
+    beyond = full["exact"] & ~measured
+    assert np.all(culled["distance"][beyond] >= 0.3)
+    assert np.all(culled["distance"][beyond] <= full["distance"][beyond] + 1e-12)
+    np.testing.assert_array_equal(culled["unsolved"], full["unsolved"])
+    assert measured.sum() > 30 and beyond.sum() > 300
 
 
 def test_degenerate_pairs_are_exact() -> None:

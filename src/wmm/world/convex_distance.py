@@ -35,8 +35,9 @@ does not settle, the pair is reported unsolved: the caller asks coal (penetratio
 EPA's business), so a collision's numbers are coal's.
 
 A caller that needs ρ only where it is below a reach skips the pairs whose bounding balls
-(radius R about each origin) are that far apart, ‖t_A − t_B‖ − R_A − R_B ≥ reach: a lower
-bound of ρ (``pair_distances``).
+(radius R about each origin) are that far apart, ‖t_A − t_B‖ − R_A − R_B ≥ reach, and stops GJK
+as soon as its separating plane shows vᵀw/‖v‖ − r_A − r_B ≥ reach: lower bounds of ρ
+(``pair_distances``).
 """
 
 from __future__ import annotations
@@ -225,11 +226,16 @@ def _keep(w, a, b, weights, count):
     return kept
 
 
+SOLVED, BEYOND, UNSOLVED = 0, 1, 2
+"""``gjk`` outcomes."""
+
+
 @njit(cache=True)
-def gjk(kinds, sizes, placements, i, j, tolerance, w, a, b, weights, trial):
-    """Core distance δ of shapes i and j (placements (R | t) as 4 × 4) and their core witnesses,
-    (δ, a_x, a_y, a_z, b_x, b_y, b_z); δ = −1 when the cores touch (δ < CONTACT), overlap or the
-    iteration does not settle. Scratch: w, a, b (4 × 3, the simplex), weights, trial (4)."""
+def gjk(kinds, sizes, placements, i, j, cutoff, tolerance, w, a, b, weights, trial):
+    """Core distance δ of shapes i and j (placements (R | t) as 4 × 4) and their core witnesses:
+    (SOLVED, δ, a_x, a_y, a_z, b_x, b_y, b_z); (BEYOND, lower bound of δ, …) as soon as the
+    separating plane shows δ ≥ cutoff; (UNSOLVED, …) when the cores touch (δ < CONTACT), overlap
+    or the iteration does not settle. Scratch: w, a, b (4 × 3, the simplex), weights, trial."""
     vx = placements[i, 0, 3] - placements[j, 0, 3]  # a point of M: the centres' difference
     vy = placements[i, 1, 3] - placements[j, 1, 3]
     vz = placements[i, 2, 3] - placements[j, 2, 3]
@@ -240,9 +246,12 @@ def gjk(kinds, sizes, placements, i, j, tolerance, w, a, b, weights, trial):
         ax, ay, az = _support(kinds, sizes, placements, i, -vx, -vy, -vz)
         bx, by, bz = _support(kinds, sizes, placements, j, vx, vy, vz)
         wx, wy, wz = ax - bx, ay - by, az - bz
-        norm2 = vx * vx + vy * vy + vz * vz
+        norm = math.sqrt(vx * vx + vy * vy + vz * vz)
+        lower = (vx * wx + vy * wy + vz * wz) / norm
+        if lower >= cutoff:
+            return BEYOND, lower, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if count > 0:
-            if math.sqrt(norm2) - (vx * wx + vy * wy + vz * wz) / math.sqrt(norm2) <= tolerance:
+            if norm - lower <= tolerance:
                 break
             repeated = False
             for m in range(count):
@@ -255,19 +264,19 @@ def gjk(kinds, sizes, placements, i, j, tolerance, w, a, b, weights, trial):
         b[count, 0], b[count, 1], b[count, 2] = bx, by, bz
         count += 1
         if not _nearest(w, count, weights, trial):
-            return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            return UNSOLVED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         count = _keep(w, a, b, weights, count)
         vx, vy, vz = _point(w, weights, count)
         if vx * vx + vy * vy + vz * vz < CONTACT * CONTACT:
-            return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        if started and vx * vx + vy * vy + vz * vz >= norm2:  # no progress: rounding's limit
+            return UNSOLVED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if started and vx * vx + vy * vy + vz * vz >= norm * norm:  # no progress: rounding
             break
         started = True
     else:
-        return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return UNSOLVED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     ax, ay, az = _point(a, weights, count)
     bx, by, bz = _point(b, weights, count)
-    return math.sqrt(vx * vx + vy * vy + vz * vz), ax, ay, az, bx, by, bz
+    return SOLVED, math.sqrt(vx * vx + vy * vy + vz * vz), ax, ay, az, bx, by, bz
 
 
 @njit(cache=True)
@@ -286,32 +295,39 @@ def _radius(kinds, sizes, i):
 
 @njit(cache=True)
 def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrink,
-                   distance, normal, first_point, second_point, exact, tolerance):
+                   distance, normal, first_point, second_point, exact, unsolved, tolerance):
     """For each pair k (shapes first[k], second[k]; placements (R | t) as 4 × 4): signed
     distance ρ, unit normal n from the second shape to the first, witness points, into the
-    output arrays, and exact[k] = True; a pair already exact is kept. A pair whose bounding
-    balls are at least reach[k] apart (with ``shrink``: or at least the least ρ found so far)
-    gets that lower bound instead and exact[k] = False. Returns the unsolved pairs (ρ ≤ 0, or
-    the cores touching: see ``gjk``; exact False, ρ NaN) as a boolean mask."""
-    unsolved = np.zeros(len(first), dtype=np.bool_)
+    output arrays, and exact[k] = True; a pair already exact is kept. A pair shown to be at
+    least reach[k] apart (with ``shrink``: or at least the least ρ found so far), by its
+    bounding balls or by a separating plane, gets that lower bound instead and exact[k] =
+    False. Unsolved pairs (ρ ≤ 0, or the cores touching: see ``gjk``) get unsolved[k] = True,
+    exact False, ρ NaN. Returns the number of unsolved pairs."""
     w, a, b, weights, trial = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), \
         np.zeros(4), np.zeros(4)
-    least = np.inf
+    least, left = np.inf, 0
     for k in range(len(first)):
+        unsolved[k] = False
         if exact[k]:  # measured before at this state
             least = min(least, distance[k])
             continue
         i, j = first[k], second[k]
+        cutoff = min(reach[k], least) if shrink else reach[k]
         bound = _lower_bound(bounds, placements, i, j)
-        if bound >= reach[k] or (shrink and bound >= least):
+        if bound >= cutoff:
             distance[k] = bound
             continue
-        delta, ax, ay, az, bx, by, bz = gjk(kinds, sizes, placements, i, j, tolerance, w, a, b,
-                                            weights, trial)
         radius_a, radius_b = _radius(kinds, sizes, i), _radius(kinds, sizes, j)
-        if delta - radius_a - radius_b <= 0.0:  # touching or penetrating (δ = −1: the cores)
+        outcome, delta, ax, ay, az, bx, by, bz = gjk(
+            kinds, sizes, placements, i, j, cutoff + radius_a + radius_b, tolerance, w, a, b,
+            weights, trial)
+        if outcome == BEYOND:
+            distance[k] = delta - radius_a - radius_b
+            continue
+        if outcome == UNSOLVED or delta - radius_a - radius_b <= 0.0:  # touching, penetrating
             unsolved[k] = True
             distance[k] = np.nan
+            left += 1
             continue
         exact[k] = True
         distance[k] = delta - radius_a - radius_b
@@ -321,4 +337,4 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
             normal[k, axis] = n
             first_point[k, axis] = core_a - radius_a * n
             second_point[k, axis] = core_b + radius_b * n
-    return unsolved
+    return left

@@ -193,6 +193,7 @@ class ObstacleDistances:
         self._exact = np.zeros(count, dtype=bool)
         """Which entries of _distance are ρ (the others: bounding-ball lower bounds)."""
         self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
+        self._unsolved = np.zeros(count, dtype=bool)
         self._velocity = np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)
         self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
         self._waypointed = [k for k, o in enumerate(world.obstacles) if len(o.times) > 1]
@@ -279,16 +280,15 @@ class ObstacleDistances:
                 self._keep(k, result)
         else:
             shapes = self._shapes
-            unsolved = pair_distances(
+            left_to_coal = pair_distances(
                 shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
-                shapes.second, reach, least,
-                self._distance, self._normal, self._body_point, self._obstacle_point,
-                self._exact, GJK_TOLERANCE)
-            if unsolved.any():
+                shapes.second, reach, least, self._distance, self._normal, self._body_point,
+                self._obstacle_point, self._exact, self._unsolved, GJK_TOLERANCE)
+            if left_to_coal:
                 self._pose_obstacles()
                 pin.updateGeometryPlacements(self.model, self.data, self.geometry,
                                              self.geometry_data)
-                for k in np.flatnonzero(unsolved).tolist():
+                for k in np.flatnonzero(self._unsolved).tolist():
                     self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
         self._measured = True
 
