@@ -191,7 +191,7 @@ class ObstacleDistances:
         self._distance, self._normal = np.empty(count), np.empty((count, 3))
         self._body_point, self._obstacle_point = np.empty((count, 3)), np.empty((count, 3))
         self._exact = np.zeros(count, dtype=bool)
-        """Which entries of _distance are ρ (the others: bounding-ball lower bounds)."""
+        """Which entries of _distance are ρ (the others: lower bounds of ρ, at this state)."""
         self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
         self._unsolved = np.zeros(count, dtype=bool)
         self._velocity = np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)
@@ -204,7 +204,7 @@ class ObstacleDistances:
             geometry, parameters,  # type: ignore[arg-type]
             np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
                      ).reshape(-1, 2), joints, world, self.obstacle_ids)
-        self._objects_time: float | None = 0.0
+        self._objects_time = 0.0
         """The time of the obstacles' poses in the GeometryModel (coal's copy)."""
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
