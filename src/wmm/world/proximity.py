@@ -274,10 +274,11 @@ class ObstacleDistances:
         if self._measured and (self._least_exact() if least else
                                bool(np.all(self._exact | (self._distance >= reach)))):
             return
-        if self._shapes is None:
+        if self._shapes is None:  # the witnesses are read for the pairs asked for only
             pin.computeDistances(self.geometry, self.geometry_data)
-            for k, result in enumerate(self.geometry_data.distanceResults):
-                self._keep(k, result)
+            self._distance[:] = [result.min_distance
+                                 for result in self.geometry_data.distanceResults]
+            self._exact.fill(True)
         else:
             shapes = self._shapes
             left_to_coal = pair_distances(
@@ -346,6 +347,10 @@ class ObstacleDistances:
             self._reach.fill(within)
             self._update(q, t, self._reach)
             chosen = np.flatnonzero(self._distance < within)
+            if self._shapes is None:
+                results = self.geometry_data.distanceResults
+                for k in chosen.tolist():
+                    self._keep(k, results[k])
         elif self._shapes is not None:
             self._reach.fill(-np.inf)
             self._reach[pairs] = np.inf
