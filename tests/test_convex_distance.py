@@ -45,12 +45,13 @@ def _solve(shapes: list[coal.ShapeBase], placements: list[pin.SE3],
            "first": np.empty((count, 3)), "second": np.empty((count, 3)),
            "exact": np.zeros(count, dtype=bool), "unsolved": np.zeros(count, dtype=bool)}
     bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
-    left = pair_distances(
+    left, least = pair_distances(
         kinds, sizes, bounds, np.array([p.homogeneous for p in placements]),
         np.arange(0, 2 * count, 2), np.arange(1, 2 * count, 2), np.full(count, reach), False,
         out["distance"], out["normal"], out["first"], out["second"], out["exact"],
         out["unsolved"], GJK_TOLERANCE)
     assert left == out["unsolved"].sum()
+    assert least == out["distance"][out["exact"]].min(initial=np.inf)
     return out
 
 
@@ -241,8 +242,8 @@ def test_compiled_proximities_match_coals(robot: wmm.Robot) -> None:
 
 
 def test_reach_and_least_give_the_same_numbers(robot: wmm.Robot) -> None:
-    """The culled evaluations (proximities within a reach, the clearance) return the same ρ as
-    every pair measured, bit for bit."""
+    """The culled evaluations (proximities within a reach, the clearance, closer_than), in any
+    order at one state, return the same ρ as every pair measured, bit for bit."""
     rng = np.random.default_rng(12)
     for _ in range(10):
         q = robot.random_configuration(rng)
@@ -255,3 +256,11 @@ def test_reach_and_least_give_the_same_numbers(robot: wmm.Robot) -> None:
                 (culled.body_names.index(p.body), p.obstacle))]
         assert len(culled.proximities(q, 0.0, within=0.5)) == int(np.sum(everything < 0.5))
         np.testing.assert_array_equal(culled.distances(q, 0.0), everything)
+        for within in (0.2, 0.5, 1.0):  # a reach first, then the least: the same numbers
+            later = ObstacleDistances(robot, world)
+            assert len(later.proximities(q, 0.0, within=within)) == int(np.sum(everything < within))
+            assert later.clearance(q, 0.0) == everything.min()
+            reach = np.full(len(later.pairs), within)
+            assert later.closer_than(q, 0.0, reach) == np.flatnonzero(everything < within).tolist()
+            assert len(later.proximities(q, 0.0, within=2 * within)) == \
+                int(np.sum(everything < 2 * within))

@@ -302,7 +302,8 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
     least reach[k] apart (with ``shrink``: or at least the least ρ found so far), by its
     bounding balls or by a separating plane, gets that lower bound instead and exact[k] =
     False. Unsolved pairs (ρ ≤ 0, or the cores touching: see ``gjk``) get unsolved[k] = True,
-    exact False, ρ NaN. Returns the number of unsolved pairs."""
+    exact False, ρ NaN. Returns the number of unsolved pairs and the least ρ measured (kept
+    ones included)."""
     w, a, b, weights, trial = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), \
         np.zeros(4), np.zeros(4)
     least, left = np.inf, 0
@@ -337,4 +338,4 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
             normal[k, axis] = n
             first_point[k, axis] = core_a - radius_a * n
             second_point[k, axis] = core_b + radius_b * n
-    return left
+    return left, least

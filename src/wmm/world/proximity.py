@@ -192,7 +192,8 @@ class ObstacleDistances:
         self._body_point, self._obstacle_point = np.empty((count, 3)), np.empty((count, 3))
         self._exact = np.zeros(count, dtype=bool)
         """Which entries of _distance are ρ (the others: lower bounds of ρ, at this state)."""
-        self._everywhere, self._reach = np.full(count, np.inf), np.empty(count)
+        self._reach = np.empty(count)
+        self._covered, self._least, self._least_known = -np.inf, np.inf, False
         self._unsolved = np.zeros(count, dtype=bool)
         self._velocity = np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)
         self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
@@ -262,16 +263,17 @@ class ObstacleDistances:
         self._obstacle_point[k] = result.getNearestPoint2()
         self._exact[k] = True
 
-    def _update(self, q: np.ndarray, t: float, reach: np.ndarray | None = None,
-                least: bool = False) -> None:
-        """The distances at (q, t) of every pair k with ρ_k < reach[k] (with ``least``: also
-        the least ρ; no reach: every pair), once per state as far as already known (the
-        obstacle controller and the distance barriers ask at the same state). Coal's path
-        measures every pair; the compiled one leaves lower bounds where the bounding balls are
-        far enough apart, and coal the pairs it does not solve."""
+    def _update(self, q: np.ndarray, t: float, within: float = np.inf,
+                reach: np.ndarray | None = None, least: bool = False) -> None:
+        """The distances at (q, t) of every pair with ρ < ``within`` (or ρ_k < reach[k]; with
+        ``least``: also the least ρ), once per state as far as already known (the obstacle
+        controller and the distance barriers ask at the same state). Coal's path measures
+        every pair; the compiled one leaves lower bounds where a pair is shown far enough
+        apart, and coal the pairs it does not solve. Keeps ``_covered`` (every pair with ρ
+        below it is measured) and ``_least`` (the least ρ measured)."""
         self._place(q, t)
-        reach = self._everywhere if reach is None else reach
-        if self._measured and (self._least_exact() if least else
+        if self._measured and (self._least_known if least else within <= self._covered
+                               if reach is None else
                                bool(np.all(self._exact | (self._distance >= reach)))):
             return
         if self._shapes is None:  # the witnesses are read for the pairs asked for only
@@ -279,24 +281,31 @@ class ObstacleDistances:
             self._distance[:] = [result.min_distance
                                  for result in self.geometry_data.distanceResults]
             self._exact.fill(True)
+            covered, smallest = np.inf, float(self._distance.min(initial=np.inf))
         else:
+            if reach is None:
+                self._reach.fill(within)
+            covered = within if reach is None else float(reach.min(initial=np.inf))
             shapes = self._shapes
-            left_to_coal = pair_distances(
+            left_to_coal, smallest = pair_distances(
                 shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
-                shapes.second, reach, least, self._distance, self._normal, self._body_point,
-                self._obstacle_point, self._exact, self._unsolved, GJK_TOLERANCE)
+                shapes.second, self._reach if reach is None else reach, least,
+                self._distance, self._normal, self._body_point, self._obstacle_point,
+                self._exact, self._unsolved, GJK_TOLERANCE)
             if left_to_coal:
                 self._pose_obstacles()
                 pin.updateGeometryPlacements(self.model, self.data, self.geometry,
                                              self.geometry_data)
                 for k in np.flatnonzero(self._unsolved).tolist():
                     self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+                    smallest = min(smallest, float(self._distance[k]))
+            if least:  # a pair was skipped once shown no nearer than the least so far
+                covered = min(covered, smallest)
+        self._covered = max(self._covered, covered) if self._measured else covered
+        # the least ρ measured is the least ρ when every pair nearer than it is measured
+        self._least = smallest
+        self._least_known = least or smallest < self._covered or self._covered == np.inf
         self._measured = True
-
-    def _least_exact(self) -> bool:
-        """Whether the least entry of _distance is a ρ (then it is the least ρ: the others are
-        ρ or lower bounds of ρ)."""
-        return len(self._distance) == 0 or bool(self._exact[np.argmin(self._distance)])
 
     def closer_than(self, q: np.ndarray, t: float, reach: np.ndarray) -> list[int]:
         """The pairs k (indices into ``pairs``) with ρ_k < reach[k] at (q, t). The compiled
@@ -304,7 +313,7 @@ class ObstacleDistances:
         margin per pair (bounding volumes first), far cheaper than its distances, and then only
         these pairs' distances are computed (``proximities(pairs=...)``)."""
         if self._shapes is not None:
-            self._update(q, t, np.asarray(reach, dtype=float))
+            self._update(q, t, reach=np.asarray(reach, dtype=float))
             return np.flatnonzero(self._distance < reach).tolist()
         self._place(q, t)
         for request, margin in zip(self.geometry_data.collisionRequests, reach, strict=True):
@@ -337,24 +346,25 @@ class ObstacleDistances:
     def clearance(self, q: np.ndarray, t: float) -> float:
         """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
         self._update(q, t, least=True)
-        return float(self._distance.min(initial=np.inf))
+        return self._least
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
         """Every pair with ρ < ``within`` (or only the pairs listed, whatever their distance),
         with witness points, normal, Jacobians and rate."""
         if pairs is None:
-            self._reach.fill(within)
-            self._update(q, t, self._reach)
+            self._update(q, t, within)
+            if self._least >= within:  # every pair nearer than within is measured: none
+                return []
             chosen = np.flatnonzero(self._distance < within)
             if self._shapes is None:
                 results = self.geometry_data.distanceResults
                 for k in chosen.tolist():
                     self._keep(k, results[k])
         elif self._shapes is not None:
-            self._reach.fill(-np.inf)
-            self._reach[pairs] = np.inf
-            self._update(q, t, self._reach)
+            reach = np.full(len(self.pairs), -np.inf)
+            reach[pairs] = np.inf
+            self._update(q, t, reach=reach)
             chosen = np.array(pairs, dtype=np.int64)
         else:
             self._place(q, t)
