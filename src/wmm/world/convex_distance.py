@@ -101,18 +101,23 @@ def _support(kinds, sizes, placements, index, dx, dy, dz):
 
 
 @njit(cache=True)
+def _offsets(w, m, abx, aby, abz, acx, acy, acz):
+    """(−abᵀ w_m, −acᵀ w_m): the origin's offsets from vertex m along the edges ab and ac."""
+    return (-(abx * w[m, 0] + aby * w[m, 1] + abz * w[m, 2]),
+            -(acx * w[m, 0] + acy * w[m, 1] + acz * w[m, 2]))
+
+
+@njit(cache=True)
 def _triangle(w, i, j, k, weights):
     """Weights (indices i, j, k) of the triangle point nearest the origin: its Voronoi regions
     (Ericson, Real-Time Collision Detection §5.1.5) with the query point at the origin."""
     abx, aby, abz = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1], w[j, 2] - w[i, 2]
     acx, acy, acz = w[k, 0] - w[i, 0], w[k, 1] - w[i, 1], w[k, 2] - w[i, 2]
-    d1 = -(abx * w[i, 0] + aby * w[i, 1] + abz * w[i, 2])
-    d2 = -(acx * w[i, 0] + acy * w[i, 1] + acz * w[i, 2])
+    d1, d2 = _offsets(w, i, abx, aby, abz, acx, acy, acz)
     if d1 <= 0.0 and d2 <= 0.0:
         weights[i] = 1.0
         return
-    d3 = -(abx * w[j, 0] + aby * w[j, 1] + abz * w[j, 2])
-    d4 = -(acx * w[j, 0] + acy * w[j, 1] + acz * w[j, 2])
+    d3, d4 = _offsets(w, j, abx, aby, abz, acx, acy, acz)
     if d3 >= 0.0 and d4 <= d3:
         weights[j] = 1.0
         return
@@ -121,8 +126,7 @@ def _triangle(w, i, j, k, weights):
         s = d1 / (d1 - d3)
         weights[i], weights[j] = 1.0 - s, s
         return
-    d5 = -(abx * w[k, 0] + aby * w[k, 1] + abz * w[k, 2])
-    d6 = -(acx * w[k, 0] + acy * w[k, 1] + acz * w[k, 2])
+    d5, d6 = _offsets(w, k, abx, aby, abz, acx, acy, acz)
     if d6 >= 0.0 and d5 <= d6:
         weights[k] = 1.0
         return
