@@ -10,8 +10,9 @@ body, i.e. minus coal's normal).
 
 Derivative. For convex shapes with a unique witness pair, the envelope theorem gives
 dρ = nᵀ (dp_b − dp_o) with p_b the body-fixed point at the witness location, so with
-J_p = J_lin − [p_b − o_j]× J_ang the world-aligned linear Jacobian of that point (joint j
-carries body b) and q̇ = S v::
+J_p = J_v − [p_b]× J_ω the world-aligned linear Jacobian of that point ((J_v, J_ω): the columns
+of Pinocchio's world-frame data.J, the spatial velocity at the world origin, of the joints
+supporting the joint that carries body b) and q̇ = S v::
 
     ρ̇ = (nᵀ J_p S) v − nᵀ ṗ_obstacle(t)        (gradient · v + rate)
 
@@ -19,6 +20,15 @@ This is smooth where the witness points are unique and move continuously: sphere
 and cylinder side–cylinder side. Box–box and cylinder–box pairs (platform or links against
 boxes) have kinks where the nearest feature changes (edges, parallel faces): ρ stays
 Lipschitz, its gradient jumps there.
+
+With the joint Jacobians J S of the state computed once (one per carrying joint), the pairs'
+point Jacobians, gradients and rates are one compiled call (``_witness_jacobians``).
+
+Two paths give ρ, n and the witnesses. When every control body is a box, cylinder or sphere
+(the paper's robot, the skid steer) the compiled GJK of wmm.world.convex_distance measures all
+pairs of a state in one call, coal only the pairs it leaves unsolved (touching, penetrating);
+a robot with a mesh body uses coal's ``computeDistances`` throughout. The compiled ρ agree
+with coal's to its GJK tolerance (tests/test_convex_distance.py).
 
 ``ObstacleDistances.proximities(q, t)`` is the interface for constraint-based controllers
 (e.g. a CBF ρ̇ + α ρ ≥ 0 is linear in v through ``gradient``).
@@ -31,12 +41,13 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from wmm.errors import InputError
 from wmm.model.robot import Robot
+from wmm.world.convex_distance import bounding_radius, pair_distances, shape_parameters
 from wmm.world.obstacles import World
 
-_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 EE_RADIUS = 0.06
 """Radius of the end-effector control sphere (the URDF's visual ball)."""
 GJK_TOLERANCE = 1e-10
@@ -63,14 +74,90 @@ class Proximity:
     """∂ρ/∂t = −nᵀ ṗ_obstacle, so ρ̇ = gradient · v + rate."""
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+@njit(cache=True)
+def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):
+    """Per pair m, from the world-frame J S of its joint (slot slots[m]: the spatial velocity
+    at the world origin, (v_O, ω)): J_p S = (J S)_v − [p]× (J S)_ω, the gradient nᵀ J_p S and
+    the rate −nᵀ ṗ_obstacle."""
+    count, columns = len(slots), joint_jacobians.shape[2]
+    point_jacobians = np.empty((count, 3, columns))
+    gradients = np.zeros((count, columns))
+    rates = np.empty(count)
+    for m in range(count):
+        js, n = joint_jacobians[slots[m]], normals[m]
+        px, py, pz = points[m, 0], points[m, 1], points[m, 2]
+        for c in range(columns):
+            point_jacobians[m, 0, c] = js[0, c] - (py * js[5, c] - pz * js[4, c])
+            point_jacobians[m, 1, c] = js[1, c] - (pz * js[3, c] - px * js[5, c])
+            point_jacobians[m, 2, c] = js[2, c] - (px * js[4, c] - py * js[3, c])
+            for i in range(3):
+                gradients[m, c] += n[i] * point_jacobians[m, i, c]
+        rates[m] = -(n[0] * velocities[m, 0] + n[1] * velocities[m, 1] + n[2] * velocities[m, 2])
+    return point_jacobians, gradients, rates
+
+
+@njit(cache=True)
+def _place_shapes(placements, joint_placements, carriers, fixed, movers, starts, drifts, t):
+    """Bodies b: ᵒM_b = ᵒM_j(b) · ʲM_b (as updateGeometryPlacements: R = R_j R_b,
+    p = R_j p_b + p_j); the obstacles ``movers`` without waypoints: centre p_0 + w t."""
+    for b in range(len(carriers)):
+        for row in range(3):
+            for column in range(4):
+                value = 0.0
+                for inner in range(3):
+                    value += joint_placements[carriers[b], row, inner] * fixed[b, inner, column]
+                if column == 3:
+                    value += joint_placements[carriers[b], row, 3]
+                placements[b, row, column] = value
+        placements[b, 3, 3] = 1.0
+    for m in range(len(movers)):
+        for axis in range(3):
+            placements[movers[m], axis, 3] = starts[m, axis] + drifts[m, axis] * t
+
+
+def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
+    """Per joint, 1 on the columns of data.J of the joints supporting it, else 0: (m, 1, nv)."""
+    mask = np.zeros((len(joints), 1, model.nv))
+    for slot, joint in enumerate(joints):
+        for support in model.supports[joint]:
+            start, width = model.idx_vs[support], model.nvs[support]
+            mask[slot, 0, start:start + width] = 1.0
+    return mask
+
+
+class _Shapes:
+    """The compiled path's flat arrays: every geometry's kind, size, bounding radius and
+    placement (4 × 4; bodies from their joints' placements, obstacles from their motion)."""
+
+    def __init__(self, geometry: pin.GeometryModel, parameters: list[tuple[int, np.ndarray]],
+                 pairs: np.ndarray, joints: list[int], world: World, obstacle_ids: list[int]):
+        self.kinds = np.array([kind for kind, _ in parameters], dtype=np.int64)
+        self.sizes = np.array([size for _, size in parameters])
+        self.bounds = np.array([bounding_radius(kind, size) for kind, size in parameters])
+        self.placements = np.zeros((len(parameters), 4, 4))
+        self.first, self.second = pairs[:, 0].copy(), pairs[:, 1].copy()
+        bodies = geometry.geometryObjects[:len(parameters) - len(obstacle_ids)]
+        self.carriers = np.array([joints.index(body.parentJoint) for body in bodies],
+                                 dtype=np.int64)
+        self.fixed = np.array([body.placement.homogeneous for body in bodies]).reshape(-1, 4, 4)
+        self.joint_placements = np.zeros((len(joints), 4, 4))
+        for index, obstacle in zip(obstacle_ids, world.obstacles, strict=True):
+            self.placements[index] = obstacle.placement(0.0).homogeneous
+        self.movers = [k for k, o in enumerate(world.obstacles) if o.moving and len(o.times) == 1]
+        """The moving obstacles without waypoints (centre p_0 + w t: placed compiled)."""
+        self.mover_index = np.array([obstacle_ids[k] for k in self.movers], dtype=np.int64)
+        self.starts = np.array([world.obstacles[k].points[0] for k in self.movers]).reshape(-1, 3)
+        self.drifts = np.array([world.obstacles[k].drift for k in self.movers]).reshape(-1, 3)
 
 
 class ObstacleDistances:
-    """Robot control bodies × obstacles, evaluated with Pinocchio and coal."""
+    """Robot control bodies × obstacles, evaluated with Pinocchio and coal (or the compiled GJK
+    when every body is a primitive shape). On the compiled path the GeometryModel's obstacle
+    poses (and so geometry_data.oMg of the obstacles) follow the time only at a coal call:
+    ``clear``, or a pair left to coal; the bodies' placements are Pinocchio's at every state."""
 
-    def __init__(self, robot: Robot, world: World):
+    def __init__(self, robot: Robot, world: World, compiled: bool = True):
+        """``compiled=False`` keeps coal's path for primitive bodies too (the reference)."""
         self.robot, self.world = robot, world
         self.model, self.data = robot.model, robot.model.createData()
         if robot.collision_model is None:
@@ -93,19 +180,62 @@ class ObstacleDistances:
         self.geometry_data = pin.GeometryData(geometry)
         for request in self.geometry_data.distanceRequests:
             request.gjk_tolerance = GJK_TOLERANCE
+        joints = sorted({geometry.geometryObjects[b].parentJoint for b in bodies})
+        self._slot = np.array([joints.index(geometry.geometryObjects[b].parentJoint)
+                               for b, _ in self.pairs], dtype=np.int64)
+        self._carried = _supporting_columns(self.model, joints)
+        self._obstacle_of_pair = np.array([k for _, k in self.pairs], dtype=np.int64)
+        parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
+        primitive = compiled and all(p is not None for p in parameters)
+        count = len(self.pairs)
+        self._distance, self._normal = np.empty(count), np.empty((count, 3))
+        self._body_point, self._obstacle_point = np.empty((count, 3)), np.empty((count, 3))
+        self._exact = np.zeros(count, dtype=bool)
+        """Which entries of _distance are ρ (the others: lower bounds of ρ, at this state)."""
+        self._reach = np.empty(count)
+        self._covered, self._least, self._least_known = -np.inf, np.inf, False
+        self._unsolved = np.zeros(count, dtype=bool)
+        self._velocity = np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)
         self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
+        self._waypointed = [k for k, o in enumerate(world.obstacles) if len(o.times) > 1]
+        """The obstacles whose velocity changes (the others keep their constant w)."""
+        self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
+        self._joints = joints
+        self._shapes = None if not primitive else _Shapes(
+            geometry, parameters,  # type: ignore[arg-type]
+            np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
+                     ).reshape(-1, 2), joints, world, self.obstacle_ids)
+        self._objects_time = 0.0
+        """The time of the obstacles' poses in the GeometryModel (coal's copy)."""
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
         self._measured = False
         self._margin: float | None = None
 
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled GJK measures the pairs (every body a box, cylinder or sphere)."""
+        return self._shapes is not None
+
     def _place_obstacles(self, t: float) -> None:
+        """The obstacles' velocities at time t (anew only where waypoints make them change);
+        on coal's path their poses too."""
         if self._time == t:
             return
-        for k in range(len(self.obstacle_ids)) if self._time is None else self._moving:
-            self.geometry.geometryObjects[self.obstacle_ids[k]].placement = \
-                self.world.obstacles[k].placement(t)
+        for k in self._waypointed:
+            self._velocity[k] = self.world.obstacles[k].velocity(t)
         self._time = t
+        if self._shapes is None:
+            self._pose_obstacles()
+
+    def _pose_obstacles(self) -> None:
+        """coal's copy of the moving obstacles' poses at the current time, before a coal call
+        (the compiled path places its own copy: ``_place``)."""
+        if self._time is None or self._objects_time == self._time:
+            return
+        for k in self._moving:
+            self._obstacle_objects[k].placement = self.world.obstacles[k].placement(self._time)
+        self._objects_time = self._time
 
     def _place(self, q: np.ndarray, t: float) -> None:
         """Kinematics, joint Jacobians and every body's placement at (q, t), once per state."""
@@ -115,20 +245,76 @@ class ObstacleDistances:
         self._place_obstacles(t)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        if self._shapes is not None:
+            shapes, placed = self._shapes, self.data.oMi.tolist()  # tolist: one call
+            shapes.joint_placements[:] = [placed[joint].homogeneous for joint in self._joints]
+            _place_shapes(shapes.placements, shapes.joint_placements, shapes.carriers,
+                          shapes.fixed, shapes.mover_index, shapes.starts, shapes.drifts, t)
+            for k in self._waypointed:
+                shapes.placements[self.obstacle_ids[k], :3, 3] = self.world.obstacles[k].position(t)
+        self._exact.fill(False)
         self._state, self._measured = state, False
 
-    def _update(self, q: np.ndarray, t: float) -> None:
-        """Every pair's distance at (q, t), once per state (the obstacle controller and the
-        distance barriers ask at the same state)."""
+    def _keep(self, k: int, result: coal.DistanceResult) -> None:
+        """Pair k's distance, normal (obstacle → body: minus coal's) and witnesses from coal."""
+        self._distance[k] = result.min_distance
+        self._normal[k] = -np.asarray(result.normal)
+        self._body_point[k] = result.getNearestPoint1()
+        self._obstacle_point[k] = result.getNearestPoint2()
+        self._exact[k] = True
+
+    def _update(self, q: np.ndarray, t: float, within: float = np.inf,
+                reach: np.ndarray | None = None, least: bool = False) -> None:
+        """The distances at (q, t) of every pair with ρ < ``within`` (or ρ_k < reach[k]; with
+        ``least``: also the least ρ), once per state as far as already known (the obstacle
+        controller and the distance barriers ask at the same state). Coal's path measures
+        every pair; the compiled one leaves lower bounds where a pair is shown far enough
+        apart, and coal the pairs it does not solve. Keeps ``_covered`` (every pair with ρ
+        below it is measured) and ``_least`` (the least ρ measured)."""
         self._place(q, t)
-        if not self._measured:
+        if self._measured and (self._least_known if least else within <= self._covered
+                               if reach is None else
+                               bool(np.all(self._exact | (self._distance >= reach)))):
+            return
+        if self._shapes is None:  # the witnesses are read for the pairs asked for only
             pin.computeDistances(self.geometry, self.geometry_data)
-            self._measured = True
+            self._distance[:] = [result.min_distance
+                                 for result in self.geometry_data.distanceResults]
+            self._exact.fill(True)
+            covered, smallest = np.inf, float(self._distance.min(initial=np.inf))
+        else:
+            if reach is None:
+                self._reach.fill(within)
+            covered = within if reach is None else float(reach.min(initial=np.inf))
+            shapes = self._shapes
+            left_to_coal, smallest = pair_distances(
+                shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
+                shapes.second, self._reach if reach is None else reach, least,
+                self._distance, self._normal, self._body_point, self._obstacle_point,
+                self._exact, self._unsolved, GJK_TOLERANCE)
+            if left_to_coal:
+                self._pose_obstacles()
+                pin.updateGeometryPlacements(self.model, self.data, self.geometry,
+                                             self.geometry_data)
+                for k in np.flatnonzero(self._unsolved).tolist():
+                    self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+                    smallest = min(smallest, float(self._distance[k]))
+            if least:  # a pair was skipped once shown no nearer than the least so far
+                covered = min(covered, smallest)
+        self._covered = max(self._covered, covered) if self._measured else covered
+        # the least ρ measured is the least ρ when every pair nearer than it is measured
+        self._least = smallest
+        self._least_known = least or smallest < self._covered or self._covered == np.inf
+        self._measured = True
 
     def closer_than(self, q: np.ndarray, t: float, reach: np.ndarray) -> list[int]:
-        """The pairs k (indices into ``pairs``) with ρ_k < reach[k] at (q, t): coal's collision
-        test with a security margin per pair (bounding volumes first), far cheaper than the
-        distances; then only these pairs' distances are computed (``proximities(pairs=...)``)."""
+        """The pairs k (indices into ``pairs``) with ρ_k < reach[k] at (q, t). The compiled
+        path measures every pair (one call); coal's path runs its collision test with a security
+        margin per pair (bounding volumes first), far cheaper than its distances, and then only
+        these pairs' distances are computed (``proximities(pairs=...)``)."""
+        if self._shapes is not None:
+            self._update(q, t, reach=np.asarray(reach, dtype=float))
+            return np.flatnonzero(self._distance < reach).tolist()
         self._place(q, t)
         for request, margin in zip(self.geometry_data.collisionRequests, reach, strict=True):
             request.security_margin = float(margin)
@@ -140,13 +326,15 @@ class ObstacleDistances:
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
         self._update(q, t)
-        return np.array([result.min_distance for result in self.geometry_data.distanceResults])
+        return self._distance.copy()
 
     def clear(self, q: np.ndarray, t: float, margin: float) -> bool:
         """Whether every pair is at least ``margin`` apart at (q, t): coal's collision test with
         that security margin, stopping at the first pair closer than it (much cheaper than
-        every distance; the planners' validity check)."""
+        every distance; the planners' validity check — on both paths: one C++ call with the
+        kinematics, faster than the compiled path's placement copy)."""
         self._place_obstacles(t)
+        self._pose_obstacles()
         if margin != self._margin:
             for request in self.geometry_data.collisionRequests:
                 request.security_margin = margin
@@ -157,35 +345,41 @@ class ObstacleDistances:
 
     def clearance(self, q: np.ndarray, t: float) -> float:
         """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
-        return float(self.distances(q, t).min(initial=np.inf))
+        self._update(q, t, least=True)
+        return self._least
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
         """Every pair with ρ < ``within`` (or only the pairs listed, whatever their distance),
         with witness points, normal, Jacobians and rate."""
         if pairs is None:
-            self._update(q, t)
-            results = list(enumerate(self.geometry_data.distanceResults))
+            self._update(q, t, within)
+            if self._least >= within:  # every pair nearer than within is measured: none
+                return []
+            chosen = np.flatnonzero(self._distance < within)
+            if self._shapes is None:
+                results = self.geometry_data.distanceResults
+                for k in chosen.tolist():
+                    self._keep(k, results[k])
+        elif self._shapes is not None:
+            reach = np.full(len(self.pairs), -np.inf)
+            reach[pairs] = np.inf
+            self._update(q, t, reach=reach)
+            chosen = np.array(pairs, dtype=np.int64)
         else:
             self._place(q, t)
-            results = [(k, pin.computeDistance(self.geometry, self.geometry_data, k))
-                       for k in pairs]
-        S = self.robot.null_space(q)
-        out = []
-        for k, result in results:
-            if result.min_distance >= within:
-                continue
-            body, obstacle_index = self.pairs[k]
-            normal = -np.asarray(result.normal)
-            point = np.asarray(result.getNearestPoint1())
-            joint = self.geometry.geometryObjects[body].parentJoint
-            jacobian = pin.getJointJacobian(self.model, self.data, joint, _WORLD)
-            lever = point - self.data.oMi[joint].translation
-            point_jacobian = (jacobian[:3] - _skew(lever) @ jacobian[3:]) @ S
-            obstacle = self.world.obstacles[obstacle_index]
-            out.append(Proximity(self.body_names[body], obstacle_index,
-                                 float(result.min_distance), normal, point,
-                                 np.asarray(result.getNearestPoint2()), point_jacobian,
-                                 normal @ point_jacobian,
-                                 float(-normal @ obstacle.velocity(t))))
-        return out
+            for k in pairs:
+                self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+            chosen = np.array(pairs, dtype=np.int64)
+        if len(chosen) == 0:
+            return []
+        joint_jacobians = (self._carried * self.data.J) @ self.robot.null_space(q)
+        normals, points = self._normal[chosen], self._body_point[chosen]
+        point_jacobians, gradients, rates = _witness_jacobians(
+            joint_jacobians, self._slot[chosen], points, normals,
+            self._velocity[self._obstacle_of_pair[chosen]])
+        return [Proximity(self.body_names[self.pairs[k][0]], self.pairs[k][1],
+                          float(self._distance[k]), normals[m], points[m],
+                          self._obstacle_point[k].copy(), point_jacobians[m], gradients[m],
+                          float(rates[m]))
+                for m, k in enumerate(chosen.tolist())]
