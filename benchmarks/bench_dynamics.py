@@ -11,7 +11,8 @@ Prints ``name=value`` lines:
 * ``rhs_over_aba_<wheels>_<option>``: wheels ``massless`` or ``joints`` (the paper robot from
   wmm.model.urdfgen.Wheels, TIAGo from robots/tiago_wheels.toml), option ``plain``,
   ``damping`` (joint damping D), ``posture`` (posture spring) or, for the paper robot,
-  ``obstacles`` (FIRAS repulsion from two obstacles within ρ0, coal distances included);
+  ``obstacles`` (FIRAS repulsion from two obstacles within ρ0, the distances included:
+  compiled, wmm.world.convex_distance); each call at a new state;
 * ``run_cpu_s`` (paper robot): CPU seconds inside ``simulate()`` for the whole paper run
   (700 s, default sampling: integration and records, no file writing; best of 3), and
   ``record_us_per_sample``: one sample's records (the simulator's recorder on the run's
@@ -29,6 +30,7 @@ Usage: python benchmarks/bench_dynamics.py [--robot paper|tiago]
 from __future__ import annotations
 
 import argparse
+import itertools
 import tempfile
 import time
 import timeit
@@ -113,10 +115,12 @@ def rhs_ratios(label: str, robot: wmm.Robot, law: APFController, obstacles: bool
     if obstacles:
         controllers["obstacles"] = obstacle_controller(robot)
         y[:2] *= 0.3  # near the obstacles
+    # each call at another state (the obstacle distances keep their last state's answers)
+    states = itertools.cycle([y + 1e-7 * k for k in range(16)])
     for option, controller in controllers.items():
         loop = compiled_loop(robot, controller)
         assert loop is not None
-        aba, rhs = paired(aba_call_, lambda loop=loop: loop(0.0, y), 2000)
+        aba, rhs = paired(aba_call_, lambda loop=loop: loop(0.0, next(states)), 2000)
         if option == "plain":
             print(f"aba_us{'' if label == 'massless' else '_wheels'}={aba * 1e6:.3f}")
         if label == "massless" and option == "plain":
