@@ -23,6 +23,21 @@ wheel's rolling row is e_fᵀ J_c, J_c the Jacobian of its contact point, so λ_
 traction on wheel w counted along −e_f (the ground pushes the wheel with −λ_w e_f at its
 contact point). Newton: −λ_lat = m_total e_l · a_com and −(λ_r + λ_l) = m_total e_f · a_com.
 With massless wheels on their joints, the wheel's own equation gives λ_w = −τ_w / r.
+
+λ without the KKT system (``multiplier``, the recorder's). The reduced form gives q̈ = S v̇ + Ṡ v
+with Sᵀ M S v̇ = Sᵀ B τ − Sᵀ h, h = M Ṡ v + C q̇ + G (wmm.dynamics.reduced; M, h, S in Terms), so
+eq. (9) leaves the generalized force
+
+    Aᵀ λ = B τ − M q̈ − (C q̇ + G) = B τ − M S v̇ − h =: f.
+
+Sᵀ f = 0 by the reduced equation, and the null space of Sᵀ is the range of Aᵀ (S spans the null
+space of A), so f lies in that range; Aᵀ has full column rank (A full row rank), hence exactly
+
+    λ = (A Aᵀ)⁻¹ A f,
+
+an m × m solve (m ≤ 3) instead of the (n + m)-square KKT solve, and no CRBA or RNEA call beyond
+the Terms'. It equals ``constrained_dynamics``'s λ to rounding (tests/test_kkt.py). With no
+constraint (m = 0, an omnidirectional base) λ is empty.
 """
 
 from __future__ import annotations
@@ -32,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from wmm.dynamics.reduced import reduced_acceleration, solve_spd
 from wmm.model.robot import Robot, Terms
 
 
@@ -61,7 +77,20 @@ def constrained_dynamics(robot: Robot, q: np.ndarray, qdot: np.ndarray,
     return ConstrainedMotion(solution[:robot.nv], float(lam[0]) if m == 1 else lam)
 
 
+def multiplier(robot: Robot, terms: Terms, tau: np.ndarray) -> float | np.ndarray:
+    """λ = (A Aᵀ)⁻¹ A (B τ − M S v̇ − h) at the Terms' state, v̇ the reduced dynamics' (module
+    docstring); a float for m = 1, else an array (empty for m = 0), as ConstrainedMotion.lam."""
+    A = robot.constraint_matrix(terms.q)
+    m = len(A)
+    if m == 0:
+        return np.zeros(0)
+    vdot = reduced_acceleration(robot, terms, tau)
+    force = robot.input_matrix(terms.q) @ tau - terms.M @ (terms.S @ vdot) - terms.h
+    lam = solve_spd(A @ A.T, A @ force)
+    return float(lam[0]) if m == 1 else lam
+
+
 def lateral_force(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float | np.ndarray:
     """Recorder for wmm.simulation.simulate: λ at the sampled state (``recorders={"lam": ...}``);
-    the recorded ``lam`` is N values for m = 1, N × 3 with wheel joints."""
-    return constrained_dynamics(robot, terms.q, terms.qdot, tau).lam
+    the recorded ``lam`` is N values for m = 1, N × 3 with wheel joints (``multiplier``)."""
+    return multiplier(robot, terms, tau)
