@@ -10,10 +10,11 @@ import json
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
-from wmm import load_paper_robot
+from wmm import Robot, load_paper_robot
 from wmm.cli import main
-from wmm.dynamics.kkt import constrained_dynamics
+from wmm.dynamics.kkt import constrained_dynamics, multiplier
 from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration
 
 TOL = 1e-9
@@ -74,6 +75,38 @@ def test_multiplier_is_lateral_force_from_newtons_law() -> None:
         assert abs(lam + newton) <= TOL
         sizes.append(abs(lam))
     assert max(sizes) > 10.0  # not vacuous: the lateral forces are tens of newtons
+
+
+@pytest.mark.parametrize("name", ["paper", "tiago", "skid_ur5", "tiago_wheels", "rover_panda"])
+def test_multiplier_from_terms_equals_kkt_solve(name: str) -> None:
+    """``multiplier`` ((A Aᵀ)⁻¹ A f from the Terms and the reduced v̇) against the KKT solve, at
+    random states of m = 1 robots (differential drive, skid steer) and m = 3 ones (wheels as
+    joints): |Δλ| ≤ 1e-9 · max(1, |λ|) (relative; λ is O(100) N here)."""
+    robot = Robot.from_config(name)
+    rng = np.random.default_rng(5)
+    sizes = []
+    for _ in range(40):
+        q, v = robot.random_configuration(rng), rng.uniform(-2.0, 2.0, robot.n_reduced)
+        tau = rng.uniform(-50.0, 50.0, robot.n_inputs)
+        terms = robot.terms(q, v)
+        reference = np.atleast_1d(constrained_dynamics(robot, q, terms.qdot, tau).lam)
+        lam = multiplier(robot, terms, tau)
+        assert isinstance(lam, float) if robot.n_constraints == 1 else lam.shape == (3,)
+        scale = max(1.0, float(np.abs(reference).max()))
+        assert np.abs(np.atleast_1d(lam) - reference).max() <= 1e-9 * scale
+        sizes.append(scale)
+    assert max(sizes) > 10.0  # not vacuous: forces of tens of newtons
+
+
+def test_multiplier_without_constraint_is_empty() -> None:
+    """An omnidirectional base (m = 0) has no λ: both forms give an empty array."""
+    robot = Robot.from_config("omni_ur5")
+    rng = np.random.default_rng(6)
+    q, v = robot.random_configuration(rng), rng.uniform(-2.0, 2.0, robot.n_reduced)
+    tau = rng.uniform(-50.0, 50.0, robot.n_inputs)
+    terms = robot.terms(q, v)
+    assert np.asarray(multiplier(robot, terms, tau)).shape == (0,)
+    assert np.asarray(constrained_dynamics(robot, q, terms.qdot, tau).lam).shape == (0,)
 
 
 def test_rigid_straight_motion_needs_no_lateral_force() -> None:
