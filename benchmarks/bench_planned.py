@@ -13,7 +13,10 @@ bench_obstacles.py does (at least T_FINAL, SETTLE after its timed reference) and
 * ``wall_per_rhs_over_aba``: wall_s / (rhs × aba): the run's cost per right-hand side, the
   records included, in ``pin.aba`` calls; ``cpu_per_rhs_over_aba`` the same in CPU time
   (``cpu_s``, the process's; the aba timed in CPU time too), steadier on a shared machine;
-* ``outcome``, ``time_to_goal_s``, ``min_clearance_m``: what the run achieved.
+* ``outcome``, ``time_to_goal_s``, ``min_clearance_m``: what the run achieved;
+* ``lam_kkt_over_aba``, ``lam_over_aba``: one λ record at the run's sampled states, by the KKT
+  solve (wmm.dynamics.kkt.constrained_dynamics, the recorder before) and by the recorder
+  (``multiplier``, from the Terms), in ``pin.aba`` calls; ``lam_speedup`` their ratio.
 
 ``--save FILE.npz`` writes the run's arrays and extremes; ``--compare FILE.npz`` prints, per
 record, the largest absolute difference from such a file (``diff.<record>=``, 0 when
@@ -36,6 +39,7 @@ import pinocchio as pin
 from bench_obstacles import SCENARIOS, SETTLE, T_FINAL
 
 import wmm
+from wmm.dynamics.kkt import constrained_dynamics, lateral_force
 from wmm.output.results import summarize
 from wmm.run import record_contact
 from wmm.scenario.controller import scenario_controller
@@ -76,6 +80,27 @@ def aba_seconds(timer=time.perf_counter) -> float:
                              number=20000, repeat=7, timer=timer)) / 20000
 
 
+def lam_seconds(result: SimulationResult, samples: int = 200) -> tuple[float, float]:
+    """Best mean time of one λ at the run's first sampled states: (KKT solve, the recorder)."""
+    robot = wmm.load_paper_robot()
+    arrays = result.arrays
+    states = [(robot.terms(arrays["q"][k], arrays["v"][k]), arrays["tau"][k], arrays["t"][k])
+              for k in range(min(samples, len(arrays["t"])))]
+
+    def kkt() -> None:
+        for terms, tau, _ in states:
+            constrained_dynamics(robot, terms.q, terms.qdot, tau)
+
+    def recorder() -> None:
+        for terms, tau, t in states:
+            lateral_force(robot, terms, tau, t)
+
+    def best(f) -> float:
+        return min(timeit.repeat(f, number=5, repeat=5)) / (5 * len(states))
+
+    return best(kkt), best(recorder)
+
+
 def compare(result: SimulationResult, file: Path) -> None:
     """Print diff.<record>= the largest |new − saved| per array and extreme."""
     saved = np.load(file)
@@ -112,6 +137,10 @@ def main() -> None:
     print(f"outcome={summary['outcome']}")
     print(f"time_to_goal_s={summary['time_to_goal_s']}")
     print(f"min_clearance_m={summary['min_clearance_m']}")
+    lam_kkt, lam = lam_seconds(result)
+    print(f"lam_kkt_over_aba={lam_kkt / aba:.1f}")
+    print(f"lam_over_aba={lam / aba:.1f}")
+    print(f"lam_speedup={lam_kkt / lam:.2f}")
     if args.save:
         np.savez(args.save, **{f"arrays.{k}": v for k, v in result.arrays.items()},
                  **{f"extremes.{k}": v for k, v in result.extremes.items()})
