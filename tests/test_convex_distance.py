@@ -241,6 +241,27 @@ def test_compiled_proximities_match_coals(robot: wmm.Robot) -> None:
     assert sphere_pairs > 20
 
 
+def test_body_placements_are_pinocchios(robot: wmm.Robot) -> None:
+    """The compiled path's own body placements (it does not update geometry_data.oMg) equal
+    updateGeometryPlacements' (1e-15) and ``body_placement`` equals it bit for bit, at 10 random
+    states (seed 13) of the paper's robot."""
+    rng = np.random.default_rng(13)
+    world = parse_world(_random_world(rng, robot.random_configuration(rng), robot), "t")
+    compiled = ObstacleDistances(robot, world)
+    assert compiled.compiled
+    bodies = range(len(compiled.body_names))
+    for _ in range(10):
+        q = robot.random_configuration(rng)
+        compiled.distances(q, 0.3)
+        data, geometry_data = robot.model.createData(), pin.GeometryData(compiled.geometry)
+        pin.framesForwardKinematics(robot.model, data, q)
+        pin.updateGeometryPlacements(robot.model, data, compiled.geometry, geometry_data)
+        for body in bodies:
+            expected = geometry_data.oMg[body].homogeneous
+            np.testing.assert_array_equal(compiled.body_placement(body).homogeneous, expected)
+            np.testing.assert_allclose(compiled._shapes.placements[body], expected, atol=1e-15)
+
+
 def test_reach_and_least_give_the_same_numbers(robot: wmm.Robot) -> None:
     """The culled evaluations (proximities within a reach, the clearance, closer_than), in any
     order at one state, return the same ρ as every pair measured, bit for bit."""

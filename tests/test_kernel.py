@@ -174,6 +174,25 @@ def test_an_apf_option_the_kernel_lacks_runs_readable(robot: wmm.Robot, monkeypa
     assert run.path == "readable"
 
 
+def test_the_compiled_loops_terms_are_robot_terms(robot: wmm.Robot) -> None:
+    """CompiledLoop.state_terms at 5 random states: t, q, v as given, and every computed field
+    (S, q̇, M, h, G, X, J, Sᵀ M S) bit for bit Robot.terms' at (q, v), whichever is read first;
+    an unknown attribute is an AttributeError."""
+    loop = compiled_loop(robot, _apf(robot, "none"))
+    assert loop is not None
+    computed = ("S", "qdot", "M", "h", "G", "X", "J", "reduced_mass")
+    for i, y in enumerate(_states(robot, 5)):
+        terms = loop.state_terms(0.25 * i, y)
+        expected = robot.terms(y[:robot.nq], y[robot.nq:])
+        assert terms.t == 0.25 * i
+        np.testing.assert_array_equal(terms.q, y[:robot.nq])
+        np.testing.assert_array_equal(terms.v, y[robot.nq:])
+        for name in computed[i:] + computed[:i]:
+            np.testing.assert_array_equal(getattr(terms, name), getattr(expected, name))
+        with pytest.raises(AttributeError):
+            _ = terms.speed  # type: ignore[attr-defined]
+
+
 def test_extra_recorders_see_the_kernel_torque(robot: wmm.Robot) -> None:
     """Records other than the kernel's get the readable Terms and the sampled τ — at the
     samples, then at the integrator's steps between them (SimulationResult.extremes)."""

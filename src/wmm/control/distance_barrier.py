@@ -148,14 +148,14 @@ class DistanceMeasure:
                               robot.null_space_rate(terms.q, terms.v))
         reach, near = self.near(terms)
         self.rows_computed += len(near)
-        placements = self.distances.geometry_data.oMg
         h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)
         dh = np.zeros((self.size, len(terms.v)))
         if not near:
             return h, dh, drift, rate
         for k, proximity in zip(near, self.distances.proximities(terms.q, terms.t, pairs=near),
                                 strict=True):
-            point = (placements[self.distances.pairs[k][0]].translation if self._sphere[k]
+            body = self.distances.pairs[k][0]
+            point = (self.distances.body_placement(body).translation if self._sphere[k]
                      else proximity.body_point)
             h[k] = proximity.distance - self.margin
             dh[k] = proximity.gradient

@@ -8,8 +8,12 @@ M (CRBA), h = M Ṡ v + C q̇ + G (one RNEA at q̈ = Ṡ v), G, the task X (eq. 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from wmm.model.robot import Robot
 
 
 @dataclass(slots=True)
@@ -34,3 +38,28 @@ class Terms:
 
     def __post_init__(self) -> None:
         self.reduced_mass = self.S.T @ self.M @ self.S
+
+
+_COMPUTED = ("S", "qdot", "M", "h", "G", "X", "J", "reduced_mass")
+"""The fields Robot.terms computes (Pinocchio's calls)."""
+
+
+class LazyTerms(Terms):
+    """The terms at (t, q, v) whose computed fields are Robot.terms(q, v)'s, made at the first
+    read of any of them: a reader of q, v and t only (a recorder of the clearance) costs no
+    Pinocchio call. The values are those of Robot.terms, the same calls at the same (q, v)."""
+
+    __slots__ = ("_robot",)
+
+    def __init__(self, robot: Robot, q: np.ndarray, v: np.ndarray, t: float):
+        self._robot = robot
+        self.q, self.v, self.t = q, v, t
+
+    def __getattr__(self, name: str) -> Any:
+        """Called for an unset field only: computes every one of them, then answers."""
+        if name not in _COMPUTED:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        terms = self._robot.terms(self.q, self.v)
+        for computed in _COMPUTED:
+            setattr(self, computed, getattr(terms, computed))
+        return getattr(terms, name)

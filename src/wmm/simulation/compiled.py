@@ -33,6 +33,7 @@ import pinocchio as pin
 from wmm.control.apf import APFController
 from wmm.control.controller import Controller
 from wmm.model.robot import Robot, Terms
+from wmm.model.terms import LazyTerms
 from wmm.simulation import kernel
 
 if TYPE_CHECKING:
@@ -271,10 +272,9 @@ class CompiledLoop:
             record(*fixed, j, stop)
 
     def state_terms(self, t: float, y: np.ndarray) -> Terms:
-        """The readable terms at y (Robot.terms), for recorders other than the kernel's."""
-        terms = self.robot.terms(y[:self._nq], y[self._nq:])
-        terms.t = t
-        return terms
+        """The readable terms at y (Robot.terms, computed at the first read of a field other
+        than q, v, t: LazyTerms), for recorders other than the kernel's."""
+        return LazyTerms(self.robot, y[:self._nq], y[self._nq:], t)
 
     def split(self, table: np.ndarray) -> dict[str, np.ndarray]:
         """The named records from rows made by ``record`` (λ a vector per sample for m = 1)."""

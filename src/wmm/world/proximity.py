@@ -97,17 +97,20 @@ def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):
 
 
 @njit(cache=True)
-def _place_shapes(placements, joint_placements, carriers, fixed, movers, starts, drifts, t):
+def _place_shapes(placements, rotations, translations, carriers, fixed, movers, starts, drifts,
+                  t):
     """Bodies b: ᵒM_b = ᵒM_j(b) · ʲM_b (as updateGeometryPlacements: R = R_j R_b,
-    p = R_j p_b + p_j); the obstacles ``movers`` without waypoints: centre p_0 + w t."""
+    p = R_j p_b + p_j; R_j, p_j: views of Pinocchio's data.oMi[j]); the obstacles ``movers``
+    without waypoints: centre p_0 + w t."""
     for b in range(len(carriers)):
+        rotation, translation = rotations[carriers[b]], translations[carriers[b]]
         for row in range(3):
             for column in range(4):
                 value = 0.0
                 for inner in range(3):
-                    value += joint_placements[carriers[b], row, inner] * fixed[b, inner, column]
+                    value += rotation[row, inner] * fixed[b, inner, column]
                 if column == 3:
-                    value += joint_placements[carriers[b], row, 3]
+                    value += translation[row]
                 placements[b, row, column] = value
         placements[b, 3, 3] = 1.0
     for m in range(len(movers)):
@@ -127,10 +130,12 @@ def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
 
 class _Shapes:
     """The compiled path's flat arrays: every geometry's kind, size, bounding radius and
-    placement (4 × 4; bodies from their joints' placements, obstacles from their motion)."""
+    placement (4 × 4; bodies from their joints' placements, read through live views of
+    Pinocchio's data.oMi, obstacles from their motion)."""
 
     def __init__(self, geometry: pin.GeometryModel, parameters: list[tuple[int, np.ndarray]],
-                 pairs: np.ndarray, joints: list[int], world: World, obstacle_ids: list[int]):
+                 pairs: np.ndarray, joints: list[int], data: pin.Data, world: World,
+                 obstacle_ids: list[int]):
         self.kinds = np.array([kind for kind, _ in parameters], dtype=np.int64)
         self.sizes = np.array([size for _, size in parameters])
         self.bounds = np.array([bounding_radius(kind, size) for kind, size in parameters])
@@ -140,7 +145,9 @@ class _Shapes:
         self.carriers = np.array([joints.index(body.parentJoint) for body in bodies],
                                  dtype=np.int64)
         self.fixed = np.array([body.placement.homogeneous for body in bodies]).reshape(-1, 4, 4)
-        self.joint_placements = np.zeros((len(joints), 4, 4))
+        self.rotations = tuple(data.oMi[joint].rotation for joint in joints)
+        self.translations = tuple(data.oMi[joint].translation for joint in joints)
+        """Views of data.oMi[j] of the carrying joints: the placements of the last kinematics."""
         for index, obstacle in zip(obstacle_ids, world.obstacles, strict=True):
             self.placements[index] = obstacle.placement(0.0).homogeneous
         self.movers = [k for k, o in enumerate(world.obstacles) if o.moving and len(o.times) == 1]
@@ -152,9 +159,9 @@ class _Shapes:
 
 class ObstacleDistances:
     """Robot control bodies × obstacles, evaluated with Pinocchio and coal (or the compiled GJK
-    when every body is a primitive shape). On the compiled path the GeometryModel's obstacle
-    poses (and so geometry_data.oMg of the obstacles) follow the time only at a coal call:
-    ``clear``, or a pair left to coal; the bodies' placements are Pinocchio's at every state."""
+    when every body is a primitive shape). On the compiled path geometry_data.oMg (the
+    GeometryModel's obstacle poses and the bodies' placements) follows the state only at a coal
+    call: ``clear``, or a pair left to coal; ``body_placement`` is the body's at every state."""
 
     def __init__(self, robot: Robot, world: World, compiled: bool = True):
         """``compiled=False`` keeps coal's path for primitive bodies too (the reference)."""
@@ -200,11 +207,10 @@ class ObstacleDistances:
         self._waypointed = [k for k, o in enumerate(world.obstacles) if len(o.times) > 1]
         """The obstacles whose velocity changes (the others keep their constant w)."""
         self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
-        self._joints = joints
         self._shapes = None if not primitive else _Shapes(
             geometry, parameters,  # type: ignore[arg-type]
             np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
-                     ).reshape(-1, 2), joints, world, self.obstacle_ids)
+                     ).reshape(-1, 2), joints, self.data, world, self.obstacle_ids)
         self._objects_time = 0.0
         """The time of the obstacles' poses in the GeometryModel (coal's copy)."""
         self._time: float | None = None
@@ -237,19 +243,28 @@ class ObstacleDistances:
             self._obstacle_objects[k].placement = self.world.obstacles[k].placement(self._time)
         self._objects_time = self._time
 
+    def body_placement(self, body: int) -> pin.SE3:
+        """ᵒM_b = ᵒM_j(b) · ʲM_b of control body ``body`` (an index into the GeometryModel) at the
+        last state measured: geometry_data.oMg[body] after updateGeometryPlacements (the same
+        product), which the compiled path does not call."""
+        placed = self.geometry.geometryObjects[body]
+        return self.data.oMi[placed.parentJoint] * placed.placement
+
     def _place(self, q: np.ndarray, t: float) -> None:
-        """Kinematics, joint Jacobians and every body's placement at (q, t), once per state."""
+        """Kinematics, joint Jacobians and every body's placement at (q, t), once per state
+        (coal's path: geometry_data.oMg; the compiled path: its own copy)."""
         state = (t, q.tobytes())
         if state == self._state:
             return
         self._place_obstacles(t)
         pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
-        if self._shapes is not None:
-            shapes, placed = self._shapes, self.data.oMi.tolist()  # tolist: one call
-            shapes.joint_placements[:] = [placed[joint].homogeneous for joint in self._joints]
-            _place_shapes(shapes.placements, shapes.joint_placements, shapes.carriers,
-                          shapes.fixed, shapes.mover_index, shapes.starts, shapes.drifts, t)
+        if self._shapes is None:
+            pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        else:
+            shapes = self._shapes
+            _place_shapes(shapes.placements, shapes.rotations, shapes.translations,
+                          shapes.carriers, shapes.fixed, shapes.mover_index, shapes.starts,
+                          shapes.drifts, t)
             for k in self._waypointed:
                 shapes.placements[self.obstacle_ids[k], :3, 3] = self.world.obstacles[k].position(t)
         self._exact.fill(False)
