@@ -243,7 +243,7 @@ def test_compiled_proximities_match_coals(robot: wmm.Robot) -> None:
 
 def test_body_placements_are_pinocchios(robot: wmm.Robot) -> None:
     """The compiled path's own body placements (it does not update geometry_data.oMg) equal
-    updateGeometryPlacements' (1e-15) and ``body_placement`` equals it bit for bit, at 10 random
+    updateGeometryPlacements' and so does ``body_placement``, bit for bit, at 10 random
     states (seed 13) of the paper's robot."""
     rng = np.random.default_rng(13)
     world = parse_world(_random_world(rng, robot.random_configuration(rng), robot), "t")
@@ -259,7 +259,7 @@ def test_body_placements_are_pinocchios(robot: wmm.Robot) -> None:
         for body in bodies:
             expected = geometry_data.oMg[body].homogeneous
             np.testing.assert_array_equal(compiled.body_placement(body).homogeneous, expected)
-            np.testing.assert_allclose(compiled._shapes.placements[body], expected, atol=1e-15)
+            np.testing.assert_array_equal(compiled._shapes.placements[body], expected)
 
 
 def test_reach_and_least_give_the_same_numbers(robot: wmm.Robot) -> None:

@@ -137,16 +137,17 @@ def test_a_composed_robots_pairs_are_its_bodies_against_the_obstacles() -> None:
     distances = ObstacleDistances(robot, world)
     q = pin.neutral(robot.model)
     rho = distances.distances(q, 0.0)
-    geometry, placed = distances.geometry, distances.geometry_data.oMg
+    geometry, box = distances.geometry, world.obstacles[0].placement(0.0)
     obstacle = distances.obstacle_ids[0]
     request = coal.DistanceRequest()
     request.gjk_tolerance = GJK_TOLERANCE
     for (body, _), value in zip(distances.pairs, rho, strict=True):
+        placed = distances.body_placement(body)  # ᵒM_j · ʲM_b (test_convex_distance)
         expected = coal.distance(
             geometry.geometryObjects[body].geometry,
-            coal.Transform3s(placed[body].rotation, placed[body].translation),
+            coal.Transform3s(placed.rotation, placed.translation),
             geometry.geometryObjects[obstacle].geometry,
-            coal.Transform3s(placed[obstacle].rotation, placed[obstacle].translation),
+            coal.Transform3s(box.rotation, box.translation),
             request, coal.DistanceResult())
         assert value == pytest.approx(expected, abs=1e-9)
     assert rho.min() > 1.0  # the whole robot stands more than 1 m from the box
