@@ -1,0 +1,51 @@
+"""Wall time of one obstacle run of bench_obstacles.py, in pin.aba calls.
+
+One world (default benchmarks/scenarios/random_03.toml) with one planner (default "apf"), run as
+bench_obstacles.run runs it (T_FINAL = 150 s, the clearance recorded at every sample, the
+outcome and extremes), once to load the compiled code, then ``--repeats`` times, each between
+two timings of one pin.aba call on the paper's robot (bench_dynamics.aba_call, best of batches).
+
+Prints ``outcome``, ``aba_us`` (the least of the baselines), ``run_wall_s`` (the least of the
+runs) and ``run_wall_over_aba``.
+
+Usage: python benchmarks/bench_obstacle_run.py [--world random_03] [--planner apf] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import timeit
+
+import numpy as np
+from bench_dynamics import aba_call
+from bench_obstacles import SCENARIOS, run
+
+import wmm
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--world", default="random_03")
+    parser.add_argument("--planner", default="apf")
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    job = (str(SCENARIOS / f"{args.world}.toml"), args.planner)
+    aba, _ = aba_call(wmm.load_paper_robot(), np.random.default_rng(0))
+
+    def baseline() -> float:
+        return min(timeit.repeat(aba, number=2000, repeat=5)) / 2000
+
+    row = run(job)  # compiles or loads the kernels
+    bases, walls = [baseline()], []
+    for _ in range(args.repeats):
+        row = run(job)
+        walls.append(row["wall"])
+        bases.append(baseline())
+    print(f"outcome={row['outcome']}")
+    print(f"aba_us={min(bases) * 1e6:.3f}")
+    print(f"run_wall_s={min(walls):.3f}")
+    print(f"run_wall_over_aba={min(walls) / min(bases):.3g}")
+
+
+if __name__ == "__main__":
+    main()
