@@ -287,9 +287,7 @@ class ObstacleDistances:
         apart, and coal the pairs it does not solve. Keeps ``_covered`` (every pair with ρ
         below it is measured) and ``_least`` (the least ρ measured)."""
         self._place(q, t)
-        if self._measured and (self._least_known if least else within <= self._covered
-                               if reach is None else
-                               bool(np.all(self._exact | (self._distance >= reach)))):
+        if self._measured and self._known(within, reach, least):
             return
         if self._shapes is None:  # the witnesses are read for the pairs asked for only
             pin.computeDistances(self.geometry, self.geometry_data)
@@ -321,6 +319,14 @@ class ObstacleDistances:
         self._least = smallest
         self._least_known = least or smallest < self._covered or self._covered == np.inf
         self._measured = True
+
+    def _known(self, within: float, reach: np.ndarray | None, least: bool) -> bool:
+        """Whether this state's measurements already answer the ask of ``_update``."""
+        if least:
+            return self._least_known
+        if reach is None:
+            return within <= self._covered
+        return bool(np.all(self._exact | (self._distance >= reach)))
 
     def closer_than(self, q: np.ndarray, t: float, reach: np.ndarray) -> list[int]:
         """The pairs k (indices into ``pairs``) with ρ_k < reach[k] at (q, t). The compiled
