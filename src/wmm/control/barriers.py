@@ -92,19 +92,27 @@ class PositionBarrier:
         return cast(Callable[..., np.ndarray], hocbf_offsets)
 
 
-def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
+class JointRangeMeasure:
     """h = [q_j − lo_j, hi_j − q_j] for the coordinates q_j, j in ``index``: the rows
     σ_k (q_j, S_j, (Ṡv)_j) with σ = [1…, −1…] and h = σ q_j + [−lo, hi] (exact)."""
-    take = np.concatenate((index, index))
-    sign = np.concatenate((np.ones(len(index)), -np.ones(len(index))))
-    offset = np.concatenate((-np.asarray(lower, dtype=float), upper))
-    signs = sign[:, None]
-    no_rate = np.zeros(2 * len(index))
-    no_rate.flags.writeable = False
 
-    def measure(robot: Robot, terms: Terms
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def __init__(self, index: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+        self.take = np.concatenate((index, index)).astype(np.int64)
+        self.sign = np.concatenate((np.ones(len(index)), -np.ones(len(index))))
+        self.offset = np.concatenate((-np.asarray(lower, dtype=float),
+                                      np.asarray(upper, dtype=float)))
+        self._signs = self.sign[:, None]
+        self._no_rate = np.zeros(2 * len(index))
+        self._no_rate.flags.writeable = False
+
+    def __call__(self, robot: Robot, terms: Terms
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        take, sign = self.take, self.sign
         drift = robot.null_space_rate(terms.q, terms.v)[take]
-        return sign * terms.q[take] + offset, signs * terms.S[take], sign * drift, no_rate
+        return (sign * terms.q[take] + self.offset, self._signs * terms.S[take], sign * drift,
+                self._no_rate)
 
-    return measure
+
+def joint_range_measure(index: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Measure:
+    """The joint-range measure of ``index`` (:class:`JointRangeMeasure`)."""
+    return JointRangeMeasure(index, lower, upper)

@@ -42,15 +42,23 @@ class CentreOfMassMeasure:
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        model, data, q = robot.model, robot.data, terms.q
-        drift_q = robot.null_space_rate(q, terms.v)
-        pin.centerOfMass(model, data, q, terms.qdot, drift_q)
-        com, velocity, accel = data.com[0], data.vcom[0], data.acom[0]
-        jacobian = pin.jacobianCenterOfMass(model, data, True)  # at centerOfMass's kinematics
+        drift_q = robot.null_space_rate(terms.q, terms.v)
+        com, velocity, accel, jacobian = centre_of_mass_motion(robot, terms, drift_q)
         h, dh, drift = np.empty(self.size), np.empty((self.size, len(terms.v))), np.empty(self.size)
         self._rows(self.normals, self.offsets, self.margin, com, velocity, accel, jacobian,
-                   terms.S, q, terms.qdot, drift_q, h, dh, drift)
+                   terms.S, terms.q, terms.qdot, drift_q, h, dh, drift)
         return h, dh, drift, self._no_rate
+
+
+def centre_of_mass_motion(robot: Robot, terms: Terms, drift_q: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """c, ċ, c̈⁰ (at q̈ = Ṡ v = ``drift_q``) and J_c (3 × nv), world axes, from Pinocchio (on
+    ``robot.data``)."""
+    model, data = robot.model, robot.data
+    pin.centerOfMass(model, data, terms.q, terms.qdot, drift_q)
+    com, velocity, accel = data.com[0], data.vcom[0], data.acom[0]
+    jacobian = pin.jacobianCenterOfMass(model, data, True)  # at centerOfMass's kinematics
+    return com, velocity, accel, jacobian
 
 
 def com_barrier(robot: Robot, margin: float, alpha: tuple[float, float]) -> PositionBarrier:

@@ -18,6 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
+from wmm.control.barrier_kernels import com_rows
+
 
 @njit(cache=True)
 def assemble(reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat):
@@ -73,3 +75,61 @@ def assemble(reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat
             A[row, c] /= scale
         b_hat[row] = -drift / scale
     return True
+
+
+@njit(cache=True)
+def _hocbf_block(a, b, row, dh_rows, h, drift, rate, v, alpha_sum, alpha_product):
+    """Rows row… of a = ∂h/∂q·S and b = drift + (α₁ + α₂) (∂h/∂q·S v + rate) + α₁ α₂ h, the
+    arithmetic of wmm.control.barrier_kernels.hocbf_offsets."""
+    for k in range(len(h)):
+        rate_k = rate[k]
+        for c in range(len(v)):
+            a[row + k, c] = dh_rows[k, c]
+            rate_k += dh_rows[k, c] * v[c]
+        b[row + k] = drift[k] + alpha_sum * rate_k + alpha_product * h[k]
+
+
+@njit(cache=True)
+def assemble_stack(v, q, S, qdot, drift_q, speed_index, speed_bounds, range_take, range_sign,
+                   range_offset, com_normals, com_offsets, com_margin, com, com_rate, com_accel,
+                   com_jacobian, given_h, given_dh, given_drift, given_rate, alphas,
+                   reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat):
+    """``assemble`` for the rows of the planned stack (wmm.control.stack_qp), in this order:
+    the speed rows [−e_k; e_k], α_s (c − v, c + v) (wmm.control.barriers.SpeedBarrier), the
+    joint ranges (JointRangeMeasure), the centre of mass's edges
+    (wmm.control.barrier_kernels.com_rows; none if ``com_offsets`` is empty) and rows given as
+    a measure's (h, ∂h/∂q·S, drift, rate) (a distance measure's), the last three by their
+    HOCBF with α = ``alphas`` [α_s, then α₁ + α₂ and α₁ α₂ per measure]; the scratch ``a``,
+    ``b`` of the stack's size and ``direct`` zero. The same arithmetic as the barriers' own
+    rows (±1 products, the same sums in the same order). False if SᵀMS is not positive
+    definite."""
+    nr, row = len(v), 0
+    bounded = len(speed_index)
+    for k in range(bounded):
+        j, bound = speed_index[k], speed_bounds[k]
+        for c in range(nr):  # [−e_k; e_k] as SpeedBarrier's, −0 entries included
+            a[k, c], a[bounded + k, c] = -0.0, 0.0
+        a[k, j], a[bounded + k, j] = -1.0, 1.0
+        b[k], b[bounded + k] = alphas[0] * (bound - v[j]), alphas[0] * (bound + v[j])
+    row = 2 * bounded
+    ranges = len(range_take)
+    for k in range(ranges):
+        j, sign = range_take[k], range_sign[k]
+        rate_k = 0.0
+        for c in range(nr):
+            a[row + k, c] = sign * S[j, c]
+            rate_k += a[row + k, c] * v[c]
+        b[row + k] = (sign * drift_q[j] + alphas[1] * rate_k
+                      + alphas[2] * (sign * q[j] + range_offset[k]))
+    row += ranges
+    edges = len(com_offsets)
+    if edges:
+        h, drift = np.empty(edges), np.empty(edges)
+        com_rows(com_normals, com_offsets, com_margin, com, com_rate, com_accel, com_jacobian,
+                 S, q, qdot, drift_q, h, a[row:row + edges], drift)
+        _hocbf_block(a, b, row, a[row:row + edges], h, drift, np.zeros(edges), v, alphas[3],
+                     alphas[4])
+        row += edges
+    _hocbf_block(a, b, row, given_dh, given_h, given_drift, given_rate, v, alphas[5],
+                 alphas[6])
+    return assemble(reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat)

@@ -1,0 +1,127 @@
+"""The planned stack's limit QP in one compiled call: a fast path of wmm.control.limits.limit_qp.
+
+A planned run's limit QP (wmm.scenario.controller.planned_controller) holds four kinds of
+barrier: the speed limits (wmm.control.barriers.SpeedBarrier), the joint ranges
+(JointRangeMeasure), the centre of mass's edges (wmm.control.com_barrier) and the obstacle
+distances (wmm.control.distance_barrier). ``limit_qp`` builds each barrier's rows in Python (a
+measure and an HOCBF offset call per barrier, Ṡ v once per measure), concatenates them and
+assembles W, Â, b̂ in a second compiled call. For a stack of these kinds only, each at most
+once and in that order (Limits.barriers' order, the distances after it), :class:`StackQP`
+makes the same QP with Ṡ v computed once, Pinocchio's two centre-of-mass calls and the
+distance measure's own call (its broad phase, coal where a pair may be within reach), and one
+compiled call for every row and the assembly (wmm.control.qp_assembly.assemble_stack). The
+arithmetic is the barriers' own in the same order, so the QP is bit-identical to
+``limit_qp``'s (tests/test_stack_qp.py). Any other barrier (friction, ZMP, a user's) or order
+makes :func:`stack_qp` return None, and ``limit_qp`` runs.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from wmm.control.barriers import Barrier, JointRangeMeasure, PositionBarrier, SpeedBarrier
+from wmm.control.com_barrier import CentreOfMassMeasure, centre_of_mass_motion
+from wmm.control.limits import LimitQP
+from wmm.control.qp_assembly import assemble_stack
+from wmm.model.robot import Robot, Terms
+
+SPEED, RANGES, COM, DISTANCES = range(4)
+"""The kinds of barrier StackQP knows, in the order its rows take."""
+
+
+def _kind(barrier: Barrier) -> int | None:
+    """The barrier's kind, None for one StackQP does not know."""
+    if type(barrier) is SpeedBarrier:
+        return SPEED
+    if type(barrier) is not PositionBarrier:
+        return None
+    measure = barrier.measure
+    if type(measure) is JointRangeMeasure:
+        return RANGES
+    if type(measure) is CentreOfMassMeasure:
+        return COM
+    # a distance measure's module is loaded already if the stack has one (it pulls in coal)
+    distance = sys.modules.get("wmm.control.distance_barrier")
+    if distance is not None and type(measure) is distance.DistanceMeasure:
+        return DISTANCES
+    return None
+
+
+def stack_qp(robot: Robot, barriers: Sequence[Barrier]) -> StackQP | None:
+    """The compiled QP of these barriers, or None if some barrier (or their order) is not one
+    StackQP knows (module docstring)."""
+    kinds = [_kind(barrier) for barrier in barriers]
+    if None in kinds or kinds != sorted(set(kinds)):  # type: ignore[type-var]
+        return None
+    return StackQP(robot, dict(zip(kinds, barriers, strict=True)))  # type: ignore[arg-type]
+
+
+class StackQP:
+    """``limit_qp(robot, terms, barriers)`` for a stack of known barriers; the returned
+    LimitQP's arrays are this object's buffers, overwritten by its next call."""
+
+    def __init__(self, robot: Robot, barriers: dict[int, Barrier]):
+        n, nv, inputs = robot.n_reduced, robot.nv, robot.n_inputs
+        self._nv = nv
+        self._size = size = sum(barrier.size for barrier in barriers.values())
+        alphas = np.zeros(7)
+        speed = barriers.get(SPEED)
+        self._speed_index, self._speed_bounds = np.zeros(0, dtype=np.int64), np.zeros(0)
+        if isinstance(speed, SpeedBarrier):
+            self._speed_index = np.flatnonzero(np.isfinite(speed.bounds)).astype(np.int64)
+            self._speed_bounds = np.array(speed.bounds[self._speed_index], dtype=float)
+            alphas[0] = speed.alpha
+        ranges = barriers.get(RANGES)
+        self._take, self._sign, self._offset = np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
+        if isinstance(ranges, PositionBarrier):
+            measure = ranges.measure
+            assert isinstance(measure, JointRangeMeasure)
+            self._take, self._sign, self._offset = measure.take, measure.sign, measure.offset
+            alphas[1:3] = _hocbf_gains(ranges)
+        com = barriers.get(COM)
+        self._com: CentreOfMassMeasure | None = None
+        self._normals, self._edges, self._margin = np.zeros((0, 2)), np.zeros(0), 0.0
+        self._no_com = (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros((3, nv)))
+        if isinstance(com, PositionBarrier):
+            self._com = measure_com = com.measure  # type: ignore[assignment]
+            assert isinstance(measure_com, CentreOfMassMeasure)
+            self._normals = np.ascontiguousarray(measure_com.normals, dtype=float)
+            self._edges = np.ascontiguousarray(measure_com.offsets, dtype=float)
+            self._margin = float(measure_com.margin)
+            alphas[3:5] = _hocbf_gains(com)
+        distances = barriers.get(DISTANCES)
+        self._distances = distances.measure if isinstance(distances, PositionBarrier) else None
+        self._no_rows = (np.zeros(0), np.zeros((0, n)), np.zeros(0), np.zeros(0))
+        if isinstance(distances, PositionBarrier):
+            alphas[5:7] = _hocbf_gains(distances)
+        self._alphas = alphas
+        self._a, self._b = np.empty((size, n)), np.empty(size)
+        self._direct = np.zeros((size, inputs))
+        self._W, self._A, self._b_hat = (np.empty((inputs, inputs)), np.empty((size, inputs)),
+                                         np.empty(size))
+        self._reduced_input = robot.reduced_input
+
+    def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
+        """The QP at this state (``limit_qp``'s, bit for bit)."""
+        q, v = terms.q, terms.v
+        drift_q = robot.axle.drift(q, v, np.zeros(self._nv))  # Ṡ v: robot.null_space_rate
+        com = (self._no_com if self._com is None
+               else centre_of_mass_motion(robot, terms, drift_q))
+        given = self._no_rows if self._distances is None else self._distances(robot, terms)
+        if not assemble_stack(v, q, terms.S, terms.qdot, drift_q, self._speed_index,
+                              self._speed_bounds, self._take, self._sign, self._offset,
+                              self._normals, self._edges, self._margin, *com, *given,
+                              self._alphas, terms.reduced_mass, self._reduced_input,
+                              terms.S.T @ terms.h, self._a, self._b, self._direct, self._W,
+                              self._A, self._b_hat):
+            raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
+        return LimitQP(self._W, self._A, self._b_hat)
+
+
+def _hocbf_gains(barrier: PositionBarrier) -> tuple[float, float]:
+    """α₁ + α₂ and α₁ α₂, as PositionBarrier.rows computes them."""
+    a1, a2 = barrier.alpha
+    return a1 + a2, a1 * a2
