@@ -88,6 +88,12 @@ class DistanceMeasure:
                         for body, _ in distances.pairs]
         self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
         self._moving_joints = sorted(set(self._joints))
+        data, joints = self._data, self._moving_joints
+        # live views of Pinocchio's buffers (forwardKinematics writes them in place)
+        self._speeds = [(data.v[j].linear, data.v[j].angular) for j in joints]
+        self._poses = [(data.oMi[j].rotation, data.oMi[j].translation) for j in joints]
+        self._placements = np.zeros((len(joints), 4, 4))
+        self._placements[:, 3, 3] = 1.0
         self._joint_of_pair = np.searchsorted(self._moving_joints, self._joints)
         self._obstacle_of_pair = np.array([k for _, k in distances.pairs])
         obstacles = distances.world.obstacles
@@ -107,11 +113,11 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
-        data, joints = self._data, self._moving_joints
-        twists = [data.v[j].vector.tolist() for j in joints]
-        linear = np.array([math.hypot(x, y, z) for x, y, z, _, _, _ in twists])
-        angular = np.array([math.hypot(x, y, z) for _, _, _, x, y, z in twists])
-        placements = np.array([data.oMi[j].homogeneous for j in joints])
+        linear = np.array([math.hypot(*v.tolist()) for v, _ in self._speeds])
+        angular = np.array([math.hypot(*w.tolist()) for _, w in self._speeds])
+        placements = self._placements  # the joints' homogeneous placements, filled in place
+        for k, (rotation, translation) in enumerate(self._poses):
+            placements[k, :3, :3], placements[k, :3, 3] = rotation, translation
         for k in self._waypoint_obstacles:
             self._obstacle_speed[k] = math.hypot(
                 *self.distances.world.obstacles[k].velocity(terms.t))
@@ -130,7 +136,7 @@ class DistanceMeasure:
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
             distances = self.distances.distances(terms.q, terms.t)
             reference = self._reference = _Reference(
-                placements, self._obstacle_positions(terms.t), distances,
+                placements.copy(), self._obstacle_positions(terms.t), distances,
                 bool(np.any(distances < reach + SURE)))
             self._since_reference = 0
             if not reference.near:
@@ -144,8 +150,12 @@ class DistanceMeasure:
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot,
-                              robot.null_space_rate(terms.q, terms.v))
+        return self.at(robot, terms, robot.null_space_rate(terms.q, terms.v))
+
+    def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate)."""
+        pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
         reach, near = self.near(terms)
         self.rows_computed += len(near)
         h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from wmm.control.com_barrier import CentreOfMassMeasure, centre_of_mass_motion
 from wmm.control.limits import LimitQP
 from wmm.control.qp_assembly import assemble_stack
 from wmm.model.robot import Robot, Terms
+
+if TYPE_CHECKING:
+    from wmm.control.distance_barrier import DistanceMeasure
 
 SPEED, RANGES, COM, DISTANCES = range(4)
 """The kinds of barrier StackQP knows, in the order its rows take."""
@@ -93,7 +97,8 @@ class StackQP:
             self._margin = float(measure_com.margin)
             alphas[3:5] = _hocbf_gains(com)
         distances = barriers.get(DISTANCES)
-        self._distances = distances.measure if isinstance(distances, PositionBarrier) else None
+        self._distances: DistanceMeasure | None = (
+            distances.measure if isinstance(distances, PositionBarrier) else None)  # type: ignore[assignment]
         self._no_rows = (np.zeros(0), np.zeros((0, n)), np.zeros(0), np.zeros(0))
         if isinstance(distances, PositionBarrier):
             alphas[5:7] = _hocbf_gains(distances)
@@ -110,7 +115,8 @@ class StackQP:
         drift_q = robot.axle.drift(q, v, np.zeros(self._nv))  # Ṡ v: robot.null_space_rate
         com = (self._no_com if self._com is None
                else centre_of_mass_motion(robot, terms, drift_q))
-        given = self._no_rows if self._distances is None else self._distances(robot, terms)
+        given = (self._no_rows if self._distances is None
+                 else self._distances.at(robot, terms, drift_q))
         if not assemble_stack(v, q, terms.S, terms.qdot, drift_q, self._speed_index,
                               self._speed_bounds, self._take, self._sign, self._offset,
                               self._normals, self._edges, self._margin, *com, *given,
