@@ -216,7 +216,7 @@ class LimitedController:
         self._solver = active_set
         from wmm.control.stack_qp import stack_qp  # numba: imported where a QP is built
 
-        self._stack = stack_qp(robot, self.barriers)
+        self.stack = stack_qp(robot, self.barriers)
         """The compiled QP of a stack of known barriers (wmm.control.stack_qp), else None."""
         self._previous = np.zeros(2 * p + 2 * n, dtype=np.int64)
         self._working = np.zeros_like(self._previous)
@@ -252,8 +252,8 @@ class LimitedController:
         if self.last is not None and state == self._last_state:
             solution = self.last
         else:
-            problem = (limit_qp(robot, terms, self.barriers) if self._stack is None
-                       else self._stack(robot, terms))
+            problem = (limit_qp(robot, terms, self.barriers) if self.stack is None
+                       else self.stack(robot, terms))
             if ((np.abs(tau_nominal) <= self.limits.torque).all()
                     and (problem.A @ tau_nominal >= problem.b).all()):
                 solution = Solution(tau_nominal, self._no_slack, True, False)
