@@ -321,7 +321,8 @@ class LimitedController:
         stats = self.statistics
         stats.evaluations += 1
         stats.solves += solution.active
-        worst = float(solution.slack.max(initial=0.0))
+        worst = (0.0 if solution.slack is self._no_slack  # τ_nom feasible: no slack
+                 else float(solution.slack.max(initial=0.0)))
         stats.max_slack = max(stats.max_slack, worst)
         stats.slack_evaluations += worst > SLACK_TOLERANCE
         stats.failures += not solution.solved

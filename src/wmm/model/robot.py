@@ -94,6 +94,10 @@ class Robot:
         self.arm_indices = tuple(i for i in range(3, self.nv) if i not in self.wheel_indices)
         """Positions in q of the joints driven directly: θ = q[arm_indices], θ̇ = v[2:]."""
         self._null_space_template = self._constant_null_space_rows()
+        self._ee_position = self.data.oMf[self.ee_id].translation
+        """A live view of the end-effector frame's position in ``data`` (Pinocchio writes it in
+        place)."""
+        self._wheel_cache: tuple[bytes, list[np.ndarray]] | None = None
         self._reduced_input = self._reduced_input_matrix()
         self._reduced_input_inverse = (
             np.linalg.inv(self._reduced_input) if self.n_inputs == self.n_reduced
@@ -296,10 +300,19 @@ class Robot:
         return self.axle.drift(q, v, np.zeros(self.nv))
 
     def _wheel_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
-        """Jacobians (world axes, linear then angular) of the right and left wheel frames."""
+        """Jacobians (world axes, linear then angular) of the right and left wheel frames,
+        read-only; the last q's are kept (a sample's records ask for A(q) and B(q) at one q)."""
+        key = q.tobytes()
+        if self._wheel_cache is not None and self._wheel_cache[0] == key:
+            return self._wheel_cache[1]
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        return [pin.getFrameJacobian(self.model, self.data, i, _WORLD) for i in self.wheel_ids]
+        jacobians = [pin.getFrameJacobian(self.model, self.data, i, _WORLD)
+                     for i in self.wheel_ids]
+        for jacobian in jacobians:
+            jacobian.flags.writeable = False
+        self._wheel_cache = (key, jacobians)
+        return jacobians
 
     def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
@@ -458,7 +471,7 @@ class Robot:
         J[:3] = pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD)[:3] @ S
         J[3] = S[_YAW]
         X = np.empty(4)
-        X[:3], X[3] = data.oMf[self.ee_id].translation, q[_YAW]
+        X[:3], X[3] = self._ee_position, q[_YAW]
         return Terms(q, v, S, qdot, M, h, G, X, J)
 
 
