@@ -47,19 +47,27 @@ def com_rows(normals, offsets, margin, com, com_rate, com_accel, com_jacobian, S
 @njit(cache=True)
 def distance_screen(linear, angular, obstacle_speed, joint_of_pair, obstacle_of_pair, radius,
                     margin, alpha, buffer, placements, reference_placements,
-                    reference_distances, obstacle_travel, sure, reach):
+                    reference_distances, moving, positions, reference_positions, sure, reach):
     """Fill every pair's reach = margin + c/α₁ + δ, c = ‖v_j‖ + ‖ω_j‖ R_b + ‖ṗ_o‖ (per moving
     joint j its speeds ``linear``, ``angular``; per obstacle o ``obstacle_speed``); return
     whether every pair's distance bound ρ₀ − ‖o_j − o_j,0‖ − √(3 − tr R_j,0ᵀR_j) R_b − ‖Δp_o‖
     (the joints' placements o, R as homogeneous 4 × 4 matrices, now and at the reference, the
-    reference's distances, the obstacles' travel since) is at least its reach + ``sure`` (False
-    without a reference: ``reference_distances`` empty)."""
+    reference's distances; Δp_o for the ``moving`` obstacles, rows of ``positions`` now and of
+    ``reference_positions``, 0 for the others) is at least its reach + ``sure`` (False without
+    a reference: ``reference_distances`` empty)."""
     for k in range(len(reach)):
         j = joint_of_pair[k]
         speed = linear[j] + angular[j] * radius[k] + obstacle_speed[obstacle_of_pair[k]]
         reach[k] = margin + speed / alpha + buffer
     if len(reference_distances) == 0:
         return False
+    travel = np.zeros(len(obstacle_speed))
+    for i in range(len(moving)):
+        squared = 0.0
+        for c in range(3):
+            step = positions[i, c] - reference_positions[i, c]
+            squared += step * step
+        travel[moving[i]] = math.sqrt(squared)
     joints = len(linear)
     shift, turn = np.empty(joints), np.empty(joints)
     for j in range(joints):
@@ -72,7 +80,7 @@ def distance_screen(linear, angular, obstacle_speed, joint_of_pair, obstacle_of_
         shift[j], turn[j] = math.sqrt(squared), math.sqrt(max(3.0 - trace, 0.0))
     for k in range(len(reach)):
         j = joint_of_pair[k]
-        moved = shift[j] + turn[j] * radius[k] + obstacle_travel[obstacle_of_pair[k]]
+        moved = shift[j] + turn[j] * radius[k] + travel[obstacle_of_pair[k]]
         if reference_distances[k] - moved < reach[k] + sure:
             return False
     return True

@@ -99,6 +99,9 @@ class DistanceMeasure:
         obstacles = distances.world.obstacles
         self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
         self._moving_obstacles = [k for k, o in enumerate(obstacles) if o.moving]
+        self._moving = np.array(self._moving_obstacles, dtype=np.int64)
+        self._nowhere = (np.zeros((0, 3)), np.zeros((0, 3)))
+        self._no_distances = np.zeros(0)
         self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
@@ -122,15 +125,17 @@ class DistanceMeasure:
             self._obstacle_speed[k] = math.hypot(
                 *self.distances.world.obstacles[k].velocity(terms.t))
         reference, reach = self._reference, np.empty(self.size)
-        travel = np.zeros(len(self._obstacle_speed))
-        if reference is not None and self._moving_obstacles:
-            step = self._obstacle_positions(terms.t) - reference.obstacles
-            travel[self._moving_obstacles] = np.sqrt(np.einsum("ki,ki->k", step, step))
-        before, measured = ((placements, np.zeros(0)) if reference is None
-                            else (reference.placements, reference.distances))
+        if reference is None:
+            before, measured, positions, then = placements, self._no_distances, *self._nowhere
+        else:
+            before, measured, then = (reference.placements, reference.distances,
+                                      reference.obstacles)
+            positions = (self._obstacle_positions(terms.t) if self._moving_obstacles
+                         else self._nowhere[0])
         if self._screen(linear, angular, self._obstacle_speed, self._joint_of_pair,
                         self._obstacle_of_pair, self._radius, self.margin, self.alpha,
-                        self.buffer, placements, before, measured, travel, SURE, reach):
+                        self.buffer, placements, before, measured, self._moving, positions,
+                        then, SURE, reach):
             return reach, []
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
@@ -144,9 +149,10 @@ class DistanceMeasure:
         return reach, self.distances.closer_than(terms.q, terms.t, reach)
 
     def _obstacle_positions(self, t: float) -> np.ndarray:
-        """The moving obstacles' centres (rows) at t."""
+        """The moving obstacles' centres (rows, 0 × 3 without any) at t."""
         obstacles = self.distances.world.obstacles
-        return np.array([obstacles[k].position(t) for k in self._moving_obstacles])
+        return np.array([obstacles[k].position(t) for k in self._moving_obstacles],
+                        dtype=float).reshape(-1, 3)
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -18,8 +18,8 @@ makes :func:`stack_qp` return None, and ``limit_qp`` runs.
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -108,6 +108,7 @@ class StackQP:
         self._W, self._A, self._b_hat = (np.empty((inputs, inputs)), np.empty((size, inputs)),
                                          np.empty(size))
         self._reduced_input = robot.reduced_input
+        self._assemble = cast(Callable[..., bool], assemble_stack)
 
     def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
         """The QP at this state (``limit_qp``'s, bit for bit)."""
@@ -117,7 +118,7 @@ class StackQP:
                else centre_of_mass_motion(robot, terms, drift_q))
         given = (self._no_rows if self._distances is None
                  else self._distances.at(robot, terms, drift_q))
-        if not assemble_stack(v, q, terms.S, terms.qdot, drift_q, self._speed_index,
+        if not self._assemble(v, q, terms.S, terms.qdot, drift_q, self._speed_index,
                               self._speed_bounds, self._take, self._sign, self._offset,
                               self._normals, self._edges, self._margin, *com, *given,
                               self._alphas, terms.reduced_mass, self._reduced_input,
