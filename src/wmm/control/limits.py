@@ -42,6 +42,10 @@ without a solve: the limited loop equals the nominal one away from the constrain
 dense primal active-set method solves it exactly (wmm.control.active_set, compiled with
 numba), warm-started from the previous step's active set: one KKT solve while the active set
 does not change.
+
+The rows and W come from ``limit_qp`` (each barrier's rows, then one compiled assembly), or,
+for a stack of the planned run's barrier kinds only, from one compiled call that makes the same
+QP bit for bit (wmm.control.stack_qp; ``LimitedController.stack``).
 """
 
 from __future__ import annotations

@@ -69,7 +69,6 @@ class StackQP:
 
     def __init__(self, robot: Robot, barriers: dict[int, Barrier]):
         n, nv, inputs = robot.n_reduced, robot.nv, robot.n_inputs
-        self._nv = nv
         self._size = size = sum(barrier.size for barrier in barriers.values())
         alphas = np.zeros(7)
         speed = barriers.get(SPEED)
@@ -113,7 +112,7 @@ class StackQP:
     def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
         """The QP at this state (``limit_qp``'s, bit for bit)."""
         q, v = terms.q, terms.v
-        drift_q = robot.axle.drift(q, v, np.zeros(self._nv))  # Ṡ v: robot.null_space_rate
+        drift_q = robot.null_space_rate(q, v)  # Ṡ v, once for every measure
         com = (self._no_com if self._com is None
                else centre_of_mass_motion(robot, terms, drift_q))
         given = (self._no_rows if self._distances is None
