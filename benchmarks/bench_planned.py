@@ -13,6 +13,8 @@ bench_obstacles.py does (at least T_FINAL, SETTLE after its timed reference) and
 * ``wall_per_rhs_over_aba``: wall_s / (rhs × aba): the run's cost per right-hand side, the
   records included, in ``pin.aba`` calls; ``cpu_per_rhs_over_aba`` the same in CPU time
   (``cpu_s``, the process's; the aba timed in CPU time too), steadier on a shared machine;
+* ``qp_rows``: ``stack`` where the limit QP's rows come from one compiled call
+  (wmm.control.stack_qp), ``limit_qp`` on the readable path;
 * ``outcome``, ``time_to_goal_s``, ``min_clearance_m``: what the run achieved;
 * ``lam_kkt_over_aba``, ``lam_over_aba``: one λ record at the run's sampled states, by the KKT
   solve (wmm.dynamics.kkt.constrained_dynamics, the recorder before) and by the recorder
@@ -48,8 +50,9 @@ from wmm.simulation.simulate import SimulationResult, simulate
 from wmm.world.proximity import ObstacleDistances
 
 
-def planned_run(world: str) -> tuple[SimulationResult, dict]:
-    """The world's planned run as bench_obstacles.run makes it, and its summary."""
+def planned_run(world: str) -> tuple[SimulationResult, dict, str]:
+    """The world's planned run as bench_obstacles.run makes it, its summary, and which rows
+    the limit QP took (``stack``: wmm.control.stack_qp; ``limit_qp``: the readable path)."""
     path = SCENARIOS / f"{world}.toml"
     robot = wmm.load_paper_robot()
     raw = tomllib.loads(path.read_text())
@@ -66,7 +69,8 @@ def planned_run(world: str) -> tuple[SimulationResult, dict]:
                       recorders={"clearance": lambda robot, terms, tau, t:
                                  distances.clearance(terms.q, t)})
     record_contact(robot, scenario, result)
-    return result, summarize(robot, result, scenario.goal_X)
+    rows = "limit_qp" if controller.stack is None else "stack"  # type: ignore[attr-defined]
+    return result, summarize(robot, result, scenario.goal_X), rows
 
 
 def aba_seconds(timer=time.perf_counter) -> float:
@@ -122,11 +126,12 @@ def main() -> None:
     parser.add_argument("--compare", type=Path)
     args = parser.parse_args()
     aba, aba_cpu = aba_seconds(), aba_seconds(time.process_time)
-    result, summary = planned_run(args.world)
+    result, summary, rows = planned_run(args.world)
     aba = min(aba, aba_seconds())  # before and after the run: the machine's load changes
     aba_cpu = min(aba_cpu, aba_seconds(time.process_time))
     rhs = result.rhs_evaluations
     print(f"world={args.world}")
+    print(f"qp_rows={rows}")
     print(f"aba_us={aba * 1e6:.3f}")
     print(f"rhs={rhs}")
     print(f"steps={result.steps}")

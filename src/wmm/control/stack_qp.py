@@ -68,46 +68,56 @@ class StackQP:
     LimitQP's arrays are this object's buffers, overwritten by its next call."""
 
     def __init__(self, robot: Robot, barriers: dict[int, Barrier]):
-        n, nv, inputs = robot.n_reduced, robot.nv, robot.n_inputs
-        self._size = size = sum(barrier.size for barrier in barriers.values())
-        alphas = np.zeros(7)
-        speed = barriers.get(SPEED)
-        self._speed_index, self._speed_bounds = np.zeros(0, dtype=np.int64), np.zeros(0)
-        if isinstance(speed, SpeedBarrier):
-            self._speed_index = np.flatnonzero(np.isfinite(speed.bounds)).astype(np.int64)
-            self._speed_bounds = np.array(speed.bounds[self._speed_index], dtype=float)
-            alphas[0] = speed.alpha
-        ranges = barriers.get(RANGES)
-        self._take, self._sign, self._offset = np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
-        if isinstance(ranges, PositionBarrier):
-            measure = ranges.measure
-            assert isinstance(measure, JointRangeMeasure)
-            self._take, self._sign, self._offset = measure.take, measure.sign, measure.offset
-            alphas[1:3] = _hocbf_gains(ranges)
-        com = barriers.get(COM)
-        self._com: CentreOfMassMeasure | None = None
-        self._normals, self._edges, self._margin = np.zeros((0, 2)), np.zeros(0), 0.0
-        self._no_com = (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros((3, nv)))
-        if isinstance(com, PositionBarrier):
-            self._com = measure_com = com.measure  # type: ignore[assignment]
-            assert isinstance(measure_com, CentreOfMassMeasure)
-            self._normals = np.ascontiguousarray(measure_com.normals, dtype=float)
-            self._edges = np.ascontiguousarray(measure_com.offsets, dtype=float)
-            self._margin = float(measure_com.margin)
-            alphas[3:5] = _hocbf_gains(com)
+        n, inputs = robot.n_reduced, robot.n_inputs
+        size = sum(barrier.size for barrier in barriers.values())
+        self._alphas = np.zeros(7)
+        """α_s, then α₁ + α₂ and α₁ α₂ for the joint ranges, the centre of mass, the distances."""
+        self._speed_rows(barriers.get(SPEED))
+        self._range_rows(barriers.get(RANGES))
+        self._com_rows(barriers.get(COM), robot.nv)
         distances = barriers.get(DISTANCES)
-        self._distances: DistanceMeasure | None = (
-            distances.measure if isinstance(distances, PositionBarrier) else None)  # type: ignore[assignment]
+        self._distances: DistanceMeasure | None = None
         self._no_rows = (np.zeros(0), np.zeros((0, n)), np.zeros(0), np.zeros(0))
         if isinstance(distances, PositionBarrier):
-            alphas[5:7] = _hocbf_gains(distances)
-        self._alphas = alphas
+            self._distances = distances.measure  # type: ignore[assignment]
+            self._alphas[5:7] = _hocbf_gains(distances)
         self._a, self._b = np.empty((size, n)), np.empty(size)
         self._direct = np.zeros((size, inputs))
         self._W, self._A, self._b_hat = (np.empty((inputs, inputs)), np.empty((size, inputs)),
                                          np.empty(size))
         self._reduced_input = robot.reduced_input
         self._assemble = cast(Callable[..., bool], assemble_stack)
+
+    def _speed_rows(self, speed: Barrier | None) -> None:
+        """The bounded coordinates and their bounds (none without a speed barrier)."""
+        self._speed_index, self._speed_bounds = np.zeros(0, dtype=np.int64), np.zeros(0)
+        if isinstance(speed, SpeedBarrier):
+            self._speed_index = np.flatnonzero(np.isfinite(speed.bounds)).astype(np.int64)
+            self._speed_bounds = np.array(speed.bounds[self._speed_index], dtype=float)
+            self._alphas[0] = speed.alpha
+
+    def _range_rows(self, ranges: Barrier | None) -> None:
+        """The joint-range measure's coordinates, signs and offsets (none without one)."""
+        self._take, self._sign, self._offset = np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
+        if isinstance(ranges, PositionBarrier):
+            measure = ranges.measure
+            assert isinstance(measure, JointRangeMeasure)
+            self._take, self._sign, self._offset = measure.take, measure.sign, measure.offset
+            self._alphas[1:3] = _hocbf_gains(ranges)
+
+    def _com_rows(self, com: Barrier | None, nv: int) -> None:
+        """The support polygon's edges and the margin (no edges without the barrier)."""
+        self._com: CentreOfMassMeasure | None = None
+        self._normals, self._edges, self._margin = np.zeros((0, 2)), np.zeros(0), 0.0
+        self._no_com = (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros((3, nv)))
+        if isinstance(com, PositionBarrier):
+            measure = com.measure
+            assert isinstance(measure, CentreOfMassMeasure)
+            self._com = measure
+            self._normals = np.ascontiguousarray(measure.normals, dtype=float)
+            self._edges = np.ascontiguousarray(measure.offsets, dtype=float)
+            self._margin = float(measure.margin)
+            self._alphas[3:5] = _hocbf_gains(com)
 
     def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
         """The QP at this state (``limit_qp``'s, bit for bit)."""
