@@ -54,6 +54,7 @@ from wmm.model.robot import Robot
 from wmm.planning.base_motion import base_motion
 from wmm.planning.reference import reduced_steps
 from wmm.planning.shortcut import Rates, Shortcutter, polyline_from_path, shortcut
+from wmm.planning.validity import validity_test
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances
 
@@ -113,6 +114,8 @@ class _Search:
         self.high = np.max(points, axis=0) + WORKSPACE_MARGIN
         self.distances = ObstacleDistances(robot, world) if world.obstacles else None
         self.standing = None if upright is None else standing_test(robot, upright)
+        self.compiled = None if self.distances is None else validity_test(
+            robot, self.distances, upright, margin, time)
         self.answers: dict[bytes, bool] = {}
         self.checks = 0
 
@@ -127,7 +130,7 @@ class _Search:
         if answer is None:
             if len(self.answers) >= ANSWERS_KEPT:
                 self.answers.clear()
-            answer = self.answers[key] = (
+            answer = self.answers[key] = self.compiled(q) if self.compiled is not None else (
                 (self.standing is None or self.standing(q))
                 and (self.distances is None or self.distances.clear(q, self.time, self.margin)))
         return answer

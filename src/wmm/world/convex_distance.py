@@ -344,3 +344,37 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
             first_point[k, axis] = core_a - radius_a * n
             second_point[k, axis] = core_b + radius_b * n
     return left, least
+
+
+CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
+"""``pairs_clear`` outcomes."""
+
+
+@njit(cache=True)
+def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance,
+                pending):
+    """Whether every pair k (shapes first[k], second[k]) is at least ``margin`` apart, decided
+    where the compiled ρ is more than ``band`` from it: CLEAR when every pair is shown
+    ρ ≥ margin + band (by its bounding balls, a separating plane or GJK's ρ), COLLIDING at the
+    first pair with ρ < margin − band, else UNDECIDED with pending[k] = True for the pairs
+    within the band or unsolved (touching, penetrating: see ``gjk``) — another test decides
+    those."""
+    w, a, b, weights, trial = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), \
+        np.zeros(4), np.zeros(4)
+    undecided = False
+    for k in range(len(first)):
+        pending[k] = False
+        i, j = first[k], second[k]
+        if _lower_bound(bounds, placements, i, j) >= margin + band:
+            continue
+        radii = _radius(kinds, sizes, i) + _radius(kinds, sizes, j)
+        outcome, delta, _, _, _, _, _, _ = gjk(kinds, sizes, placements, i, j,
+                                               margin + band + radii, tolerance, w, a, b,
+                                               weights, trial)
+        if outcome == BEYOND or (outcome == SOLVED and delta - radii >= margin + band):
+            continue
+        if outcome == SOLVED and delta - radii < margin - band:
+            return COLLIDING
+        pending[k] = True
+        undecided = True
+    return UNDECIDED if undecided else CLEAR

@@ -1,0 +1,205 @@
+"""The planners' validity check compiled: standing and clear of the obstacles in one call.
+
+The check of wmm.planning.roadmap (``_Search.stands``) asks, at a configuration q, whether
+static_margin(robot, q) ≥ ``upright`` (wmm.dynamics.contact.standing_test) and whether every
+(control body, obstacle) pair is at least ``margin`` apart (ObstacleDistances.clear, coal's
+collision test with that security margin). Here one compiled call computes, from q:
+
+- the joints' placements ᵒM_i = ᵒM_λ(i) · ᴸM_i · M_J(q_i) (λ: the parent; ᴸM_i Pinocchio's
+  jointPlacements; M_J a rotation by q_i about the joint's axis u, R = I cos q_i +
+  sin q_i [u]× + (1 − cos q_i) u uᵀ, or a translation u q_i), as Pinocchio's kinematics;
+- the centre of mass c = Σ m_i (R_i l_i + p_i) / Σ m_i (l_i: body i's lever) and the tip
+  margin m = min_e (u_e · Rᵀ(φ)(c_xy − q_xy) − c_e) over the support's edges;
+- the bodies' placements ᵒM_b = ᵒM_j(b) · ʲM_b and, by the compiled GJK of
+  wmm.world.convex_distance (``pairs_clear``), whether every pair has ρ ≥ margin.
+
+The same boolean as the reference tests at every q: each answer is taken where it is decided
+by far more than the two computations can differ, else the reference decides. The tip margin
+decides where |m − upright| > MARGIN_ROUNDING (s + Σ m_i (‖p_i‖₁ + ‖l_i‖₁)/Σ m_i), s as in
+standing_test (1 + max_e |c_e| + |p_x| + |p_y|): the placements and the sums are Pinocchio's up
+to the order of a few roundings each (2⁻⁵³ relative to the terms), 10⁻¹² is thousands of times
+that; else static_margin decides. A pair decides where |ρ − margin| > CLEARANCE_BAND: the
+compiled ρ is within its GJK tolerance (1e-10 m) of the distance, coal's collision test within
+its own (1e-6 relative, errors measured ~1e-7 m on cylinders: wmm.world.proximity); else, and
+for the pairs the compiled GJK leaves to coal (touching, penetrating), coal's test of those pairs
+decides (ObstacleDistances.pairs_clear). Supported: joints revolute or prismatic about any
+axis (one coordinate each) and primitive bodies (ObstacleDistances.compiled); ``validity_test``
+is None otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+from wmm.dynamics.contact import MARGIN_ROUNDING, robot_support, static_margin
+from wmm.model.robot import Robot
+from wmm.world.convex_distance import CLEAR, COLLIDING, pairs_clear
+from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
+
+CLEARANCE_BAND = 1e-5
+"""m about the margin within which coal's collision test decides a pair (see the docstring)."""
+REVOLUTE, PRISMATIC = 0, 1
+"""Joint kinds of the compiled kinematics."""
+_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+STANDS, FALLS, UNSURE = 0, 1, 2
+"""Outcomes of the compiled tip-margin test."""
+
+
+def _joint_table(robot: Robot) -> tuple[np.ndarray, np.ndarray] | None:
+    """Per joint (the universe first): (parent, kind, index in q) and the unit axis; None when
+    a joint is neither revolute nor prismatic about an axis with one coordinate."""
+    model = robot.model
+    table, axes = [(0, REVOLUTE, -1)], [(0.0, 0.0, 1.0)]
+    for index in range(1, model.njoints):
+        joint = model.joints[index]
+        name = joint.shortname().removeprefix("JointModel")
+        if name in ("RevoluteUnaligned", "PrismaticUnaligned"):
+            axis = tuple(np.asarray(joint.extract().axis, dtype=float).tolist())
+            kind = REVOLUTE if name.startswith("Revolute") else PRISMATIC
+        elif len(name) == 2 and name[0] in "RP" and name[1] in _AXES:
+            axis, kind = _AXES[name[1]], REVOLUTE if name[0] == "R" else PRISMATIC
+        else:
+            return None
+        table.append((model.parents[index], kind, joint.idx_q))
+        axes.append(axis)
+    return np.array(table, dtype=np.int64), np.array(axes)
+
+
+@njit(cache=True)
+def _product(left, right, out):
+    """out = left · right (4 × 4 homogeneous; out distinct from both)."""
+    for row in range(4):
+        for column in range(4):
+            value = 0.0
+            for inner in range(4):
+                value += left[row, inner] * right[inner, column]
+            out[row, column] = value
+
+
+@njit(cache=True)
+def _kinematics(q, joints, axes, joint_placements, frames, motion, local):
+    """frames[i] = ᵒM_i at q (module docstring); motion, local: 4 × 4 scratch."""
+    frames[0] = np.eye(4)
+    for i in range(1, len(joints)):
+        parent, kind, index = joints[i, 0], joints[i, 1], joints[i, 2]
+        ux, uy, uz = axes[i, 0], axes[i, 1], axes[i, 2]
+        motion[:] = np.eye(4)
+        if kind == REVOLUTE:
+            cos, sin = math.cos(q[index]), math.sin(q[index])
+            rest = 1.0 - cos
+            motion[0, 0], motion[0, 1], motion[0, 2] = (cos + rest * ux * ux,
+                                                        rest * ux * uy - sin * uz,
+                                                        rest * ux * uz + sin * uy)
+            motion[1, 0], motion[1, 1], motion[1, 2] = (rest * ux * uy + sin * uz,
+                                                        cos + rest * uy * uy,
+                                                        rest * uy * uz - sin * ux)
+            motion[2, 0], motion[2, 1], motion[2, 2] = (rest * ux * uz - sin * uy,
+                                                        rest * uy * uz + sin * ux,
+                                                        cos + rest * uz * uz)
+        else:
+            motion[0, 3], motion[1, 3], motion[2, 3] = ux * q[index], uy * q[index], uz * q[index]
+        _product(joint_placements[i], motion, local)
+        _product(frames[parent], local, frames[i])
+
+
+@njit(cache=True)
+def _tip_margin(q, frames, inertias, edges, bound, rounding):
+    """STANDS / FALLS: the tip margin of the centre of mass of ``frames`` is above / below
+    ``bound`` by more than the rounding band; else UNSURE (module docstring). inertias[i] =
+    (m_i, l_i); edges[e] = (u_x, u_y, c)."""
+    cx = cy = mass = spread = 0.0
+    for i in range(len(inertias)):
+        m = inertias[i, 0]
+        px = py = 0.0
+        for axis in range(3):
+            px += frames[i, 0, axis] * inertias[i, 1 + axis]
+            py += frames[i, 1, axis] * inertias[i, 1 + axis]
+            spread += m * (abs(frames[i, axis, 3]) + abs(inertias[i, 1 + axis]))
+        cx += m * (px + frames[i, 0, 3])
+        cy += m * (py + frames[i, 1, 3])
+        mass += m
+    dx, dy = cx / mass - q[0], cy / mass - q[1]
+    cos, sin = math.cos(q[2]), math.sin(q[2])
+    px, py = cos * dx + sin * dy, -sin * dx + cos * dy
+    margin, scale = np.inf, 0.0
+    for e in range(len(edges)):
+        margin = min(margin, edges[e, 0] * px + edges[e, 1] * py - edges[e, 2])
+        scale = max(scale, abs(edges[e, 2]))
+    if abs(margin - bound) <= rounding * (1.0 + scale + abs(px) + abs(py) + spread / mass):
+        return UNSURE
+    return STANDS if margin >= bound else FALLS
+
+
+@njit(cache=True)
+def _check(q, joints, axes, joint_placements, inertias, edges, bound, frames, carriers, fixed,
+           kinds, sizes, bounds, placements, pairs, margin, pending):
+    """(tip-margin outcome, clearance outcome) at q (module docstring); the clearance is not
+    measured (CLEAR) once the robot is shown to fall."""
+    motion, local = np.empty((4, 4)), np.empty((4, 4))
+    _kinematics(q, joints, axes, joint_placements, frames, motion, local)
+    standing = _tip_margin(q, frames, inertias, edges, bound, MARGIN_ROUNDING)
+    if standing == FALLS:
+        return standing, CLEAR
+    for b in range(len(carriers)):
+        _product(frames[carriers[b]], fixed[b], placements[b])
+    return standing, pairs_clear(kinds, sizes, bounds, placements, pairs[:, 0], pairs[:, 1],
+                                 margin, CLEARANCE_BAND, GJK_TOLERANCE, pending)
+
+
+class _Validity:
+    """The compiled check of one robot among one world's obstacles at one time and margin."""
+
+    def __init__(self, robot: Robot, distances: ObstacleDistances, joints: np.ndarray,
+                 axes: np.ndarray, upright: float | None, margin: float, time: float):
+        self.robot, self.distances, self.upright = robot, distances, upright
+        self.margin, self.time = margin, time
+        model = robot.model
+        self.joints, self.axes = joints, axes
+        self.joint_placements = np.array([p.homogeneous for p in model.jointPlacements])
+        self.inertias = np.array([(i.mass, *i.lever) for i in model.inertias])
+        if upright is None:  # no tip test: a bound every margin clears
+            self.edges, self.bound = np.array([[1.0, 0.0, 0.0]]), -np.inf
+        else:
+            normals, offsets = robot_support(robot).edges
+            self.edges, self.bound = np.column_stack((normals, offsets)), float(upright)
+        self.frames = np.empty((model.njoints, 4, 4))
+        geometry, shapes = distances.geometry, distances._shapes
+        assert shapes is not None
+        bodies = geometry.geometryObjects[:len(shapes.carriers)]
+        self.carriers = np.array([body.parentJoint for body in bodies], dtype=np.int64)
+        self.fixed = shapes.fixed
+        self.kinds, self.sizes, self.bounds = shapes.kinds, shapes.sizes, shapes.bounds
+        self.placements = shapes.placements.copy()
+        for index, obstacle in zip(distances.obstacle_ids, distances.world.obstacles,
+                                   strict=True):
+            self.placements[index] = obstacle.placement(time).homogeneous
+        self.pairs = np.column_stack((shapes.first, shapes.second))
+        self.pending = np.zeros(len(self.pairs), dtype=bool)
+
+    def __call__(self, q: np.ndarray) -> bool:
+        standing, clearance = _check(
+            q, self.joints, self.axes, self.joint_placements, self.inertias, self.edges,
+            self.bound, self.frames, self.carriers, self.fixed, self.kinds, self.sizes,
+            self.bounds, self.placements, self.pairs, self.margin, self.pending)
+        if standing == FALLS or (standing == UNSURE
+                                 and not static_margin(self.robot, q) >= self.upright):
+            return False
+        if clearance == CLEAR or clearance == COLLIDING:
+            return clearance == CLEAR
+        return self.distances.pairs_clear(q, self.time, self.margin,
+                                          np.flatnonzero(self.pending).tolist())
+
+
+def validity_test(robot: Robot, distances: ObstacleDistances, upright: float | None,
+                  margin: float, time: float) -> Callable[[np.ndarray], bool] | None:
+    """q ↦ (upright is None or static_margin(robot, q) ≥ upright) and distances.clear(q, time,
+    margin), the same boolean at every q, compiled (module docstring); None where the robot's
+    joints or bodies are not supported."""
+    table = _joint_table(robot)
+    if table is None or not distances.compiled:
+        return None
+    return _Validity(robot, distances, *table, upright, margin, time)
