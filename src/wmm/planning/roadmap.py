@@ -41,6 +41,7 @@ process, nor on the machine's load (but for a search that hits ``time_limit``).
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -162,16 +163,15 @@ class _Search:
             space.addSubspace(base, 1.0)
             space.addSubspace(joints, 1.0)
         build = _builder(np.array(q_a, dtype=float), arm)
-        platform, joint_range = self.motion.platform, range(len(arm))
+        platform, serialize = self.motion.platform, space.serialize
+        values = np.empty(space.getSerializationLength() // 8)
+        handle = _handle(values)
 
         def configuration(state: Any) -> np.ndarray:
-            pose = state[0] if arm_free else state
-            yaw = pose.getYaw()
-            x, y = platform(pose.getX(), pose.getY(), yaw)
-            if not arm_free:
-                return build(x, y, yaw, None)
-            joints = state[1]
-            return build(x, y, yaw, [joints[k] for k in joint_range])
+            serialize(handle, state)  # (P_x, P_y, φ, the joints): the state's doubles
+            px, py, yaw, *joints = values.tolist()
+            x, y = platform(px, py, yaw)
+            return build(x, y, yaw, joints if arm_free else None)
 
         def fill(state: Any, q: np.ndarray) -> None:
             pose = state[0] if arm_free else state
@@ -308,14 +308,27 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
     return Plan(dense, perf_counter() - started, search.checks, legs, grown, kept_stowed)
 
 
+def _handle(buffer: np.ndarray) -> Any:
+    """A capsule of the buffer's address, as OMPL's bindings (nanobind) take a ``void *``
+    (``StateSpace.serialize`` writes a state's doubles there, one call instead of one per
+    coordinate); the buffer must outlive it."""
+    capsule = ctypes.pythonapi.PyCapsule_New
+    capsule.restype, capsule.argtypes = ctypes.py_object, [ctypes.c_void_p, ctypes.c_char_p,
+                                                          ctypes.c_void_p]
+    return capsule(buffer.ctypes.data, b"nb_handle", None)
+
+
 def _builder(template: np.ndarray, arm: list[int]
              ) -> Callable[[float, float, float, Sequence[float] | None], np.ndarray]:
     """q from (x, y, φ) and the driven joints' values (None: the template's), the other
     coordinates the template's; made from a list (cheaper than an array's copy and index
-    assignment, the same numbers)."""
+    assignment, the same numbers), at once where the joints are all of q after (x, y, φ)."""
     row = template.tolist()
+    whole = arm == list(range(3, len(row)))
 
     def build(x: float, y: float, yaw: float, joints: Sequence[float] | None) -> np.ndarray:
+        if whole and joints is not None:
+            return np.array([x, y, yaw, *joints])
         values = row.copy()
         values[0], values[1], values[2] = x, y, yaw
         if joints is not None:

@@ -21,8 +21,8 @@ to the order of a few roundings each (2⁻⁵³ relative to the terms), 10⁻¹�
 that; else static_margin decides. A pair decides where |ρ − margin| > CLEARANCE_BAND: the
 compiled ρ is within its GJK tolerance (1e-10 m) of the distance, coal's collision test within
 its own (1e-6 relative, errors measured ~1e-7 m on cylinders: wmm.world.proximity); else, and
-for the pairs the compiled GJK leaves to coal (touching, penetrating), coal's test of those pairs
-decides (ObstacleDistances.pairs_clear). Supported: joints revolute or prismatic about any
+where the compiled GJK leaves a pair to coal (touching, penetrating), coal's test
+(ObstacleDistances.clear) decides. Supported: joints revolute or prismatic about any
 axis (one coordinate each) and primitive bodies (ObstacleDistances.compiled); ``validity_test``
 is None otherwise.
 """
@@ -37,7 +37,7 @@ from numba import njit
 
 from wmm.dynamics.contact import MARGIN_ROUNDING, robot_support, static_margin
 from wmm.model.robot import Robot
-from wmm.world.convex_distance import CLEAR, COLLIDING, pairs_clear
+from wmm.world.convex_distance import CLEAR, UNDECIDED, pairs_clear
 from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
 
 CLEARANCE_BAND = 1e-5
@@ -81,13 +81,13 @@ def _product(left, right, out):
 
 
 @njit(cache=True)
-def _kinematics(q, joints, axes, joint_placements, frames, motion, local):
-    """frames[i] = ᵒM_i at q (module docstring); motion, local: 4 × 4 scratch."""
-    frames[0] = np.eye(4)
+def _kinematics(q, joints, joint_placements, joint_parameters, frames):
+    """frames[i] = ᵒM_i at q (module docstring)."""
+    motion, local = np.eye(4), np.empty((4, 4))
+    frames[0] = motion
     for i in range(1, len(joints)):
         parent, kind, index = joints[i, 0], joints[i, 1], joints[i, 2]
-        ux, uy, uz = axes[i, 0], axes[i, 1], axes[i, 2]
-        motion[:] = np.eye(4)
+        ux, uy, uz = joint_parameters[i, 0], joint_parameters[i, 1], joint_parameters[i, 2]
         if kind == REVOLUTE:
             cos, sin = math.cos(q[index]), math.sin(q[index])
             rest = 1.0 - cos
@@ -100,25 +100,28 @@ def _kinematics(q, joints, axes, joint_placements, frames, motion, local):
             motion[2, 0], motion[2, 1], motion[2, 2] = (rest * ux * uz - sin * uy,
                                                         rest * uy * uz + sin * ux,
                                                         cos + rest * uz * uz)
+            motion[0, 3] = motion[1, 3] = motion[2, 3] = 0.0
         else:
+            motion[:3, :3] = np.eye(3)
             motion[0, 3], motion[1, 3], motion[2, 3] = ux * q[index], uy * q[index], uz * q[index]
         _product(joint_placements[i], motion, local)
         _product(frames[parent], local, frames[i])
 
 
 @njit(cache=True)
-def _tip_margin(q, frames, inertias, edges, bound, rounding):
+def _tip_margin(q, frames, joint_parameters, edges, bound, rounding):
     """STANDS / FALLS: the tip margin of the centre of mass of ``frames`` is above / below
-    ``bound`` by more than the rounding band; else UNSURE (module docstring). inertias[i] =
-    (m_i, l_i); edges[e] = (u_x, u_y, c)."""
+    ``bound`` by more than the rounding band; else UNSURE (module docstring).
+    joint_parameters[i, 3:] = (m_i, l_i); edges[e] = (u_x, u_y, c)."""
     cx = cy = mass = spread = 0.0
-    for i in range(len(inertias)):
-        m = inertias[i, 0]
+    for i in range(len(joint_parameters)):
+        m = joint_parameters[i, 3]
         px = py = 0.0
         for axis in range(3):
-            px += frames[i, 0, axis] * inertias[i, 1 + axis]
-            py += frames[i, 1, axis] * inertias[i, 1 + axis]
-            spread += m * (abs(frames[i, axis, 3]) + abs(inertias[i, 1 + axis]))
+            lever = joint_parameters[i, 4 + axis]
+            px += frames[i, 0, axis] * lever
+            py += frames[i, 1, axis] * lever
+            spread += m * (abs(frames[i, axis, 3]) + abs(lever))
         cx += m * (px + frames[i, 0, 3])
         cy += m * (py + frames[i, 1, 3])
         mass += m
@@ -135,19 +138,21 @@ def _tip_margin(q, frames, inertias, edges, bound, rounding):
 
 
 @njit(cache=True)
-def _check(q, joints, axes, joint_placements, inertias, edges, bound, frames, carriers, fixed,
-           kinds, sizes, bounds, placements, pairs, margin, pending):
+def _check(q, joints, joint_placements, joint_parameters, edges, bound, carriers, fixed, kinds,
+           shape_sizes, placements, pairs, margin):
     """(tip-margin outcome, clearance outcome) at q (module docstring); the clearance is not
-    measured (CLEAR) once the robot is shown to fall."""
-    motion, local = np.empty((4, 4)), np.empty((4, 4))
-    _kinematics(q, joints, axes, joint_placements, frames, motion, local)
-    standing = _tip_margin(q, frames, inertias, edges, bound, MARGIN_ROUNDING)
+    measured (CLEAR) once the robot is shown to fall. shape_sizes[g] = (size, bounding
+    radius); placements: the obstacles' (the bodies' are written)."""
+    frames = np.empty((len(joints), 4, 4))
+    _kinematics(q, joints, joint_placements, joint_parameters, frames)
+    standing = _tip_margin(q, frames, joint_parameters, edges, bound, MARGIN_ROUNDING)
     if standing == FALLS:
         return standing, CLEAR
     for b in range(len(carriers)):
         _product(frames[carriers[b]], fixed[b], placements[b])
-    return standing, pairs_clear(kinds, sizes, bounds, placements, pairs[:, 0], pairs[:, 1],
-                                 margin, CLEARANCE_BAND, GJK_TOLERANCE, pending)
+    return standing, pairs_clear(kinds, shape_sizes[:, :3], shape_sizes[:, 3], placements,
+                                 pairs[:, 0], pairs[:, 1], margin, CLEARANCE_BAND,
+                                 GJK_TOLERANCE)
 
 
 class _Validity:
@@ -155,43 +160,38 @@ class _Validity:
 
     def __init__(self, robot: Robot, distances: ObstacleDistances, joints: np.ndarray,
                  axes: np.ndarray, upright: float | None, margin: float, time: float):
-        self.robot, self.distances, self.upright = robot, distances, upright
-        self.margin, self.time = margin, time
+        self.robot, self.distances, self.margin, self.time = robot, distances, margin, time
         model = robot.model
-        self.joints, self.axes = joints, axes
-        self.joint_placements = np.array([p.homogeneous for p in model.jointPlacements])
-        self.inertias = np.array([(i.mass, *i.lever) for i in model.inertias])
+        joint_placements = np.array([p.homogeneous for p in model.jointPlacements])
+        joint_parameters = np.column_stack(
+            (axes, [(i.mass, *i.lever) for i in model.inertias]))
         if upright is None:  # no tip test: a bound every margin clears
-            self.edges, self.bound = np.array([[1.0, 0.0, 0.0]]), -np.inf
+            edges, self.bound = np.array([[1.0, 0.0, 0.0]]), -np.inf
         else:
             normals, offsets = robot_support(robot).edges
-            self.edges, self.bound = np.column_stack((normals, offsets)), float(upright)
-        self.frames = np.empty((model.njoints, 4, 4))
+            edges, self.bound = np.column_stack((normals, offsets)), float(upright)
         geometry, shapes = distances.geometry, distances._shapes
         assert shapes is not None
         bodies = geometry.geometryObjects[:len(shapes.carriers)]
-        self.carriers = np.array([body.parentJoint for body in bodies], dtype=np.int64)
-        self.fixed = shapes.fixed
-        self.kinds, self.sizes, self.bounds = shapes.kinds, shapes.sizes, shapes.bounds
-        self.placements = shapes.placements.copy()
+        carriers = np.array([body.parentJoint for body in bodies], dtype=np.int64)
+        placements = shapes.placements.copy()
         for index, obstacle in zip(distances.obstacle_ids, distances.world.obstacles,
                                    strict=True):
-            self.placements[index] = obstacle.placement(time).homogeneous
-        self.pairs = np.column_stack((shapes.first, shapes.second))
-        self.pending = np.zeros(len(self.pairs), dtype=bool)
+            placements[index] = obstacle.placement(time).homogeneous
+        self.arguments = (joints, joint_placements, joint_parameters, edges, self.bound,
+                          carriers, shapes.fixed, shapes.kinds,
+                          np.column_stack((shapes.sizes, shapes.bounds)), placements,
+                          np.column_stack((shapes.first, shapes.second)), margin)
+        """_check's arguments after q."""
 
     def __call__(self, q: np.ndarray) -> bool:
-        standing, clearance = _check(
-            q, self.joints, self.axes, self.joint_placements, self.inertias, self.edges,
-            self.bound, self.frames, self.carriers, self.fixed, self.kinds, self.sizes,
-            self.bounds, self.placements, self.pairs, self.margin, self.pending)
+        standing, clearance = _check(q, *self.arguments)
         if standing == FALLS or (standing == UNSURE
-                                 and not static_margin(self.robot, q) >= self.upright):
+                                 and not static_margin(self.robot, q) >= self.bound):
             return False
-        if clearance == CLEAR or clearance == COLLIDING:
-            return clearance == CLEAR
-        return self.distances.pairs_clear(q, self.time, self.margin,
-                                          np.flatnonzero(self.pending).tolist())
+        if clearance == UNDECIDED:
+            return self.distances.clear(q, self.time, self.margin)
+        return clearance == CLEAR
 
 
 def validity_test(robot: Robot, distances: ObstacleDistances, upright: float | None,

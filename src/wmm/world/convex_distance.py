@@ -351,19 +351,16 @@ CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
 
 
 @njit(cache=True)
-def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance,
-                pending):
+def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance):
     """Whether every pair k (shapes first[k], second[k]) is at least ``margin`` apart, decided
     where the compiled ρ is more than ``band`` from it: CLEAR when every pair is shown
     ρ ≥ margin + band (by its bounding balls, a separating plane or GJK's ρ), COLLIDING at the
-    first pair with ρ < margin − band, else UNDECIDED with pending[k] = True for the pairs
-    within the band or unsolved (touching, penetrating: see ``gjk``) — another test decides
-    those."""
+    first pair with ρ < margin − band, else UNDECIDED (a pair within the band, or unsolved:
+    touching, penetrating, see ``gjk``) — another test decides then."""
     w, a, b, weights, trial = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), \
         np.zeros(4), np.zeros(4)
     undecided = False
     for k in range(len(first)):
-        pending[k] = False
         i, j = first[k], second[k]
         if _lower_bound(bounds, placements, i, j) >= margin + band:
             continue
@@ -375,6 +372,5 @@ def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, t
             continue
         if outcome == SOLVED and delta - radii < margin - band:
             return COLLIDING
-        pending[k] = True
         undecided = True
     return UNDECIDED if undecided else CLEAR

@@ -354,20 +354,6 @@ class ObstacleDistances:
         that security margin, stopping at the first pair closer than it (much cheaper than
         every distance; the planners' validity check — on both paths: one C++ call with the
         kinematics, faster than the compiled path's placement copy)."""
-        self._collision_margin(t, margin)
-        return not pin.computeCollisions(self.model, self.data, self.geometry,
-                                         self.geometry_data, q, True)
-
-    def pairs_clear(self, q: np.ndarray, t: float, margin: float, pairs: list[int]) -> bool:
-        """Whether the pairs listed (indices into ``pairs``) are at least ``margin`` apart at
-        (q, t): coal's collision test of each, as ``clear`` runs it (every pair: ``clear``)."""
-        self._collision_margin(t, margin)
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data, q)
-        return not any(pin.computeCollision(self.geometry, self.geometry_data, k) for k in pairs)
-
-    def _collision_margin(self, t: float, margin: float) -> None:
-        """Before a collision test at time t: coal's obstacles there and its requests' security
-        margin ``margin``."""
         self._place_obstacles(t)
         self._pose_obstacles()
         if margin != self._margin:
@@ -375,6 +361,8 @@ class ObstacleDistances:
                 request.security_margin = margin
             self._margin = margin
         self._state = None  # the placements move to q; the distances cached are another state's
+        return not pin.computeCollisions(self.model, self.data, self.geometry,
+                                         self.geometry_data, q, True)
 
     def clearance(self, q: np.ndarray, t: float) -> float:
         """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
