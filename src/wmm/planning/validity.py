@@ -138,33 +138,46 @@ def _tip_margin(q, frames, joint_parameters, edges, bound, rounding):
 
 
 @njit(cache=True)
-def _check(q, joints, joint_placements, joint_parameters, edges, bound, carriers, fixed, kinds,
-           shape_sizes, placements, pairs, margin):
-    """(tip-margin outcome, clearance outcome) at q (module docstring); the clearance is not
-    measured (CLEAR) once the robot is shown to fall. shape_sizes[g] = (size, bounding
-    radius); placements: the obstacles' (the bodies' are written)."""
-    frames = np.empty((len(joints), 4, 4))
-    _kinematics(q, joints, joint_placements, joint_parameters, frames)
+def _check(q, matrices, rows, indices, bound, margin):
+    """(tip-margin outcome, clearance outcome) at q (module docstring) from the tables of
+    ``_Validity`` (one array each: a call's cost grows with its arguments); the clearance is
+    not measured (CLEAR) once the robot is shown to fall."""
+    joint_count, body_count = indices[0, 0], indices[0, 1]
+    shape_count = len(matrices) - joint_count - body_count
+    joints = indices[1:1 + joint_count]
+    carriers = indices[1 + joint_count:1 + joint_count + body_count, 0]
+    kinds = indices[1 + joint_count + body_count:1 + joint_count + body_count + shape_count, 0]
+    pairs = indices[1 + joint_count + body_count + shape_count:]
+    joint_parameters = rows[:joint_count]
+    shapes = rows[joint_count:joint_count + shape_count]
+    edges = rows[joint_count + shape_count:]
+    fixed, placements = matrices[joint_count:joint_count + body_count], matrices[
+        joint_count + body_count:]
+    frames = np.empty((joint_count, 4, 4))
+    _kinematics(q, joints, matrices[:joint_count], joint_parameters, frames)
     standing = _tip_margin(q, frames, joint_parameters, edges, bound, MARGIN_ROUNDING)
     if standing == FALLS:
         return standing, CLEAR
-    for b in range(len(carriers)):
+    for b in range(body_count):
         _product(frames[carriers[b]], fixed[b], placements[b])
-    return standing, pairs_clear(kinds, shape_sizes[:, :3], shape_sizes[:, 3], placements,
-                                 pairs[:, 0], pairs[:, 1], margin, CLEARANCE_BAND,
-                                 GJK_TOLERANCE)
+    return standing, pairs_clear(kinds, shapes[:, :3], shapes[:, 3], placements, pairs[:, 0],
+                                 pairs[:, 1], margin, CLEARANCE_BAND, GJK_TOLERANCE)
 
 
 class _Validity:
-    """The compiled check of one robot among one world's obstacles at one time and margin."""
+    """The compiled check of one robot among one world's obstacles at one time and margin.
+
+    Its tables (``_check``'s arguments): ``matrices`` (4 × 4) the joints' placements ᴸM_i, the
+    bodies' ʲM_b, every shape's placement (the obstacles' at ``time``; the bodies' are
+    written at each check); ``rows`` (7 wide) per joint its axis u, mass and lever, per shape
+    its size and bounding radius, per support edge (u_x, u_y, c); ``indices`` (3 wide) a head
+    (joints, bodies, 0), per joint (parent, kind, index in q), per body its joint, per shape its
+    kind, per pair (body shape, obstacle shape)."""
 
     def __init__(self, robot: Robot, distances: ObstacleDistances, joints: np.ndarray,
                  axes: np.ndarray, upright: float | None, margin: float, time: float):
         self.robot, self.distances, self.margin, self.time = robot, distances, margin, time
         model = robot.model
-        joint_placements = np.array([p.homogeneous for p in model.jointPlacements])
-        joint_parameters = np.column_stack(
-            (axes, [(i.mass, *i.lever) for i in model.inertias]))
         if upright is None:  # no tip test: a bound every margin clears
             edges, self.bound = np.array([[1.0, 0.0, 0.0]]), -np.inf
         else:
@@ -173,19 +186,28 @@ class _Validity:
         geometry, shapes = distances.geometry, distances._shapes
         assert shapes is not None
         bodies = geometry.geometryObjects[:len(shapes.carriers)]
-        carriers = np.array([body.parentJoint for body in bodies], dtype=np.int64)
         placements = shapes.placements.copy()
         for index, obstacle in zip(distances.obstacle_ids, distances.world.obstacles,
                                    strict=True):
             placements[index] = obstacle.placement(time).homogeneous
-        self.arguments = (joints, joint_placements, joint_parameters, edges, self.bound,
-                          carriers, shapes.fixed, shapes.kinds,
-                          np.column_stack((shapes.sizes, shapes.bounds)), placements,
-                          np.column_stack((shapes.first, shapes.second)), margin)
-        """_check's arguments after q."""
+        self.matrices = np.concatenate(
+            ([p.homogeneous for p in model.jointPlacements], shapes.fixed, placements))
+        self.rows = np.zeros((len(joints) + len(placements) + len(edges), 7))
+        self.rows[:len(joints)] = np.column_stack(
+            (axes, [(i.mass, *i.lever) for i in model.inertias]))
+        self.rows[len(joints):len(joints) + len(placements), :4] = np.column_stack(
+            (shapes.sizes, shapes.bounds))
+        self.rows[len(joints) + len(placements):, :3] = edges
+        head = [(len(joints), len(bodies), 0)]
+        self.indices = np.concatenate(
+            (head, joints, [(body.parentJoint, 0, 0) for body in bodies],
+             [(kind, 0, 0) for kind in shapes.kinds.tolist()],
+             np.column_stack((shapes.first, shapes.second, np.zeros_like(shapes.first))))
+        ).astype(np.int64)
 
     def __call__(self, q: np.ndarray) -> bool:
-        standing, clearance = _check(q, *self.arguments)
+        standing, clearance = _check(q, self.matrices, self.rows, self.indices, self.bound,
+                                     self.margin)
         if standing == FALLS or (standing == UNSURE
                                  and not static_margin(self.robot, q) >= self.bound):
             return False

@@ -351,10 +351,35 @@ CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
 
 
 @njit(cache=True)
+def _ball_lower_bound(kinds, sizes, bounds, placements, i, j):
+    """dist(B_i, shape j) ≤ ρ: the distance from shape i's bounding ball B_i to shape j itself
+    (box: the ball's centre c clamped to the box in its frame, u = Rᵀ(c − t), ‖u − clamp(u)‖;
+    cylinder: the radial and axial excesses (‖u_xy‖ − r)⁺, (|u_z| − h)⁺; sphere: ‖u‖ − r),
+    minus the ball's radius."""
+    dx = placements[i, 0, 3] - placements[j, 0, 3]
+    dy = placements[i, 1, 3] - placements[j, 1, 3]
+    dz = placements[i, 2, 3] - placements[j, 2, 3]
+    ux = placements[j, 0, 0] * dx + placements[j, 1, 0] * dy + placements[j, 2, 0] * dz
+    uy = placements[j, 0, 1] * dx + placements[j, 1, 1] * dy + placements[j, 2, 1] * dz
+    uz = placements[j, 0, 2] * dx + placements[j, 1, 2] * dy + placements[j, 2, 2] * dz
+    a, b, c = sizes[j, 0], sizes[j, 1], sizes[j, 2]
+    if kinds[j] == BOX:
+        ex, ey, ez = max(abs(ux) - a, 0.0), max(abs(uy) - b, 0.0), max(abs(uz) - c, 0.0)
+        outside = math.sqrt(ex * ex + ey * ey + ez * ez)
+    elif kinds[j] == CYLINDER:
+        radial, axial = max(math.sqrt(ux * ux + uy * uy) - a, 0.0), max(abs(uz) - b, 0.0)
+        outside = math.sqrt(radial * radial + axial * axial)
+    else:
+        outside = math.sqrt(ux * ux + uy * uy + uz * uz) - a
+    return outside - bounds[i]
+
+
+@njit(cache=True)
 def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance):
     """Whether every pair k (shapes first[k], second[k]) is at least ``margin`` apart, decided
     where the compiled ρ is more than ``band`` from it: CLEAR when every pair is shown
-    ρ ≥ margin + band (by its bounding balls, a separating plane or GJK's ρ), COLLIDING at the
+    ρ ≥ margin + band (by the first's bounding ball against the second shape, a separating
+    plane or GJK's ρ), COLLIDING at the
     first pair with ρ < margin − band, else UNDECIDED (a pair within the band, or unsolved:
     touching, penetrating, see ``gjk``) — another test decides then."""
     w, a, b, weights, trial = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), \
@@ -362,7 +387,7 @@ def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, t
     undecided = False
     for k in range(len(first)):
         i, j = first[k], second[k]
-        if _lower_bound(bounds, placements, i, j) >= margin + band:
+        if _ball_lower_bound(kinds, sizes, bounds, placements, i, j) >= margin + band:
             continue
         radii = _radius(kinds, sizes, i) + _radius(kinds, sizes, j)
         outcome, delta, _, _, _, _, _, _ = gjk(kinds, sizes, placements, i, j,
