@@ -53,7 +53,7 @@ def _states(robot: wmm.Robot, count: int, seed: int) -> list[np.ndarray]:
 
 def _outcomes(check, q: np.ndarray) -> tuple[int, int]:
     return validity._check(q, check.matrices, check.rows, check.indices, check.bound,
-                           check.margin)
+                           check.margin, check.simplex)
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))
@@ -110,7 +110,7 @@ def test_the_compiled_kinematics_are_pinocchios(name: str) -> None:
     assert check is not None
     joints = check.indices[1:1 + robot.model.njoints]
     data = robot.model.createData()
-    frames = np.empty((robot.model.njoints, 4, 4))
+    frames = np.tile(np.eye(4), (robot.model.njoints, 1, 1))
     for q in _states(robot, 200, seed=11):
         validity._kinematics(q, joints, check.matrices[:robot.model.njoints],
                              check.rows[:robot.model.njoints], frames)

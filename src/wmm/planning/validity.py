@@ -71,19 +71,22 @@ def _joint_table(robot: Robot) -> tuple[np.ndarray, np.ndarray] | None:
 
 @njit(cache=True)
 def _product(left, right, out):
-    """out = left · right (4 × 4 homogeneous; out distinct from both)."""
-    for row in range(4):
+    """out = left · right of homogeneous 4 × 4 placements (out distinct from both): its first
+    three rows (the last is (0, 0, 0, 1) in all of them)."""
+    for row in range(3):
         for column in range(4):
             value = 0.0
-            for inner in range(4):
+            for inner in range(3):
                 value += left[row, inner] * right[inner, column]
+            if column == 3:
+                value += left[row, 3]
             out[row, column] = value
 
 
 @njit(cache=True)
 def _kinematics(q, joints, joint_placements, joint_parameters, frames):
     """frames[i] = ᵒM_i at q (module docstring)."""
-    motion, local = np.eye(4), np.empty((4, 4))
+    motion, local = np.eye(4), np.eye(4)
     frames[0] = motion
     for i in range(1, len(joints)):
         parent, kind, index = joints[i, 0], joints[i, 1], joints[i, 2]
@@ -138,12 +141,12 @@ def _tip_margin(q, frames, joint_parameters, edges, bound, rounding):
 
 
 @njit(cache=True)
-def _check(q, matrices, rows, indices, bound, margin):
+def _check(q, matrices, rows, indices, bound, margin, simplex):
     """(tip-margin outcome, clearance outcome) at q (module docstring) from the tables of
     ``_Validity`` (one array each: a call's cost grows with its arguments); the clearance is
     not measured (CLEAR) once the robot is shown to fall."""
     joint_count, body_count = indices[0, 0], indices[0, 1]
-    shape_count = len(matrices) - joint_count - body_count
+    shape_count = len(matrices) - 2 * joint_count - body_count
     joints = indices[1:1 + joint_count]
     carriers = indices[1 + joint_count:1 + joint_count + body_count, 0]
     kinds = indices[1 + joint_count + body_count:1 + joint_count + body_count + shape_count, 0]
@@ -151,9 +154,9 @@ def _check(q, matrices, rows, indices, bound, margin):
     joint_parameters = rows[:joint_count]
     shapes = rows[joint_count:joint_count + shape_count]
     edges = rows[joint_count + shape_count:]
-    fixed, placements = matrices[joint_count:joint_count + body_count], matrices[
-        joint_count + body_count:]
-    frames = np.empty((joint_count, 4, 4))
+    frames = matrices[joint_count:2 * joint_count]
+    fixed = matrices[2 * joint_count:2 * joint_count + body_count]
+    placements = matrices[2 * joint_count + body_count:]
     _kinematics(q, joints, matrices[:joint_count], joint_parameters, frames)
     standing = _tip_margin(q, frames, joint_parameters, edges, bound, MARGIN_ROUNDING)
     if standing == FALLS:
@@ -161,18 +164,19 @@ def _check(q, matrices, rows, indices, bound, margin):
     for b in range(body_count):
         _product(frames[carriers[b]], fixed[b], placements[b])
     return standing, pairs_clear(kinds, shapes[:, :3], shapes[:, 3], placements, pairs[:, 0],
-                                 pairs[:, 1], margin, CLEARANCE_BAND, GJK_TOLERANCE)
+                                 pairs[:, 1], margin, CLEARANCE_BAND, GJK_TOLERANCE, simplex)
 
 
 class _Validity:
     """The compiled check of one robot among one world's obstacles at one time and margin.
 
-    Its tables (``_check``'s arguments): ``matrices`` (4 × 4) the joints' placements ᴸM_i, the
-    bodies' ʲM_b, every shape's placement (the obstacles' at ``time``; the bodies' are
-    written at each check); ``rows`` (7 wide) per joint its axis u, mass and lever, per shape
-    its size and bounding radius, per support edge (u_x, u_y, c); ``indices`` (3 wide) a head
-    (joints, bodies, 0), per joint (parent, kind, index in q), per body its joint, per shape its
-    kind, per pair (body shape, obstacle shape)."""
+    Its tables (``_check``'s arguments): ``matrices`` (4 × 4) the joints' placements ᴸM_i,
+    their ᵒM_i (written at each check), the bodies' ʲM_b, every shape's placement (the
+    obstacles' at ``time``; the bodies' are written at each check); ``rows`` (7 wide) per joint
+    its axis u, mass and lever, per shape its size and bounding radius, per support edge
+    (u_x, u_y, c); ``indices`` (3 wide) a head (joints, bodies, 0), per joint (parent, kind,
+    index in q), per body its joint, per shape its kind, per pair (body shape, obstacle shape);
+    ``simplex``: GJK's scratch."""
 
     def __init__(self, robot: Robot, distances: ObstacleDistances, joints: np.ndarray,
                  axes: np.ndarray, upright: float | None, margin: float, time: float):
@@ -191,7 +195,10 @@ class _Validity:
                                    strict=True):
             placements[index] = obstacle.placement(time).homogeneous
         self.matrices = np.concatenate(
-            ([p.homogeneous for p in model.jointPlacements], shapes.fixed, placements))
+            ([p.homogeneous for p in model.jointPlacements], np.zeros((len(joints), 4, 4)),
+             shapes.fixed, placements))
+        self.matrices[:, 3] = (0.0, 0.0, 0.0, 1.0)
+        self.simplex = np.zeros((3, 4, 3))
         self.rows = np.zeros((len(joints) + len(placements) + len(edges), 7))
         self.rows[:len(joints)] = np.column_stack(
             (axes, [(i.mass, *i.lever) for i in model.inertias]))
@@ -207,7 +214,7 @@ class _Validity:
 
     def __call__(self, q: np.ndarray) -> bool:
         standing, clearance = _check(q, self.matrices, self.rows, self.indices, self.bound,
-                                     self.margin)
+                                     self.margin, self.simplex)
         if standing == FALLS or (standing == UNSURE
                                  and not static_margin(self.robot, q) >= self.bound):
             return False

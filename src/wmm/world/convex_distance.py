@@ -375,15 +375,17 @@ def _ball_lower_bound(kinds, sizes, bounds, placements, i, j):
 
 
 @njit(cache=True)
-def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance):
+def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance,
+                scratch):
     """Whether every pair k (shapes first[k], second[k]) is at least ``margin`` apart, decided
     where the compiled ρ is more than ``band`` from it: CLEAR when every pair is shown
     ρ ≥ margin + band (by the first's bounding ball against the second shape, a separating
     plane or GJK's ρ), COLLIDING at the
     first pair with ρ < margin − band, else UNDECIDED (a pair within the band, or unsolved:
-    touching, penetrating, see ``gjk``) — another test decides then."""
-    w, a, b, weights, trial = np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), \
-        np.zeros(4), np.zeros(4)
+    touching, penetrating, see ``gjk``) — another test decides then. ``scratch``: GJK's
+    simplex, 3 × 4 × 3."""
+    w, a, b = scratch[0], scratch[1], scratch[2]
+    weights, trial = np.zeros(4), np.zeros(4)
     undecided = False
     for k in range(len(first)):
         i, j = first[k], second[k]
