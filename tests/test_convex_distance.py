@@ -17,7 +17,15 @@ import pinocchio as pin
 import pytest
 
 import wmm
-from wmm.world.convex_distance import bounding_radius, pair_distances, shape_parameters
+from wmm.world.convex_distance import (
+    CLEAR,
+    COLLIDING,
+    UNDECIDED,
+    bounding_radius,
+    pair_distances,
+    pairs_clear,
+    shape_parameters,
+)
 from wmm.world.obstacles import parse_world
 from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
 
@@ -149,6 +157,46 @@ def test_a_reach_leaves_lower_bounds_beyond_it(random_pairs: tuple[list, list, d
     assert np.all(culled["distance"][beyond] <= full["distance"][beyond] + 1e-12)
     np.testing.assert_array_equal(culled["unsolved"], full["unsolved"])
     assert measured.sum() > 30 and beyond.sum() > 300
+
+
+def _coal_distance(a: coal.ShapeBase, pa: pin.SE3, b: coal.ShapeBase, pb: pin.SE3) -> float:
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = GJK_TOLERANCE
+    return coal.distance(a, coal.Transform3s(pa.rotation, pa.translation),
+                         b, coal.Transform3s(pb.rotation, pb.translation), request,
+                         coal.DistanceResult())
+
+
+def test_pairs_clear_decides_beyond_its_band(random_pairs: tuple[list, list, dict]) -> None:
+    """One pair at a time, against coal's ρ: margins ρ ∓ 2 band give CLEAR / COLLIDING, the
+    margin ρ itself UNDECIDED (band 1e-5 m); a pair coal finds touching or penetrating is
+    never CLEAR at a margin above its ρ (negative margins too)."""
+    shapes, placements, _ = random_pairs
+    band, scratch = 1e-5, np.zeros((3, 4, 3))
+    penetrating = 0
+    for m in range(len(shapes) // 2):
+        a, b = shapes[2 * m], shapes[2 * m + 1]
+        pa, pb = placements[2 * m], placements[2 * m + 1]
+        rho = _coal_distance(a, pa, b, pb)
+        parameters = [shape_parameters(a), shape_parameters(b)]
+        kinds = np.array([kind for kind, _ in parameters])  # type: ignore[misc]
+        sizes = np.array([size for _, size in parameters])  # type: ignore[misc]
+        bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes,
+                                                                        strict=True)])
+        matrices = np.array([pa.homogeneous, pb.homogeneous])
+
+        def outcome(margin: float) -> int:
+            return pairs_clear(kinds, sizes, bounds, matrices, np.array([0]), np.array([1]),
+                               margin, band, GJK_TOLERANCE, scratch)
+
+        if rho <= 1e-9:
+            penetrating += 1
+            assert outcome(rho + 2 * band) != CLEAR
+            continue
+        assert outcome(rho - 2 * band) == CLEAR
+        assert outcome(rho + 2 * band) == COLLIDING
+        assert outcome(rho) == UNDECIDED
+    assert penetrating >= 10
 
 
 def test_degenerate_pairs_are_exact() -> None:

@@ -352,7 +352,8 @@ CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
 
 @njit(cache=True)
 def _ball_lower_bound(kinds, sizes, bounds, placements, i, j):
-    """dist(B_i, shape j) ≤ ρ: the distance from shape i's bounding ball B_i to shape j itself
+    """dist(B_i, shape j), ≤ ρ where positive (B_i apart from shape j holds shape i): the
+    distance from shape i's bounding ball B_i to shape j itself
     (box: the ball's centre c clamped to the box in its frame, u = Rᵀ(c − t), ‖u − clamp(u)‖;
     cylinder: the radial and axial excesses (‖u_xy‖ − r)⁺, (|u_z| − h)⁺; sphere: ‖u‖ − r),
     minus the ball's radius."""
@@ -389,13 +390,15 @@ def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, t
     undecided = False
     for k in range(len(first)):
         i, j = first[k], second[k]
-        if _ball_lower_bound(kinds, sizes, bounds, placements, i, j) >= margin + band:
+        bound = _ball_lower_bound(kinds, sizes, bounds, placements, i, j)
+        if bound > 0.0 and bound >= margin + band:  # (≤ 0: penetration, ρ may be below it)
             continue
         radii = _radius(kinds, sizes, i) + _radius(kinds, sizes, j)
         outcome, delta, _, _, _, _, _, _ = gjk(kinds, sizes, placements, i, j,
                                                margin + band + radii, tolerance, w, a, b,
                                                weights, trial)
-        if outcome == BEYOND or (outcome == SOLVED and delta - radii >= margin + band):
+        if ((outcome == BEYOND and delta > 0.0)  # the cores apart: ρ = δ − r_A − r_B
+                or (outcome == SOLVED and delta - radii >= margin + band)):
             continue
         if outcome == SOLVED and delta - radii < margin - band:
             return COLLIDING
