@@ -167,35 +167,34 @@ def _coal_distance(a: coal.ShapeBase, pa: pin.SE3, b: coal.ShapeBase, pb: pin.SE
                          coal.DistanceResult())
 
 
+def _pair_outcome(a: coal.ShapeBase, pa: pin.SE3, b: coal.ShapeBase, pb: pin.SE3,
+                  margin: float, band: float) -> int:
+    """pairs_clear of the one pair (a, b)."""
+    parameters = [shape_parameters(a), shape_parameters(b)]
+    kinds = np.array([kind for kind, _ in parameters])  # type: ignore[misc]
+    sizes = np.array([size for _, size in parameters])  # type: ignore[misc]
+    bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
+    return pairs_clear(kinds, sizes, bounds, np.array([pa.homogeneous, pb.homogeneous]),
+                       np.array([0]), np.array([1]), margin, band, GJK_TOLERANCE,
+                       np.zeros((3, 4, 3)))
+
+
 def test_pairs_clear_decides_beyond_its_band(random_pairs: tuple[list, list, dict]) -> None:
     """One pair at a time, against coal's ρ: margins ρ ∓ 2 band give CLEAR / COLLIDING, the
     margin ρ itself UNDECIDED (band 1e-5 m); a pair coal finds touching or penetrating is
     never CLEAR at a margin above its ρ (negative margins too)."""
     shapes, placements, _ = random_pairs
-    band, scratch = 1e-5, np.zeros((3, 4, 3))
-    penetrating = 0
+    band, penetrating = 1e-5, 0
     for m in range(len(shapes) // 2):
-        a, b = shapes[2 * m], shapes[2 * m + 1]
-        pa, pb = placements[2 * m], placements[2 * m + 1]
-        rho = _coal_distance(a, pa, b, pb)
-        parameters = [shape_parameters(a), shape_parameters(b)]
-        kinds = np.array([kind for kind, _ in parameters])  # type: ignore[misc]
-        sizes = np.array([size for _, size in parameters])  # type: ignore[misc]
-        bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes,
-                                                                        strict=True)])
-        matrices = np.array([pa.homogeneous, pb.homogeneous])
-
-        def outcome(margin: float) -> int:
-            return pairs_clear(kinds, sizes, bounds, matrices, np.array([0]), np.array([1]),
-                               margin, band, GJK_TOLERANCE, scratch)
-
+        pair = shapes[2 * m], placements[2 * m], shapes[2 * m + 1], placements[2 * m + 1]
+        rho = _coal_distance(*pair)
         if rho <= 1e-9:
             penetrating += 1
-            assert outcome(rho + 2 * band) != CLEAR
+            assert _pair_outcome(*pair, rho + 2 * band, band) != CLEAR
             continue
-        assert outcome(rho - 2 * band) == CLEAR
-        assert outcome(rho + 2 * band) == COLLIDING
-        assert outcome(rho) == UNDECIDED
+        assert _pair_outcome(*pair, rho - 2 * band, band) == CLEAR
+        assert _pair_outcome(*pair, rho + 2 * band, band) == COLLIDING
+        assert _pair_outcome(*pair, rho, band) == UNDECIDED
     assert penetrating >= 10
 
 

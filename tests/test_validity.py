@@ -19,7 +19,6 @@ import wmm
 from wmm.dynamics.contact import standing_test, static_margin
 from wmm.planning import validity
 from wmm.planning.validity import validity_test
-from wmm.world.convex_distance import CLEAR, COLLIDING, UNDECIDED
 from wmm.world.obstacles import parse_world
 from wmm.world.proximity import ObstacleDistances
 
@@ -35,7 +34,7 @@ WITHIN_BAND = (0.0, 1e-7, -1e-7, 5e-6, -5e-6)
 """Offsets (m) of a margin from a state's own clearance, beyond and within CLEARANCE_BAND.
 Within ~1e-6 m of the margin coal's test is no function of q (its GJK starts from the previous
 call's guess: the same q answers either way after different calls); there the compiled check
-asks it (UNDECIDED), as the planners did at every state."""
+asks it (ASK_CLEARANCE), as the planners did at every state."""
 
 
 def _states(robot: wmm.Robot, count: int, seed: int) -> list[np.ndarray]:
@@ -51,7 +50,7 @@ def _states(robot: wmm.Robot, count: int, seed: int) -> list[np.ndarray]:
     return states
 
 
-def _outcomes(check, q: np.ndarray) -> tuple[int, int]:
+def _outcome(check, q: np.ndarray) -> int:
     return validity._check(q, check.matrices, check.rows, check.indices, check.bound,
                            check.margin, check.simplex)
 
@@ -60,20 +59,20 @@ def _outcomes(check, q: np.ndarray) -> tuple[int, int]:
 def test_the_compiled_check_answers_as_the_reference(name: str) -> None:
     """validity_test(q) ⇔ standing_test(q) and clear(q) at 400 random states for margins and
     bounds across the values met (both answers occur), and at 60 states for bounds at the
-    state's own tip margin and 1e-9 … 1e-2 m either side (UNSURE occurs: static_margin
+    state's own tip margin and 1e-9 … 1e-2 m either side (ASK_STANDING occurs: static_margin
     decides), for margins 3e-5 … 1e-2 m either side of its clearance; within the band coal is
-    asked (UNDECIDED)."""
+    asked (ASK_CLEARANCE)."""
     robot = ROBOTS[name]
     distances = ObstacleDistances(robot, WORLD)
     states = _states(robot, 400, seed=5)
     clearances = np.array([distances.clearance(q, 0.0) for q in states])
     margins = np.array([static_margin(robot, q) for q in states])
-    seen: set[tuple[int, int]] = set()
+    seen: set[int] = set()
 
     def agree(q: np.ndarray, upright: float, margin: float) -> bool:
         check = validity_test(robot, distances, upright, margin, 0.0)
         assert check is not None
-        seen.add(_outcomes(check, q))
+        seen.add(_outcome(check, q))
         expected = standing_test(robot, upright)(q) and distances.clear(q, 0.0, margin)
         return check(q) == expected
 
@@ -95,10 +94,9 @@ def test_the_compiled_check_answers_as_the_reference(name: str) -> None:
             assert agree(q, float(np.min(margins)) - 1.0, float(clearance) + offset)
         for offset in WITHIN_BAND:
             check = validity_test(robot, distances, None, float(clearance) + offset, 0.0)
-            assert _outcomes(check, q) == (validity.STANDS, UNDECIDED)
-    outcomes = {clearance for _, clearance in seen}
-    assert {validity.STANDS, validity.FALLS, validity.UNSURE} <= {s for s, _ in seen}
-    assert {CLEAR, COLLIDING, UNDECIDED} <= outcomes
+            assert _outcome(check, q) == validity.ASK_CLEARANCE
+    assert seen == {validity.VALID, validity.INVALID, validity.ASK_STANDING,
+                    validity.ASK_CLEARANCE}
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))

@@ -37,7 +37,7 @@ from numba import njit
 
 from wmm.dynamics.contact import MARGIN_ROUNDING, robot_support, static_margin
 from wmm.model.robot import Robot
-from wmm.world.convex_distance import CLEAR, UNDECIDED, pairs_clear
+from wmm.world.convex_distance import CLEAR, COLLIDING, pairs_clear
 from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
 
 CLEARANCE_BAND = 1e-5
@@ -47,6 +47,9 @@ REVOLUTE, PRISMATIC = 0, 1
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 STANDS, FALLS, UNSURE = 0, 1, 2
 """Outcomes of the compiled tip-margin test."""
+VALID, INVALID, ASK_STANDING, ASK_CLEARANCE = 0, 1, 2, 3
+"""Outcomes of the compiled check: decided, or the reference asked for the tip margin (and
+then the clearance) or for the clearance."""
 
 
 def _joint_table(robot: Robot) -> tuple[np.ndarray, np.ndarray] | None:
@@ -142,9 +145,9 @@ def _tip_margin(q, frames, joint_parameters, edges, bound, rounding):
 
 @njit(cache=True)
 def _check(q, matrices, rows, indices, bound, margin, simplex):
-    """(tip-margin outcome, clearance outcome) at q (module docstring) from the tables of
+    """VALID, INVALID, ASK_STANDING or ASK_CLEARANCE at q (module docstring) from the tables of
     ``_Validity`` (one array each: a call's cost grows with its arguments); the clearance is
-    not measured (CLEAR) once the robot is shown to fall."""
+    measured once the robot is shown to stand."""
     joint_count, body_count = indices[0, 0], indices[0, 1]
     shape_count = len(matrices) - 2 * joint_count - body_count
     joints = indices[1:1 + joint_count]
@@ -159,12 +162,15 @@ def _check(q, matrices, rows, indices, bound, margin, simplex):
     placements = matrices[2 * joint_count + body_count:]
     _kinematics(q, joints, matrices[:joint_count], joint_parameters, frames)
     standing = _tip_margin(q, frames, joint_parameters, edges, bound, MARGIN_ROUNDING)
-    if standing == FALLS:
-        return standing, CLEAR
+    if standing != STANDS:
+        return INVALID if standing == FALLS else ASK_STANDING
     for b in range(body_count):
         _product(frames[carriers[b]], fixed[b], placements[b])
-    return standing, pairs_clear(kinds, shapes[:, :3], shapes[:, 3], placements, pairs[:, 0],
-                                 pairs[:, 1], margin, CLEARANCE_BAND, GJK_TOLERANCE, simplex)
+    clearance = pairs_clear(kinds, shapes[:, :3], shapes[:, 3], placements, pairs[:, 0],
+                            pairs[:, 1], margin, CLEARANCE_BAND, GJK_TOLERANCE, simplex)
+    if clearance == CLEAR:
+        return VALID
+    return INVALID if clearance == COLLIDING else ASK_CLEARANCE
 
 
 class _Validity:
@@ -213,14 +219,13 @@ class _Validity:
         ).astype(np.int64)
 
     def __call__(self, q: np.ndarray) -> bool:
-        standing, clearance = _check(q, self.matrices, self.rows, self.indices, self.bound,
-                                     self.margin, self.simplex)
-        if standing == FALLS or (standing == UNSURE
-                                 and not static_margin(self.robot, q) >= self.bound):
+        outcome = _check(q, self.matrices, self.rows, self.indices, self.bound, self.margin,
+                         self.simplex)
+        if outcome == VALID or outcome == INVALID:
+            return outcome == VALID
+        if outcome == ASK_STANDING and not static_margin(self.robot, q) >= self.bound:
             return False
-        if clearance == UNDECIDED:
-            return self.distances.clear(q, self.time, self.margin)
-        return clearance == CLEAR
+        return self.distances.clear(q, self.time, self.margin)
 
 
 def validity_test(robot: Robot, distances: ObstacleDistances, upright: float | None,
