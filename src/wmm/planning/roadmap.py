@@ -115,26 +115,34 @@ class _Search:
         self.high = np.max(points, axis=0) + WORKSPACE_MARGIN
         self.distances = ObstacleDistances(robot, world) if world.obstacles else None
         self.standing = None if upright is None else standing_test(robot, upright)
-        self.compiled = None if self.distances is None else validity_test(
+        compiled = None if self.distances is None else validity_test(
             robot, self.distances, upright, margin, time)
+        self.test = self.reference_test if compiled is None else compiled
+        """The validity of one q: compiled (wmm.planning.validity) where it can be, the same
+        boolean."""
         self.answers: dict[bytes, bool] = {}
         self.checks = 0
 
     def stands(self, q: np.ndarray) -> bool:
         """With ``upright``, standing by that, and clear of the obstacles by ``margin`` (the
         tip margin first: the cheaper test, and the one that rejects more states). Both tests
-        are functions of q alone, so the answer is kept for q's exact values (OMPL's motion
-        checks and the shortcuts' legs and turns meet the same states again: 10–20 % of the
-        checks), up to ANSWERS_KEPT configurations."""
+        are functions of q alone (coal's but within ~1e-6 m of the margin, where its GJK
+        starts from its previous call's guess), so the answer is kept for q's exact values
+        (OMPL's motion checks and the shortcuts' legs and turns meet the same states again:
+        10–20 % of the checks), up to ANSWERS_KEPT configurations."""
         key = q.tobytes()
-        answer = self.answers.get(key)
+        answers = self.answers
+        answer = answers.get(key)
         if answer is None:
-            if len(self.answers) >= ANSWERS_KEPT:
-                self.answers.clear()
-            answer = self.answers[key] = self.compiled(q) if self.compiled is not None else (
-                (self.standing is None or self.standing(q))
-                and (self.distances is None or self.distances.clear(q, self.time, self.margin)))
+            if len(answers) >= ANSWERS_KEPT:
+                answers.clear()
+            answer = answers[key] = self.test(q)
         return answer
+
+    def reference_test(self, q: np.ndarray) -> bool:
+        """The tip margin by standing_test, then coal's obstacle test."""
+        return ((self.standing is None or self.standing(q))
+                and (self.distances is None or self.distances.clear(q, self.time, self.margin)))
 
     def connect(self, q_a: np.ndarray, q_b: np.ndarray, time_limit: float,
                 arm_free: bool = True) -> np.ndarray | None:
