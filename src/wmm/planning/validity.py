@@ -22,9 +22,11 @@ that; else static_margin decides. A pair decides where |ρ − margin| > CLEARAN
 compiled ρ is within its GJK tolerance (1e-10 m) of the distance, coal's collision test within
 its own (1e-6 relative, errors measured ~1e-7 m on cylinders: wmm.world.proximity); else, and
 where the compiled GJK leaves a pair to coal (touching, penetrating), coal's test
-(ObstacleDistances.clear) decides. Supported: joints revolute or prismatic about any
-axis (one coordinate each) and primitive bodies (ObstacleDistances.compiled); ``validity_test``
-is None otherwise.
+(ObstacleDistances.clear) decides. Coal's test is itself no function of q within ~1e-6 m of
+the margin (its GJK starts from the previous call's guess: tests/test_validity.py); there it is
+asked as before, and its answer may depend on which states it was asked before. Supported:
+joints revolute or prismatic about any axis (one coordinate each) and primitive bodies
+(ObstacleDistances.compiled); ``validity_test`` is None otherwise.
 """
 
 from __future__ import annotations
