@@ -566,3 +566,34 @@ def test_the_hand_over_takes_the_goal_heading_on_the_robots_branch(turns: int) -
     assert moved.goal[:3].tolist() == law.goal[:3].tolist()
     X = np.r_[law.goal[:3], heading]
     assert moved.error(X)[3] == pytest.approx(-0.01, abs=1e-12)
+
+
+
+def test_an_ompl_state_reads_as_its_accessors() -> None:
+    """StateSpace.serialize into a buffer (roadmap._handle) gives a state's doubles bit for bit
+    as getX, getY, getYaw and the joints' indexing: 200 states OMPL interpolated between random
+    ones, of Reeds–Shepp × R² and of Reeds–Shepp alone."""
+    from ompl import base as ob
+
+    from wmm.planning.roadmap import _handle
+
+    rng = np.random.default_rng(4)
+    both = ob.CompoundStateSpace()
+    both.addSubspace(ob.ReedsSheppStateSpace(0.2), 1.0)
+    both.addSubspace(ob.RealVectorStateSpace(2), 1.0)
+    for space, arm in ((both, True), (ob.ReedsSheppStateSpace(0.2), False)):
+        values = np.empty(space.getSerializationLength() // 8)
+        handle = _handle(values)
+        ends, state = [space.allocState(), space.allocState()], space.allocState()
+        for _ in range(200):
+            for end in ends:
+                pose = end[0] if arm else end
+                pose.setXY(*rng.uniform(-5.0, 5.0, 2).tolist())
+                pose.setYaw(float(rng.uniform(-math.pi, math.pi)))
+                if arm:
+                    end[1][0], end[1][1] = rng.uniform(-3.0, 3.0, 2).tolist()
+            space.interpolate(ends[0], ends[1], float(rng.uniform()), state)
+            space.serialize(handle, state)
+            pose = state[0] if arm else state
+            expected = [pose.getX(), pose.getY(), pose.getYaw()]
+            assert values.tolist() == expected + ([state[1][0], state[1][1]] if arm else [])
