@@ -344,3 +344,63 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
             first_point[k, axis] = core_a - radius_a * n
             second_point[k, axis] = core_b + radius_b * n
     return left, least
+
+
+CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
+"""``pairs_clear`` outcomes."""
+
+
+@njit(cache=True)
+def _ball_lower_bound(kinds, sizes, bounds, placements, i, j):
+    """dist(B_i, shape j), ≤ ρ where positive (B_i apart from shape j holds shape i): the
+    distance from shape i's bounding ball B_i to shape j itself
+    (box: the ball's centre c clamped to the box in its frame, u = Rᵀ(c − t), ‖u − clamp(u)‖;
+    cylinder: the radial and axial excesses (‖u_xy‖ − r)⁺, (|u_z| − h)⁺; sphere: ‖u‖ − r),
+    minus the ball's radius."""
+    dx = placements[i, 0, 3] - placements[j, 0, 3]
+    dy = placements[i, 1, 3] - placements[j, 1, 3]
+    dz = placements[i, 2, 3] - placements[j, 2, 3]
+    ux = placements[j, 0, 0] * dx + placements[j, 1, 0] * dy + placements[j, 2, 0] * dz
+    uy = placements[j, 0, 1] * dx + placements[j, 1, 1] * dy + placements[j, 2, 1] * dz
+    uz = placements[j, 0, 2] * dx + placements[j, 1, 2] * dy + placements[j, 2, 2] * dz
+    a, b, c = sizes[j, 0], sizes[j, 1], sizes[j, 2]
+    if kinds[j] == BOX:
+        ex, ey, ez = max(abs(ux) - a, 0.0), max(abs(uy) - b, 0.0), max(abs(uz) - c, 0.0)
+        outside = math.sqrt(ex * ex + ey * ey + ez * ez)
+    elif kinds[j] == CYLINDER:
+        radial, axial = max(math.sqrt(ux * ux + uy * uy) - a, 0.0), max(abs(uz) - b, 0.0)
+        outside = math.sqrt(radial * radial + axial * axial)
+    else:
+        outside = math.sqrt(ux * ux + uy * uy + uz * uz) - a
+    return outside - bounds[i]
+
+
+@njit(cache=True)
+def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance,
+                scratch):
+    """Whether every pair k (shapes first[k], second[k]) is at least ``margin`` apart, decided
+    where the compiled ρ is more than ``band`` from it: CLEAR when every pair is shown
+    ρ ≥ margin + band (by the first's bounding ball against the second shape, a separating
+    plane or GJK's ρ), COLLIDING at the
+    first pair with ρ < margin − band, else UNDECIDED (a pair within the band, or unsolved:
+    touching, penetrating, see ``gjk``) — another test decides then. ``scratch``: GJK's
+    simplex, 3 × 4 × 3."""
+    w, a, b = scratch[0], scratch[1], scratch[2]
+    weights, trial = np.zeros(4), np.zeros(4)
+    undecided = False
+    for k in range(len(first)):
+        i, j = first[k], second[k]
+        bound = _ball_lower_bound(kinds, sizes, bounds, placements, i, j)
+        if bound > 0.0 and bound >= margin + band:  # (≤ 0: penetration, ρ may be below it)
+            continue
+        radii = _radius(kinds, sizes, i) + _radius(kinds, sizes, j)
+        outcome, delta, _, _, _, _, _, _ = gjk(kinds, sizes, placements, i, j,
+                                               margin + band + radii, tolerance, w, a, b,
+                                               weights, trial)
+        if ((outcome == BEYOND and delta > 0.0)  # the cores apart: ρ = δ − r_A − r_B
+                or (outcome == SOLVED and delta - radii >= margin + band)):
+            continue
+        if outcome == SOLVED and delta - radii < margin - band:
+            return COLLIDING
+        undecided = True
+    return UNDECIDED if undecided else CLEAR
