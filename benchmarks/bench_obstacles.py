@@ -18,8 +18,8 @@ collision, nor when the robot tipped — its ground contact is recorded, wmm.dyn
 without a limit violation.
 
 Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer
-(wmm.sweep.runner: open_client, Tasks). Prints ``name=value`` lines per run and per planner
-(success over each suite and kind; ``<planner>.runs_wall_s``, the runs' own wall times added up,
+(wmm.sweep.runner: open_client, Tasks), the longest first (LONGEST_FIRST). Prints
+``name=value`` lines per run and per planner (success over each suite and kind; ``<planner>.runs_wall_s``, the runs' own wall times added up,
 and for "plan" ``plan.planning_s``, their planning), ``suite_wall_s`` (the wall time of all
 runs, the cluster's start included), then a Markdown table, then the last lines ``plan_success=``,
 ``plan_collisions=`` and ``plan_limit_violations=`` (over every world run).
@@ -53,6 +53,8 @@ from wmm.world.proximity import ObstacleDistances
 SCENARIOS = Path(__file__).parent / "scenarios"
 SUITES = {"classic": ["random_*.toml", "trap_*.toml"], "rooms": ["rooms/room_*.toml"]}
 PLANNERS = ("blind", "apf", "vortex", "plan")
+LONGEST_FIRST = ("plan", "vortex", "apf", "blind")
+"""The planners by their runs' usual cost, the order the runs are submitted in."""
 T_FINAL = 150.0
 """s at least, for every planner: within the speed limits (V_max = 0.25 m/s) the classic worlds'
 60 s do not cover their paths."""
@@ -145,13 +147,18 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     planners = args.planners.split(",")
+    unknown = sorted(set(planners) - set(PLANNERS))
+    if unknown:
+        parser.error(f"unknown planner(s) {', '.join(unknown)}; known: {', '.join(PLANNERS)}")
     patterns = [p for s in (SUITES if args.suite == "all" else [args.suite]) for p in SUITES[s]]
     files = [f for p in patterns for f in sorted(SCENARIOS.glob(p)) if f.match(f"{args.only}.toml")]
     files = files[::args.every]
     rows = []
     started = time.perf_counter()
+    # longest first (the planned runs, then vortex, apf, blind): no worker idles at the end
+    jobs = [(str(f), m) for m in sorted(planners, key=LONGEST_FIRST.index) for f in files]
     with open_client(args.workers) as client, Tasks(  # the sweep layer's Dask cluster
-            client, run, [(str(f), m) for f in files for m in planners]) as tasks:
+            client, run, jobs) as tasks:
         for _, r in tasks.results():  # each run's lines as soon as it ends
             rows.append(r)
             prefix = f"{r['scenario']}.{r['method']}"
