@@ -18,11 +18,12 @@ collision, nor when the robot tipped — its ground contact is recorded, wmm.dyn
 without a limit violation.
 
 Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer
-(wmm.sweep.runner: open_client, Tasks), the longest first (LONGEST_FIRST). Prints
-``name=value`` lines per run and per planner (success over each suite and kind; ``<planner>.runs_wall_s``, the runs' own wall times added up,
-and for "plan" ``plan.planning_s``, their planning), ``suite_wall_s`` (the wall time of all
-runs, the cluster's start included), then a Markdown table, then the last lines ``plan_success=``,
-``plan_collisions=`` and ``plan_limit_violations=`` (over every world run).
+(wmm.sweep.runner: open_client, Tasks), the longest first (LONGEST_FIRST). Prints ``name=value``
+lines per run and per planner (success over each suite and kind; ``<planner>.runs_wall_s``, the
+runs' own wall times added up, and for "plan" ``plan.planning_s``, their planning),
+``suite_wall_s`` (the wall time of all runs, the cluster's start included), then a Markdown table,
+then the last lines ``plan_success=``, ``plan_collisions=`` and ``plan_limit_violations=`` (over
+every world run).
 
 Usage: python benchmarks/bench_obstacles.py [--suite classic|rooms|all] [--only GLOB]
        [--planners blind,apf,vortex,plan] [--every N] [--workers N]
