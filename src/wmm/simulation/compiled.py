@@ -38,6 +38,7 @@ from wmm.simulation import kernel
 
 if TYPE_CHECKING:
     from wmm.control.obstacle_apf import ObstacleAPFController
+    from wmm.simulation.obstacle_kernel import ObstacleTerms
 
 _crba, _rnea, _all_terms = pin.crba, pin.rnea, pin.computeAllTerms
 _FLOAT = np.dtype(np.float64)
@@ -148,6 +149,7 @@ class CompiledLoop:
         self._q = self._state[:nq]  # the parts of kernel._offsets: y, q̇, Ṡ v, ...
         self._qdot = self._state[nq + nr:nq + nr + nv]
         self._drift = self._state[nq + nr + nv:nq + nr + 2 * nv]
+        self._S = self._state[nq + nr + 2 * nv:nq + nr + 2 * nv + nv * nr].reshape(nv, nr)
         data, ee_joint = self._data, model.frames[robot.ee_id].parentJoint
         wheel_joints = [model.frames[i].parentJoint for i in robot.wheel_ids]
         # Pinocchio's buffers filled once at y = 0: the entry points below compile (or load)
@@ -172,6 +174,15 @@ class CompiledLoop:
                                     self._R, self._p, *self._wheels, self.consts, self.index,
                                     self._state, np.zeros((1, self._size)),
                                     np.zeros((1, self.record_width)), 0, 1)
+        self._obstacle_terms: ObstacleTerms | None = None
+        if obstacles is not None and obstacles.distances.compiled:
+            from wmm.simulation.obstacle_kernel import ObstacleTerms, obstacle_terms
+
+            self._obstacle_terms = ObstacleTerms(
+                obstacles.distances, obstacles.firas.eta, obstacles.firas.rho0,
+                obstacles.vortex_gain, data, self._S, self._extra_force, self._extra_potential)
+            self._obstacle_call = entry_point(obstacle_terms,
+                                              *self._obstacle_terms.arguments(0.0, True))
 
     @staticmethod
     def _pack(robot: Robot, apf: APFController) -> tuple[np.ndarray, np.ndarray]:
@@ -220,18 +231,23 @@ class CompiledLoop:
         return y
 
     def _set_obstacle_terms(self, t: float, y: np.ndarray, potential: bool) -> None:
+        """u_ext (and with ``potential`` its potential) at (y, t), after the kinematics at y
+        (``crba`` or ``computeAllTerms``): compiled (wmm.simulation.obstacle_kernel), or
+        the readable path when a pair touches or penetrates (coal's numbers)."""
         assert self.obstacles is not None
-        q = y[:self._nq]
-        self._extra_force[:] = self.obstacles.obstacle_force(q, t, self._nr)
-        if potential:
-            self._extra_potential[0] = self.obstacles.obstacle_potential(q, t)
+        terms = self._obstacle_terms
+        if terms is None or self._obstacle_call(*terms.arguments(t, potential)):
+            q = y[:self._nq]
+            self._extra_force[:] = self.obstacles.obstacle_force(q, t, self._nr)
+            if potential:
+                self._extra_potential[0] = self.obstacles.obstacle_potential(q, t)
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         self.evaluations += 1
         y = self._prepare(y)
+        _crba(*self._crba_args)
         if self.obstacles is not None:
             self._set_obstacle_terms(t, y, False)
-        _crba(*self._crba_args)
         _rnea(*self._rnea_args)
         out = np.empty(self._size)
         self._rate(*self._rate_args, out)
@@ -266,9 +282,9 @@ class CompiledLoop:
         stop = start + n
         self._prepare_state(states[start], consts, index, state)
         for j in range(start, stop):
+            _all_terms(model, data, q, qdot)
             if obstacles is not None:
                 self._set_obstacle_terms(float(times[j - start]), states[j], True)
-            _all_terms(model, data, q, qdot)
             record(*fixed, j, stop)
 
     def state_terms(self, t: float, y: np.ndarray) -> Terms:
