@@ -180,7 +180,8 @@ class CompiledLoop:
 
             self._obstacle_terms = ObstacleTerms(
                 obstacles.distances, obstacles.firas.eta, obstacles.firas.rho0,
-                obstacles.vortex_gain, data, self._S, self._extra_force, self._extra_potential)
+                obstacles.vortex_gain, data, self._S, self.consts,
+                int(self.index[kernel.UEXT]), int(self.index[kernel.PHIEXT]))
             self._obstacle_call = entry_point(obstacle_terms,
                                               *self._obstacle_terms.arguments(0.0, True))
 

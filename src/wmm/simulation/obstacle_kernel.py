@@ -93,29 +93,59 @@ def _joint_jacobians(carried, J, S):
     return out
 
 
+# the blocks of the flat buffers: their starts and shapes (three dimensions) in the header of
+# ``ints``; float constants, integer constants, float work (the last state's numbers)
+SIZES, BOUNDS, FIXED, STARTS, DRIFTS, TIMES, POINTS, WAYPOINT_DRIFTS, CARRIED, GAINS, \
+    KINDS, FIRST, SECOND, CARRIERS, MOVERS, WAYPOINTED, SEGMENTS, SLOTS, OBSTACLE_OF_PAIR, OUT, \
+    PLACEMENTS, DISTANCE, NORMAL, BODY_POINT, OBSTACLE_POINT, REACH, VELOCITIES = range(27)
+BLOCKS = 27
+FLOATS, INTS, WORK = range(BLOCKS)[:KINDS], range(BLOCKS)[KINDS:PLACEMENTS], \
+    range(BLOCKS)[PLACEMENTS:]
+"""Which buffer holds each block."""
+
+
 @njit(cache=True)
-def obstacle_terms(rotations, translations, J, S, kinds, sizes, bounds, placements, first,
-                   second, carriers, fixed, movers, starts, drifts, waypointed, times, points,
-                   segments, waypoint_drifts, distance, normal, body_point, obstacle_point,
-                   exact, unsolved, reach, slots, carried, obstacle_of_pair, velocities, gains,
-                   t, force, potential, with_potential):
-    """force ← u_rep + u_vortex at the state of the joint placements (rotations,
-    translations), J and S, time t (and potential[0] ← Σ φ_rep if ``with_potential``); the
-    shapes and pairs as wmm.world.proximity keeps them, gains = (η, ρ0, κ, ρ_floor, 2.0).
-    Returns the number of pairs left to coal (then nothing is written: the caller's readable
-    path answers)."""
-    _place_shapes(placements, rotations, translations, carriers, fixed, movers, starts, drifts,
-                  t)
-    _place_waypointed(placements, velocities, waypointed[0], waypointed[1], times, points,
-                      segments, waypoint_drifts, t)
+def _block(buffer, ints, block):
+    """Block ``block`` of ``buffer`` as a 3-d view (its shape from the header)."""
+    start, a, b, c = ints[4 * block], ints[4 * block + 1], ints[4 * block + 2], \
+        ints[4 * block + 3]
+    return buffer[start:start + a * b * c].reshape((a, b, c))
+
+
+@njit(cache=True)
+def obstacle_terms(rotations, translations, J, S, consts, ints, floats, work, flags, t,
+                   with_potential):
+    """u_ext = u_rep + u_vortex at the state of the joint placements (rotations,
+    translations), J and S, time t, into consts at ints[OUT] (and there Σ φ_rep too if
+    ``with_potential``): the shapes and pairs as wmm.world.proximity keeps them, in the blocks
+    of ``floats``, ``ints`` and ``work``; flags: exact, unsolved per pair. Returns the number
+    of pairs left to coal (then nothing is written: the caller's readable path answers)."""
+    placements = _block(work, ints, PLACEMENTS)
+    distance, reach = _block(work, ints, DISTANCE)[0, 0], _block(work, ints, REACH)[0, 0]
+    normal, body_point = _block(work, ints, NORMAL)[0], _block(work, ints, BODY_POINT)[0]
+    velocities = _block(work, ints, VELOCITIES)[0]
+    exact, unsolved = flags[0], flags[1]
+    waypointed = _block(ints, ints, WAYPOINTED)[0]
+    _place_shapes(placements, rotations, translations, _block(ints, ints, CARRIERS)[0, 0],
+                  _block(floats, ints, FIXED), _block(ints, ints, MOVERS)[0, 0],
+                  _block(floats, ints, STARTS)[0], _block(floats, ints, DRIFTS)[0], t)
+    _place_waypointed(placements, velocities, waypointed[0], waypointed[1],
+                      _block(floats, ints, TIMES)[0, 0], _block(floats, ints, POINTS)[0],
+                      _block(ints, ints, SEGMENTS)[0, 0],
+                      _block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    gains = _block(floats, ints, GAINS)[0, 0]
     eta, rho0, gain, floor, square = gains[0], gains[1], gains[2], gains[3], gains[4]
     exact[:] = False
     reach[:] = rho0
-    left, least = pair_distances(kinds, sizes, bounds, placements, first, second, reach, False,
-                                 distance, normal, body_point, obstacle_point, exact, unsolved,
-                                 GJK_TOLERANCE)
+    left, least = pair_distances(
+        _block(ints, ints, KINDS)[0, 0], _block(floats, ints, SIZES)[0],
+        _block(floats, ints, BOUNDS)[0, 0], placements, _block(ints, ints, FIRST)[0, 0],
+        _block(ints, ints, SECOND)[0, 0], reach, False, distance, normal, body_point,
+        _block(work, ints, OBSTACLE_POINT)[0], exact, unsolved, GJK_TOLERANCE)
     if left:
         return left
+    out = _block(ints, ints, OUT)[0, 0]
+    force, potential = consts[out[0]:out[0] + S.shape[1]], consts[out[1]:out[1] + 1]
     chosen = np.flatnonzero(distance < rho0) if least < rho0 else np.empty(0, dtype=np.int64)
     for c in range(len(force)):
         force[c] = 0.0
@@ -125,8 +155,9 @@ def obstacle_terms(rotations, translations, J, S, kinds, sizes, bounds, placemen
         return 0
     normals = normal[chosen]
     point_jacobians, gradients, _ = _witness_jacobians(
-        _joint_jacobians(carried, J, S), slots[chosen], body_point[chosen], normals,
-        velocities[obstacle_of_pair[chosen]])
+        _joint_jacobians(_block(floats, ints, CARRIED), J, S),
+        _block(ints, ints, SLOTS)[0, 0][chosen], body_point[chosen], normals,
+        velocities[_block(ints, ints, OBSTACLE_OF_PAIR)[0, 0][chosen]])
     swirl = np.zeros(len(force))
     for m in range(len(chosen)):
         rho = distance[chosen[m]]
@@ -144,13 +175,30 @@ def obstacle_terms(rotations, translations, J, S, kinds, sizes, bounds, placemen
     return 0
 
 
+def _buffers(blocks: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ints, floats, work) holding the blocks (in block order), ints with the header."""
+    header = np.zeros(4 * BLOCKS, dtype=np.int64)
+    parts: dict[range, list[np.ndarray]] = {FLOATS: [], INTS: [], WORK: []}
+    used = {FLOATS: 0, INTS: len(header), WORK: 0}
+    for block, array in enumerate(blocks):
+        group = next(g for g in parts if block in g)
+        shape = (1,) * (3 - array.ndim) + array.shape
+        header[4 * block:4 * block + 4] = used[group], *shape
+        parts[group].append(array.ravel())
+        used[group] += array.size
+    floats, work = (np.concatenate([np.zeros(0), *parts[g]]) for g in (FLOATS, WORK))
+    return np.concatenate([header, *parts[INTS]]).astype(np.int64), floats, work
+
+
 class ObstacleTerms:
     """The arguments of ``obstacle_terms`` for one obstacle controller, read from the compiled
-    loop's Pinocchio ``data`` (live views of its joint placements and J) and its S (a live
-    view of the kernel state): ``arguments(t, with_potential)`` completes them for a call."""
+    loop's Pinocchio ``data`` (live views of its joint placements and J), its S (a live view
+    of the kernel state) and the kernel's ``consts`` (u_ext and its potential at
+    ``force_at``, ``potential_at``): ``arguments(t, with_potential)`` completes them."""
 
     def __init__(self, distances: ObstacleDistances, eta: float, rho0: float, vortex: float,
-                 data: pin.Data, S: np.ndarray, force: np.ndarray, potential: np.ndarray):
+                 data: pin.Data, S: np.ndarray, consts: np.ndarray, force_at: int,
+                 potential_at: int):
         geometry, world = distances.geometry, distances.world
         bodies = geometry.geometryObjects[:len(distances.body_names)]
         joints = sorted({body.parentJoint for body in bodies})
@@ -162,27 +210,24 @@ class ObstacleTerms:
         stepped = [k for k, obstacle in enumerate(world.obstacles) if len(obstacle.times) > 1]
         waypoints = [world.obstacles[k] for k in stepped]
         count = len(distances.pairs)
-        self.fixed = (shapes.rotations, shapes.translations, data.J, S, shapes.kinds,
-                      shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
-                      shapes.second, shapes.carriers, shapes.fixed, shapes.mover_index,
-                      shapes.starts, shapes.drifts,
-                      np.array([[distances.obstacle_ids[k] for k in stepped], stepped],
-                               dtype=np.int64).reshape(2, -1),
-                      np.concatenate([np.zeros(0), *[o.times for o in waypoints]]),
-                      np.vstack([np.zeros((0, 3)), *[o.points for o in waypoints]]),
-                      np.cumsum([0, *[len(o.times) for o in waypoints]], dtype=np.int64),
-                      np.array([o.drift for o in waypoints]).reshape(-1, 3),
-                      np.empty(count), np.empty((count, 3)), np.empty((count, 3)),
-                      np.empty((count, 3)), np.zeros(count, dtype=bool),
-                      np.zeros(count, dtype=bool), np.empty(count),
-                      np.array([joints.index(bodies[b].parentJoint) for b, _ in distances.pairs],
-                               dtype=np.int64),
-                      _supporting_columns(distances.model, joints),
-                      np.array([k for _, k in distances.pairs], dtype=np.int64),
-                      np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3),
-                      np.array([eta, rho0, vortex, RHO_FLOOR, 2.0]))
-        self.force, self.potential = force, potential
+        self.ints, self.floats, self.work = _buffers([
+            shapes.sizes, shapes.bounds, shapes.fixed, shapes.starts, shapes.drifts,
+            np.concatenate([np.zeros(0), *[o.times for o in waypoints]]),
+            np.vstack([np.zeros((0, 3)), *[o.points for o in waypoints]]),
+            np.array([o.drift for o in waypoints]).reshape(-1, 3),
+            _supporting_columns(distances.model, joints),
+            np.array([eta, rho0, vortex, RHO_FLOOR, 2.0]),
+            shapes.kinds, shapes.first, shapes.second, shapes.carriers, shapes.mover_index,
+            np.array([[distances.obstacle_ids[k] for k in stepped], stepped]).reshape(2, -1),
+            np.cumsum([0, *[len(o.times) for o in waypoints]]),
+            np.array([joints.index(bodies[b].parentJoint) for b, _ in distances.pairs]),
+            np.array([k for _, k in distances.pairs]), np.array([force_at, potential_at]),
+            shapes.placements, np.empty(count), np.empty((count, 3)), np.empty((count, 3)),
+            np.empty((count, 3)), np.empty(count),
+            np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)])
+        self.fixed = (shapes.rotations, shapes.translations, data.J, S, consts, self.ints,
+                      self.floats, self.work, np.zeros((2, count), dtype=bool))
 
     def arguments(self, t: float, with_potential: bool) -> tuple:
         """Every argument of ``obstacle_terms`` at time t."""
-        return (*self.fixed, t, self.force, self.potential, with_potential)
+        return (*self.fixed, t, with_potential)
