@@ -149,3 +149,16 @@ def test_penetration_is_coals(robot: wmm.Robot, monkeypatch) -> None:
     rho, coals = compiled.distances.distances(START, 0.5), coal_path.distances.distances(START, 0.5)
     pair = int(np.argmin(rho))
     assert rho[pair] == coals[pair] == pytest.approx(-0.01, abs=1e-9)
+
+
+def test_coals_distances_keep_the_readable_force(robot: wmm.Robot) -> None:
+    """An obstacle controller on coal's distances (as a robot with a mesh body has): the loop
+    leaves the kernel out and u_ext is the controller's own obstacle_force, bit for bit."""
+    _, coal_path = _controllers(robot, _world(_ee(robot, START), 0.004, False), "vortex")
+    loop = CompiledLoop(robot, coal_path.apf, coal_path)
+    assert loop._obstacle_terms is None
+    y = np.concatenate((START, np.zeros(robot.n_reduced)))
+    force, potential = _kernel_terms(loop, 0.5, y)
+    assert np.abs(force).max() > 1.0
+    np.testing.assert_array_equal(force, coal_path.obstacle_force(START, 0.5, len(force)))
+    assert potential == coal_path.obstacle_potential(START, 0.5)

@@ -2,8 +2,8 @@
 
 ``compiled_loop(robot, controller)`` returns a :class:`CompiledLoop` for the controllers the
 kernel knows — the APF law (wmm.control.apf) with any of its options, and the obstacle
-controller (wmm.control.obstacle_apf: its repulsion and vortex forces, from coal, enter the
-kernel as u_ext) — and None for any other controller (the limit QP, user controllers), which
+controller (wmm.control.obstacle_apf: its repulsion and vortex forces enter the kernel as
+u_ext) — and None for any other controller (the limit QP, user controllers), which
 ``simulate`` then runs on the readable path (wmm.simulation.simulate.ClosedLoop).
 
 One right-hand side is two Pinocchio calls, ``crba`` (Convention.WORLD: M, the joint Jacobians
@@ -11,7 +11,11 @@ and placements) and ``rnea`` on a gravity-free copy of the model (h₀ = M Ṡ v
 kernel calls (``prepare``, ``rate``); one sample is one ``computeAllTerms`` (M, C q̇ + G, G,
 Jacobians, placements) and one kernel call (``record``, which also prepares the next sample).
 Pinocchio's buffers (``data.M``, ``data.J``, the placements) are read as live views, set up
-once.
+once. With the obstacle controller one more call, after ``crba`` or ``computeAllTerms``, forms
+u_ext (and at a sample its potential) from those same buffers
+(wmm.simulation.obstacle_kernel) when the robot's bodies are primitive shapes; a state where a
+pair touches or penetrates, or a robot with a mesh body, takes the controller's readable
+``obstacle_force`` (coal) instead.
 
 The kernels are called through their compiled entry points, skipping numba's per-call type
 dispatch (every argument is a buffer of fixed type made here, y is made C-contiguous float64
