@@ -21,6 +21,7 @@ import wmm
 from wmm.control.apf import APFController
 from wmm.control.obstacle_apf import ObstacleAPFController, Planner
 from wmm.simulation.compiled import CompiledLoop
+from wmm.simulation.obstacle_kernel import PLACEMENTS, _block
 from wmm.world.obstacles import parse_world
 from wmm.world.proximity import EE_RADIUS, ObstacleDistances
 
@@ -76,24 +77,32 @@ def _kernel_terms(loop: CompiledLoop, t: float, y: np.ndarray) -> tuple[np.ndarr
 @pytest.mark.parametrize("method", ["apf", "vortex"])
 def test_kernel_force_is_the_readable_paths(robot: wmm.Robot, method: str, spheres: bool,
                                             monkeypatch) -> None:
-    """40 random states (seed 21) near START at times in [0, 5] s: u_ext and Σ φ_rep from the
+    """40 random states (seed 21) near START, the first three at the waypoints' times, the others
+    at times in [0, 5] s (the last waypoint at 4 s): u_ext and Σ φ_rep from the
     kernel equal the readable compiled-GJK path's bit for bit, and with sphere obstacles coal's
     path's to 1e-12 relative; at least 3 pairs within ρ0 on average, the near ball within 2 cm
-    at one state at least, the moving obstacles within ρ0 at some; the readable path is never
-    asked."""
+    at one state at least, the moving obstacles within ρ0 at some, every obstacle placed as
+    Obstacle.placement(t) bit for bit; the readable path is never asked."""
     compiled, coal_path = _controllers(robot, _world(_ee(robot, START), 0.004, spheres),
                                        method)
     loop = CompiledLoop(robot, compiled.apf, compiled)
+    terms = loop._obstacle_terms
+    assert terms is not None
     asked = []
     original = compiled.obstacle_force
     monkeypatch.setattr(compiled, "obstacle_force",
                         lambda *args: asked.append(args) or original(*args))
     rng = np.random.default_rng(21)
     nr, near, moving_near, close = robot.n_reduced, 0, 0, 0
-    for _ in range(40):
+    for state in range(40):
         q = START + rng.normal(scale=[0.15, 0.15, 0.2, 0.1, 0.1])
         y, t = np.concatenate((q, rng.normal(size=nr))), float(rng.uniform(0.0, 5.0))
+        t = [0.0, 2.0, 4.0, t][min(state, 3)]  # on the waypoints, then between and after them
         force, potential = _kernel_terms(loop, t, y)
+        placed = _block(terms.work, terms.ints, PLACEMENTS)
+        for k, obstacle in enumerate(compiled.distances.world.obstacles):  # Obstacle.placement
+            np.testing.assert_array_equal(placed[compiled.distances.obstacle_ids[k]],
+                                          obstacle.placement(t).homogeneous)
         pairs = compiled.distances.proximities(q, t, within=0.8)
         near += len(pairs)
         moving_near += any(p.obstacle in (1, 2) for p in pairs)

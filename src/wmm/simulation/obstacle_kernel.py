@@ -47,20 +47,25 @@ def _place_waypointed(placements, velocities, objects, obstacles, times, points,
                       drifts, t):
     """The obstacles on waypoints at time t (objects: their indices among the shapes,
     obstacles: in the world; their waypoints at segments[m]:segments[m + 1] of times, points):
-    the centre interp(t) + w t into their placement, ṗ(t) into velocities."""
+    the centre p(t) + w t into their placement, ṗ(t) into velocities. p(t) as np.interp
+    computes it: on the segment i with t_i ≤ t < t_{i+1}, slope · (t − t_i) + p_i, p_i at
+    t = t_i; p_0 before the first waypoint, the last one from it on."""
     for m in range(len(objects)):
         first, last = segments[m], segments[m + 1]
-        stamps = times[first:last]
+        segment = -1  # the last waypoint at or before t (np.searchsorted(…, "right") − 1)
+        while first + segment + 1 < last and times[first + segment + 1] <= t:
+            segment += 1
+        inside = 0 <= segment < last - first - 1
+        at = first + max(segment, 0)
         for axis in range(3):
-            placements[objects[m], axis, 3] = (np.interp(t, stamps, points[first:last, axis])
-                                               + drifts[m, axis] * t)
-        segment = np.searchsorted(stamps, t, side="right") - 1
-        for axis in range(3):
-            velocity = drifts[m, axis]
-            if 0 <= segment < last - first - 1:
-                slope = ((points[first + segment + 1, axis] - points[first + segment, axis])
-                         / (stamps[segment + 1] - stamps[segment]))
+            velocity, position = drifts[m, axis], points[at, axis]
+            if inside:
+                slope = ((points[at + 1, axis] - points[at, axis])
+                         / (times[at + 1] - times[at]))
                 velocity = slope + drifts[m, axis]
+                if times[at] != t:
+                    position = slope * (t - times[at]) + points[at, axis]
+            placements[objects[m], axis, 3] = position + drifts[m, axis] * t
             velocities[obstacles[m], axis] = velocity
 
 
@@ -104,9 +109,10 @@ FLOATS, INTS, WORK = range(BLOCKS)[:KINDS], range(BLOCKS)[KINDS:PLACEMENTS], \
 """Which buffer holds each block."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _block(buffer, ints, block):
-    """Block ``block`` of ``buffer`` as a 3-d view (its shape from the header)."""
+    """Block ``block`` of ``buffer`` as a 3-d view (its shape from the header); inlined (each
+    block number is a literal: called, it would compile once per block)."""
     start, a, b, c = ints[4 * block], ints[4 * block + 1], ints[4 * block + 2], \
         ints[4 * block + 3]
     return buffer[start:start + a * b * c].reshape((a, b, c))
@@ -137,29 +143,42 @@ def obstacle_terms(rotations, translations, J, S, consts, ints, floats, work, fl
     eta, rho0, gain, floor, square = gains[0], gains[1], gains[2], gains[3], gains[4]
     exact[:] = False
     reach[:] = rho0
+    shrink = len(distance) < 0  # False, as a value: a literal would compile pair_distances anew
     left, least = pair_distances(
         _block(ints, ints, KINDS)[0, 0], _block(floats, ints, SIZES)[0],
         _block(floats, ints, BOUNDS)[0, 0], placements, _block(ints, ints, FIRST)[0, 0],
-        _block(ints, ints, SECOND)[0, 0], reach, False, distance, normal, body_point,
+        _block(ints, ints, SECOND)[0, 0], reach, shrink, distance, normal, body_point,
         _block(work, ints, OBSTACLE_POINT)[0], exact, unsolved, GJK_TOLERANCE)
     if left:
         return left
     out = _block(ints, ints, OUT)[0, 0]
     force, potential = consts[out[0]:out[0] + S.shape[1]], consts[out[1]:out[1] + 1]
-    chosen = np.flatnonzero(distance < rho0) if least < rho0 else np.empty(0, dtype=np.int64)
     for c in range(len(force)):
         force[c] = 0.0
     if with_potential:
         potential[0] = 0.0
-    if len(chosen) == 0:
+    chosen = np.empty(len(distance), dtype=np.int64)  # the pairs within ρ0, as proximities
+    count = 0
+    for k in range(len(distance)):
+        if least < rho0 and distance[k] < rho0:
+            chosen[count] = k
+            count += 1
+    if count == 0:
         return 0
-    normals = normal[chosen]
+    slots, obstacles = _block(ints, ints, SLOTS)[0, 0], _block(ints, ints, OBSTACLE_OF_PAIR)[0, 0]
+    chosen_slots, normals = np.empty(count, dtype=np.int64), np.empty((count, 3))
+    points, obstacle_velocities = np.empty((count, 3)), np.empty((count, 3))
+    for m in range(count):
+        k = chosen[m]
+        chosen_slots[m] = slots[k]
+        for axis in range(3):
+            normals[m, axis], points[m, axis] = normal[k, axis], body_point[k, axis]
+            obstacle_velocities[m, axis] = velocities[obstacles[k], axis]
     point_jacobians, gradients, _ = _witness_jacobians(
-        _joint_jacobians(_block(floats, ints, CARRIED), J, S),
-        _block(ints, ints, SLOTS)[0, 0][chosen], body_point[chosen], normals,
-        velocities[_block(ints, ints, OBSTACLE_OF_PAIR)[0, 0][chosen]])
+        _joint_jacobians(_block(floats, ints, CARRIED), J, S), chosen_slots, points, normals,
+        obstacle_velocities)
     swirl = np.zeros(len(force))
-    for m in range(len(chosen)):
+    for m in range(count):
         rho = distance[chosen[m]]
         magnitude, phi = _firas(eta, rho0, floor, square, rho)
         nx, ny = normals[m, 0], normals[m, 1]
