@@ -179,14 +179,17 @@ def optimize_scenario(robot: Robot, scenario: Scenario, out: str | Path,
 
 
 def warm_caches() -> None:
-    """Compile and cache the numba kernels once (the compiled closed loop, its DOP853 and the
-    limit QP's active-set solver) with two short paper runs, so that the first ``wmm simulate``
-    loads them (~0.2 s) instead of compiling (8–14 s). The Makefile's install step calls it."""
+    """Compile and cache the numba kernels once (the compiled closed loop, its DOP853, the
+    limit QP's active-set solver, the obstacle distances and force) with three short paper
+    runs, so that the first ``wmm simulate`` loads them (~0.2 s) instead of compiling (8–14 s;
+    the obstacle force ~9 s more). The Makefile's install step calls it."""
     from wmm.model.robot import load_paper_robot
     from wmm.scenario.scenario import parse_scenario
 
     robot = load_paper_robot()
-    for raw in ({"simulation": {"t_final": 0.2}}, {"simulation": {"t_final": 0.2}, "limits": {}}):
+    ball = {"shape": "sphere", "size": 0.3, "position": [1.0, 1.0, 2.0]}
+    for raw in ({"simulation": {"t_final": 0.2}}, {"simulation": {"t_final": 0.2}, "limits": {}},
+                {"simulation": {"t_final": 0.2}, "obstacles": [ball]}):
         scenario = parse_scenario(raw, robot, "cache warm-up")
         simulate(robot, scenario.controller(robot), scenario.start_configuration(robot),
                  options=scenario.options)
