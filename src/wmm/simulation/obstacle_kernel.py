@@ -22,6 +22,10 @@ Each step is the readable path's arithmetic in its order (the same compiled func
 they are compiled there), so the force is bit-identical to it (tests/test_obstacle_kernel.py).
 A pair the GJK leaves unsolved (the shapes touch or penetrate: a collision) is coal's: the call
 returns their number without a force, and the caller takes the readable path for that state.
+
+The constants and work arrays travel in three flat buffers, their blocks addressed through the
+header of ``ints`` (as the kernel's consts and index): numba unboxes every array argument at
+every call, and the 36 arrays of a direct call cost more than its arithmetic.
 """
 
 from __future__ import annotations
