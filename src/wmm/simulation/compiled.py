@@ -2,8 +2,8 @@
 
 ``compiled_loop(robot, controller)`` returns a :class:`CompiledLoop` for the controllers the
 kernel knows — the APF law (wmm.control.apf) with any of its options, and the obstacle
-controller (wmm.control.obstacle_apf: its repulsion and vortex forces, from coal, enter the
-kernel as u_ext) — and None for any other controller (the limit QP, user controllers), which
+controller (wmm.control.obstacle_apf: its repulsion and vortex forces enter the kernel as
+u_ext) — and None for any other controller (the limit QP, user controllers), which
 ``simulate`` then runs on the readable path (wmm.simulation.simulate.ClosedLoop).
 
 One right-hand side is two Pinocchio calls, ``crba`` (Convention.WORLD: M, the joint Jacobians
@@ -11,7 +11,11 @@ and placements) and ``rnea`` on a gravity-free copy of the model (h₀ = M Ṡ v
 kernel calls (``prepare``, ``rate``); one sample is one ``computeAllTerms`` (M, C q̇ + G, G,
 Jacobians, placements) and one kernel call (``record``, which also prepares the next sample).
 Pinocchio's buffers (``data.M``, ``data.J``, the placements) are read as live views, set up
-once.
+once. With the obstacle controller one more call, after ``crba`` or ``computeAllTerms``, forms
+u_ext (and at a sample its potential) from those same buffers
+(wmm.simulation.obstacle_kernel) when the robot's bodies are primitive shapes; a state where a
+pair touches or penetrates, or a robot with a mesh body, takes the controller's readable
+``obstacle_force`` (coal) instead.
 
 The kernels are called through their compiled entry points, skipping numba's per-call type
 dispatch (every argument is a buffer of fixed type made here, y is made C-contiguous float64
@@ -38,6 +42,7 @@ from wmm.simulation import kernel
 
 if TYPE_CHECKING:
     from wmm.control.obstacle_apf import ObstacleAPFController
+    from wmm.simulation.obstacle_kernel import ObstacleTerms
 
 _crba, _rnea, _all_terms = pin.crba, pin.rnea, pin.computeAllTerms
 _FLOAT = np.dtype(np.float64)
@@ -148,6 +153,7 @@ class CompiledLoop:
         self._q = self._state[:nq]  # the parts of kernel._offsets: y, q̇, Ṡ v, ...
         self._qdot = self._state[nq + nr:nq + nr + nv]
         self._drift = self._state[nq + nr + nv:nq + nr + 2 * nv]
+        self._S = self._state[nq + nr + 2 * nv:nq + nr + 2 * nv + nv * nr].reshape(nv, nr)
         data, ee_joint = self._data, model.frames[robot.ee_id].parentJoint
         wheel_joints = [model.frames[i].parentJoint for i in robot.wheel_ids]
         # Pinocchio's buffers filled once at y = 0: the entry points below compile (or load)
@@ -172,6 +178,16 @@ class CompiledLoop:
                                     self._R, self._p, *self._wheels, self.consts, self.index,
                                     self._state, np.zeros((1, self._size)),
                                     np.zeros((1, self.record_width)), 0, 1)
+        self._obstacle_terms: ObstacleTerms | None = None
+        if obstacles is not None and obstacles.distances.compiled:
+            from wmm.simulation.obstacle_kernel import ObstacleTerms, obstacle_terms
+
+            self._obstacle_terms = ObstacleTerms(
+                obstacles.distances, obstacles.firas.eta, obstacles.firas.rho0,
+                obstacles.vortex_gain, data, self._S, self.consts,
+                int(self.index[kernel.UEXT]), int(self.index[kernel.PHIEXT]))
+            self._obstacle_call = entry_point(obstacle_terms,
+                                              *self._obstacle_terms.arguments(0.0, True))
 
     @staticmethod
     def _pack(robot: Robot, apf: APFController) -> tuple[np.ndarray, np.ndarray]:
@@ -220,18 +236,23 @@ class CompiledLoop:
         return y
 
     def _set_obstacle_terms(self, t: float, y: np.ndarray, potential: bool) -> None:
+        """u_ext (and with ``potential`` its potential) at (y, t), after the kinematics at y
+        (``crba`` or ``computeAllTerms``): compiled (wmm.simulation.obstacle_kernel), or
+        the readable path when a pair touches or penetrates (coal's numbers)."""
         assert self.obstacles is not None
-        q = y[:self._nq]
-        self._extra_force[:] = self.obstacles.obstacle_force(q, t, self._nr)
-        if potential:
-            self._extra_potential[0] = self.obstacles.obstacle_potential(q, t)
+        terms = self._obstacle_terms
+        if terms is None or self._obstacle_call(*terms.arguments(t, potential)):
+            q = y[:self._nq]
+            self._extra_force[:] = self.obstacles.obstacle_force(q, t, self._nr)
+            if potential:
+                self._extra_potential[0] = self.obstacles.obstacle_potential(q, t)
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         self.evaluations += 1
         y = self._prepare(y)
+        _crba(*self._crba_args)
         if self.obstacles is not None:
             self._set_obstacle_terms(t, y, False)
-        _crba(*self._crba_args)
         _rnea(*self._rnea_args)
         out = np.empty(self._size)
         self._rate(*self._rate_args, out)
@@ -266,9 +287,9 @@ class CompiledLoop:
         stop = start + n
         self._prepare_state(states[start], consts, index, state)
         for j in range(start, stop):
+            _all_terms(model, data, q, qdot)
             if obstacles is not None:
                 self._set_obstacle_terms(float(times[j - start]), states[j], True)
-            _all_terms(model, data, q, qdot)
             record(*fixed, j, stop)
 
     def state_terms(self, t: float, y: np.ndarray) -> Terms:

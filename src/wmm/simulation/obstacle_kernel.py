@@ -1,0 +1,256 @@
+"""The obstacle controller's force u_ext = u_rep + u_vortex of a state, in one compiled call.
+
+The readable path (wmm.control.obstacle_apf.ObstacleAPFController.obstacle_force) goes from
+the state through wmm.world.proximity.ObstacleDistances (its compiled GJK path) to a list of
+Proximity records, then sums the forces in Python. The compiled closed loop
+(wmm.simulation.compiled) has already computed, at the state, the joint placements ᵒM_j and
+the world-frame joint Jacobians J (Pinocchio's ``crba`` with Convention.WORLD, or
+``computeAllTerms``) and S (the kernel's ``prepare``); from those live buffers one call here
+
+1. places the bodies, ᵒM_b = ᵒM_j(b) · ʲM_b, and the obstacles at t: p_0 + w t, or on their
+   waypoints p(t) = interp(t; t_i, p_i) + w t with velocity ṗ(t) = (p_{i+1} − p_i) /
+   (t_{i+1} − t_i) + w on its segment, w outside (wmm.world.obstacles);
+2. measures ρ, n and the witness p_b of every pair within the influence distance ρ0
+   (wmm.world.convex_distance.pair_distances: bounding balls and separating planes cull the
+   others, which keep lower bounds ≥ ρ0);
+3. per pair within ρ0: J S of its body's joint (the columns of J of the supporting joints),
+   J_p S = (J S)_v − [p_b]× (J S)_ω and ∇_v ρ = nᵀ J_p S (wmm.world.proximity);
+4. sums u_rep = Σ f(ρ_k) ∇_v ρ_k (wmm.control.repulsion), u_vortex = κ Σ f(ρ_k) (ẑ × n_k)ᵀ
+   J_p,k S with ẑ × n = (−n_y, n_x, 0) (wmm.control.vortex), and Σ φ_rep(ρ_k) for the records.
+
+Each step is the readable path's arithmetic in its order (the same compiled functions where
+they are compiled there), so the force is bit-identical to it (tests/test_obstacle_kernel.py).
+A pair the GJK leaves unsolved (the shapes touch or penetrate: a collision) is coal's: the call
+returns their number without a force, and the caller takes the readable path for that state.
+
+The constants and work arrays travel in three flat buffers, their blocks addressed through the
+header of ``ints`` (as the kernel's consts and index): numba unboxes every array argument at
+every call, and the 36 arrays of a direct call cost more than its arithmetic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from wmm.control.repulsion import RHO_FLOOR
+from wmm.world.convex_distance import pair_distances, shape_parameters
+from wmm.world.proximity import (
+    GJK_TOLERANCE,
+    ObstacleDistances,
+    _place_shapes,
+    _Shapes,
+    _supporting_columns,
+    _witness_jacobians,
+)
+
+
+@njit(cache=True)
+def _place_waypointed(placements, velocities, objects, obstacles, times, points, segments,
+                      drifts, t):
+    """The obstacles on waypoints at time t (objects: their indices among the shapes,
+    obstacles: in the world; their waypoints at segments[m]:segments[m + 1] of times, points):
+    the centre p(t) + w t into their placement, ṗ(t) into velocities. p(t) as np.interp
+    computes it: on the segment i with t_i ≤ t < t_{i+1}, slope · (t − t_i) + p_i, p_i at
+    t = t_i; p_0 before the first waypoint, the last one from it on."""
+    for m in range(len(objects)):
+        first, last = segments[m], segments[m + 1]
+        segment = -1  # the last waypoint at or before t (np.searchsorted(…, "right") − 1)
+        while first + segment + 1 < last and times[first + segment + 1] <= t:
+            segment += 1
+        inside = 0 <= segment < last - first - 1
+        at = first + max(segment, 0)
+        for axis in range(3):
+            velocity, position = drifts[m, axis], points[at, axis]
+            if inside:
+                slope = ((points[at + 1, axis] - points[at, axis])
+                         / (times[at + 1] - times[at]))
+                velocity = slope + drifts[m, axis]
+                if times[at] != t:
+                    position = slope * (t - times[at]) + points[at, axis]
+            placements[objects[m], axis, 3] = position + drifts[m, axis] * t
+            velocities[obstacles[m], axis] = velocity
+
+
+@njit(cache=True)
+def _firas(eta, rho0, floor, square, rho):
+    """(f(ρ), φ_rep(ρ)) as wmm.control.repulsion.FIRAS computes them, in its order of
+    operations; ``square`` = 2.0 arrives as a value so that (…)² is C's pow(…, 2), as Python's
+    ``**2`` is (a constant 2 would be folded into a product, which differs from pow in the last
+    bit for about one ρ in a thousand)."""
+    if rho >= rho0:
+        return 0.0, 0.0
+    rho = max(rho, floor)
+    return (eta * (1.0 / rho - 1.0 / rho0) / rho**square,
+            0.5 * eta * (1.0 / rho - 1.0 / rho0) ** square)
+
+
+@njit(cache=True)
+def _joint_jacobians(carried, J, S):
+    """(mask ∘ J) S per carrying joint: the world-frame Jacobian of its spatial velocity at the
+    origin, in reduced velocities, (joints, 6, nr)."""
+    count, nv, nr = carried.shape[0], J.shape[1], S.shape[1]
+    out = np.empty((count, 6, nr))
+    for slot in range(count):
+        for row in range(6):
+            for column in range(nr):
+                total = 0.0
+                for k in range(nv):
+                    total += carried[slot, 0, k] * J[row, k] * S[k, column]
+                out[slot, row, column] = total
+    return out
+
+
+# the blocks of the flat buffers: their starts and shapes (three dimensions) in the header of
+# ``ints``; float constants, integer constants, float work (the last state's numbers)
+SIZES, BOUNDS, FIXED, STARTS, DRIFTS, TIMES, POINTS, WAYPOINT_DRIFTS, CARRIED, GAINS, \
+    KINDS, FIRST, SECOND, CARRIERS, MOVERS, WAYPOINTED, SEGMENTS, SLOTS, OBSTACLE_OF_PAIR, OUT, \
+    PLACEMENTS, DISTANCE, NORMAL, BODY_POINT, OBSTACLE_POINT, REACH, VELOCITIES = range(27)
+BLOCKS = 27
+FLOATS, INTS, WORK = range(BLOCKS)[:KINDS], range(BLOCKS)[KINDS:PLACEMENTS], \
+    range(BLOCKS)[PLACEMENTS:]
+"""Which buffer holds each block."""
+
+
+@njit(cache=True, inline="always")
+def _block(buffer, ints, block):
+    """Block ``block`` of ``buffer`` as a 3-d view (its shape from the header); inlined (each
+    block number is a literal: called, it would compile once per block)."""
+    start, a, b, c = ints[4 * block], ints[4 * block + 1], ints[4 * block + 2], \
+        ints[4 * block + 3]
+    return buffer[start:start + a * b * c].reshape((a, b, c))
+
+
+@njit(cache=True)
+def obstacle_terms(rotations, translations, J, S, consts, ints, floats, work, flags, t,
+                   with_potential):
+    """u_ext = u_rep + u_vortex at the state of the joint placements (rotations,
+    translations), J and S, time t, into consts at ints[OUT] (and there Σ φ_rep too if
+    ``with_potential``): the shapes and pairs as wmm.world.proximity keeps them, in the blocks
+    of ``floats``, ``ints`` and ``work``; flags: exact, unsolved per pair. Returns the number
+    of pairs left to coal (then nothing is written: the caller's readable path answers)."""
+    placements = _block(work, ints, PLACEMENTS)
+    distance, reach = _block(work, ints, DISTANCE)[0, 0], _block(work, ints, REACH)[0, 0]
+    normal, body_point = _block(work, ints, NORMAL)[0], _block(work, ints, BODY_POINT)[0]
+    velocities = _block(work, ints, VELOCITIES)[0]
+    exact, unsolved = flags[0], flags[1]
+    waypointed = _block(ints, ints, WAYPOINTED)[0]
+    _place_shapes(placements, rotations, translations, _block(ints, ints, CARRIERS)[0, 0],
+                  _block(floats, ints, FIXED), _block(ints, ints, MOVERS)[0, 0],
+                  _block(floats, ints, STARTS)[0], _block(floats, ints, DRIFTS)[0], t)
+    _place_waypointed(placements, velocities, waypointed[0], waypointed[1],
+                      _block(floats, ints, TIMES)[0, 0], _block(floats, ints, POINTS)[0],
+                      _block(ints, ints, SEGMENTS)[0, 0],
+                      _block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    gains = _block(floats, ints, GAINS)[0, 0]
+    eta, rho0, gain, floor, square = gains[0], gains[1], gains[2], gains[3], gains[4]
+    exact[:] = False
+    reach[:] = rho0
+    shrink = len(distance) < 0  # False, as a value: a literal would compile pair_distances anew
+    left, least = pair_distances(
+        _block(ints, ints, KINDS)[0, 0], _block(floats, ints, SIZES)[0],
+        _block(floats, ints, BOUNDS)[0, 0], placements, _block(ints, ints, FIRST)[0, 0],
+        _block(ints, ints, SECOND)[0, 0], reach, shrink, distance, normal, body_point,
+        _block(work, ints, OBSTACLE_POINT)[0], exact, unsolved, GJK_TOLERANCE)
+    if left:
+        return left
+    out = _block(ints, ints, OUT)[0, 0]
+    force, potential = consts[out[0]:out[0] + S.shape[1]], consts[out[1]:out[1] + 1]
+    for c in range(len(force)):
+        force[c] = 0.0
+    if with_potential:
+        potential[0] = 0.0
+    chosen = np.empty(len(distance), dtype=np.int64)  # the pairs within ρ0, as proximities
+    count = 0
+    for k in range(len(distance)):
+        if least < rho0 and distance[k] < rho0:
+            chosen[count] = k
+            count += 1
+    if count == 0:
+        return 0
+    slots, obstacles = _block(ints, ints, SLOTS)[0, 0], _block(ints, ints, OBSTACLE_OF_PAIR)[0, 0]
+    chosen_slots, normals = np.empty(count, dtype=np.int64), np.empty((count, 3))
+    points, obstacle_velocities = np.empty((count, 3)), np.empty((count, 3))
+    for m in range(count):
+        k = chosen[m]
+        chosen_slots[m] = slots[k]
+        for axis in range(3):
+            normals[m, axis], points[m, axis] = normal[k, axis], body_point[k, axis]
+            obstacle_velocities[m, axis] = velocities[obstacles[k], axis]
+    point_jacobians, gradients, _ = _witness_jacobians(
+        _joint_jacobians(_block(floats, ints, CARRIED), J, S), chosen_slots, points, normals,
+        obstacle_velocities)
+    swirl = np.zeros(len(force))
+    for m in range(count):
+        rho = distance[chosen[m]]
+        magnitude, phi = _firas(eta, rho0, floor, square, rho)
+        nx, ny = normals[m, 0], normals[m, 1]
+        for c in range(len(force)):
+            force[c] += magnitude * gradients[m, c]
+            swirl[c] += magnitude * (-ny * point_jacobians[m, 0, c]
+                                     + nx * point_jacobians[m, 1, c])
+        if with_potential:
+            potential[0] += phi
+    if gain != 0.0:
+        for c in range(len(force)):
+            force[c] += gain * swirl[c]
+    return 0
+
+
+def _buffers(blocks: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ints, floats, work) holding the blocks (in block order), ints with the header."""
+    header = np.zeros(4 * BLOCKS, dtype=np.int64)
+    parts: dict[range, list[np.ndarray]] = {FLOATS: [], INTS: [], WORK: []}
+    used = {FLOATS: 0, INTS: len(header), WORK: 0}
+    for block, array in enumerate(blocks):
+        group = next(g for g in parts if block in g)
+        shape = (1,) * (3 - array.ndim) + array.shape
+        header[4 * block:4 * block + 4] = used[group], *shape
+        parts[group].append(array.ravel())
+        used[group] += array.size
+    floats, work = (np.concatenate([np.zeros(0), *parts[g]]) for g in (FLOATS, WORK))
+    return np.concatenate([header, *parts[INTS]]).astype(np.int64), floats, work
+
+
+class ObstacleTerms:
+    """The arguments of ``obstacle_terms`` for one obstacle controller, read from the compiled
+    loop's Pinocchio ``data`` (live views of its joint placements and J), its S (a live view
+    of the kernel state) and the kernel's ``consts`` (u_ext and its potential at
+    ``force_at``, ``potential_at``): ``arguments(t, with_potential)`` completes them."""
+
+    def __init__(self, distances: ObstacleDistances, eta: float, rho0: float, vortex: float,
+                 data: pin.Data, S: np.ndarray, consts: np.ndarray, force_at: int,
+                 potential_at: int):
+        geometry, world = distances.geometry, distances.world
+        bodies = geometry.geometryObjects[:len(distances.body_names)]
+        joints = sorted({body.parentJoint for body in bodies})
+        parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
+        pairs = np.array([(b, distances.obstacle_ids[k]) for b, k in distances.pairs],
+                         dtype=np.int64).reshape(-1, 2)
+        shapes = _Shapes(geometry, parameters, pairs, joints, data,  # type: ignore[arg-type]
+                         world, distances.obstacle_ids)
+        stepped = [k for k, obstacle in enumerate(world.obstacles) if len(obstacle.times) > 1]
+        waypoints = [world.obstacles[k] for k in stepped]
+        count = len(distances.pairs)
+        self.ints, self.floats, self.work = _buffers([
+            shapes.sizes, shapes.bounds, shapes.fixed, shapes.starts, shapes.drifts,
+            np.concatenate([np.zeros(0), *[o.times for o in waypoints]]),
+            np.vstack([np.zeros((0, 3)), *[o.points for o in waypoints]]),
+            np.array([o.drift for o in waypoints]).reshape(-1, 3),
+            _supporting_columns(distances.model, joints),
+            np.array([eta, rho0, vortex, RHO_FLOOR, 2.0]),
+            shapes.kinds, shapes.first, shapes.second, shapes.carriers, shapes.mover_index,
+            np.array([[distances.obstacle_ids[k] for k in stepped], stepped]).reshape(2, -1),
+            np.cumsum([0, *[len(o.times) for o in waypoints]]),
+            np.array([joints.index(bodies[b].parentJoint) for b, _ in distances.pairs]),
+            np.array([k for _, k in distances.pairs]), np.array([force_at, potential_at]),
+            shapes.placements, np.empty(count), np.empty((count, 3)), np.empty((count, 3)),
+            np.empty((count, 3)), np.empty(count),
+            np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)])
+        self.fixed = (shapes.rotations, shapes.translations, data.J, S, consts, self.ints,
+                      self.floats, self.work, np.zeros((2, count), dtype=bool))
+
+    def arguments(self, t: float, with_potential: bool) -> tuple:
+        """Every argument of ``obstacle_terms`` at time t."""
+        return (*self.fixed, t, with_potential)
