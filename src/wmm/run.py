@@ -180,16 +180,18 @@ def optimize_scenario(robot: Robot, scenario: Scenario, out: str | Path,
 
 def warm_caches() -> None:
     """Compile and cache the numba kernels once (the compiled closed loop, its DOP853, the
-    limit QP's active-set solver, the obstacle distances and force) with three short paper
-    runs, so that the first ``wmm simulate`` loads them (~0.2 s) instead of compiling (8–14 s;
-    the obstacle force ~9 s more). The Makefile's install step calls it."""
+    limit QP's active-set solver, the obstacle distances and force, the planner's validity
+    check and the planned stack) with four short paper runs, so that the first ``wmm simulate``
+    loads them (~0.2 s) instead of compiling (8–14 s; the obstacle force ~9 s more, the
+    planned stack as much). The Makefile's install step calls it."""
     from wmm.model.robot import load_paper_robot
     from wmm.scenario.scenario import parse_scenario
 
     robot = load_paper_robot()
-    ball = {"shape": "sphere", "size": 0.3, "position": [1.0, 1.0, 2.0]}
-    for raw in ({"simulation": {"t_final": 0.2}}, {"simulation": {"t_final": 0.2}, "limits": {}},
-                {"simulation": {"t_final": 0.2}, "obstacles": [ball]}):
+    short: dict[str, Any] = {"simulation": {"t_final": 0.2}}
+    ball = {"obstacles": [{"shape": "sphere", "size": 0.3, "position": [1.0, 1.0, 2.0]}]}
+    for raw in (short, {**short, "limits": {}}, {**short, **ball},
+                {**short, **ball, "planner": {"method": "plan"}}):
         scenario = parse_scenario(raw, robot, "cache warm-up")
         simulate(robot, scenario.controller(robot), scenario.start_configuration(robot),
                  options=scenario.options)
