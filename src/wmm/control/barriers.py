@@ -108,7 +108,7 @@ class JointRangeMeasure:
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         take, sign = self.take, self.sign
-        drift = robot.null_space_rate(terms.q, terms.v)[take]
+        drift = terms.drift[take]
         return (sign * terms.q[take] + self.offset, self._signs * terms.S[take], sign * drift,
                 self._no_rate)
 

@@ -42,7 +42,7 @@ class CentreOfMassMeasure:
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        drift_q = robot.null_space_rate(terms.q, terms.v)
+        drift_q = terms.drift
         com, velocity, accel, jacobian = centre_of_mass_motion(robot, terms, drift_q)
         h, dh, drift = np.empty(self.size), np.empty((self.size, len(terms.v))), np.empty(self.size)
         self._rows(self.normals, self.offsets, self.margin, com, velocity, accel, jacobian,

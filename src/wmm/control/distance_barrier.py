@@ -156,7 +156,7 @@ class DistanceMeasure:
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return self.at(robot, terms, robot.null_space_rate(terms.q, terms.v))
+        return self.at(robot, terms, terms.drift)
 
     def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -67,8 +67,8 @@ class HolonomicTrackingController(TrackingController):
         g = self.gains
         e, edot, qddot_ref = self._pd_errors(terms)
         qddot = qddot_ref + g.K_D * edot + g.K_P * e
-        vdot = terms.S.T @ (qddot - robot.null_space_rate(terms.q, terms.v))
-        return robot.reduced_input_inverse @ (terms.reduced_mass @ vdot + terms.S.T @ terms.h)
+        vdot = terms.S.T @ (qddot - terms.drift)
+        return robot.reduced_input_inverse @ (terms.reduced_mass @ vdot + terms.reduced_bias)
 
     def lyapunov(self, terms: Terms) -> float:
         if not self._tracking(terms):

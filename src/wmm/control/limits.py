@@ -172,7 +172,7 @@ def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP
             direct[start:start + len(r[1])] = r[2]
         start += len(r[1])
     W, A, b_hat = np.empty((inputs, inputs)), np.empty((len(b), inputs)), np.empty(len(b))
-    if not assemble(terms.reduced_mass, reduced_input, terms.S.T @ terms.h, a, b, direct,
+    if not assemble(terms.reduced_mass, reduced_input, terms.reduced_bias, a, b, direct,
                     W, A, b_hat):
         raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
     return LimitQP(W, A, b_hat)

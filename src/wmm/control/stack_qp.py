@@ -122,7 +122,7 @@ class StackQP:
     def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
         """The QP at this state (``limit_qp``'s, bit for bit)."""
         q, v = terms.q, terms.v
-        drift_q = robot.null_space_rate(q, v)  # Ṡ v, once for every measure
+        drift_q = terms.drift  # Ṡ v, once for every measure
         com = (self._no_com if self._com is None
                else centre_of_mass_motion(robot, terms, drift_q))
         given = (self._no_rows if self._distances is None
@@ -131,7 +131,7 @@ class StackQP:
                               self._speed_bounds, self._take, self._sign, self._offset,
                               self._normals, self._edges, self._margin, *com, *given,
                               self._alphas, terms.reduced_mass, self._reduced_input,
-                              terms.S.T @ terms.h, self._a, self._b, self._direct, self._W,
+                              terms.reduced_bias, self._a, self._b, self._direct, self._W,
                               self._A, self._b_hat):
             raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
         return LimitQP(self._W, self._A, self._b_hat)

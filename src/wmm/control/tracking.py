@@ -67,6 +67,7 @@ import numpy as np
 
 from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
+from wmm.control.tracking_kernel import tracking_errors, tracking_torque
 from wmm.model.robot import Robot, Terms
 from wmm.planning.reference import Reference
 from wmm.world.proximity import ObstacleDistances
@@ -100,11 +101,10 @@ class TrackingGains:
     K_P: float = 4.0
     K_D: float = 4.0
 
-
-def _axle_pose(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
-    c, s = math.cos(q[2]), math.sin(q[2])
-    ox, oy = robot.axle.offset
-    return np.array([q[0] + c * ox - s * oy, q[1] + s * ox + c * oy]), float(q[2])
+    @cached_property
+    def array(self) -> np.ndarray:
+        """The gains in field order, as wmm.control.tracking_kernel reads them (K_X, ..., K_D)."""
+        return np.array(dataclasses.astuple(self), dtype=float)
 
 
 @dataclass
@@ -161,12 +161,9 @@ class TrackingController:
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         q_ref, v_ref, a_ref = self.reference.at(self._clock(t))
-        p, phi = _axle_pose(self.robot, q)
-        p_ref, phi_ref = _axle_pose(self.robot, q_ref)
-        c, s = math.cos(phi), math.sin(phi)
-        d = p_ref - p
-        base = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], phi_ref - phi])
-        return base, (q_ref - q)[self._arm], v_ref, a_ref
+        base, joints = np.empty(3), np.empty(len(self._arm))
+        tracking_errors(q, q_ref, self.robot.axle.offset, self._arm, base, joints)
+        return base, joints, v_ref, a_ref
 
     @cached_property
     def _arm(self) -> np.ndarray:
@@ -223,18 +220,10 @@ class TrackingController:
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
         if not self._tracking(terms):
             return self.final.torque(robot, terms)
-        g = self.gains
         base, e_theta, v_ref, a_ref = self._errors(terms)
-        (e_x, e_y, e_phi), (v1_ref, v2_ref) = base.tolist(), v_ref[:2].tolist()
-        v1_c = v1_ref * math.cos(e_phi) + g.k_x * e_x
-        v2_c = (v2_ref + g.k_y * v1_ref * e_y
-                + (g.k_phi * abs(v1_ref) + g.k_phi0) * math.sin(e_phi))
-        (a1_ref, a2_ref), (v1, v2) = a_ref[:2].tolist(), terms.v[:2].tolist()
-        vdot = np.empty(robot.n_reduced)
-        vdot[0], vdot[1] = a1_ref + g.K_v * (v1_c - v1), a2_ref + g.K_v * (v2_c - v2)
-        vdot[2:] = a_ref[2:] + g.K_D * (v_ref[2:] - terms.v[2:]) + g.K_P * e_theta
-        generalized = terms.reduced_mass @ vdot + terms.S.T @ terms.h
-        return robot.reduced_input_inverse @ generalized
+        return tracking_torque(base, e_theta, terms.v, v_ref, a_ref, self.gains.array,
+                               terms.reduced_mass, terms.reduced_bias,
+                               robot.reduced_input_inverse)
 
     def lyapunov(self, terms: Terms) -> float:
         if not self._tracking(terms):

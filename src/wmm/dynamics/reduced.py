@@ -33,12 +33,12 @@ def reduced_force(robot: Robot, tau: np.ndarray) -> np.ndarray:
 
 def reduced_acceleration(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndarray:
     """v̇ from Sᵀ M S v̇ = Sᵀ B τ − Sᵀ h."""
-    return solve_spd(terms.reduced_mass, reduced_force(robot, tau) - terms.S.T @ terms.h)
+    return solve_spd(terms.reduced_mass, reduced_force(robot, tau) - terms.reduced_bias)
 
 
 def configuration_acceleration(robot: Robot, terms: Terms, vdot: np.ndarray) -> np.ndarray:
     """q̈ = S v̇ + Ṡ v."""
-    return terms.S @ vdot + robot.null_space_rate(terms.q, terms.v)
+    return terms.S @ vdot + terms.drift
 
 
 def spin_projector(robot: Robot) -> np.ndarray | None:

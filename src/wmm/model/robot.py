@@ -465,14 +465,15 @@ class Robot:
         S = self.axle.null_space(q, self._null_space_template.copy())  # null_space(q), checked
         qdot = S @ v
         M = pin.crba(model, data, q).copy()
-        h = pin.rnea(model, data, q, qdot, self.axle.drift(q, v, np.zeros(model.nv))).copy()
+        drift = self.axle.drift(q, v, np.zeros(model.nv))  # null_space_rate(q, v)
+        h = pin.rnea(model, data, q, qdot, drift).copy()
         G = pin.computeGeneralizedGravity(model, data, q).copy()
         J = np.empty((4, len(v)))
         J[:3] = pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD)[:3] @ S
         J[3] = S[_YAW]
         X = np.empty(4)
         X[:3], X[3] = self._ee_position, q[_YAW]
-        return Terms(q, v, S, qdot, M, h, G, X, J)
+        return Terms(q, v, S, qdot, M, h, G, X, J, drift)
 
 
 def paper_base(params: Mapping[str, float]) -> DiffDriveBase:

@@ -1,8 +1,10 @@
 """The terms of one closed-loop step at (t, q, v), computed once (Robot.terms) and shared.
 
 The controller and the reduced dynamics (wmm.dynamics.reduced) both read them: S(q), q̇ = S v,
-M (CRBA), h = M Ṡ v + C q̇ + G (one RNEA at q̈ = Ṡ v), G, the task X (eq. 5) and J = J_full S
-(eq. 7), and the reduced mass matrix Sᵀ M S.
+M (CRBA), h = M Ṡ v + C q̇ + G (one RNEA at q̈ = Ṡ v, the drift Ṡ v kept), G, the task X
+(eq. 5) and J = J_full S (eq. 7), the reduced mass matrix Sᵀ M S and the reduced bias Sᵀ h
+(of the reduced dynamics Sᵀ M S v̇ = Sᵀ B τ − Sᵀ h: the tracking law, the limit QP and the
+dynamics read it).
 """
 
 from __future__ import annotations
@@ -33,14 +35,19 @@ class Terms:
     G: np.ndarray
     X: np.ndarray
     J: np.ndarray
+    drift: np.ndarray
+    """Ṡ v, the drift of q̈ = S v̇ + Ṡ v (the RNEA's q̈ in h)."""
     reduced_mass: np.ndarray = field(init=False)
+    reduced_bias: np.ndarray = field(init=False)
+    """Sᵀ h."""
     t: float = 0.0
 
     def __post_init__(self) -> None:
         self.reduced_mass = self.S.T @ self.M @ self.S
+        self.reduced_bias = self.S.T @ self.h
 
 
-_COMPUTED = ("S", "qdot", "M", "h", "G", "X", "J", "reduced_mass")
+_COMPUTED = ("S", "qdot", "M", "h", "G", "X", "J", "drift", "reduced_mass", "reduced_bias")
 """The fields Robot.terms computes (Pinocchio's calls)."""
 
 

@@ -1,0 +1,88 @@
+"""The compiled tracking law (wmm.control.tracking_kernel) against its readable formulation.
+
+The readable formulation (numpy, tracking.py's arithmetic before it was compiled) is kept here
+as the reference; the kernel does the same operations in the same order, so the two agree to
+1e-12 (measured: bit for bit), and so do the shared Terms (Sᵀ h, Ṡ v) with their definitions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wmm import load_paper_robot
+from wmm.control.tracking import TrackingGains
+from wmm.control.tracking_kernel import tracking_errors, tracking_torque
+from wmm.model.robot import Robot, Terms
+
+ROBOT = load_paper_robot()
+TOL = 1e-12
+
+
+def _axle_pose(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
+    c, s = math.cos(q[2]), math.sin(q[2])
+    ox, oy = robot.axle.offset
+    return np.array([q[0] + c * ox - s * oy, q[1] + s * ox + c * oy]), float(q[2])
+
+
+def _readable_errors(robot: Robot, q: np.ndarray, q_ref: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    p, phi = _axle_pose(robot, q)
+    p_ref, phi_ref = _axle_pose(robot, q_ref)
+    c, s = math.cos(phi), math.sin(phi)
+    d = p_ref - p
+    base = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], phi_ref - phi])
+    return base, (q_ref - q)[list(robot.arm_indices)]
+
+
+def _readable_torque(robot: Robot, terms: Terms, g: TrackingGains, base: np.ndarray,
+                     e_theta: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray) -> np.ndarray:
+    (e_x, e_y, e_phi), (v1_ref, v2_ref) = base.tolist(), v_ref[:2].tolist()
+    v1_c = v1_ref * math.cos(e_phi) + g.k_x * e_x
+    v2_c = v2_ref + g.k_y * v1_ref * e_y + (g.k_phi * abs(v1_ref) + g.k_phi0) * math.sin(e_phi)
+    vdot = np.empty(robot.n_reduced)
+    vdot[0] = a_ref[0] + g.K_v * (v1_c - terms.v[0])
+    vdot[1] = a_ref[1] + g.K_v * (v2_c - terms.v[1])
+    vdot[2:] = a_ref[2:] + g.K_D * (v_ref[2:] - terms.v[2:]) + g.K_P * e_theta
+    generalized = terms.reduced_mass @ vdot + terms.S.T @ terms.h
+    return robot.reduced_input_inverse @ generalized
+
+
+def test_the_kernel_is_the_readable_law() -> None:
+    rng = np.random.default_rng(7)
+    gains = TrackingGains(k_x=1.3, k_y=3.5, k_phi=2.2, k_phi0=0.4, K_v=4.5, K_P=3.0, K_D=5.0)
+    arm = np.array(ROBOT.arm_indices, dtype=np.int64)
+    worst_errors = worst_torque = 0.0
+    for _ in range(200):
+        q, q_ref = (ROBOT.random_configuration(rng) for _ in range(2))
+        terms = ROBOT.terms(q, rng.uniform(-0.5, 0.5, ROBOT.n_reduced))
+        v_ref, a_ref = rng.uniform(-1.0, 1.0, (2, ROBOT.n_reduced))
+        base, joints = np.empty(3), np.empty(len(arm))
+        tracking_errors(q, q_ref, ROBOT.axle.offset, arm, base, joints)
+        base_ref, joints_ref = _readable_errors(ROBOT, q, q_ref)
+        worst_errors = max(worst_errors, np.abs(base - base_ref).max(),
+                           np.abs(joints - joints_ref).max())
+        tau = tracking_torque(base, joints, terms.v, v_ref, a_ref, gains.array,
+                              terms.reduced_mass, terms.reduced_bias, ROBOT.reduced_input_inverse)
+        expected = _readable_torque(ROBOT, terms, gains, base_ref, joints_ref, v_ref, a_ref)
+        worst_torque = max(worst_torque, np.abs(tau - expected).max() / np.abs(expected).max())
+    assert worst_errors <= TOL
+    assert worst_torque <= TOL
+
+
+def test_the_gains_array_is_in_field_order() -> None:
+    gains = TrackingGains(k_x=1.0, k_y=2.0, k_phi=3.0, k_phi0=4.0, K_v=5.0, K_P=6.0, K_D=7.0)
+    assert gains.array.tolist() == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+
+
+def test_the_shared_terms_are_their_definitions() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = ROBOT.random_configuration(rng)
+        v = rng.uniform(-0.5, 0.5, ROBOT.n_reduced)
+        terms = ROBOT.terms(q, v)
+        assert np.abs(terms.reduced_bias - terms.S.T @ terms.h).max() <= TOL
+        assert np.abs(terms.drift - ROBOT.null_space_rate(q, v)).max() <= TOL
+        Sdot = ROBOT.null_space_derivative(q, v)
+        assert np.abs(terms.drift - Sdot @ v).max() <= TOL
