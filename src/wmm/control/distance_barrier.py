@@ -100,6 +100,16 @@ class DistanceMeasure:
         self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
         self._moving_obstacles = [k for k, o in enumerate(obstacles) if o.moving]
         self._moving = np.array(self._moving_obstacles, dtype=np.int64)
+        drifting = [i for i, k in enumerate(self._moving_obstacles) if len(obstacles[k].times) == 1]
+        self._drifting = np.array(drifting, dtype=np.int64)
+        """The rows of the moving obstacles that only drift, p(t) = p_0 + w t (no waypoints)."""
+        self._drift_starts = np.array([obstacles[self._moving_obstacles[i]].points[0]
+                                       for i in drifting], dtype=float).reshape(-1, 3)
+        self._drift_velocities = np.array([obstacles[self._moving_obstacles[i]].drift
+                                           for i in drifting], dtype=float).reshape(-1, 3)
+        self._waypoint_rows = [(i, k) for i, k in enumerate(self._moving_obstacles)
+                               if len(obstacles[k].times) > 1]
+        self._linear, self._angular = np.empty(len(joints)), np.empty(len(joints))
         self._nowhere = (np.zeros((0, 3)), np.zeros((0, 3)))
         self._no_distances = np.zeros(0)
         self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
@@ -116,8 +126,9 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
-        linear = np.array([math.hypot(*v.tolist()) for v, _ in self._speeds])
-        angular = np.array([math.hypot(*w.tolist()) for _, w in self._speeds])
+        linear, angular = self._linear, self._angular  # the joints' speeds, filled in place
+        for k, (v, w) in enumerate(self._speeds):
+            linear[k], angular[k] = math.hypot(*v.tolist()), math.hypot(*w.tolist())
         placements = self._placements  # the joints' homogeneous placements, filled in place
         for k, (rotation, translation) in enumerate(self._poses):
             placements[k, :3, :3], placements[k, :3, 3] = rotation, translation
@@ -149,10 +160,14 @@ class DistanceMeasure:
         return reach, self.distances.closer_than(terms.q, terms.t, reach)
 
     def _obstacle_positions(self, t: float) -> np.ndarray:
-        """The moving obstacles' centres (rows, 0 × 3 without any) at t."""
+        """The moving obstacles' centres (rows, 0 × 3 without any) at t: Obstacle.position's,
+        p_0 + w t at once for those that only drift."""
+        positions = np.empty((len(self._moving_obstacles), 3))
+        positions[self._drifting] = self._drift_starts + self._drift_velocities * t
         obstacles = self.distances.world.obstacles
-        return np.array([obstacles[k].position(t) for k in self._moving_obstacles],
-                        dtype=float).reshape(-1, 3)
+        for i, k in self._waypoint_rows:
+            positions[i] = obstacles[k].position(t)
+        return positions
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -218,6 +218,9 @@ class LimitedController:
         from wmm.control import active_set  # numba: imported where a QP is built
 
         self._solver = active_set
+        from wmm.control.qp_assembly import nominal_feasible  # numba
+
+        self._feasible = nominal_feasible
         from wmm.control.stack_qp import stack_qp  # numba: imported where a QP is built
 
         self.stack = stack_qp(robot, self.barriers)
@@ -258,8 +261,7 @@ class LimitedController:
         else:
             problem = (limit_qp(robot, terms, self.barriers) if self.stack is None
                        else self.stack(robot, terms))
-            if ((np.abs(tau_nominal) <= self.limits.torque).all()
-                    and (problem.A @ tau_nominal >= problem.b).all()):
+            if self._feasible(tau_nominal, self.limits.torque, problem.A, problem.b):
                 solution = Solution(tau_nominal, self._no_slack, True, False)
             else:
                 solution = self._solve_qp(problem, tau_nominal)

@@ -78,6 +78,22 @@ def assemble(reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat
 
 
 @njit(cache=True)
+def nominal_feasible(tau, torque, A, b):
+    """Whether τ_nom already satisfies the QP: |τ_i| ≤ τ_max,i and Â τ ≥ b̂ (Â τ by np.dot, as
+    numpy's product, so the answer is the readable test's bit for bit)."""
+    for i in range(len(tau)):
+        if not abs(tau[i]) <= torque[i]:
+            return False
+    if len(b) == 0:
+        return True
+    rows = np.dot(A, tau)
+    for k in range(len(b)):
+        if not rows[k] >= b[k]:
+            return False
+    return True
+
+
+@njit(cache=True)
 def _hocbf_block(a, b, row, dh_rows, h, drift, rate, v, alpha_sum, alpha_product):
     """Rows row… of a = ∂h/∂q·S and b = drift + (α₁ + α₂) (∂h/∂q·S v + rate) + α₁ α₂ h, the
     arithmetic of wmm.control.barrier_kernels.hocbf_offsets."""

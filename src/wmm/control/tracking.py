@@ -183,10 +183,11 @@ class TrackingController:
     def _behind(self, base: np.ndarray, joints: np.ndarray, v_ref: np.ndarray) -> float:
         """How far the reference is ahead along its own motion: the largest of e_x, e_φ and
         e_θ signed by the reference's velocity on that axis (|e_x| where its base stands)."""
-        e_x, _, e_phi = base
-        behind = np.r_[e_x, e_phi, joints] * np.sign(v_ref)  # > 0: the reference is ahead
+        behind = np.empty(2 + len(joints))
+        behind[0], behind[1], behind[2:] = base[0], base[2], joints
+        behind *= np.sign(v_ref)  # > 0: the reference is ahead
         if abs(v_ref[0]) <= STANDING_SPEED:  # a turn in place (or a stop): reach its point first
-            behind[0] = abs(e_x)
+            behind[0] = abs(base[0])
         return float(behind.max())
 
     def _clock(self, t: float) -> float:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, cast
@@ -98,6 +99,7 @@ class Robot:
         """A live view of the end-effector frame's position in ``data`` (Pinocchio writes it in
         place)."""
         self._wheel_cache: tuple[bytes, list[np.ndarray]] | None = None
+        self._constraint_cache: tuple[bytes, np.ndarray] | None = None
         self._reduced_input = self._reduced_input_matrix()
         self._reduced_input_inverse = (
             np.linalg.inv(self._reduced_input) if self.n_inputs == self.n_reduced
@@ -211,6 +213,15 @@ class Robot:
         S[list(self.arm_indices), range(self.base_columns, self.n_reduced)] = 1.0
         return S
 
+    @cached_property
+    def _input_template(self) -> np.ndarray:
+        """B without its massless wheels' columns: the wheel joints' σ_w and the arm identity."""
+        B = np.zeros((self.nv, self.n_reduced))
+        if self.wheel_indices:
+            B[list(self.wheel_indices), [0, 1]] = self.wheel_signs
+        B[list(self.arm_indices), range(2, self.n_reduced)] = 1.0
+        return B
+
     def _reduced_input_matrix(self) -> np.ndarray:
         """Sᵀ B: the base block (the wheel torques on the base velocities) ⊕ I for the arm."""
         wheel = self.axle.reduced_wheel_matrix()
@@ -318,6 +329,9 @@ class Robot:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
         with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base)."""
         q = self._vector(q, self.nq, "q")
+        key = q.tobytes()
+        if self._constraint_cache is not None and self._constraint_cache[0] == key:
+            return self._constraint_cache[1].copy()  # a sample's residual, then its λ
         right, left = self._wheel_jacobians(q)
         c, s = math.cos(q[_YAW]), math.sin(q[_YAW])
         forward, lateral = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
@@ -325,7 +339,9 @@ class Robot:
         if self.wheel_indices:
             r = self.axle.wheel_radius
             rows += [forward @ J[:3] - r * lateral @ J[3:] for J in (right, left)]
-        return np.array(rows)
+        A = np.array(rows)
+        self._constraint_cache = (key, A)
+        return A.copy()
 
     def constraint_matrix_rate(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Ȧ(q, q̇), m × n. A varies only through φ: the lateral row is
@@ -345,14 +361,11 @@ class Robot:
         Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r. Wheel joints: the
         constant column σ_w e_ψw (the torque on the wheel joint)."""
         q = self._vector(q, self.nq, "q")
-        B = np.zeros((self.nv, self.n_reduced))
-        if self.wheel_indices:
-            B[list(self.wheel_indices), [0, 1]] = self.wheel_signs
-        else:
+        B = self._input_template.copy()
+        if not self.wheel_indices:
             heading = np.array([math.cos(q[_YAW]), math.sin(q[_YAW]), 0.0])
             for column, jacobian in enumerate(self._wheel_jacobians(q)):
                 B[:, column] = heading @ jacobian[:3] / self.axle.wheel_radius
-        B[list(self.arm_indices), range(2, self.n_reduced)] = 1.0
         return B
 
     def reduced_input_matrix(self) -> np.ndarray:

@@ -371,11 +371,11 @@ class _StepExtremes:
 
 
 def _check_state(y: np.ndarray, bound: float) -> str | None:
+    if np.abs(y).max() <= bound:  # False for a NaN too
+        return None
     if not np.all(np.isfinite(y)):
         return "the state became NaN or infinite"
-    if np.abs(y).max() > bound:
-        return f"the state diverged (|y| > {bound:g})"
-    return None
+    return f"the state diverged (|y| > {bound:g})"
 
 
 def check_budget(robot: Robot, controller: Controller, q0: np.ndarray,
