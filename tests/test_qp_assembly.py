@@ -201,3 +201,25 @@ def test_normal_drift_equals_the_readable_formula():
                                 data.a[joint].vector, point)
             readable = normal @ readable_point_drift(data, joint, point)
             assert abs(fast - readable) <= TOL * max(1.0, abs(readable))
+
+
+def test_the_compiled_feasibility_test_is_numpys() -> None:
+    """qp_assembly.nominal_feasible against the readable test (|τ| ≤ τ_max and Â τ ≥ b̂, numpy),
+    at random problems placed so that both answers occur, boundary cases and NaN included."""
+    from wmm.control.qp_assembly import nominal_feasible
+
+    rng = np.random.default_rng(11)
+    answers = set()
+    for trial in range(2000):
+        n, p = 6, int(rng.integers(0, 12))
+        A, tau = rng.normal(size=(p, n)), rng.normal(size=n)
+        torque = np.abs(tau) + rng.normal(0.0, 0.3, n)
+        b = A @ tau + rng.normal(0.0, 0.3, p)
+        if trial % 7 == 0:
+            b = A @ tau  # on the rows' boundary
+        if trial % 11 == 0:
+            tau[int(rng.integers(n))] = np.nan
+        readable = bool((np.abs(tau) <= torque).all() and (A @ tau >= b).all())
+        assert nominal_feasible(tau, torque, A, b) == readable
+        answers.add(readable)
+    assert answers == {True, False}

@@ -50,11 +50,14 @@ class CentreOfMassMeasure:
         return h, dh, drift, self._no_rate
 
 
-def centre_of_mass_motion(robot: Robot, terms: Terms, drift_q: np.ndarray
+def centre_of_mass_motion(robot: Robot, terms: Terms, drift_q: np.ndarray,
+                          data: pin.Data | None = None
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """c, ċ, c̈⁰ (at q̈ = Ṡ v = ``drift_q``) and J_c (3 × nv), world axes, from Pinocchio (on
-    ``robot.data``)."""
-    model, data = robot.model, robot.data
+    ``data``, robot.data unless given: its forward kinematics at (q, q̇, Ṡ v) are left there);
+    views of ``data``'s buffers."""
+    model = robot.model
+    data = robot.data if data is None else data
     pin.centerOfMass(model, data, terms.q, terms.qdot, drift_q)
     com, velocity, accel = data.com[0], data.vcom[0], data.acom[0]
     jacobian = pin.jacobianCenterOfMass(model, data, True)  # at centerOfMass's kinematics

@@ -173,10 +173,19 @@ class DistanceMeasure:
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return self.at(robot, terms, terms.drift)
 
-    def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray
+    @property
+    def data(self) -> pin.Data:
+        """The Data whose forward kinematics (placements, velocities, accelerations of the
+        joints) the rows read."""
+        return self._data
+
+    def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate)."""
-        pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
+        """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate); ``moved``: ``data``
+        holds the forward kinematics at (q, q̇, Ṡ v) already (Pinocchio's centerOfMass at them:
+        wmm.control.stack_qp)."""
+        if not moved:
+            pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
         reach, near = self.near(terms)
         self.rows_computed += len(near)
         h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)

@@ -7,9 +7,11 @@ distances (wmm.control.distance_barrier). ``limit_qp`` builds each barrier's row
 measure and an HOCBF offset call per barrier, Ṡ v once per measure), concatenates them and
 assembles W, Â, b̂ in a second compiled call. For a stack of these kinds only, each at most
 once and in that order (Limits.barriers' order, the distances after it), :class:`StackQP`
-makes the same QP with Ṡ v computed once, Pinocchio's two centre-of-mass calls and the
-distance measure's own call (its broad phase, coal where a pair may be within reach), and one
-compiled call for every row and the assembly (wmm.control.qp_assembly.assemble_stack). The
+makes the same QP with Ṡ v and Sᵀ h read from the Terms (computed once per state), Pinocchio's
+two centre-of-mass calls on the distance measure's Data (centerOfMass's forward kinematics at
+(q, q̇, Ṡ v) are the distance rows' own, bit for bit, so one pass serves both), the distance
+measure's call (its broad phase, coal where a pair may be within reach), and one compiled call
+for every row and the assembly (wmm.control.qp_assembly.assemble_stack). The
 arithmetic is the barriers' own in the same order, so the QP is bit-identical to
 ``limit_qp``'s (tests/test_stack_qp.py). Any other barrier (friction, ZMP, a user's) or order
 makes :func:`stack_qp` return None, and ``limit_qp`` runs.
@@ -123,10 +125,14 @@ class StackQP:
         """The QP at this state (``limit_qp``'s, bit for bit)."""
         q, v = terms.q, terms.v
         drift_q = terms.drift  # Ṡ v, once for every measure
-        com = (self._no_com if self._com is None
-               else centre_of_mass_motion(robot, terms, drift_q))
-        given = (self._no_rows if self._distances is None
-                 else self._distances.at(robot, terms, drift_q))
+        distances, has_com = self._distances, self._com is not None
+        if distances is None:
+            com = centre_of_mass_motion(robot, terms, drift_q) if has_com else self._no_com
+            given = self._no_rows
+        else:  # one forward kinematics for both: the centre of mass's, on the distances' Data
+            com = (centre_of_mass_motion(robot, terms, drift_q, distances.data) if has_com
+                   else self._no_com)
+            given = distances.at(robot, terms, drift_q, moved=has_com)
         if not self._assemble(v, q, terms.S, terms.qdot, drift_q, self._speed_index,
                               self._speed_bounds, self._take, self._sign, self._offset,
                               self._normals, self._edges, self._margin, *com, *given,
