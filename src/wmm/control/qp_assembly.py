@@ -79,14 +79,15 @@ def assemble(reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat
 
 @njit(cache=True)
 def nominal_feasible(tau, torque, A, b):
-    """Whether τ_nom already satisfies the QP: |τ_i| ≤ τ_max,i and Â τ ≥ b̂ (Â τ by np.dot, as
-    numpy's product, so the answer is the readable test's bit for bit)."""
+    """Whether τ_nom already satisfies the QP: |τ_i| ≤ τ_max,i and Â τ ≥ b̂ (Â τ by BLAS as
+    numpy's ``A @ τ`` computes it: a dot product for one row, else a matrix-vector product, so
+    the answer is the readable test's bit for bit)."""
     for i in range(len(tau)):
         if not abs(tau[i]) <= torque[i]:
             return False
     if len(b) == 0:
         return True
-    rows = np.dot(A, tau)
+    rows = np.dot(A, tau) if len(b) > 1 else np.array([np.dot(A[0], tau)])
     for k in range(len(b)):
         if not rows[k] >= b[k]:
             return False
