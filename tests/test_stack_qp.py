@@ -96,3 +96,24 @@ def test_a_barrier_the_stack_does_not_know_falls_back_to_limit_qp():
     terms = ROBOT.terms(parse_scenario({}, ROBOT).start_configuration(ROBOT),
                         np.zeros(ROBOT.n_reduced))
     assert np.isfinite(fallback.torque(ROBOT, terms)).all()
+
+
+def test_the_distance_measures_obstacle_centres_are_obstacle_positions_bit_for_bit():
+    """DistanceMeasure's moving obstacles at t (p_0 + w t at once for those that only drift,
+    Obstacle.position for those with waypoints) against Obstacle.position, with np.array_equal."""
+    from wmm.control.distance_barrier import DistanceMeasure
+    from wmm.world.obstacles import parse_world
+
+    world = parse_world([
+        {"shape": "sphere", "size": 0.2, "position": [2.0, 1.0, 0.3], "velocity": [0.1, -0.07, 0]},
+        {"shape": "box", "size": [0.3, 0.3, 0.6], "position": [-1.0, 2.0, 0.3]},
+        {"shape": "cylinder", "size": [0.2, 0.8],
+         "waypoints": [[0.0, 1.0, -2.0, 0.4], [2.0, 1.5, -1.0, 0.4], [5.0, 0.0, -1.0, 0.4]]},
+        {"shape": "sphere", "size": 0.1, "position": [0.5, -3.0, 0.2], "velocity": [0, 0.3, 0]},
+    ], "test")
+    measure = DistanceMeasure(ObstacleDistances(ROBOT, world), 0.05)
+    moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
+    assert moving == [0, 2, 3]
+    for t in np.linspace(0.0, 7.0, 57):
+        expected = np.array([world.obstacles[k].position(t) for k in moving])
+        assert np.array_equal(measure._obstacle_positions(t), expected)

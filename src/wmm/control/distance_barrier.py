@@ -100,13 +100,11 @@ class DistanceMeasure:
         self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
         self._moving_obstacles = [k for k, o in enumerate(obstacles) if o.moving]
         self._moving = np.array(self._moving_obstacles, dtype=np.int64)
-        drifting = [i for i, k in enumerate(self._moving_obstacles) if len(obstacles[k].times) == 1]
-        self._drifting = np.array(drifting, dtype=np.int64)
-        """The rows of the moving obstacles that only drift, p(t) = p_0 + w t (no waypoints)."""
-        self._drift_starts = np.array([obstacles[self._moving_obstacles[i]].points[0]
-                                       for i in drifting], dtype=float).reshape(-1, 3)
-        self._drift_velocities = np.array([obstacles[self._moving_obstacles[i]].drift
-                                           for i in drifting], dtype=float).reshape(-1, 3)
+        self._drift_starts = np.array([obstacles[k].points[0] for k in self._moving_obstacles],
+                                      dtype=float).reshape(-1, 3)
+        self._drift_velocities = np.array([obstacles[k].drift for k in self._moving_obstacles],
+                                          dtype=float).reshape(-1, 3)
+        """p_0 and w of the moving obstacles: p(t) = p_0 + w t for those without waypoints."""
         self._waypoint_rows = [(i, k) for i, k in enumerate(self._moving_obstacles)
                                if len(obstacles[k].times) > 1]
         self._linear, self._angular = np.empty(len(joints)), np.empty(len(joints))
@@ -162,8 +160,7 @@ class DistanceMeasure:
     def _obstacle_positions(self, t: float) -> np.ndarray:
         """The moving obstacles' centres (rows, 0 × 3 without any) at t: Obstacle.position's,
         p_0 + w t at once for those that only drift."""
-        positions = np.empty((len(self._moving_obstacles), 3))
-        positions[self._drifting] = self._drift_starts + self._drift_velocities * t
+        positions = self._drift_starts + self._drift_velocities * t
         obstacles = self.distances.world.obstacles
         for i, k in self._waypoint_rows:
             positions[i] = obstacles[k].position(t)
