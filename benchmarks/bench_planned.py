@@ -18,13 +18,20 @@ bench_obstacles.py does (at least T_FINAL, SETTLE after its timed reference) and
 * ``outcome``, ``time_to_goal_s``, ``min_clearance_m``: what the run achieved;
 * ``lam_kkt_over_aba``, ``lam_over_aba``: one λ record at the run's sampled states, by the KKT
   solve (wmm.dynamics.kkt.constrained_dynamics, the recorder before) and by the recorder
-  (``multiplier``, from the Terms), in ``pin.aba`` calls; ``lam_speedup`` their ratio.
+  (``multiplier``, from the Terms), in ``pin.aba`` calls; ``lam_speedup`` their ratio;
+* with ``--parts``, ``part.<piece>_over_aba``: the pieces of one RHS and of the records at the
+  run's sampled states, in ``pin.aba`` calls (each timed alone, repeatedly): ``terms``
+  (Robot.terms), ``stack`` (the limit QP's rows, wmm.control.stack_qp) and of it ``distances``
+  (the distance measure, its broad phase included) and ``com`` (the centre of mass's Pinocchio
+  calls), ``tracking_errors`` (the reference's interpolation and the errors) and of it
+  ``reference_at``, ``tracking_law`` (the compiled law from the errors), ``reduced_dynamics``
+  (v̇), ``lam`` (the λ record).
 
 ``--save FILE.npz`` writes the run's arrays and extremes; ``--compare FILE.npz`` prints, per
 record, the largest absolute difference from such a file (``diff.<record>=``, 0 when
 bit-identical) — the proof that a faster loop computes the same run.
 
-Usage: python benchmarks/bench_planned.py [--world random_03] [--save F] [--compare F]
+Usage: python benchmarks/bench_planned.py [--world random_03] [--save F] [--compare F] [--parts]
 """
 
 from __future__ import annotations
@@ -34,14 +41,20 @@ import dataclasses
 import time
 import timeit
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from bench_obstacles import SCENARIOS, SETTLE, T_FINAL
 
 import wmm
-from wmm.dynamics.kkt import constrained_dynamics, lateral_force
+from wmm.control.com_barrier import centre_of_mass_motion
+from wmm.control.tracking_kernel import tracking_torque
+from wmm.dynamics.kkt import constrained_dynamics, lateral_force, multiplier
+from wmm.dynamics.reduced import reduced_acceleration
+from wmm.model.robot import Terms
 from wmm.output.results import summarize
 from wmm.run import record_contact
 from wmm.scenario.controller import scenario_controller
@@ -50,9 +63,10 @@ from wmm.simulation.simulate import SimulationResult, simulate
 from wmm.world.proximity import ObstacleDistances
 
 
-def planned_run(world: str) -> tuple[SimulationResult, dict, str]:
-    """The world's planned run as bench_obstacles.run makes it, its summary, and which rows
-    the limit QP took (``stack``: wmm.control.stack_qp; ``limit_qp``: the readable path)."""
+def planned_run(world: str) -> tuple[SimulationResult, dict, str, Any]:
+    """The world's planned run as bench_obstacles.run makes it, its summary, which rows the
+    limit QP took (``stack``: wmm.control.stack_qp; ``limit_qp``: the readable path), and its
+    controller (wmm.control.limits.LimitedController)."""
     path = SCENARIOS / f"{world}.toml"
     robot = wmm.load_paper_robot()
     raw = tomllib.loads(path.read_text())
@@ -70,7 +84,7 @@ def planned_run(world: str) -> tuple[SimulationResult, dict, str]:
                                  distances.clearance(terms.q, t)})
     record_contact(robot, scenario, result)
     rows = "limit_qp" if controller.stack is None else "stack"  # type: ignore[attr-defined]
-    return result, summarize(robot, result, scenario.goal_X), rows
+    return result, summarize(robot, result, scenario.goal_X), rows, controller
 
 
 def aba_seconds(timer=time.perf_counter) -> float:
@@ -105,6 +119,43 @@ def lam_seconds(result: SimulationResult, samples: int = 200) -> tuple[float, fl
     return best(kkt), best(recorder)
 
 
+def part_seconds(controller: Any, result: SimulationResult, samples: int = 200
+                 ) -> dict[str, float]:
+    """Best mean time of each piece of a RHS and of the records (module docstring) at the
+    run's first sampled states, on the run's own robot and controller."""
+    tracking, stack = controller.nominal, controller.stack
+    robot = tracking.robot
+    arrays = result.arrays
+    count = min(samples, len(arrays["t"]))
+    states = []
+    for k in range(count):
+        terms = robot.terms(arrays["q"][k], arrays["v"][k])
+        terms.t = float(arrays["t"][k])
+        states.append((terms, arrays["tau"][k]))
+    errors = [tracking._errors_at(terms.q, terms.t) for terms, _ in states]
+    pieces: dict[str, Callable[[Terms, np.ndarray, Any], Any]] = {
+        "terms": lambda terms, tau, e: robot.terms(terms.q, terms.v),
+        "stack": lambda terms, tau, e: stack(robot, terms),
+        "distances": lambda terms, tau, e: stack._distances.at(robot, terms, terms.drift),
+        "com": lambda terms, tau, e: centre_of_mass_motion(robot, terms, terms.drift),
+        "tracking_errors": lambda terms, tau, e: tracking._errors_at(terms.q, terms.t),
+        "reference_at": lambda terms, tau, e: tracking.reference.at(tracking._clock(terms.t)),
+        "tracking_law": lambda terms, tau, e: tracking_torque(
+            e[0], e[1], terms.v, e[2], e[3], tracking.gains.array, terms.reduced_mass,
+            terms.reduced_bias, robot.reduced_input_inverse),
+        "reduced_dynamics": lambda terms, tau, e: reduced_acceleration(robot, terms, tau),
+        "lam": lambda terms, tau, e: multiplier(robot, terms, tau),
+    }
+
+    def best(piece: Callable[[Terms, np.ndarray, Any], Any]) -> float:
+        def run() -> None:
+            for (terms, tau), e in zip(states, errors, strict=True):
+                piece(terms, tau, e)
+        return min(timeit.repeat(run, number=3, repeat=5)) / (3 * count)
+
+    return {name: best(piece) for name, piece in pieces.items()}
+
+
 def compare(result: SimulationResult, file: Path) -> None:
     """Print diff.<record>= the largest |new − saved| per array and extreme."""
     saved = np.load(file)
@@ -124,9 +175,10 @@ def main() -> None:
     parser.add_argument("--world", default="random_03")
     parser.add_argument("--save", type=Path)
     parser.add_argument("--compare", type=Path)
+    parser.add_argument("--parts", action="store_true")
     args = parser.parse_args()
     aba, aba_cpu = aba_seconds(), aba_seconds(time.process_time)
-    result, summary, rows = planned_run(args.world)
+    result, summary, rows, controller = planned_run(args.world)
     aba = min(aba, aba_seconds())  # before and after the run: the machine's load changes
     aba_cpu = min(aba_cpu, aba_seconds(time.process_time))
     rhs = result.rhs_evaluations
@@ -146,6 +198,9 @@ def main() -> None:
     print(f"lam_kkt_over_aba={lam_kkt / aba:.1f}")
     print(f"lam_over_aba={lam / aba:.1f}")
     print(f"lam_speedup={lam_kkt / lam:.2f}")
+    if args.parts and rows == "stack":
+        for name, seconds in part_seconds(controller, result).items():
+            print(f"part.{name}_over_aba={seconds / aba:.1f}")
     if args.save:
         np.savez(args.save, **{f"arrays.{k}": v for k, v in result.arrays.items()},
                  **{f"extremes.{k}": v for k, v in result.extremes.items()})
