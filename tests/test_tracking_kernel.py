@@ -86,3 +86,27 @@ def test_the_shared_terms_are_their_definitions() -> None:
         assert np.abs(terms.drift - ROBOT.null_space_rate(q, v)).max() <= TOL
         Sdot = ROBOT.null_space_derivative(q, v)
         assert np.abs(terms.drift - Sdot @ v).max() <= TOL
+
+
+def test_the_reference_is_interpolated_once_per_clock_and_reference() -> None:
+    """TrackingController._reference_at equals Reference.at bit for bit along a clock that
+    repeats (RK4's shared stage times) and after the reference is replaced (a replanning)."""
+    from wmm.control.apf import APFController
+    from wmm.control.tracking import TrackingController
+    from wmm.planning.reference import time_parameterize
+
+    speed, torque = np.full(ROBOT.n_reduced, 0.5), np.full(ROBOT.n_reduced, 20.0)
+    path = np.zeros((40, ROBOT.nq))
+    path[:, 0], path[:, 2] = np.linspace(0.0, 1.0, 40), np.linspace(0.0, 0.5, 40)
+    path[:, list(ROBOT.arm_indices)] = np.linspace(0.0, 0.3, 40)[:, None]
+    first = time_parameterize(ROBOT, path, speed, torque)
+    second = time_parameterize(ROBOT, path[::-1].copy(), speed, torque)
+    final = APFController(goal=np.zeros(4), K=np.eye(4), KD=np.eye(4))
+    tracking = TrackingController(ROBOT, first, final)
+    clocks = [0.0, 0.05, 0.05, 0.1, 0.1, 0.15, 0.15, 0.2, first.duration + 1.0]
+    for reference in (first, second):
+        tracking.reference = reference
+        for clock in clocks:
+            for mine, expected in zip(tracking._reference_at(clock), reference.at(clock),
+                                      strict=True):
+                assert np.array_equal(mine, expected)

@@ -139,6 +139,7 @@ class TrackingController:
     """[time, found] of every replanning."""
     _last_step: float = 0.0
     _last_errors: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
+    _last_reference: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
 
     def error(self, X: np.ndarray) -> np.ndarray:
         return self.final.error(X)
@@ -160,10 +161,19 @@ class TrackingController:
 
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        q_ref, v_ref, a_ref = self.reference.at(self._clock(t))
+        q_ref, v_ref, a_ref = self._reference_at(self._clock(t))
         base, joints = np.empty(3), np.empty(len(self._arm))
         tracking_errors(q, q_ref, self.robot.axle.offset, self._arm, base, joints)
         return base, joints, v_ref, a_ref
+
+    def _reference_at(self, clock: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``reference.at(clock)``, interpolated once per (reference, clock): an RK4 step's
+        second and third stages share their time, and so do its last stage and its end state's
+        records (the returned arrays are read only)."""
+        cached = self._last_reference
+        if cached is None or cached[0] is not self.reference or cached[1] != clock:
+            cached = self._last_reference = (self.reference, clock, self.reference.at(clock))
+        return cached[2]
 
     @cached_property
     def _arm(self) -> np.ndarray:
