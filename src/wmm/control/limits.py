@@ -254,7 +254,9 @@ class LimitedController:
         nominal controller's discrete state may have changed in between (``after_step``)."""
         if self.last is not None and terms is self._last_terms:
             return self.last
-        tau_nominal = self.nominal.torque(robot, terms)
+        # float64 and contiguous, as the compiled feasibility test takes it (a no-op for arrays
+        # that are already)
+        tau_nominal = np.ascontiguousarray(self.nominal.torque(robot, terms), dtype=float)
         state = (terms.t, terms.q.tobytes(), terms.v.tobytes(), tau_nominal.tobytes())
         if self.last is not None and state == self._last_state:
             solution = self.last
