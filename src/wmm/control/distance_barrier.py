@@ -100,6 +100,14 @@ class DistanceMeasure:
         self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
         self._moving_obstacles = [k for k, o in enumerate(obstacles) if o.moving]
         self._moving = np.array(self._moving_obstacles, dtype=np.int64)
+        self._drift_starts = np.array([obstacles[k].points[0] for k in self._moving_obstacles],
+                                      dtype=float).reshape(-1, 3)
+        self._drift_velocities = np.array([obstacles[k].drift for k in self._moving_obstacles],
+                                          dtype=float).reshape(-1, 3)
+        """p_0 and w of the moving obstacles: p(t) = p_0 + w t for those without waypoints."""
+        self._waypoint_rows = [(i, k) for i, k in enumerate(self._moving_obstacles)
+                               if len(obstacles[k].times) > 1]
+        self._linear, self._angular = np.empty(len(joints)), np.empty(len(joints))
         self._nowhere = (np.zeros((0, 3)), np.zeros((0, 3)))
         self._no_distances = np.zeros(0)
         self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
@@ -116,8 +124,9 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
-        linear = np.array([math.hypot(*v.tolist()) for v, _ in self._speeds])
-        angular = np.array([math.hypot(*w.tolist()) for _, w in self._speeds])
+        linear, angular = self._linear, self._angular  # the joints' speeds, filled in place
+        for k, (v, w) in enumerate(self._speeds):
+            linear[k], angular[k] = math.hypot(*v.tolist()), math.hypot(*w.tolist())
         placements = self._placements  # the joints' homogeneous placements, filled in place
         for k, (rotation, translation) in enumerate(self._poses):
             placements[k, :3, :3], placements[k, :3, 3] = rotation, translation
@@ -149,19 +158,31 @@ class DistanceMeasure:
         return reach, self.distances.closer_than(terms.q, terms.t, reach)
 
     def _obstacle_positions(self, t: float) -> np.ndarray:
-        """The moving obstacles' centres (rows, 0 × 3 without any) at t."""
+        """The moving obstacles' centres (rows, 0 × 3 without any) at t: Obstacle.position's,
+        p_0 + w t at once for those that only drift."""
+        positions = self._drift_starts + self._drift_velocities * t
         obstacles = self.distances.world.obstacles
-        return np.array([obstacles[k].position(t) for k in self._moving_obstacles],
-                        dtype=float).reshape(-1, 3)
+        for i, k in self._waypoint_rows:
+            positions[i] = obstacles[k].position(t)
+        return positions
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return self.at(robot, terms, robot.null_space_rate(terms.q, terms.v))
+        return self.at(robot, terms, terms.drift)
 
-    def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray
+    @property
+    def data(self) -> pin.Data:
+        """The Data whose forward kinematics (placements, velocities, accelerations of the
+        joints) the rows read."""
+        return self._data
+
+    def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate)."""
-        pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
+        """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate); ``moved``: ``data``
+        holds the forward kinematics at (q, q̇, Ṡ v) already (Pinocchio's centerOfMass at them:
+        wmm.control.stack_qp)."""
+        if not moved:
+            pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
         reach, near = self.near(terms)
         self.rows_computed += len(near)
         h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)

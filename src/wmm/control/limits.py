@@ -172,7 +172,7 @@ def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP
             direct[start:start + len(r[1])] = r[2]
         start += len(r[1])
     W, A, b_hat = np.empty((inputs, inputs)), np.empty((len(b), inputs)), np.empty(len(b))
-    if not assemble(terms.reduced_mass, reduced_input, terms.S.T @ terms.h, a, b, direct,
+    if not assemble(terms.reduced_mass, reduced_input, terms.reduced_bias, a, b, direct,
                     W, A, b_hat):
         raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
     return LimitQP(W, A, b_hat)
@@ -218,6 +218,9 @@ class LimitedController:
         from wmm.control import active_set  # numba: imported where a QP is built
 
         self._solver = active_set
+        from wmm.control.qp_assembly import nominal_feasible  # numba
+
+        self._feasible = nominal_feasible
         from wmm.control.stack_qp import stack_qp  # numba: imported where a QP is built
 
         self.stack = stack_qp(robot, self.barriers)
@@ -251,15 +254,16 @@ class LimitedController:
         nominal controller's discrete state may have changed in between (``after_step``)."""
         if self.last is not None and terms is self._last_terms:
             return self.last
-        tau_nominal = self.nominal.torque(robot, terms)
+        # float64 and contiguous, as the compiled feasibility test takes it (a no-op for arrays
+        # that are already)
+        tau_nominal = np.ascontiguousarray(self.nominal.torque(robot, terms), dtype=float)
         state = (terms.t, terms.q.tobytes(), terms.v.tobytes(), tau_nominal.tobytes())
         if self.last is not None and state == self._last_state:
             solution = self.last
         else:
             problem = (limit_qp(robot, terms, self.barriers) if self.stack is None
                        else self.stack(robot, terms))
-            if ((np.abs(tau_nominal) <= self.limits.torque).all()
-                    and (problem.A @ tau_nominal >= problem.b).all()):
+            if self._feasible(tau_nominal, self.limits.torque, problem.A, problem.b):
                 solution = Solution(tau_nominal, self._no_slack, True, False)
             else:
                 solution = self._solve_qp(problem, tau_nominal)
