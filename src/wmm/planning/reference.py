@@ -83,7 +83,7 @@ def acceleration_bounds(robot: Robot, q: np.ndarray, torque: np.ndarray) -> np.n
     hold = np.abs(inverse @ (S.T @ robot.gravity(q)))
     per_unit = np.abs(inverse @ (S.T @ robot.mass_matrix(q) @ S))
     spare = np.maximum(torque - hold, 0.0)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 where the mask discards it
         return np.min(np.where(per_unit > 1e-12, spare[:, None] / per_unit, np.inf), axis=0)
 
 
@@ -119,7 +119,7 @@ class BarrierPace:
         rho = np.array([self.distances(state) for state in q])
         closing = -np.diff(rho, axis=0)
         room = self.share * self.alpha * np.maximum(rho[:-1] - self.margin, FLOOR)
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 where the mask discards it
             return np.min(np.where(closing > 0, room / closing, np.inf), axis=1, initial=np.inf)
 
 
@@ -205,7 +205,7 @@ def time_parameterize(robot: Robot, q: np.ndarray, speed: np.ndarray, torque: np
     if speed_alpha is not None:
         accel = np.minimum(accel, speed_alpha * (1.0 - speed_fraction) * speed)
     rate, bend = np.abs(steps), np.abs(np.diff(steps, axis=0))  # |σ'|, |σ''| (per ds = 1)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 where the mask discards it
         sdot_max = np.min(np.where(rate > 0, speed_fraction * speed / rate, np.inf), axis=1)
         sddot_max = np.min(np.where(rate > 0, accel / 2 / rate, np.inf), axis=1)
         curve_max = np.min(np.where(bend > 0, accel / 2 / bend, np.inf), axis=1)
