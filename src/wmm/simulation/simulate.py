@@ -194,7 +194,8 @@ class _Recorder:
         if self.fast and self.extra.get("lam") is lateral_force:
             del self.extra["lam"]  # the kernel's λ
         self.count = 0
-        size = loop.robot.nq + loop.robot.n_reduced
+        self.n_reduced = loop.robot.n_reduced
+        size = loop.robot.nq + self.n_reduced
         self.t, self.y = np.zeros(0), np.zeros((0, size))
         self.table = np.zeros((0, self.fast.record_width if self.fast else 0))
         self.rows: list[np.ndarray] = []
@@ -214,8 +215,11 @@ class _Recorder:
             setattr(self, name, grown)
 
     def record(self, times: np.ndarray, states: np.ndarray) -> None:
-        """Record the samples y = states[j] at times[j]."""
+        """Record the samples y = states[j] at times[j] (none: nothing to do, as most RK4
+        steps end between samples)."""
         loop, start, n = self.loop, self.count, len(times)
+        if n == 0:
+            return
         self._reserve(n)
         self.t[start:start + n], self.y[start:start + n] = times, states
         if self.fast:
@@ -228,7 +232,7 @@ class _Recorder:
             if not self.fast:
                 self._append(self._readable(self.readable, t, y))
             elif self.extra:
-                tau = self.table[start + j, 4:4 + loop.robot.n_reduced].copy()
+                tau = self.table[start + j, 4:4 + self.n_reduced].copy()
                 self._append(self._extra(self.fast.state_terms(t, y), tau, t))
             self.count += 1
             if self.on_sample:
