@@ -139,3 +139,23 @@ def test_bad_options_are_input_errors() -> None:
         SimulationOptions(rtol=float("nan"))
     with pytest.raises(wmm.InputError, match="whole multiple"):
         SimulationOptions(method="rk4", sample_dt=0.05, rk4_step=0.03)
+
+
+def test_an_empty_batch_records_nothing(robot: wmm.Robot) -> None:
+    """A step ending between samples (no sample times) leaves the recorder as it was and asks
+    the compiled loop for no records: the recorded rows are the same numbers, bit for bit."""
+    from wmm.simulation.compiled import compiled_loop
+    from wmm.simulation.simulate import _Recorder
+
+    scenario = load_scenario(None, robot)
+    loop = compiled_loop(robot, scenario.apf())
+    assert loop is not None
+    recorder = _Recorder(loop, {"clearance": lambda robot, terms, tau, t: terms.q[0]}, None)
+    y0 = np.concatenate((scenario.start_configuration(robot), np.zeros(robot.n_reduced)))
+    recorder.record(np.zeros(1), y0[None])
+    before = recorder.flat().copy()
+    calls = []
+    loop.record = lambda *args: calls.append(args)  # type: ignore[method-assign]
+    recorder.record(np.zeros(0), np.zeros((0, len(y0))))
+    assert calls == [] and recorder.count == 1
+    np.testing.assert_array_equal(recorder.flat(), before)
