@@ -21,8 +21,11 @@ Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep laye
 (wmm.sweep.runner: open_client, Tasks), the longest first (LONGEST_FIRST). Prints ``name=value``
 lines per run and per planner (success over each suite and kind; ``<planner>.runs_wall_s``, the
 runs' own wall times added up, and for "plan" ``plan.planning_s``, their planning),
-``suite_wall_s`` (the wall time of all runs, the cluster's start included), then a Markdown table,
-then the last lines ``plan_success=``, ``plan_collisions=`` and ``plan_limit_violations=`` (over
+``suite_wall_s`` (the wall time of all runs, the cluster's start included), ``aba_us`` and
+``aba_us_after`` (one pin.aba call on the paper's robot in this process, best of batches, timed
+before and after the runs: the machine's speed, which moves this shared machine's wall times by
+±20 %) and ``suite_wall_over_aba`` (suite_wall_s over their mean), then a Markdown table, then
+the last lines ``plan_success=``, ``plan_collisions=`` and ``plan_limit_violations=`` (over
 every world run).
 
 Usage: python benchmarks/bench_obstacles.py [--suite classic|rooms|all] [--only GLOB]
@@ -34,10 +37,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+import timeit
 import tomllib
 from pathlib import Path
 
 import numpy as np
+from bench_dynamics import aba_call
 
 import wmm
 from wmm.control.limits import violations
@@ -114,6 +119,12 @@ def _kind(path: Path) -> str:
         path.stem.split("_")[0]
 
 
+def _aba_us() -> float:
+    """One pin.aba call on the paper's robot in µs, best of batches: the machine's speed."""
+    aba, _ = aba_call(wmm.load_paper_robot(), np.random.default_rng(0))
+    return 1e6 * min(timeit.repeat(aba, number=2000, repeat=5)) / 2000
+
+
 def success(row: dict) -> bool:
     return row["outcome"] == "succeeded" and not row["violation"]
 
@@ -155,6 +166,7 @@ def main() -> None:
     files = [f for p in patterns for f in sorted(SCENARIOS.glob(p)) if f.match(f"{args.only}.toml")]
     files = files[::args.every]
     rows = []
+    aba_before = _aba_us()
     started = time.perf_counter()
     # longest first (the planned runs, then vortex, apf, blind): no worker idles at the end
     jobs = [(str(f), m) for m in sorted(planners, key=LONGEST_FIRST.index) for f in files]
@@ -181,7 +193,12 @@ def main() -> None:
         planning = [r["planning"] for r in mine if r["planning"] is not None]
         if planning:
             print(f"{m}.planning_s={sum(planning):.1f}")
-    print(f"suite_wall_s={time.perf_counter() - started:.1f}")
+    wall = time.perf_counter() - started
+    aba_after = _aba_us()
+    print(f"suite_wall_s={wall:.1f}")
+    print(f"aba_us={aba_before:.3f}")
+    print(f"aba_us_after={aba_after:.3f}")
+    print(f"suite_wall_over_aba={wall / (0.5e-6 * (aba_before + aba_after)):.3g}")
     print()
     print(_table(rows, planners))
     print()
