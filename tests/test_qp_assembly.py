@@ -179,6 +179,43 @@ def test_distance_pairs_within_reach_are_coals_with_its_test_skipped_where_none_
     assert tests - near_states < (steps - near_states) // 4  # measured: 7 of 261
 
 
+def test_the_reach_is_the_readable_formula_with_pythons_hypot_bit_for_bit():
+    """reach = margin + (‖v_j‖ + ‖ω_j‖ R_b + ‖ṗ_o‖)/α₁ + δ with the norms by math.hypot on
+    Pinocchio's own views of the joints' velocities (the measure's arithmetic before its
+    screen read them in bulk), at random states among a wall and a moving ball."""
+    world = parse_scenario({"obstacles": [
+        {"shape": "box", "size": [0.2, 3.0, 3.0], "position": [1.2, 0.0, 1.5]},
+        {"shape": "sphere", "size": [0.25], "position": [0.5, -0.5, 0.6],
+         "velocity": [0.3, -0.1, 0.0]}]}, ROBOT).world
+    measure = DistanceMeasure(ObstacleDistances(ROBOT, world), 0.05, alpha=0.7, buffer=0.1)
+    data, objects = measure.data, measure.distances.geometry.geometryObjects
+    for terms in _states(30, 12):
+        measure(ROBOT, terms)
+        reach, _ = measure.near(terms)
+        for k, (body, obstacle) in enumerate(measure.distances.pairs):
+            joint = objects[body].parentJoint
+            speed = (math.hypot(*data.v[joint].linear.tolist())
+                     + math.hypot(*data.v[joint].angular.tolist()) * measure._radius[k]
+                     + math.hypot(*world.obstacles[obstacle].velocity(terms.t)))
+            assert reach[k] == 0.05 + speed / 0.7 + 0.1
+
+
+def test_the_joint_buffers_are_pinocchios_velocities_and_placements_live():
+    """The bulk views (rows: v, ω; R column by column, o) hold data.v and data.oMi exactly,
+    after every forward kinematics on the Data."""
+    from wmm.control.distance_barrier import _joint_buffers
+
+    data = ROBOT.model.createData()
+    velocities, placements = _joint_buffers(data)
+    for terms in _states(5, 13):
+        pin.forwardKinematics(ROBOT.model, data, terms.q, terms.qdot)
+        for j in range(ROBOT.model.njoints):
+            assert np.array_equal(velocities[j], data.v[j].vector)
+            assert np.array_equal(placements[j, :9].reshape(3, 3).T, data.oMi[j].rotation)
+            assert np.array_equal(placements[j, 9:], data.oMi[j].translation)
+    assert not velocities.flags.writeable and not placements.flags.writeable
+
+
 def readable_point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
     """p̈ at v̇ = 0 of a body-fixed point, with numpy (wmm.control.distance_barrier)."""
     R = data.oMi[joint].rotation

@@ -12,6 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
+from wmm.control.python_hypot import hypot3
+
 
 @njit(cache=True)
 def com_rows(normals, offsets, margin, com, com_rate, com_accel, com_jacobian, S, q, qdot,
@@ -45,16 +47,22 @@ def com_rows(normals, offsets, margin, com, com_rate, com_accel, com_jacobian, S
 
 
 @njit(cache=True)
-def distance_screen(linear, angular, obstacle_speed, joint_of_pair, obstacle_of_pair, radius,
-                    margin, alpha, buffer, placements, reference_placements,
+def distance_screen(velocities, placements, joints, obstacle_speed, joint_of_pair,
+                    obstacle_of_pair, radius, margin, alpha, buffer, reference_placements,
                     reference_distances, moving, positions, reference_positions, sure, reach):
-    """Fill every pair's reach = margin + c/α₁ + δ, c = ‖v_j‖ + ‖ω_j‖ R_b + ‖ṗ_o‖ (per moving
-    joint j its speeds ``linear``, ``angular``; per obstacle o ``obstacle_speed``); return
-    whether every pair's distance bound ρ₀ − ‖o_j − o_j,0‖ − √(3 − tr R_j,0ᵀR_j) R_b − ‖Δp_o‖
-    (the joints' placements o, R as homogeneous 4 × 4 matrices, now and at the reference, the
-    reference's distances; Δp_o for the ``moving`` obstacles, rows of ``positions`` now and of
-    ``reference_positions``, 0 for the others) is at least its reach + ``sure`` (False without
-    a reference: ``reference_distances`` empty)."""
+    """Fill every pair's reach = margin + c/α₁ + δ, c = ‖v_j‖ + ‖ω_j‖ R_b + ‖ṗ_o‖ (the norms
+    ``math.hypot``'s, wmm.control.python_hypot; per joint j its spatial velocity (v_j, ω_j), a
+    row of ``velocities``; per obstacle o ``obstacle_speed``); return whether every pair's
+    distance bound ρ₀ − ‖o_j − o_j,0‖ − √(3 − tr R_j,0ᵀR_j) R_b − ‖Δp_o‖ (per joint its
+    placement (R column by column, then o), a row of ``placements`` now and of
+    ``reference_placements``, the reference's distances; Δp_o for the ``moving`` obstacles, rows
+    of ``positions`` now and of ``reference_positions``, 0 for the others) is at least its
+    reach + ``sure`` (False without a reference: ``reference_distances`` empty). ``joints``:
+    the joints of the pairs' bodies (``joint_of_pair``'s values), the only rows read."""
+    linear, angular = np.empty(len(velocities)), np.empty(len(velocities))
+    for j in joints:
+        linear[j] = hypot3(velocities[j, 0], velocities[j, 1], velocities[j, 2])
+        angular[j] = hypot3(velocities[j, 3], velocities[j, 4], velocities[j, 5])
     for k in range(len(reach)):
         j = joint_of_pair[k]
         speed = linear[j] + angular[j] * radius[k] + obstacle_speed[obstacle_of_pair[k]]
@@ -68,15 +76,14 @@ def distance_screen(linear, angular, obstacle_speed, joint_of_pair, obstacle_of_
             step = positions[i, c] - reference_positions[i, c]
             squared += step * step
         travel[moving[i]] = math.sqrt(squared)
-    joints = len(linear)
-    shift, turn = np.empty(joints), np.empty(joints)
-    for j in range(joints):
+    shift, turn = np.empty(len(placements)), np.empty(len(placements))
+    for j in joints:
         squared, trace = 0.0, 0.0
         for i in range(3):
-            step = placements[j, i, 3] - reference_placements[j, i, 3]
+            step = placements[j, 9 + i] - reference_placements[j, 9 + i]
             squared += step * step
-            for c in range(3):
-                trace += reference_placements[j, i, c] * placements[j, i, c]
+            for c in range(3):  # R[i, c], column-major
+                trace += reference_placements[j, 3 * c + i] * placements[j, 3 * c + i]
         shift[j], turn[j] = math.sqrt(squared), math.sqrt(max(3.0 - trace, 0.0))
     for k in range(len(reach)):
         j = joint_of_pair[k]

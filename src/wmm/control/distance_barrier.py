@@ -45,6 +45,7 @@ rows, are those of the collision test at every state.
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 
@@ -72,6 +73,35 @@ def _body_radius(geometry: pin.GeometryObject) -> float:
     return float(np.linalg.norm(centre) + shape.aabb_radius)
 
 
+def _address(array: np.ndarray) -> int:
+    return int(array.__array_interface__["data"][0])
+
+
+def _joint_buffers(data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only live views of every joint's spatial velocity, ``data.v`` as rows (linear,
+    angular), and placement, ``data.oMi`` as rows (R column by column, then o): one array each
+    instead of a Python object per joint and call. A std::vector's elements lie back to back
+    (a Motion is 6 doubles, an SE3 a column-major 3 × 3 and 3 doubles); every row is checked
+    against Pinocchio's own views of the element. They stay valid while ``data`` lives (its
+    vectors are sized once, by createData)."""
+    joints = len(data.oMi)
+    velocities, placements = (
+        np.ctypeslib.as_array((ctypes.c_double * (joints * width)).from_address(_address(first)))
+        .reshape(joints, width)
+        for first, width in ((data.v[0].linear, 6), (data.oMi[0].rotation, 12)))
+    for j in range(joints):
+        motion, placement = data.v[j], data.oMi[j]
+        if (_address(motion.linear) != _address(velocities[j])
+                or _address(motion.angular) != _address(velocities[j, 3:])
+                or _address(placement.rotation) != _address(placements[j])
+                or placement.rotation.strides != (8, 24)
+                or _address(placement.translation) != _address(placements[j, 9:])):
+            raise RuntimeError("Pinocchio's data.v or data.oMi is not an array of Motion or "
+                               "SE3 structs")
+    velocities.flags.writeable = placements.flags.writeable = False
+    return velocities, placements
+
+
 class DistanceMeasure:
     """(h, ∂h/∂q·S, drift, rate) for every pair of ``distances``, obstacles seen at
     ``terms.t``; the pairs beyond their reach (module docstring) get zero rows with h their
@@ -87,14 +117,9 @@ class DistanceMeasure:
         self._sphere = [isinstance(objects[body].geometry, coal.Sphere)
                         for body, _ in distances.pairs]
         self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
-        self._moving_joints = sorted(set(self._joints))
-        data, joints = self._data, self._moving_joints
-        # live views of Pinocchio's buffers (forwardKinematics writes them in place)
-        self._speeds = [(data.v[j].linear, data.v[j].angular) for j in joints]
-        self._poses = [(data.oMi[j].rotation, data.oMi[j].translation) for j in joints]
-        self._placements = np.zeros((len(joints), 4, 4))
-        self._placements[:, 3, 3] = 1.0
-        self._joint_of_pair = np.searchsorted(self._moving_joints, self._joints)
+        self._moving_joints = np.array(sorted(set(self._joints)), dtype=np.int64)
+        self._velocities, self._placements = _joint_buffers(self._data)
+        self._joint_of_pair = np.array(self._joints, dtype=np.int64)
         self._obstacle_of_pair = np.array([k for _, k in distances.pairs])
         obstacles = distances.world.obstacles
         self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
@@ -107,7 +132,6 @@ class DistanceMeasure:
         """p_0 and w of the moving obstacles: p(t) = p_0 + w t for those without waypoints."""
         self._waypoint_rows = [(i, k) for i, k in enumerate(self._moving_obstacles)
                                if len(obstacles[k].times) > 1]
-        self._linear, self._angular = np.empty(len(joints)), np.empty(len(joints))
         self._nowhere = (np.zeros((0, 3)), np.zeros((0, 3)))
         self._no_distances = np.zeros(0)
         self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
@@ -124,12 +148,7 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
-        linear, angular = self._linear, self._angular  # the joints' speeds, filled in place
-        for k, (v, w) in enumerate(self._speeds):
-            linear[k], angular[k] = math.hypot(*v.tolist()), math.hypot(*w.tolist())
-        placements = self._placements  # the joints' homogeneous placements, filled in place
-        for k, (rotation, translation) in enumerate(self._poses):
-            placements[k, :3, :3], placements[k, :3, 3] = rotation, translation
+        placements = self._placements  # live views: the forward kinematics' own buffers
         for k in self._waypoint_obstacles:
             self._obstacle_speed[k] = math.hypot(
                 *self.distances.world.obstacles[k].velocity(terms.t))
@@ -141,9 +160,9 @@ class DistanceMeasure:
                                       reference.obstacles)
             positions = (self._obstacle_positions(terms.t) if self._moving_obstacles
                          else self._nowhere[0])
-        if self._screen(linear, angular, self._obstacle_speed, self._joint_of_pair,
-                        self._obstacle_of_pair, self._radius, self.margin, self.alpha,
-                        self.buffer, placements, before, measured, self._moving, positions,
+        if self._screen(self._velocities, placements, self._moving_joints, self._obstacle_speed,
+                        self._joint_of_pair, self._obstacle_of_pair, self._radius, self.margin,
+                        self.alpha, self.buffer, before, measured, self._moving, positions,
                         then, SURE, reach):
             return reach, []
         self._since_reference += 1
@@ -209,7 +228,7 @@ class _Reference:
     """Every pair's distance at a reference state, with the placements motion is bounded from."""
 
     placements: np.ndarray
-    """The moving joints' placements (homogeneous 4 × 4 matrices)."""
+    """The joints' placements (rows: R column by column, then o; ``_joint_buffers``)."""
     obstacles: np.ndarray
     """The moving obstacles' centres (rows)."""
     distances: np.ndarray
