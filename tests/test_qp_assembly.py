@@ -260,3 +260,80 @@ def test_the_compiled_feasibility_test_is_numpys() -> None:
         assert nominal_feasible(tau, torque, A, b) == readable
         answers.add(readable)
     assert answers == {True, False}
+
+
+def readable_limit_step(tau_nominal, torque, W, A, b, spin, spin_factor, H, g, G, low,
+                        previous, start, working, x):
+    """LimitedController._solve_qp's numpy set-up before it was compiled, then the solver."""
+    from wmm.control import active_set
+
+    n, p = len(torque), len(b)
+    H[:n, :n] = W
+    if spin is not None:
+        H[:n, :n] += spin_factor * spin
+    g[:n] = -W @ tau_nominal
+    G[:p, :n] = A
+    low[:p] = b
+    tau = np.minimum(np.maximum(tau_nominal, -torque), torque)
+    slack = b - A @ tau
+    start[:n], start[n:] = tau, np.maximum(slack, 0.0)
+    working[:p], working[p:2 * p] = slack > 0, slack <= 0
+    working[2 * p:2 * p + n], working[2 * p + n:] = tau == -torque, tau == torque
+    status, _ = active_set.solve(H, g, G, low, previous, start, working, x, 200)
+    previous[:] = working
+    return status, np.minimum(np.maximum(x[:n], -torque), torque), np.maximum(x[n:], 0.0)
+
+
+def _limit_buffers(n: int, p: int, rho: float = 100.0):
+    H = np.zeros((n + p, n + p))
+    H[n:, n:] = 1e-6 * rho * np.eye(p)
+    g = np.zeros(n + p)
+    g[n:] = rho
+    G = np.zeros((2 * p + 2 * n, n + p))
+    G[:p, n:] = G[p:2 * p, n:] = np.eye(p)
+    G[2 * p:2 * p + n, :n], G[2 * p + n:, :n] = np.eye(n), -np.eye(n)
+    return [H, g, G, np.zeros(2 * p + 2 * n), np.zeros(2 * p + 2 * n, dtype=np.int64),
+            np.zeros(n + p), np.zeros(2 * p + 2 * n, dtype=np.int64), np.zeros(n + p)]
+
+
+def test_the_compiled_limit_step_is_the_readable_set_up_and_solve_bit_for_bit() -> None:
+    """qp_assembly.limit_step against the numpy set-up it replaces (then the same solver), along
+    sequences of random problems (warm starts carried over), 0 to 9 rows, with and without a
+    spin term, τ_nom inside and outside the box: the same status, x, working sets, τ and δ
+    (np.array_equal, signs of zeros included), and NOMINAL exactly where the readable
+    feasibility test holds."""
+    from wmm.control.qp_assembly import NOMINAL, limit_step
+
+    rng = np.random.default_rng(17)
+    answers = set()
+    for sequence in range(60):
+        n, p = 5, int(rng.integers(0, 10))
+        torque = rng.uniform(0.5, 3.0, n)
+        spin = None
+        if sequence % 3 == 0:
+            axis = rng.normal(size=(n, 1))
+            spin = axis @ axis.T / float((axis.T @ axis)[0, 0])
+        mine, readable = _limit_buffers(n, p), _limit_buffers(n, p)
+        for _ in range(15):
+            root = rng.normal(size=(n, n))
+            W = root @ root.T + 0.1 * np.eye(n)
+            A = rng.normal(size=(p, n))
+            A /= np.linalg.norm(A, axis=1, keepdims=True)
+            tau_nominal = rng.normal(0.0, 2.0, n)
+            b = A @ tau_nominal + rng.normal(0.0, 0.5, p) - 0.3
+            factor = 0.0 if spin is None else 1e-6 * float(np.diag(W).mean())
+            tau, slack = np.empty(n), np.empty(p)
+            status = limit_step(tau_nominal, torque, W, A, b,
+                                np.zeros((0, 0)) if spin is None else spin, factor, *mine, 200,
+                                tau, slack)
+            feasible = bool((np.abs(tau_nominal) <= torque).all() and (A @ tau_nominal >= b).all())
+            answers.add(feasible)
+            assert (status == NOMINAL) == feasible
+            if feasible:
+                continue
+            expected = readable_limit_step(tau_nominal, torque, W, A, b, spin, factor, *readable)
+            assert status == expected[0]
+            for ours, theirs in ((tau, expected[1]), (slack, expected[2]), *zip(mine, readable)):
+                assert np.array_equal(ours, theirs)
+                assert np.array_equal(np.signbit(ours), np.signbit(theirs))
+    assert answers == {True, False}

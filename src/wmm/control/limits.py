@@ -50,9 +50,9 @@ QP bit for bit (wmm.control.stack_qp; ``LimitedController.stack``).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -215,12 +215,11 @@ class LimitedController:
         self._G[:p, n:] = self._G[p:2 * p, n:] = np.eye(p)
         self._G[2 * p:2 * p + n, :n], self._G[2 * p + n:, :n] = np.eye(n), -np.eye(n)
         self._low = np.concatenate((np.zeros(2 * p), -limits.torque, -limits.torque))
-        from wmm.control import active_set  # numba: imported where a QP is built
+        from wmm.control import active_set, qp_assembly  # numba: imported where a QP is built
 
-        self._solver = active_set
-        from wmm.control.qp_assembly import nominal_feasible  # numba
-
-        self._feasible = nominal_feasible
+        self._solved, self._nominal = active_set.SOLVED, qp_assembly.NOMINAL
+        self._step = cast(Callable[..., int], qp_assembly.limit_step)
+        self._no_spin = np.zeros((0, 0))
         from wmm.control.stack_qp import stack_qp  # numba: imported where a QP is built
 
         self.stack = stack_qp(robot, self.barriers)
@@ -263,10 +262,7 @@ class LimitedController:
         else:
             problem = (limit_qp(robot, terms, self.barriers) if self.stack is None
                        else self.stack(robot, terms))
-            if self._feasible(tau_nominal, self.limits.torque, problem.A, problem.b):
-                solution = Solution(tau_nominal, self._no_slack, True, False)
-            else:
-                solution = self._solve_qp(problem, tau_nominal)
+            solution = self._solve_qp(problem, tau_nominal)
         self._record(solution)
         self.last, self._last_terms, self._last_state = solution, terms, state
         return solution
@@ -302,28 +298,22 @@ class LimitedController:
         }}
 
     def _solve_qp(self, problem: LimitQP, tau_nominal: np.ndarray) -> Solution:
-        """The QP in x = [τ, δ] by the active-set method (wmm.control.active_set), from the
-        previous working set, else from τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0)."""
-        n, p, torque = self._n, self._p, self.limits.torque
-        self._H[:n, :n] = problem.W
+        """τ_nom where it satisfies the QP (its unique optimum, no solve), else the QP in
+        x = [τ, δ] by the active-set method (wmm.control.active_set), from the previous working
+        set, else from τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0): H_ττ = W (+ the spin term), g_τ
+        = −W τ_nom, the rows [Â I] x ≥ b̂, δ ≥ 0, ±τ ≥ −τ_max; the answer clipped to the box and
+        δ ≥ 0. One compiled call (wmm.control.qp_assembly.limit_step)."""
+        spin, factor = self._no_spin, 0.0
         if self._spin is not None:  # more wheels than base velocities: W is only semidefinite
-            scale = problem.W[self._spin_columns, self._spin_columns].mean()
-            self._H[:n, :n] += SPIN_WEIGHT * scale * self._spin
-        self._g[:n] = -problem.W @ tau_nominal
-        self._G[:p, :n] = problem.A
-        self._low[:p] = problem.b
-        tau = np.minimum(np.maximum(tau_nominal, -torque), torque)
-        slack = problem.b - problem.A @ tau
-        self._start[:n], self._start[n:] = tau, np.maximum(slack, 0.0)
-        working = self._working
-        working[:p], working[p:2 * p] = slack > 0, slack <= 0
-        working[2 * p:2 * p + n], working[2 * p + n:] = tau == -torque, tau == torque
-        status, _ = self._solver.solve(self._H, self._g, self._G, self._low, self._previous,
-                                       self._start, working, self._x, _MAX_ITERATIONS)
-        self._previous[:] = working
-        x = self._x
-        return Solution(np.minimum(np.maximum(x[:n], -torque), torque), np.maximum(x[n:], 0.0),
-                        status == self._solver.SOLVED, True)
+            spin = self._spin
+            factor = SPIN_WEIGHT * problem.W[self._spin_columns, self._spin_columns].mean()
+        tau, slack = np.empty(self._n), np.empty(self._p)
+        status = self._step(tau_nominal, self.limits.torque, problem.W, problem.A, problem.b,
+                            spin, factor, self._H, self._g, self._G, self._low, self._previous,
+                            self._start, self._working, self._x, _MAX_ITERATIONS, tau, slack)
+        if status == self._nominal:
+            return Solution(tau_nominal, self._no_slack, True, False)
+        return Solution(tau, slack, status == self._solved, True)
 
     def _record(self, solution: Solution) -> None:
         stats = self.statistics

@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from wmm.control.active_set import solve
 from wmm.control.barrier_kernels import com_rows
 
 
@@ -78,20 +79,86 @@ def assemble(reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat
 
 
 @njit(cache=True)
+def _rows_times(A, tau):
+    """Â τ by BLAS as numpy's ``A @ τ`` computes it: a dot product for one row, else a
+    matrix-vector product (bit for bit)."""
+    if len(A) == 0:
+        return np.empty(0)
+    return np.dot(A, tau) if len(A) > 1 else np.array([np.dot(A[0], tau)])
+
+
+@njit(cache=True)
 def nominal_feasible(tau, torque, A, b):
-    """Whether τ_nom already satisfies the QP: |τ_i| ≤ τ_max,i and Â τ ≥ b̂ (Â τ by BLAS as
-    numpy's ``A @ τ`` computes it: a dot product for one row, else a matrix-vector product, so
-    the answer is the readable test's bit for bit)."""
+    """Whether τ_nom already satisfies the QP: |τ_i| ≤ τ_max,i and Â τ ≥ b̂ (the readable
+    test's answer bit for bit: ``_rows_times``)."""
     for i in range(len(tau)):
         if not abs(tau[i]) <= torque[i]:
             return False
-    if len(b) == 0:
-        return True
-    rows = np.dot(A, tau) if len(b) > 1 else np.array([np.dot(A[0], tau)])
+    rows = _rows_times(A, tau)
     for k in range(len(b)):
         if not rows[k] >= b[k]:
             return False
     return True
+
+
+@njit(cache=True)
+def _maximum(a, b):
+    """np.maximum(a, b): NaN if either is, else the larger, b where they compare equal (numpy
+    2's choice between ±0)."""
+    return a if a > b or math.isnan(a) else b
+
+
+@njit(cache=True)
+def _minimum(a, b):
+    """np.minimum(a, b), as ``_maximum``."""
+    return a if a < b or math.isnan(a) else b
+
+
+NOMINAL = -1
+"""``limit_step``'s answer where τ_nom satisfies the QP (no solve)."""
+
+
+@njit(cache=True)
+def limit_step(tau_nominal, torque, W, A, b, spin, spin_factor, H, g, G, low, previous, start,
+               working, x, max_iterations, tau, slack):
+    """One evaluation of the limit QP (wmm.control.limits.LimitedController._solve_qp): NOMINAL
+    if τ_nom satisfies it (``nominal_feasible``); else the QP in x = [τ, δ] (H's and G's slack
+    blocks, g's and low's slack entries set by the caller) gets H_ττ = W + ``spin_factor`` Π
+    (Π = ``spin``, none if it is empty), g_τ = (−W) τ_nom, G's rows Â, low's b̂, and is solved
+    by the active-set method (wmm.control.active_set.solve) from ``previous``, else from
+    τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0) and the rows active there; returns its status,
+    ``previous`` its working set, ``tau`` = clip(x_τ), ``slack`` = max(x_δ, 0). The readable
+    numpy set-up's arithmetic bit for bit (``_rows_times``, ``_maximum``; bounds τ_max > 0)."""
+    if nominal_feasible(tau_nominal, torque, A, b):
+        return NOMINAL
+    n, p = len(torque), len(b)
+    for r in range(n):
+        for c in range(n):
+            H[r, c] = W[r, c]
+            if spin.size:
+                H[r, c] += spin_factor * spin[r, c]
+    gradient = np.dot(-W, tau_nominal)
+    for r in range(n):
+        g[r] = gradient[r]
+        tau[r] = _minimum(_maximum(tau_nominal[r], -torque[r]), torque[r])
+        start[r] = tau[r]
+        working[2 * p + r], working[2 * p + n + r] = tau[r] == -torque[r], tau[r] == torque[r]
+    rows = _rows_times(A, tau)
+    for k in range(p):
+        for c in range(n):
+            G[k, c] = A[k, c]
+        low[k] = b[k]
+        room = b[k] - rows[k]
+        start[n + k] = _maximum(room, 0.0)
+        working[k], working[p + k] = room > 0.0, room <= 0.0
+    status, _ = solve(H, g, G, low, previous, start, working, x, max_iterations)
+    for i in range(len(working)):
+        previous[i] = working[i]
+    for r in range(n):
+        tau[r] = _minimum(_maximum(x[r], -torque[r]), torque[r])
+    for k in range(p):
+        slack[k] = _maximum(x[n + k], 0.0)
+    return status
 
 
 @njit(cache=True)
