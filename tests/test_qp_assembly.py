@@ -333,7 +333,8 @@ def test_the_compiled_limit_step_is_the_readable_set_up_and_solve_bit_for_bit() 
                 continue
             expected = readable_limit_step(tau_nominal, torque, W, A, b, spin, factor, *readable)
             assert status == expected[0]
-            for ours, theirs in ((tau, expected[1]), (slack, expected[2]), *zip(mine, readable)):
+            pairs = ((tau, expected[1]), (slack, expected[2]), *zip(mine, readable, strict=True))
+            for ours, theirs in pairs:
                 assert np.array_equal(ours, theirs)
                 assert np.array_equal(np.signbit(ours), np.signbit(theirs))
     assert answers == {True, False}

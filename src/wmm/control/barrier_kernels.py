@@ -49,7 +49,8 @@ def com_rows(normals, offsets, margin, com, com_rate, com_accel, com_jacobian, S
 @njit(cache=True)
 def distance_screen(velocities, placements, joints, obstacle_speed, joint_of_pair,
                     obstacle_of_pair, radius, margin, alpha, buffer, reference_placements,
-                    reference_distances, moving, positions, reference_positions, sure, reach):
+                    reference_distances, moving, drifting, starts, drifts, t, positions,
+                    reference_positions, sure, reach):
     """Fill every pair's reach = margin + c/α₁ + δ, c = ‖v_j‖ + ‖ω_j‖ R_b + ‖ṗ_o‖ (the norms
     ``math.hypot``'s, wmm.control.python_hypot; per joint j its spatial velocity (v_j, ω_j), a
     row of ``velocities``; per obstacle o ``obstacle_speed``); return whether every pair's
@@ -58,7 +59,12 @@ def distance_screen(velocities, placements, joints, obstacle_speed, joint_of_pai
     ``reference_placements``, the reference's distances; Δp_o for the ``moving`` obstacles, rows
     of ``positions`` now and of ``reference_positions``, 0 for the others) is at least its
     reach + ``sure`` (False without a reference: ``reference_distances`` empty). ``joints``:
-    the joints of the pairs' bodies (``joint_of_pair``'s values), the only rows read."""
+    the joints of the pairs' bodies (``joint_of_pair``'s values), the only rows read. The
+    ``drifting`` rows of ``positions`` are set here first, p_0 + w t (rows of ``starts`` and
+    ``drifts``); the others (obstacles with waypoints) are the caller's."""
+    for i in drifting:
+        for c in range(3):
+            positions[i, c] = starts[i, c] + drifts[i, c] * t
     linear, angular = np.empty(len(velocities)), np.empty(len(velocities))
     for j in joints:
         linear[j] = hypot3(velocities[j, 0], velocities[j, 1], velocities[j, 2])

@@ -132,8 +132,15 @@ class DistanceMeasure:
         """p_0 and w of the moving obstacles: p(t) = p_0 + w t for those without waypoints."""
         self._waypoint_rows = [(i, k) for i, k in enumerate(self._moving_obstacles)
                                if len(obstacles[k].times) > 1]
-        self._nowhere = (np.zeros((0, 3)), np.zeros((0, 3)))
+        self._drifting = np.array([i for i, k in enumerate(self._moving_obstacles)
+                                   if len(obstacles[k].times) <= 1], dtype=np.int64)
+        self._positions = self._drift_starts.copy()
+        """The moving obstacles' centres (rows) at the last call's t (the screen sets those
+        without waypoints)."""
         self._no_distances = np.zeros(0)
+        self._no_gradient = np.zeros((self.size, distances.robot.n_reduced))
+        self._no_drift = np.zeros(self.size)
+        self._no_gradient.flags.writeable = self._no_drift.flags.writeable = False
         self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
@@ -149,41 +156,33 @@ class DistanceMeasure:
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
         placements = self._placements  # live views: the forward kinematics' own buffers
+        obstacles, positions = self.distances.world.obstacles, self._positions
         for k in self._waypoint_obstacles:
-            self._obstacle_speed[k] = math.hypot(
-                *self.distances.world.obstacles[k].velocity(terms.t))
+            self._obstacle_speed[k] = math.hypot(*obstacles[k].velocity(terms.t))
+        for i, k in self._waypoint_rows:
+            positions[i] = obstacles[k].position(terms.t)
         reference, reach = self._reference, np.empty(self.size)
         if reference is None:
-            before, measured, positions, then = placements, self._no_distances, *self._nowhere
+            before, measured, then = placements, self._no_distances, positions
         else:
             before, measured, then = (reference.placements, reference.distances,
                                       reference.obstacles)
-            positions = (self._obstacle_positions(terms.t) if self._moving_obstacles
-                         else self._nowhere[0])
         if self._screen(self._velocities, placements, self._moving_joints, self._obstacle_speed,
                         self._joint_of_pair, self._obstacle_of_pair, self._radius, self.margin,
-                        self.alpha, self.buffer, before, measured, self._moving, positions,
-                        then, SURE, reach):
+                        self.alpha, self.buffer, before, measured, self._moving, self._drifting,
+                        self._drift_starts, self._drift_velocities, terms.t, positions, then,
+                        SURE, reach):
             return reach, []
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
             distances = self.distances.distances(terms.q, terms.t)
             reference = self._reference = _Reference(
-                placements.copy(), self._obstacle_positions(terms.t), distances,
+                placements.copy(), positions.copy(), distances,
                 bool(np.any(distances < reach + SURE)))
             self._since_reference = 0
             if not reference.near:
                 return reach, []
         return reach, self.distances.closer_than(terms.q, terms.t, reach)
-
-    def _obstacle_positions(self, t: float) -> np.ndarray:
-        """The moving obstacles' centres (rows, 0 × 3 without any) at t: Obstacle.position's,
-        p_0 + w t at once for those that only drift."""
-        positions = self._drift_starts + self._drift_velocities * t
-        obstacles = self.distances.world.obstacles
-        for i, k in self._waypoint_rows:
-            positions[i] = obstacles[k].position(t)
-        return positions
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -204,10 +203,11 @@ class DistanceMeasure:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
         reach, near = self.near(terms)
         self.rows_computed += len(near)
-        h, drift, rate = reach - self.margin, np.zeros(self.size), np.zeros(self.size)
+        h = reach - self.margin
+        if not near:  # every row left out: zero rows (read-only, shared by the calls)
+            return h, self._no_gradient, self._no_drift, self._no_drift
+        drift, rate = np.zeros(self.size), np.zeros(self.size)
         dh = np.zeros((self.size, len(terms.v)))
-        if not near:
-            return h, dh, drift, rate
         for k, proximity in zip(near, self.distances.proximities(terms.q, terms.t, pairs=near),
                                 strict=True):
             body = self.distances.pairs[k][0]

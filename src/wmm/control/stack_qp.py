@@ -67,7 +67,7 @@ def stack_qp(robot: Robot, barriers: Sequence[Barrier]) -> StackQP | None:
 
 class StackQP:
     """``limit_qp(robot, terms, barriers)`` for a stack of known barriers; the returned
-    LimitQP's arrays are this object's buffers, overwritten by its next call."""
+    LimitQP is this object's, its arrays the buffers overwritten by its next call."""
 
     def __init__(self, robot: Robot, barriers: dict[int, Barrier]):
         n, inputs = robot.n_reduced, robot.n_inputs
@@ -87,6 +87,7 @@ class StackQP:
         self._direct = np.zeros((size, inputs))
         self._W, self._A, self._b_hat = (np.empty((inputs, inputs)), np.empty((size, inputs)),
                                          np.empty(size))
+        self._problem = LimitQP(self._W, self._A, self._b_hat)
         self._reduced_input = robot.reduced_input
         self._assemble = cast(Callable[..., bool], assemble_stack)
 
@@ -140,7 +141,7 @@ class StackQP:
                               terms.reduced_bias, self._a, self._b, self._direct, self._W,
                               self._A, self._b_hat):
             raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
-        return LimitQP(self._W, self._A, self._b_hat)
+        return self._problem
 
 
 def _hocbf_gains(barrier: PositionBarrier) -> tuple[float, float]:
