@@ -300,8 +300,8 @@ def test_the_compiled_limit_step_is_the_readable_set_up_and_solve_bit_for_bit() 
     """qp_assembly.limit_step against the numpy set-up it replaces (then the same solver), along
     sequences of random problems (warm starts carried over), 0 to 9 rows, with and without a
     spin term, τ_nom inside and outside the box: the same status, x, working sets, τ and δ
-    (np.array_equal, signs of zeros included), and NOMINAL exactly where the readable
-    feasibility test holds."""
+    (np.array_equal, signs of zeros included), the largest slack δ.max(initial=0), and NOMINAL
+    exactly where the readable feasibility test holds."""
     from wmm.control.qp_assembly import NOMINAL, limit_step
 
     rng = np.random.default_rng(17)
@@ -323,16 +323,18 @@ def test_the_compiled_limit_step_is_the_readable_set_up_and_solve_bit_for_bit() 
             b = A @ tau_nominal + rng.normal(0.0, 0.5, p) - 0.3
             factor = 0.0 if spin is None else 1e-6 * float(np.diag(W).mean())
             tau, slack = np.empty(n), np.empty(p)
-            status = limit_step(tau_nominal, torque, W, A, b,
-                                np.zeros((0, 0)) if spin is None else spin, factor, *mine, 200,
-                                tau, slack)
+            status, largest = limit_step(tau_nominal, torque, W, A, b,
+                                         np.zeros((0, 0)) if spin is None else spin, factor,
+                                         *mine, 200, tau, slack)
             feasible = bool((np.abs(tau_nominal) <= torque).all() and (A @ tau_nominal >= b).all())
             answers.add(feasible)
             assert (status == NOMINAL) == feasible
             if feasible:
+                assert largest == 0.0
                 continue
             expected = readable_limit_step(tau_nominal, torque, W, A, b, spin, factor, *readable)
             assert status == expected[0]
+            assert largest == float(expected[2].max(initial=0.0))
             pairs = ((tau, expected[1]), (slack, expected[2]), *zip(mine, readable, strict=True))
             for ours, theirs in pairs:
                 assert np.array_equal(ours, theirs)

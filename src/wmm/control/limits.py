@@ -188,6 +188,8 @@ class Solution:
     """False if the active-set solver did not reach the optimum."""
     active: bool
     """Whether τ_nom was infeasible, so that the QP ran."""
+    largest_slack: float
+    """slack.max(initial=0.0)."""
 
 
 class LimitedController:
@@ -218,7 +220,7 @@ class LimitedController:
         from wmm.control import active_set, qp_assembly  # numba: imported where a QP is built
 
         self._solved, self._nominal = active_set.SOLVED, qp_assembly.NOMINAL
-        self._step = cast(Callable[..., int], qp_assembly.limit_step)
+        self._step = cast(Callable[..., tuple[int, float]], qp_assembly.limit_step)
         self._no_spin = np.zeros((0, 0))
         from wmm.control.stack_qp import stack_qp  # numba: imported where a QP is built
 
@@ -280,7 +282,7 @@ class LimitedController:
         (the cached solve)."""
         return {**controller_recorders(self.nominal),
                 "qp_slack": lambda robot, terms, tau, t: float(
-                    self.solve(robot, terms).slack.max(initial=0.0))}
+                    self.solve(robot, terms).largest_slack)}
 
     def report(self, robot: Robot, arrays: Mapping[str, np.ndarray],
                extremes: Mapping[str, np.ndarray]) -> dict[str, Any]:
@@ -308,19 +310,19 @@ class LimitedController:
             spin = self._spin
             factor = SPIN_WEIGHT * problem.W[self._spin_columns, self._spin_columns].mean()
         tau, slack = np.empty(self._n), np.empty(self._p)
-        status = self._step(tau_nominal, self.limits.torque, problem.W, problem.A, problem.b,
-                            spin, factor, self._H, self._g, self._G, self._low, self._previous,
-                            self._start, self._working, self._x, _MAX_ITERATIONS, tau, slack)
+        status, largest = self._step(tau_nominal, self.limits.torque, problem.W, problem.A,
+                                     problem.b, spin, factor, self._H, self._g, self._G,
+                                     self._low, self._previous, self._start, self._working,
+                                     self._x, _MAX_ITERATIONS, tau, slack)
         if status == self._nominal:
-            return Solution(tau_nominal, self._no_slack, True, False)
-        return Solution(tau, slack, status == self._solved, True)
+            return Solution(tau_nominal, self._no_slack, True, False, 0.0)
+        return Solution(tau, slack, status == self._solved, True, largest)
 
     def _record(self, solution: Solution) -> None:
         stats = self.statistics
         stats.evaluations += 1
         stats.solves += solution.active
-        worst = (0.0 if solution.slack is self._no_slack  # τ_nom feasible: no slack
-                 else float(solution.slack.max(initial=0.0)))
+        worst = solution.largest_slack
         stats.max_slack = max(stats.max_slack, worst)
         stats.slack_evaluations += worst > SLACK_TOLERANCE
         stats.failures += not solution.solved

@@ -121,16 +121,17 @@ NOMINAL = -1
 @njit(cache=True)
 def limit_step(tau_nominal, torque, W, A, b, spin, spin_factor, H, g, G, low, previous, start,
                working, x, max_iterations, tau, slack):
-    """One evaluation of the limit QP (wmm.control.limits.LimitedController._solve_qp): NOMINAL
-    if τ_nom satisfies it (``nominal_feasible``); else the QP in x = [τ, δ] (H's and G's slack
+    """One evaluation of the limit QP (wmm.control.limits.LimitedController._solve_qp): (NOMINAL,
+    0) if τ_nom satisfies it (``nominal_feasible``); else the QP in x = [τ, δ] (H's and G's slack
     blocks, g's and low's slack entries set by the caller) gets H_ττ = W + ``spin_factor`` Π
     (Π = ``spin``, none if it is empty), g_τ = (−W) τ_nom, G's rows Â, low's b̂, and is solved
     by the active-set method (wmm.control.active_set.solve) from ``previous``, else from
-    τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0) and the rows active there; returns its status,
-    ``previous`` its working set, ``tau`` = clip(x_τ), ``slack`` = max(x_δ, 0). The readable
-    numpy set-up's arithmetic bit for bit (``_rows_times``, ``_maximum``; bounds τ_max > 0)."""
+    τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0) and the rows active there; returns its status and
+    the largest slack (``slack.max(initial=0.0)``), ``previous`` its working set, ``tau`` =
+    clip(x_τ), ``slack`` = max(x_δ, 0). The readable numpy set-up's arithmetic bit for bit
+    (``_rows_times``, ``_maximum``; bounds τ_max > 0)."""
     if nominal_feasible(tau_nominal, torque, A, b):
-        return NOMINAL
+        return NOMINAL, 0.0
     n, p = len(torque), len(b)
     for r in range(n):
         for c in range(n):
@@ -156,9 +157,11 @@ def limit_step(tau_nominal, torque, W, A, b, spin, spin_factor, H, g, G, low, pr
         previous[i] = working[i]
     for r in range(n):
         tau[r] = _minimum(_maximum(x[r], -torque[r]), torque[r])
+    largest = 0.0
     for k in range(p):
         slack[k] = _maximum(x[n + k], 0.0)
-    return status
+        largest = _maximum(largest, slack[k])
+    return status, largest
 
 
 @njit(cache=True)
