@@ -99,8 +99,9 @@ def test_a_barrier_the_stack_does_not_know_falls_back_to_limit_qp():
 
 
 def test_the_distance_measures_obstacle_centres_are_obstacle_positions_bit_for_bit():
-    """DistanceMeasure's moving obstacles at t (p_0 + w t at once for those that only drift,
-    Obstacle.position for those with waypoints) against Obstacle.position, with np.array_equal."""
+    """DistanceMeasure's moving obstacles at a call's t (p_0 + w t by its compiled screen for
+    those that only drift, Obstacle.position for those with waypoints) against
+    Obstacle.position, with np.array_equal."""
     from wmm.control.distance_barrier import DistanceMeasure
     from wmm.world.obstacles import parse_world
 
@@ -114,6 +115,9 @@ def test_the_distance_measures_obstacle_centres_are_obstacle_positions_bit_for_b
     measure = DistanceMeasure(ObstacleDistances(ROBOT, world), 0.05)
     moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
     assert moving == [0, 2, 3]
+    terms = ROBOT.terms(np.zeros(ROBOT.nq), np.zeros(ROBOT.n_reduced))
     for t in np.linspace(0.0, 7.0, 57):
         expected = np.array([world.obstacles[k].position(t) for k in moving])
-        assert np.array_equal(measure._obstacle_positions(t), expected)
+        terms.t = float(t)
+        measure(ROBOT, terms)
+        assert np.array_equal(measure._positions, expected)
