@@ -50,7 +50,7 @@ import pinocchio as pin
 from bench_obstacles import SCENARIOS, SETTLE, T_FINAL
 
 import wmm
-from wmm.control.com_barrier import centre_of_mass_motion
+from wmm.control.com_barrier import CentreOfMassMotion
 from wmm.control.tracking_kernel import tracking_torque
 from wmm.dynamics.kkt import constrained_dynamics, lateral_force, multiplier
 from wmm.dynamics.reduced import reduced_acceleration
@@ -133,11 +133,12 @@ def part_seconds(controller: Any, result: SimulationResult, samples: int = 200
         terms.t = float(arrays["t"][k])
         states.append((terms, arrays["tau"][k]))
     errors = [tracking._errors_at(terms.q, terms.t) for terms, _ in states]
+    centre_of_mass = CentreOfMassMotion(robot)
     pieces: dict[str, Callable[[Terms, np.ndarray, Any], Any]] = {
         "terms": lambda terms, tau, e: robot.terms(terms.q, terms.v),
         "stack": lambda terms, tau, e: stack(robot, terms),
         "distances": lambda terms, tau, e: stack._distances.at(robot, terms, terms.drift),
-        "com": lambda terms, tau, e: centre_of_mass_motion(robot, terms, terms.drift),
+        "com": lambda terms, tau, e: centre_of_mass(terms, terms.drift),
         "tracking_errors": lambda terms, tau, e: tracking._errors_at(terms.q, terms.t),
         "reference_at": lambda terms, tau, e: tracking.reference.at(tracking._clock(terms.t)),
         "tracking_law": lambda terms, tau, e: tracking_torque(

@@ -201,19 +201,20 @@ def test_the_reach_is_the_readable_formula_with_pythons_hypot_bit_for_bit():
 
 
 def test_the_joint_buffers_are_pinocchios_velocities_and_placements_live():
-    """The bulk views (rows: v, ω; R column by column, o) hold data.v and data.oMi exactly,
-    after every forward kinematics on the Data."""
+    """The bulk views (rows: v, ω; a, α; R column by column, o) hold data.v, data.a and
+    data.oMi exactly, after every forward kinematics on the Data."""
     from wmm.control.distance_barrier import _joint_buffers
 
-    data = ROBOT.model.createData()
-    velocities, placements = _joint_buffers(data)
+    data, rng = ROBOT.model.createData(), np.random.default_rng(14)
+    velocities, accelerations, placements = _joint_buffers(data)
     for terms in _states(5, 13):
-        pin.forwardKinematics(ROBOT.model, data, terms.q, terms.qdot)
+        pin.forwardKinematics(ROBOT.model, data, terms.q, terms.qdot, rng.normal(size=ROBOT.nv))
         for j in range(ROBOT.model.njoints):
             assert np.array_equal(velocities[j], data.v[j].vector)
+            assert np.array_equal(accelerations[j], data.a[j].vector)
             assert np.array_equal(placements[j, :9].reshape(3, 3).T, data.oMi[j].rotation)
             assert np.array_equal(placements[j, 9:], data.oMi[j].translation)
-    assert not velocities.flags.writeable and not placements.flags.writeable
+    assert not any(view.flags.writeable for view in (velocities, accelerations, placements))
 
 
 def readable_point_drift(data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
@@ -234,8 +235,9 @@ def test_normal_drift_equals_the_readable_formula():
                               ROBOT.null_space_rate(terms.q, terms.v))
         for joint in range(1, ROBOT.model.njoints):
             point, normal = rng.normal(size=3), rng.normal(size=3)
-            fast = normal_drift(normal, data.oMi[joint].homogeneous, data.v[joint].vector,
-                                data.a[joint].vector, point)
+            placement = np.r_[data.oMi[joint].rotation.T.ravel(), data.oMi[joint].translation]
+            fast = normal_drift(normal, placement, data.v[joint].vector, data.a[joint].vector,
+                                point)
             readable = normal @ readable_point_drift(data, joint, point)
             assert abs(fast - readable) <= TOL * max(1.0, abs(readable))
 

@@ -115,20 +115,21 @@ def hocbf_offsets(h, dh, drift, rate, v, alpha_sum, alpha_product):
 @njit(cache=True)
 def normal_drift(normal, placement, velocity, acceleration, point):
     """nᵀ p̈ at v̇ = 0 for the body-fixed ``point`` (world) of a joint with placement (o, R)
-    (homogeneous 4 × 4), spatial velocity and acceleration (linear, angular; joint axes):
+    (R column by column, then o: 12 entries), spatial velocity and acceleration (linear,
+    angular; joint axes):
     p̈ = a_o + ω × v_o + α × r + ω × (ω × r), r = p − o, all in world axes
     (wmm.control.distance_barrier)."""
     w, v, al, a = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for i in range(3):
         w[i] = v[i] = al[i] = a[i] = 0.0
         for k in range(3):
-            rotation = placement[i, k]
+            rotation = placement[3 * k + i]  # R[i, k]
             v[i] += rotation * velocity[k]
             w[i] += rotation * velocity[3 + k]
             a[i] += rotation * acceleration[k]
             al[i] += rotation * acceleration[3 + k]
-    r0, r1, r2 = (point[0] - placement[0, 3], point[1] - placement[1, 3],
-                  point[2] - placement[2, 3])
+    r0, r1, r2 = (point[0] - placement[9], point[1] - placement[10],
+                  point[2] - placement[11])
     u0, u1, u2 = w[1] * r2 - w[2] * r1, w[2] * r0 - w[0] * r2, w[0] * r1 - w[1] * r0  # ω × r
     p0 = a[0] + (w[1] * v[2] - w[2] * v[1]) + (al[1] * r2 - al[2] * r1) + (w[1] * u2 - w[2] * u1)
     p1 = a[1] + (w[2] * v[0] - w[0] * v[2]) + (al[2] * r0 - al[0] * r2) + (w[2] * u0 - w[0] * u2)

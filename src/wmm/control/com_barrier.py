@@ -34,6 +34,8 @@ class CentreOfMassMeasure:
         self.normals, self.offsets = robot_support(robot).edges
         self.margin = margin
         self.size = len(self.offsets)
+        self._motion = CentreOfMassMotion(robot)
+        """On the robot's Data (that of the robot it is made for)."""
         self._no_rate = np.zeros(self.size)
         self._no_rate.flags.writeable = False
         from wmm.control.barrier_kernels import com_rows  # numba: imported where rows are built
@@ -43,25 +45,31 @@ class CentreOfMassMeasure:
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         drift_q = terms.drift
-        com, velocity, accel, jacobian = centre_of_mass_motion(robot, terms, drift_q)
+        com, velocity, accel, jacobian = self._motion(terms, drift_q)
         h, dh, drift = np.empty(self.size), np.empty((self.size, len(terms.v))), np.empty(self.size)
         self._rows(self.normals, self.offsets, self.margin, com, velocity, accel, jacobian,
                    terms.S, terms.q, terms.qdot, drift_q, h, dh, drift)
         return h, dh, drift, self._no_rate
 
 
-def centre_of_mass_motion(robot: Robot, terms: Terms, drift_q: np.ndarray,
-                          data: pin.Data | None = None
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """c, ċ, c̈⁰ (at q̈ = Ṡ v = ``drift_q``) and J_c (3 × nv), world axes, from Pinocchio (on
-    ``data``, robot.data unless given: its forward kinematics at (q, q̇, Ṡ v) are left there);
-    views of ``data``'s buffers."""
-    model = robot.model
-    data = robot.data if data is None else data
-    pin.centerOfMass(model, data, terms.q, terms.qdot, drift_q)
-    com, velocity, accel = data.com[0], data.vcom[0], data.acom[0]
-    jacobian = pin.jacobianCenterOfMass(model, data, True)  # at centerOfMass's kinematics
-    return com, velocity, accel, jacobian
+class CentreOfMassMotion:
+    """c, ċ, c̈⁰ (at q̈ = Ṡ v) and J_c (3 × nv), world axes, from Pinocchio on one Data (robot.data
+    unless given): its forward kinematics at (q, q̇, Ṡ v) are left there. c, ċ, c̈⁰ are live
+    views of the Data's buffers, taken once (a Python object per element read costs more than
+    Pinocchio's pass)."""
+
+    def __init__(self, robot: Robot, data: pin.Data | None = None):
+        self.model = robot.model
+        self.data = robot.data if data is None else data
+        self._views = self.data.com[0], self.data.vcom[0], self.data.acom[0]
+
+    def __call__(self, terms: Terms, drift_q: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """At ``terms``' (q, q̇) and Ṡ v = ``drift_q``."""
+        model, data = self.model, self.data
+        pin.centerOfMass(model, data, terms.q, terms.qdot, drift_q)
+        jacobian = pin.jacobianCenterOfMass(model, data, True)  # at centerOfMass's kinematics
+        return (*self._views, jacobian)
 
 
 def com_barrier(robot: Robot, margin: float, alpha: tuple[float, float]) -> PositionBarrier:

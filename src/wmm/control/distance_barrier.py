@@ -77,29 +77,32 @@ def _address(array: np.ndarray) -> int:
     return int(array.__array_interface__["data"][0])
 
 
-def _joint_buffers(data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
-    """Read-only live views of every joint's spatial velocity, ``data.v`` as rows (linear,
-    angular), and placement, ``data.oMi`` as rows (R column by column, then o): one array each
-    instead of a Python object per joint and call. A std::vector's elements lie back to back
-    (a Motion is 6 doubles, an SE3 a column-major 3 × 3 and 3 doubles); every row is checked
-    against Pinocchio's own views of the element. They stay valid while ``data`` lives (its
-    vectors are sized once, by createData)."""
+def _joint_buffers(data: pin.Data) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read-only live views of every joint's spatial velocity and acceleration, ``data.v`` and
+    ``data.a`` as rows (linear, angular), and placement, ``data.oMi`` as rows (R column by
+    column, then o): one array each instead of a Python object per joint and call. A
+    std::vector's elements lie back to back (a Motion is 6 doubles, an SE3 a column-major
+    3 × 3 and 3 doubles); every row is checked against Pinocchio's own views of the element.
+    They stay valid while ``data`` lives (its vectors are sized once, by createData)."""
     joints = len(data.oMi)
-    velocities, placements = (
+    velocities, accelerations, placements = (
         np.ctypeslib.as_array((ctypes.c_double * (joints * width)).from_address(_address(first)))
         .reshape(joints, width)
-        for first, width in ((data.v[0].linear, 6), (data.oMi[0].rotation, 12)))
+        for first, width in ((data.v[0].linear, 6), (data.a[0].linear, 6),
+                             (data.oMi[0].rotation, 12)))
     for j in range(joints):
-        motion, placement = data.v[j], data.oMi[j]
-        if (_address(motion.linear) != _address(velocities[j])
-                or _address(motion.angular) != _address(velocities[j, 3:])
+        placement = data.oMi[j]
+        motions = ((data.v[j], velocities[j]), (data.a[j], accelerations[j]))
+        if (any(_address(motion.linear) != _address(row)
+                or _address(motion.angular) != _address(row[3:]) for motion, row in motions)
                 or _address(placement.rotation) != _address(placements[j])
                 or placement.rotation.strides != (8, 24)
                 or _address(placement.translation) != _address(placements[j, 9:])):
-            raise RuntimeError("Pinocchio's data.v or data.oMi is not an array of Motion or "
-                               "SE3 structs")
-    velocities.flags.writeable = placements.flags.writeable = False
-    return velocities, placements
+            raise RuntimeError("Pinocchio's data.v, data.a or data.oMi is not an array of "
+                               "Motion or SE3 structs")
+    for view in (velocities, accelerations, placements):
+        view.flags.writeable = False
+    return velocities, accelerations, placements
 
 
 class DistanceMeasure:
@@ -118,7 +121,7 @@ class DistanceMeasure:
                         for body, _ in distances.pairs]
         self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
         self._moving_joints = np.array(sorted(set(self._joints)), dtype=np.int64)
-        self._velocities, self._placements = _joint_buffers(self._data)
+        self._velocities, self._accelerations, self._placements = _joint_buffers(self._data)
         self._joint_of_pair = np.array(self._joints, dtype=np.int64)
         self._obstacle_of_pair = np.array([k for _, k in distances.pairs])
         obstacles = distances.world.obstacles
@@ -216,8 +219,8 @@ class DistanceMeasure:
             h[k] = proximity.distance - self.margin
             dh[k] = proximity.gradient
             joint = self._joints[k]
-            drift[k] = self._normal_drift(proximity.normal, self._data.oMi[joint].homogeneous,
-                                          self._data.v[joint].vector, self._data.a[joint].vector,
+            drift[k] = self._normal_drift(proximity.normal, self._placements[joint],
+                                          self._velocities[joint], self._accelerations[joint],
                                           point)
             rate[k] = proximity.rate
         return h, dh, drift, rate

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from wmm.control.barriers import Barrier, JointRangeMeasure, PositionBarrier, SpeedBarrier
-from wmm.control.com_barrier import CentreOfMassMeasure, centre_of_mass_motion
+from wmm.control.com_barrier import CentreOfMassMeasure, CentreOfMassMotion
 from wmm.control.limits import LimitQP
 from wmm.control.qp_assembly import assemble_stack
 from wmm.model.robot import Robot, Terms
@@ -83,6 +83,10 @@ class StackQP:
         if isinstance(distances, PositionBarrier):
             self._distances = distances.measure  # type: ignore[assignment]
             self._alphas[5:7] = _hocbf_gains(distances)
+        self._motion = (None if self._com is None else CentreOfMassMotion(
+            robot, None if self._distances is None else self._distances.data))
+        """The centre of mass's Pinocchio calls, on the distance measure's Data if there is one
+        (its forward kinematics then serve the distance rows too)."""
         self._a, self._b = np.empty((size, n)), np.empty(size)
         self._direct = np.zeros((size, inputs))
         self._W, self._A, self._b_hat = (np.empty((inputs, inputs)), np.empty((size, inputs)),
@@ -126,14 +130,11 @@ class StackQP:
         """The QP at this state (``limit_qp``'s, bit for bit)."""
         q, v = terms.q, terms.v
         drift_q = terms.drift  # Ṡ v, once for every measure
-        distances, has_com = self._distances, self._com is not None
-        if distances is None:
-            com = centre_of_mass_motion(robot, terms, drift_q) if has_com else self._no_com
-            given = self._no_rows
-        else:  # one forward kinematics for both: the centre of mass's, on the distances' Data
-            com = (centre_of_mass_motion(robot, terms, drift_q, distances.data) if has_com
-                   else self._no_com)
-            given = distances.at(robot, terms, drift_q, moved=has_com)
+        distances, motion = self._distances, self._motion
+        com = self._no_com if motion is None else motion(terms, drift_q)
+        # one forward kinematics for both: the centre of mass's, on the distances' Data
+        given = (self._no_rows if distances is None
+                 else distances.at(robot, terms, drift_q, moved=motion is not None))
         if not self._assemble(v, q, terms.S, terms.qdot, drift_q, self._speed_index,
                               self._speed_bounds, self._take, self._sign, self._offset,
                               self._normals, self._edges, self._margin, *com, *given,
