@@ -1,21 +1,29 @@
 """The compiled ``math.hypot(x, y, z)`` (wmm.control.python_hypot) against Python's own.
 
 Truth: ``math.hypot`` itself, compared bit for bit (==, no tolerance) over magnitudes from
-subnormal to near overflow, zeros, signs, and the non-finite cases.
+subnormal to near overflow, zeros, signs, and the non-finite cases. hypot3 ports CPython 3.11's
+algorithm; later CPythons compute ``math.hypot`` differently, and there the comparison is to one
+ulp (both are then faithful norms, not the same rounding).
 """
 
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
-from wmm.control.python_hypot import hypot3
+from wmm.control.python_hypot import PORTED, hypot3
 
 
 def _same(mine: float, python: float) -> bool:
-    return (math.isnan(mine) and math.isnan(python)) or (
-        mine == python and math.copysign(1.0, mine) == math.copysign(1.0, python))
+    if math.isnan(mine) or math.isnan(python):
+        return math.isnan(mine) and math.isnan(python)
+    if sys.version_info[:2] == PORTED:
+        close = mine == python
+    else:
+        close = abs(mine - python) <= math.ulp(python)
+    return close and math.copysign(1.0, mine) == math.copysign(1.0, python)
 
 
 def test_hypot3_is_pythons_math_hypot_bit_for_bit():
@@ -26,7 +34,7 @@ def test_hypot3_is_pythons_math_hypot_bit_for_bit():
     entries[::7, 1] = 0.0
     entries[::13, 2] = entries[::13, 0]  # ties between the largest entries
     for x, y, z in entries.tolist():
-        assert hypot3(x, y, z) == math.hypot(x, y, z), (x, y, z)
+        assert _same(hypot3(x, y, z), math.hypot(x, y, z)), (x, y, z)
 
 
 def test_hypot3_on_zeros_subnormals_and_non_finite_entries_is_pythons():

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -20,6 +21,7 @@ from wmm.control.barriers import PositionBarrier, joint_range_measure
 from wmm.control.com_barrier import CentreOfMassMeasure
 from wmm.control.distance_barrier import DistanceMeasure
 from wmm.control.limits import LimitedController, limit_qp
+from wmm.control.python_hypot import PORTED
 from wmm.dynamics.contact import robot_support
 from wmm.dynamics.reduced import solve_spd
 from wmm.model.robot import Robot, Terms
@@ -182,7 +184,8 @@ def test_distance_pairs_within_reach_are_coals_with_its_test_skipped_where_none_
 def test_the_reach_is_the_readable_formula_with_pythons_hypot_bit_for_bit():
     """reach = margin + (‖v_j‖ + ‖ω_j‖ R_b + ‖ṗ_o‖)/α₁ + δ with the norms by math.hypot on
     Pinocchio's own views of the joints' velocities (the measure's arithmetic before its
-    screen read them in bulk), at random states among a wall and a moving ball."""
+    screen read them in bulk), at random states among a wall and a moving ball; to round-off
+    on a Python whose math.hypot rounds otherwise than the ported one."""
     world = parse_scenario({"obstacles": [
         {"shape": "box", "size": [0.2, 3.0, 3.0], "position": [1.2, 0.0, 1.5]},
         {"shape": "sphere", "size": [0.25], "position": [0.5, -0.5, 0.6],
@@ -197,7 +200,9 @@ def test_the_reach_is_the_readable_formula_with_pythons_hypot_bit_for_bit():
             speed = (math.hypot(*data.v[joint].linear.tolist())
                      + math.hypot(*data.v[joint].angular.tolist()) * measure._radius[k]
                      + math.hypot(*world.obstacles[obstacle].velocity(terms.t)))
-            assert reach[k] == 0.05 + speed / 0.7 + 0.1
+            expected = 0.05 + speed / 0.7 + 0.1
+            assert (reach[k] == expected if sys.version_info[:2] == PORTED  # its hypot
+                    else math.isclose(reach[k], expected, rel_tol=1e-15))
 
 
 def test_the_joint_buffers_are_pinocchios_velocities_and_placements_live():

@@ -19,6 +19,8 @@ import math
 
 from numba import njit
 
+PORTED = (3, 11)
+"""The CPython version whose math.hypot this is, bit for bit (later ones round differently)."""
 _VELTKAMP = 134217729.0
 """2^27 + 1: x · (2^27 + 1) − (x · (2^27 + 1) − x) keeps x's upper 26 significant bits."""
 
