@@ -16,7 +16,7 @@ X = [x_A, y_A, z_A, φ] (eq. 5), the end-effector position and the heading, with
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
@@ -467,26 +467,35 @@ class Robot:
     # ---- one pass for the simulator --------------------------------------------------------
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:
-        """M, h = M Ṡ v + C q̇ + G, G, X and J at (q, v): four Pinocchio calls, no differencing.
+        """M, h = M Ṡ v + C q̇ + G, G, X, J, Sᵀ M S and Sᵀ h at (q, v): four Pinocchio calls, no
+        differencing, then one compiled call for the products (wmm.model.terms_kernel).
 
-        This is the simulator's hot path: S is filled in place from a template, and J is
-        J_lin S with the constant φ row S[2] (see task_jacobian).
+        This is the simulator's hot path: S is filled in place from a template, J is J_lin S
+        with the constant φ row S[2] (see task_jacobian), and M, h, G are the arrays Pinocchio's
+        bindings return, new at every call (Terms are kept by caches: tests/test_terms_kernel.py).
         """
-        model, data = self.model, self.data
+        model, data, n = self.model, self.data, self.n_reduced
         q = self._vector(q, model.nq, "q")
-        v = self._vector(v, self.n_reduced, "v")
+        v = self._vector(v, n, "v")
         S = self.axle.null_space(q, self._null_space_template.copy())  # null_space(q), checked
         qdot = S @ v
-        M = pin.crba(model, data, q).copy()
+        M = pin.crba(model, data, q)
         drift = self.axle.drift(q, v, np.zeros(model.nv))  # null_space_rate(q, v)
-        h = pin.rnea(model, data, q, qdot, drift).copy()
-        G = pin.computeGeneralizedGravity(model, data, q).copy()
-        J = np.empty((4, len(v)))
-        J[:3] = pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD)[:3] @ S
-        J[3] = S[_YAW]
-        X = np.empty(4)
-        X[:3], X[3] = self._ee_position, q[_YAW]
-        return Terms(q, v, S, qdot, M, h, G, X, J, drift)
+        h = pin.rnea(model, data, q, qdot, drift)
+        G = pin.computeGeneralizedGravity(model, data, q)
+        X, J = np.empty(4), np.empty((4, n))
+        reduced_mass, reduced_bias = np.empty((n, n)), np.empty(n)
+        self._task_and_reduced(S, M, h,
+                               pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD),
+                               self._ee_position, q[_YAW], X, J, reduced_mass, reduced_bias)
+        return Terms(q, v, S, qdot, M, h, G, X, J, drift, reduced_mass, reduced_bias)
+
+    @cached_property
+    def _task_and_reduced(self) -> Callable[..., None]:
+        """wmm.model.terms_kernel.task_and_reduced, imported (with numba) at the first terms."""
+        from wmm.model.terms_kernel import task_and_reduced
+
+        return cast(Callable[..., None], task_and_reduced)
 
 
 def paper_base(params: Mapping[str, float]) -> DiffDriveBase:

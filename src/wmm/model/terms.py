@@ -9,7 +9,7 @@ dynamics read it).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -37,14 +37,11 @@ class Terms:
     J: np.ndarray
     drift: np.ndarray
     """Ṡ v, the drift of q̈ = S v̇ + Ṡ v (the RNEA's q̈ in h)."""
-    reduced_mass: np.ndarray = field(init=False)
-    reduced_bias: np.ndarray = field(init=False)
+    reduced_mass: np.ndarray
+    """Sᵀ M S."""
+    reduced_bias: np.ndarray
     """Sᵀ h."""
     t: float = 0.0
-
-    def __post_init__(self) -> None:
-        self.reduced_mass = self.S.T @ self.M @ self.S
-        self.reduced_bias = self.S.T @ self.h
 
 
 _COMPUTED = ("S", "qdot", "M", "h", "G", "X", "J", "drift", "reduced_mass", "reduced_bias")
