@@ -21,9 +21,9 @@ import wmm
 from wmm.control.apf import APFController
 from wmm.control.obstacle_apf import ObstacleAPFController, Planner
 from wmm.simulation.compiled import CompiledLoop
-from wmm.simulation.obstacle_kernel import PLACEMENTS, _block
+from wmm.simulation.obstacle_kernel import PLACEMENTS
 from wmm.world.obstacles import parse_world
-from wmm.world.proximity import EE_RADIUS, ObstacleDistances
+from wmm.world.proximity import EE_RADIUS, ObstacleDistances, block
 
 START = np.array([1.0, 0.0, 0.0, 0.3, -0.4])
 GOAL = np.array([3.0, 0.5, 3.0, 0.0])
@@ -99,7 +99,7 @@ def test_kernel_force_is_the_readable_paths(robot: wmm.Robot, method: str, spher
         y, t = np.concatenate((q, rng.normal(size=nr))), float(rng.uniform(0.0, 5.0))
         t = [0.0, 2.0, 4.0, t][min(state, 3)]  # on the waypoints, then between and after them
         force, potential = _kernel_terms(loop, t, y)
-        placed = _block(terms.work, terms.ints, PLACEMENTS)
+        placed = block(terms.work, terms.ints, PLACEMENTS)
         for k, obstacle in enumerate(compiled.distances.world.obstacles):  # Obstacle.placement
             np.testing.assert_array_equal(placed[compiled.distances.obstacle_ids[k]],
                                           obstacle.placement(t).homogeneous)

@@ -40,37 +40,13 @@ from wmm.world.proximity import (
     GJK_TOLERANCE,
     ObstacleDistances,
     _place_shapes,
+    _place_waypointed,
     _Shapes,
     _supporting_columns,
     _witness_jacobians,
+    block,
+    pack_blocks,
 )
-
-
-@njit(cache=True)
-def _place_waypointed(placements, velocities, objects, obstacles, times, points, segments,
-                      drifts, t):
-    """The obstacles on waypoints at time t (objects: their indices among the shapes,
-    obstacles: in the world; their waypoints at segments[m]:segments[m + 1] of times, points):
-    the centre p(t) + w t into their placement, ṗ(t) into velocities. p(t) as np.interp
-    computes it: on the segment i with t_i ≤ t < t_{i+1}, slope · (t − t_i) + p_i, p_i at
-    t = t_i; p_0 before the first waypoint, the last one from it on."""
-    for m in range(len(objects)):
-        first, last = segments[m], segments[m + 1]
-        segment = -1  # the last waypoint at or before t (np.searchsorted(…, "right") − 1)
-        while first + segment + 1 < last and times[first + segment + 1] <= t:
-            segment += 1
-        inside = 0 <= segment < last - first - 1
-        at = first + max(segment, 0)
-        for axis in range(3):
-            velocity, position = drifts[m, axis], points[at, axis]
-            if inside:
-                slope = ((points[at + 1, axis] - points[at, axis])
-                         / (times[at + 1] - times[at]))
-                velocity = slope + drifts[m, axis]
-                if times[at] != t:
-                    position = slope * (t - times[at]) + points[at, axis]
-            placements[objects[m], axis, 3] = position + drifts[m, axis] * t
-            velocities[obstacles[m], axis] = velocity
 
 
 @njit(cache=True)
@@ -108,18 +84,8 @@ SIZES, BOUNDS, FIXED, STARTS, DRIFTS, TIMES, POINTS, WAYPOINT_DRIFTS, CARRIED, G
     KINDS, FIRST, SECOND, CARRIERS, MOVERS, WAYPOINTED, SEGMENTS, SLOTS, OBSTACLE_OF_PAIR, OUT, \
     PLACEMENTS, DISTANCE, NORMAL, BODY_POINT, OBSTACLE_POINT, REACH, VELOCITIES = range(27)
 BLOCKS = 27
-FLOATS, INTS, WORK = range(BLOCKS)[:KINDS], range(BLOCKS)[KINDS:PLACEMENTS], \
-    range(BLOCKS)[PLACEMENTS:]
-"""Which buffer holds each block."""
-
-
-@njit(cache=True, inline="always")
-def _block(buffer, ints, block):
-    """Block ``block`` of ``buffer`` as a 3-d view (its shape from the header); inlined (each
-    block number is a literal: called, it would compile once per block)."""
-    start, a, b, c = ints[4 * block], ints[4 * block + 1], ints[4 * block + 2], \
-        ints[4 * block + 3]
-    return buffer[start:start + a * b * c].reshape((a, b, c))
+"""Blocks SIZES … GAINS are floats, KINDS … OUT ints, PLACEMENTS … VELOCITIES work
+(wmm.world.proximity.pack_blocks)."""
 
 
 @njit(cache=True)
@@ -130,32 +96,32 @@ def obstacle_terms(rotations, translations, J, S, consts, ints, floats, work, fl
     ``with_potential``): the shapes and pairs as wmm.world.proximity keeps them, in the blocks
     of ``floats``, ``ints`` and ``work``; flags: exact, unsolved per pair. Returns the number
     of pairs left to coal (then nothing is written: the caller's readable path answers)."""
-    placements = _block(work, ints, PLACEMENTS)
-    distance, reach = _block(work, ints, DISTANCE)[0, 0], _block(work, ints, REACH)[0, 0]
-    normal, body_point = _block(work, ints, NORMAL)[0], _block(work, ints, BODY_POINT)[0]
-    velocities = _block(work, ints, VELOCITIES)[0]
+    placements = block(work, ints, PLACEMENTS)
+    distance, reach = block(work, ints, DISTANCE)[0, 0], block(work, ints, REACH)[0, 0]
+    normal, body_point = block(work, ints, NORMAL)[0], block(work, ints, BODY_POINT)[0]
+    velocities = block(work, ints, VELOCITIES)[0]
     exact, unsolved = flags[0], flags[1]
-    waypointed = _block(ints, ints, WAYPOINTED)[0]
-    _place_shapes(placements, rotations, translations, _block(ints, ints, CARRIERS)[0, 0],
-                  _block(floats, ints, FIXED), _block(ints, ints, MOVERS)[0, 0],
-                  _block(floats, ints, STARTS)[0], _block(floats, ints, DRIFTS)[0], t)
+    waypointed = block(ints, ints, WAYPOINTED)[0]
+    _place_shapes(placements, rotations, translations, block(ints, ints, CARRIERS)[0, 0],
+                  block(floats, ints, FIXED), block(ints, ints, MOVERS)[0, 0],
+                  block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t)
     _place_waypointed(placements, velocities, waypointed[0], waypointed[1],
-                      _block(floats, ints, TIMES)[0, 0], _block(floats, ints, POINTS)[0],
-                      _block(ints, ints, SEGMENTS)[0, 0],
-                      _block(floats, ints, WAYPOINT_DRIFTS)[0], t)
-    gains = _block(floats, ints, GAINS)[0, 0]
+                      block(floats, ints, TIMES)[0, 0], block(floats, ints, POINTS)[0],
+                      block(ints, ints, SEGMENTS)[0, 0],
+                      block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    gains = block(floats, ints, GAINS)[0, 0]
     eta, rho0, gain, floor, square = gains[0], gains[1], gains[2], gains[3], gains[4]
     exact[:] = False
     reach[:] = rho0
     shrink = len(distance) < 0  # False, as a value: a literal would compile pair_distances anew
     left, least = pair_distances(
-        _block(ints, ints, KINDS)[0, 0], _block(floats, ints, SIZES)[0],
-        _block(floats, ints, BOUNDS)[0, 0], placements, _block(ints, ints, FIRST)[0, 0],
-        _block(ints, ints, SECOND)[0, 0], reach, shrink, distance, normal, body_point,
-        _block(work, ints, OBSTACLE_POINT)[0], exact, unsolved, GJK_TOLERANCE)
+        block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0],
+        block(floats, ints, BOUNDS)[0, 0], placements, block(ints, ints, FIRST)[0, 0],
+        block(ints, ints, SECOND)[0, 0], reach, shrink, distance, normal, body_point,
+        block(work, ints, OBSTACLE_POINT)[0], exact, unsolved, GJK_TOLERANCE)
     if left:
         return left
-    out = _block(ints, ints, OUT)[0, 0]
+    out = block(ints, ints, OUT)[0, 0]
     force, potential = consts[out[0]:out[0] + S.shape[1]], consts[out[1]:out[1] + 1]
     for c in range(len(force)):
         force[c] = 0.0
@@ -169,7 +135,7 @@ def obstacle_terms(rotations, translations, J, S, consts, ints, floats, work, fl
             count += 1
     if count == 0:
         return 0
-    slots, obstacles = _block(ints, ints, SLOTS)[0, 0], _block(ints, ints, OBSTACLE_OF_PAIR)[0, 0]
+    slots, obstacles = block(ints, ints, SLOTS)[0, 0], block(ints, ints, OBSTACLE_OF_PAIR)[0, 0]
     chosen_slots, normals = np.empty(count, dtype=np.int64), np.empty((count, 3))
     points, obstacle_velocities = np.empty((count, 3)), np.empty((count, 3))
     for m in range(count):
@@ -179,7 +145,7 @@ def obstacle_terms(rotations, translations, J, S, consts, ints, floats, work, fl
             normals[m, axis], points[m, axis] = normal[k, axis], body_point[k, axis]
             obstacle_velocities[m, axis] = velocities[obstacles[k], axis]
     point_jacobians, gradients, _ = _witness_jacobians(
-        _joint_jacobians(_block(floats, ints, CARRIED), J, S), chosen_slots, points, normals,
+        _joint_jacobians(block(floats, ints, CARRIED), J, S), chosen_slots, points, normals,
         obstacle_velocities)
     swirl = np.zeros(len(force))
     for m in range(count):
@@ -196,21 +162,6 @@ def obstacle_terms(rotations, translations, J, S, consts, ints, floats, work, fl
         for c in range(len(force)):
             force[c] += gain * swirl[c]
     return 0
-
-
-def _buffers(blocks: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(ints, floats, work) holding the blocks (in block order), ints with the header."""
-    header = np.zeros(4 * BLOCKS, dtype=np.int64)
-    parts: dict[range, list[np.ndarray]] = {FLOATS: [], INTS: [], WORK: []}
-    used = {FLOATS: 0, INTS: len(header), WORK: 0}
-    for block, array in enumerate(blocks):
-        group = next(g for g in parts if block in g)
-        shape = (1,) * (3 - array.ndim) + array.shape
-        header[4 * block:4 * block + 4] = used[group], *shape
-        parts[group].append(array.ravel())
-        used[group] += array.size
-    floats, work = (np.concatenate([np.zeros(0), *parts[g]]) for g in (FLOATS, WORK))
-    return np.concatenate([header, *parts[INTS]]).astype(np.int64), floats, work
 
 
 class ObstacleTerms:
@@ -230,24 +181,20 @@ class ObstacleTerms:
                          dtype=np.int64).reshape(-1, 2)
         shapes = _Shapes(geometry, parameters, pairs, joints, data,  # type: ignore[arg-type]
                          world, distances.obstacle_ids)
-        stepped = [k for k, obstacle in enumerate(world.obstacles) if len(obstacle.times) > 1]
-        waypoints = [world.obstacles[k] for k in stepped]
         count = len(distances.pairs)
-        self.ints, self.floats, self.work = _buffers([
-            shapes.sizes, shapes.bounds, shapes.fixed, shapes.starts, shapes.drifts,
-            np.concatenate([np.zeros(0), *[o.times for o in waypoints]]),
-            np.vstack([np.zeros((0, 3)), *[o.points for o in waypoints]]),
-            np.array([o.drift for o in waypoints]).reshape(-1, 3),
-            _supporting_columns(distances.model, joints),
-            np.array([eta, rho0, vortex, RHO_FLOOR, 2.0]),
-            shapes.kinds, shapes.first, shapes.second, shapes.carriers, shapes.mover_index,
-            np.array([[distances.obstacle_ids[k] for k in stepped], stepped]).reshape(2, -1),
-            np.cumsum([0, *[len(o.times) for o in waypoints]]),
-            np.array([joints.index(bodies[b].parentJoint) for b, _ in distances.pairs]),
-            np.array([k for _, k in distances.pairs]), np.array([force_at, potential_at]),
-            shapes.placements, np.empty(count), np.empty((count, 3)), np.empty((count, 3)),
-            np.empty((count, 3)), np.empty(count),
-            np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)])
+        self.ints, self.floats, self.work, _ = pack_blocks(
+            [shapes.sizes, shapes.bounds, shapes.fixed, shapes.starts, shapes.drifts,
+             shapes.times, shapes.points, shapes.waypoint_drifts,
+             _supporting_columns(distances.model, joints),
+             np.array([eta, rho0, vortex, RHO_FLOOR, 2.0])],
+            [shapes.kinds, shapes.first, shapes.second, shapes.carriers, shapes.mover_index,
+             shapes.waypoint_index, shapes.segments,
+             np.array([joints.index(bodies[b].parentJoint) for b, _ in distances.pairs],
+                      dtype=np.int64),
+             np.array([k for _, k in distances.pairs], dtype=np.int64),
+             np.array([force_at, potential_at], dtype=np.int64)],
+            [shapes.placements, np.empty(count), np.empty((count, 3)), np.empty((count, 3)),
+             np.empty((count, 3)), np.empty(count), shapes.velocities.copy()])
         self.fixed = (shapes.rotations, shapes.translations, data.J, S, consts, self.ints,
                       self.floats, self.work, np.zeros((2, count), dtype=bool))
 

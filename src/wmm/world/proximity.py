@@ -36,6 +36,7 @@ with coal's to its GJK tolerance (tests/test_convex_distance.py).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import coal
@@ -118,6 +119,102 @@ def _place_shapes(placements, rotations, translations, carriers, fixed, movers, 
             placements[movers[m], axis, 3] = starts[m, axis] + drifts[m, axis] * t
 
 
+@njit(cache=True)
+def _place_waypointed(placements, velocities, objects, obstacles, times, points, segments,
+                      drifts, t):
+    """The obstacles on waypoints at time t (objects: their indices among the shapes,
+    obstacles: in the world; their waypoints at segments[m]:segments[m + 1] of times, points):
+    the centre p(t) + w t into their placement, ṗ(t) into velocities. p(t) as np.interp
+    computes it (Obstacle.position): on the segment i with t_i ≤ t < t_{i+1}, slope · (t − t_i)
+    + p_i, p_i at t = t_i; p_0 before the first waypoint, the last one from it on; ṗ(t) as
+    Obstacle.velocity."""
+    for m in range(len(objects)):
+        first, last = segments[m], segments[m + 1]
+        segment = -1  # the last waypoint at or before t (np.searchsorted(…, "right") − 1)
+        while first + segment + 1 < last and times[first + segment + 1] <= t:
+            segment += 1
+        inside = 0 <= segment < last - first - 1
+        at = first + max(segment, 0)
+        for axis in range(3):
+            velocity, position = drifts[m, axis], points[at, axis]
+            if inside:
+                slope = ((points[at + 1, axis] - points[at, axis])
+                         / (times[at + 1] - times[at]))
+                velocity = slope + drifts[m, axis]
+                if times[at] != t:
+                    position = slope * (t - times[at]) + points[at, axis]
+            placements[objects[m], axis, 3] = position + drifts[m, axis] * t
+            velocities[obstacles[m], axis] = velocity
+
+
+def pack_blocks(floats: list[np.ndarray], ints: list[np.ndarray], work: list[np.ndarray]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Arrays packed into three flat buffers for a compiled call: (ints, floats, work) and each
+    array as a view of its buffer (its own shape). The blocks are numbered floats first, then
+    ints, then work; ``ints`` starts with the header, per block its start in its buffer and
+    its shape padded to three dimensions (``block`` reads it). numba unboxes every array
+    argument at every call: a few buffers cost less than many arrays."""
+    groups = (floats, ints, work)
+    count = sum(map(len, groups))
+    header = np.zeros(4 * count, dtype=np.int64)
+    layout, number = [], 0
+    for group, arrays in enumerate(groups):
+        used = len(header) if group == 1 else 0
+        for array in arrays:
+            header[4 * number:4 * number + 4] = used, *((1,) * (3 - array.ndim) + array.shape)
+            layout.append((group, used, array.shape))
+            used += array.size
+            number += 1
+    buffers = (np.concatenate([np.zeros(0), *[a.ravel() for a in floats]]),
+               np.concatenate([header, *[a.ravel() for a in ints]]).astype(np.int64),
+               np.concatenate([np.zeros(0), *[a.ravel() for a in work]]))
+    views = [buffers[group][start:start + math.prod(shape)].reshape(shape)
+             for group, start, shape in layout]
+    return buffers[1], buffers[0], buffers[2], views
+
+
+@njit(cache=True, inline="always")
+def block(buffer, ints, number):
+    """Block ``number`` of ``buffer`` (packed by ``pack_blocks``) as a 3-d view (its shape from
+    the header); inlined (each block number is a literal: called, it would compile once per
+    block)."""
+    start, a, b, c = ints[4 * number], ints[4 * number + 1], ints[4 * number + 2], \
+        ints[4 * number + 3]
+    return buffer[start:start + a * b * c].reshape((a, b, c))
+
+
+# the blocks of _Shapes's buffers: float constants, integer constants, float work
+SIZES, BOUNDS, FIXED, STARTS, DRIFTS, TIMES, POINTS, WAYPOINT_DRIFTS, KINDS, FIRST, SECOND, \
+    CARRIERS, MOVERS, WAYPOINTED, SEGMENTS, PLACEMENTS, DISTANCE, NORMAL, BODY_POINT, \
+    OBSTACLE_POINT, REACH, VELOCITIES = range(22)
+
+
+@njit(cache=True)
+def _least_distance(rotations, translations, floats, ints, work, flags, t):
+    """Every shape placed at the joint placements (rotations, translations) and time t, and
+    every pair measured as far as the least ρ needs (pair_distances with reach ∞ and
+    ``shrink``): the blocks of _Shapes; flags: exact, unsolved per pair. Returns (pairs left
+    to coal, least ρ measured)."""
+    placements, waypointed = block(work, ints, PLACEMENTS), block(ints, ints, WAYPOINTED)[0]
+    _place_shapes(placements, rotations, translations, block(ints, ints, CARRIERS)[0, 0],
+                  block(floats, ints, FIXED), block(ints, ints, MOVERS)[0, 0],
+                  block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t)
+    _place_waypointed(placements, block(work, ints, VELOCITIES)[0], waypointed[0],
+                      waypointed[1], block(floats, ints, TIMES)[0, 0],
+                      block(floats, ints, POINTS)[0], block(ints, ints, SEGMENTS)[0, 0],
+                      block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    exact, reach = flags[0], block(work, ints, REACH)[0, 0]
+    exact[:] = False
+    reach[:] = np.inf
+    shrink = len(reach) >= 0  # True, as a value: a literal would compile pair_distances anew
+    return pair_distances(
+        block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0],
+        block(floats, ints, BOUNDS)[0, 0], placements, block(ints, ints, FIRST)[0, 0],
+        block(ints, ints, SECOND)[0, 0], reach, shrink, block(work, ints, DISTANCE)[0, 0],
+        block(work, ints, NORMAL)[0], block(work, ints, BODY_POINT)[0],
+        block(work, ints, OBSTACLE_POINT)[0], exact, flags[1], GJK_TOLERANCE)
+
+
 def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
     """Per joint, 1 on the columns of data.J of the joints supporting it, else 0: (m, 1, nv)."""
     mask = np.zeros((len(joints), 1, model.nv))
@@ -131,30 +228,53 @@ def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
 class _Shapes:
     """The compiled path's flat arrays: every geometry's kind, size, bounding radius and
     placement (4 × 4; bodies from their joints' placements, read through live views of
-    Pinocchio's data.oMi, obstacles from their motion)."""
+    Pinocchio's data.oMi, obstacles from their motion), the pairs' measurements (ρ, n, the
+    witnesses, the reach asked for; exact and unsolved in ``flags``) and the obstacles'
+    velocities: views of the buffers ``floats``, ``ints``, ``work`` (``pack_blocks``, blocks
+    SIZES … VELOCITIES) that ``_least_distance`` reads in one call."""
 
     def __init__(self, geometry: pin.GeometryModel, parameters: list[tuple[int, np.ndarray]],
                  pairs: np.ndarray, joints: list[int], data: pin.Data, world: World,
                  obstacle_ids: list[int]):
-        self.kinds = np.array([kind for kind, _ in parameters], dtype=np.int64)
-        self.sizes = np.array([size for _, size in parameters])
-        self.bounds = np.array([bounding_radius(kind, size) for kind, size in parameters])
-        self.placements = np.zeros((len(parameters), 4, 4))
-        self.first, self.second = pairs[:, 0].copy(), pairs[:, 1].copy()
+        count, obstacles = len(pairs), world.obstacles
         bodies = geometry.geometryObjects[:len(parameters) - len(obstacle_ids)]
-        self.carriers = np.array([joints.index(body.parentJoint) for body in bodies],
-                                 dtype=np.int64)
-        self.fixed = np.array([body.placement.homogeneous for body in bodies]).reshape(-1, 4, 4)
+        placements = np.zeros((len(parameters), 4, 4))
+        for index, obstacle in zip(obstacle_ids, obstacles, strict=True):
+            placements[index] = obstacle.placement(0.0).homogeneous
+        self.movers = [k for k, o in enumerate(obstacles) if o.moving and len(o.times) == 1]
+        """The moving obstacles without waypoints (centre p_0 + w t: placed compiled)."""
+        self.waypointed = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
+        """The obstacles on waypoints (placed compiled too: ``_place_waypointed``)."""
+        walkers = [obstacles[k] for k in self.waypointed]
+        self.ints, self.floats, self.work, views = pack_blocks(
+            [np.array([size for _, size in parameters]),
+             np.array([bounding_radius(kind, size) for kind, size in parameters]),
+             np.array([body.placement.homogeneous for body in bodies]).reshape(-1, 4, 4),
+             np.array([obstacles[k].points[0] for k in self.movers]).reshape(-1, 3),
+             np.array([obstacles[k].drift for k in self.movers]).reshape(-1, 3),
+             np.concatenate([np.zeros(0), *[o.times for o in walkers]]),
+             np.vstack([np.zeros((0, 3)), *[o.points for o in walkers]]),
+             np.array([o.drift for o in walkers]).reshape(-1, 3)],
+            [np.array([kind for kind, _ in parameters], dtype=np.int64),
+             pairs[:, 0].copy(), pairs[:, 1].copy(),
+             np.array([joints.index(body.parentJoint) for body in bodies], dtype=np.int64),
+             np.array([obstacle_ids[k] for k in self.movers], dtype=np.int64),
+             np.array([[obstacle_ids[k] for k in self.waypointed], self.waypointed],
+                      dtype=np.int64).reshape(2, -1),
+             np.cumsum([0, *[len(o.times) for o in walkers]], dtype=np.int64)],
+            [placements, np.empty(count), np.empty((count, 3)), np.empty((count, 3)),
+             np.empty((count, 3)), np.empty(count),
+             np.array([o.velocity(0.0) for o in obstacles]).reshape(-1, 3)])
+        (self.sizes, self.bounds, self.fixed, self.starts, self.drifts, self.times, self.points,
+         self.waypoint_drifts, self.kinds, self.first, self.second, self.carriers,
+         self.mover_index, self.waypoint_index, self.segments, self.placements, self.distance,
+         self.normal, self.body_point, self.obstacle_point, self.reach,
+         self.velocities) = views
+        self.flags = np.zeros((2, count), dtype=bool)
+        """exact, unsolved per pair."""
         self.rotations = tuple(data.oMi[joint].rotation for joint in joints)
         self.translations = tuple(data.oMi[joint].translation for joint in joints)
         """Views of data.oMi[j] of the carrying joints: the placements of the last kinematics."""
-        for index, obstacle in zip(obstacle_ids, world.obstacles, strict=True):
-            self.placements[index] = obstacle.placement(0.0).homogeneous
-        self.movers = [k for k, o in enumerate(world.obstacles) if o.moving and len(o.times) == 1]
-        """The moving obstacles without waypoints (centre p_0 + w t: placed compiled)."""
-        self.mover_index = np.array([obstacle_ids[k] for k in self.movers], dtype=np.int64)
-        self.starts = np.array([world.obstacles[k].points[0] for k in self.movers]).reshape(-1, 3)
-        self.drifts = np.array([world.obstacles[k].drift for k in self.movers]).reshape(-1, 3)
 
 
 class ObstacleDistances:
@@ -195,26 +315,35 @@ class ObstacleDistances:
         parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
         primitive = compiled and all(p is not None for p in parameters)
         count = len(self.pairs)
-        self._distance, self._normal = np.empty(count), np.empty((count, 3))
-        self._body_point, self._obstacle_point = np.empty((count, 3)), np.empty((count, 3))
-        self._exact = np.zeros(count, dtype=bool)
-        """Which entries of _distance are ρ (the others: lower bounds of ρ, at this state)."""
-        self._reach = np.empty(count)
-        self._covered, self._least, self._least_known = -np.inf, np.inf, False
-        self._unsolved = np.zeros(count, dtype=bool)
-        self._velocity = np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)
-        self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
-        self._waypointed = [k for k, o in enumerate(world.obstacles) if len(o.times) > 1]
-        """The obstacles whose velocity changes (the others keep their constant w)."""
-        self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
         self._shapes = None if not primitive else _Shapes(
             geometry, parameters,  # type: ignore[arg-type]
             np.array([(b, self.obstacle_ids[k]) for b, k in self.pairs], dtype=np.int64
                      ).reshape(-1, 2), joints, self.data, world, self.obstacle_ids)
+        if self._shapes is None:
+            self._distance, self._normal = np.empty(count), np.empty((count, 3))
+            self._body_point, self._obstacle_point = np.empty((count, 3)), np.empty((count, 3))
+            self._exact, self._unsolved = np.zeros((2, count), dtype=bool)
+            self._reach = np.empty(count)
+            self._velocity = np.array([o.velocity(0.0) for o in world.obstacles]).reshape(-1, 3)
+        else:  # the compiled path's buffers (one call measures the clearance: _least_distance)
+            shapes = self._shapes
+            self._distance, self._normal = shapes.distance, shapes.normal
+            self._body_point, self._obstacle_point = shapes.body_point, shapes.obstacle_point
+            self._exact, self._unsolved = shapes.flags
+            self._reach, self._velocity = shapes.reach, shapes.velocities
+        """_exact: which entries of _distance are ρ (the others: lower bounds of ρ, at this
+        state)."""
+        self._covered, self._least, self._least_known = -np.inf, np.inf, False
+        self._moving = [k for k, obstacle in enumerate(world.obstacles) if obstacle.moving]
+        self._waypointed = [k for k, o in enumerate(world.obstacles) if len(o.times) > 1]
+        """The obstacles whose velocity changes (the others keep their constant w)."""
+        self._obstacle_objects = [geometry.geometryObjects[i] for i in self.obstacle_ids]
         self._objects_time = 0.0
         """The time of the obstacles' poses in the GeometryModel (coal's copy)."""
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
+        self._jacobians: tuple[float, bytes] | None = None
+        """The state of data.J (computeJointJacobians: proximities alone read it)."""
         self._measured = False
         self._margin: float | None = None
 
@@ -251,13 +380,13 @@ class ObstacleDistances:
         return self.data.oMi[placed.parentJoint] * placed.placement
 
     def _place(self, q: np.ndarray, t: float) -> None:
-        """Kinematics, joint Jacobians and every body's placement at (q, t), once per state
-        (coal's path: geometry_data.oMg; the compiled path: its own copy)."""
+        """Kinematics and every body's placement at (q, t), once per state (coal's path:
+        geometry_data.oMg; the compiled path: its own copy)."""
         state = (t, q.tobytes())
         if state == self._state:
             return
         self._place_obstacles(t)
-        pin.computeJointJacobians(self.model, self.data, q)
+        pin.forwardKinematics(self.model, self.data, q)
         if self._shapes is None:
             pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
         else:
@@ -306,12 +435,7 @@ class ObstacleDistances:
                 self._distance, self._normal, self._body_point, self._obstacle_point,
                 self._exact, self._unsolved, GJK_TOLERANCE)
             if left_to_coal:
-                self._pose_obstacles()
-                pin.updateGeometryPlacements(self.model, self.data, self.geometry,
-                                             self.geometry_data)
-                for k in np.flatnonzero(self._unsolved).tolist():
-                    self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
-                    smallest = min(smallest, float(self._distance[k]))
+                smallest = self._measure_unsolved(smallest)
             if least:  # a pair was skipped once shown no nearer than the least so far
                 covered = min(covered, smallest)
         self._covered = max(self._covered, covered) if self._measured else covered
@@ -319,6 +443,16 @@ class ObstacleDistances:
         self._least = smallest
         self._least_known = least or smallest < self._covered or self._covered == np.inf
         self._measured = True
+
+    def _measure_unsolved(self, smallest: float) -> float:
+        """coal's distances of the pairs the compiled GJK left unsolved; the least of
+        ``smallest`` and theirs."""
+        self._pose_obstacles()
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        for k in np.flatnonzero(self._unsolved).tolist():
+            self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
+            smallest = min(smallest, float(self._distance[k]))
+        return smallest
 
     def _known(self, within: float, reach: np.ndarray | None, least: bool) -> bool:
         """Whether this state's measurements already answer the ask of ``_update``."""
@@ -365,9 +499,22 @@ class ObstacleDistances:
                                          self.geometry_data, q, True)
 
     def clearance(self, q: np.ndarray, t: float) -> float:
-        """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none)."""
-        self._update(q, t, least=True)
-        return self._least
+        """min over pairs of ρ: distance from the robot to the nearest obstacle (inf: none).
+        At a new state on the compiled path: the kinematics and one compiled call
+        (``_least_distance``: the placements and ``_update(least=True)``'s measurements), coal
+        for the pairs it leaves unsolved."""
+        state, shapes = (t, q.tobytes()), self._shapes
+        if shapes is None or state == self._state:
+            self._update(q, t, least=True)
+            return self._least
+        pin.forwardKinematics(self.model, self.data, q)
+        left, least = _least_distance(shapes.rotations, shapes.translations, shapes.floats,
+                                      shapes.ints, shapes.work, shapes.flags, t)
+        self._time, self._state = t, state  # _least_distance placed the obstacles at t
+        if left:
+            least = self._measure_unsolved(least)
+        self._covered, self._least, self._least_known, self._measured = least, least, True, True
+        return least
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
@@ -394,6 +541,9 @@ class ObstacleDistances:
             chosen = np.array(pairs, dtype=np.int64)
         if len(chosen) == 0:
             return []
+        if self._jacobians != self._state:
+            pin.computeJointJacobians(self.model, self.data, q)
+            self._jacobians = self._state
         joint_jacobians = (self._carried * self.data.J) @ self.robot.null_space(q)
         normals, points = self._normal[chosen], self._body_point[chosen]
         point_jacobians, gradients, rates = _witness_jacobians(
