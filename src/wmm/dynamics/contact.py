@@ -90,7 +90,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wmm.dynamics.reduced import configuration_acceleration, reduced_acceleration, spin_projector
+from wmm.dynamics.reduced import solve_spd, spin_projector
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
 from wmm.model.support import AXLE_TOLERANCE, Support
@@ -238,18 +238,27 @@ def _tyre_maps(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 def _traction(robot: Robot, terms: Terms) -> tuple[np.ndarray, np.ndarray]:
     """The tyres' forward forces (N) as an affine map of v̇ and the map of τ's spin part:
     D τ / r, or −λ_w for wheels as joints (module docstring)."""
+    forward, spin = _tractions(robot, terms.M[None], terms.S[None], terms.h[None],
+                               terms.reduced_mass[None])
+    return forward[0], spin
+
+
+def _tractions(robot: Robot, M: np.ndarray, S: np.ndarray, h: np.ndarray,
+               reduced_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``_traction`` at N states at once (arrays with a leading state axis: the maps N ×
+    tyres × (n + 1); each state's products are its own matmul, as for one state)."""
     n, r = robot.n_reduced, robot.axle.wheel_radius
     shares, spin = _tyre_maps(robot)
     wheels = shares.shape[1]
     # τ = (SᵀB)⁺ (SᵀMS v̇ + Sᵀh), the spin-free torques
-    torque = robot.reduced_input_inverse[:wheels] @ np.column_stack(
-        (terms.reduced_mass, terms.S.T @ terms.h))
+    torque = robot.reduced_input_inverse[:wheels] @ np.concatenate(
+        (reduced_mass, np.transpose(S, (0, 2, 1)) @ h[..., None]), axis=2)
     if not robot.wheel_indices:
         return shares @ torque / r, spin
-    out = np.empty((2, n + 1))
+    out = np.empty((len(M), 2, n + 1))
     for w, (index, sign) in enumerate(zip(robot.wheel_indices, robot.wheel_signs, strict=True)):
-        joint_row = np.append(terms.M[index] @ terms.S, terms.h[index])
-        out[w] = (torque[w] - sign * joint_row) / r
+        joint_row = np.concatenate((M[:, index, None] @ S, h[:, index, None, None]), axis=2)
+        out[:, w] = (torque[:, w] - sign * joint_row[:, 0]) / r
     return out, spin
 
 
@@ -401,26 +410,41 @@ def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
     finite = np.isfinite(q).all(axis=1) & np.isfinite(v).all(axis=1) & np.isfinite(tau).all(
         axis=1)
     samples = np.flatnonzero(finite)
-    momentum_rate, traction, com = (np.empty((len(samples), size))
-                                    for size in (6, support.tyres, 3))
-    model = robot.model
+    count, model = len(samples), robot.model
+    q, v, tau = q[samples], v[samples], tau[samples]
+    momentum_rate, com, vdot = np.empty((count, 6)), np.empty((count, 3)), \
+        np.empty((count, robot.n_reduced))
+    S = np.empty((count, robot.nv, robot.n_reduced))
+    drift, qdot, M, h = np.empty((count, robot.nv)), np.empty((count, robot.nv)), \
+        np.empty((count, robot.nv, robot.nv)), np.empty((count, robot.nv))
     data = model.createData()  # not robot.data nor robot.centroidal_data: the module docstring
-    for row, i in enumerate(samples):
-        terms = robot.terms(q[i], v[i])
-        vdot = reduced_acceleration(robot, terms, tau[i])
-        qddot = configuration_acceleration(robot, terms, vdot)
+    for row in range(count):  # Robot.terms's S, q̇, M, Ṡ v and h (Pinocchio's calls)
+        S[row] = robot.null_space(q[row])
+        qdot[row] = S[row] @ v[row]
+        M[row] = pin.crba(model, data, q[row])
+        drift[row] = robot.null_space_rate(q[row], v[row])
+        h[row] = pin.rnea(model, data, q[row], qdot[row], drift[row])
+    # the reduced dynamics (Terms, reduced_acceleration), each sample's products its own
+    transposed = np.transpose(S, (0, 2, 1))
+    reduced_mass = transposed @ M @ S
+    rhs = (robot.reduced_input @ tau[..., None] - transposed @ h[..., None])[..., 0]
+    for row in range(count):
+        vdot[row] = solve_spd(reduced_mass[row], rhs[row])
+    qddot = (S @ vdot[..., None])[..., 0] + drift  # configuration_acceleration
+    for row in range(count):
         momentum_rate[row] = pin.computeCentroidalMomentumTimeVariation(
-            model, data, terms.q, terms.qdot, qddot).vector
+            model, data, q[row], qdot[row], qddot[row]).vector
         com[row] = data.com[0]
-        forward, spin = _traction(robot, terms)
-        traction[row] = forward @ np.append(vdot, 1.0) + spin @ tau[i]
+    forward, spin = _tractions(robot, M, S, h, reduced_mass)
+    traction = (forward @ np.concatenate((vdot, np.ones((count, 1))), axis=1)[..., None]
+                + spin @ tau[..., None])[..., 0]
     force = momentum_rate[:, :3] - pin.computeTotalMass(model) * model.gravity.linear
-    origin = np.column_stack((q[samples, :2], np.full(len(samples), support.floor)))
+    origin = np.column_stack((q[:, :2], np.full(count, support.floor)))
     wrench = np.hstack((force, momentum_rate[:, 3:] + np.cross(com - origin, force)))
-    states = _evaluate(support, q[samples], wrench, traction, com, mu)
+    states = _evaluate(support, q, wrench, traction, com, mu)
     out = {}
     for name in CONTACT_ARRAYS:
-        full = np.full((len(q), *states[name].shape[1:]), np.nan)
+        full = np.full((len(finite), *states[name].shape[1:]), np.nan)
         full[samples] = states[name]
         out[name] = full
     return out
