@@ -475,3 +475,53 @@ def test_the_centroidal_map_is_right_whatever_ran_on_the_robots_data() -> None:
         wrench = contact_state(PAPER, PAPER.terms(q, v), vdot, MU)
         assert np.max(np.abs(np.concatenate((wrench.force, wrench.moment)) - expected)) \
             <= FORCE_TOL
+
+
+def _history_sample_by_sample(robot: Robot, arrays: dict[str, np.ndarray]
+                              ) -> dict[str, np.ndarray]:
+    """The contact arrays as the readable loop computes them: per sample Robot.terms, v̇ and q̈
+    (wmm.dynamics.reduced), ḣ_G at q̈ and the tyres' forward forces from eq. (9)'s wheel rows
+    or D τ / r (two-dimensional products, one state at a time)."""
+    from wmm.dynamics.contact import _evaluate, _tyre_maps
+
+    support, model = robot.support, robot.model
+    assert support is not None
+    data, r = model.createData(), robot.axle.wheel_radius
+    shares, spin = _tyre_maps(robot)
+    rates, coms, tractions = [], [], []
+    for q, v, tau in zip(arrays["q"], arrays["v"], arrays["tau"], strict=True):
+        terms = robot.terms(q, v)
+        vdot = reduced_acceleration(robot, terms, tau)
+        qddot = configuration_acceleration(robot, terms, vdot)
+        rates.append(pin.computeCentroidalMomentumTimeVariation(
+            model, data, terms.q, terms.qdot, qddot).vector.copy())
+        coms.append(data.com[0].copy())
+        torque = robot.reduced_input_inverse[:shares.shape[1]] @ np.column_stack(
+            (terms.reduced_mass, terms.S.T @ terms.h))
+        forward = shares @ torque / r
+        for w, (index, sign) in enumerate(zip(robot.wheel_indices, robot.wheel_signs,
+                                                  strict=True)):
+            forward[w] = (torque[w] - sign * np.append(terms.M[index] @ terms.S,
+                                                       terms.h[index])) / r
+        tractions.append(forward @ np.append(vdot, 1.0) + spin @ tau)
+    rate, com = np.array(rates), np.array(coms)
+    force = rate[:, :3] - pin.computeTotalMass(model) * model.gravity.linear
+    origin = np.column_stack((arrays["q"][:, :2], np.full(len(rate), support.floor)))
+    wrench = np.hstack((force, rate[:, 3:] + np.cross(com - origin, force)))
+    return _evaluate(support, arrays["q"], wrench, np.array(tractions), com, MU)
+
+
+@pytest.mark.parametrize("robot", [PAPER, TIAGO_WHEELS, SKID, PRO], ids=lambda r: r.name)
+def test_history_equals_the_sample_by_sample_loop_bit_for_bit(robot: Robot) -> None:
+    """contact_history (the reduced dynamics and the tyre maps as stacked products over the
+    samples) against the readable per-sample loop it replaces, at 20 random states and
+    torques (seed 41): equal bit for bit (each stacked product is its sample's own matmul)."""
+    from wmm.dynamics.contact import CONTACT_ARRAYS, contact_history
+
+    states = _random_states(robot, 20, 41)
+    arrays = {name: np.array([state[k] for state in states])
+              for k, name in enumerate(("q", "v", "tau"))}
+    history, reference = contact_history(robot, arrays, MU), _history_sample_by_sample(
+        robot, arrays)
+    for name in CONTACT_ARRAYS:
+        assert np.array_equal(history[name], reference[name], equal_nan=True), name

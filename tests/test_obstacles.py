@@ -302,3 +302,45 @@ def test_obstacle_shapes_follow_the_motion() -> None:
     assert post.moves and post.kind == "cylinder" and post.size == (0.4, 4.5)
     np.testing.assert_allclose(post.poses[:, :3, 3], [[2.5, -2.5 + 0.3 * tk, 2.0] for tk in t],
                                atol=1e-15)
+
+
+def test_the_clearance_call_measures_as_the_pairs_path(robot: wmm.Robot) -> None:
+    """ObstacleDistances.clearance at a new state (one compiled call: the placements, the
+    waypoints' included, and the least ρ) against ``_update(least=True)``, the pairs path it
+    stands for, on another instance: equal bit for bit at 60 random states and times (seed 5;
+    a box, a drifting sphere, a cylinder walking waypoints, the first times on its waypoints),
+    and within 1e-9 m of coal's least distance (a penetration: coal's on both, its EPA
+    tolerance apart); after it, the same state's distances and proximities (the Jacobians
+    computed then) are a fresh instance's, bit for bit (the pairs apart: coal's second
+    measurement of a penetrating pair may differ from its first, on the main branch too). The
+    last state's platform is inside the box: ρ < 0."""
+    world = parse_world([
+        {"shape": "box", "size": [0.4, 0.6, 0.5], "yaw": 30.0, "position": [1.9, 0.6, 0.5]},
+        {"shape": "sphere", "size": 0.25, "position": [1.5, -1.2, 2.5],
+         "velocity": [0.05, 0.3, 0.0]},
+        {"shape": "cylinder", "size": [0.2, 1.6],
+         "waypoints": [[0.0, 0.2, 1.3, 0.8], [2.0, 0.6, 0.9, 0.8], [4.0, 1.2, 1.0, 0.8]]}], "t")
+    fast, pairs, coal_path = (ObstacleDistances(robot, world), ObstacleDistances(robot, world),
+                              ObstacleDistances(robot, world, compiled=False))
+    rng = np.random.default_rng(5)
+    start = np.array([1.0, 0.0, 0.0, 0.3, -0.4])
+    times = [0.0, 2.0, 4.0, *rng.uniform(-1.0, 6.0, 57)]
+    states = [start + rng.uniform(-0.8, 0.8, 5) for _ in times]
+    states[-1] = np.array([1.9, 0.6, 0.0, 0.3, -0.4])  # the platform inside the box
+    for q, t in zip(states, times, strict=True):
+        pairs._update(q, t, least=True)
+        least = fast.clearance(q, t)
+        assert least == pairs._least
+        coal_least = coal_path.distances(q, t).min()
+        assert abs(least - coal_least) < 1e-9 if least > 0.0 else coal_least < 0.0
+        fresh = ObstacleDistances(robot, world)
+        rho, fresh_rho = fast.distances(q, t), fresh.distances(q, t)
+        assert np.array_equal(rho[fresh_rho > 0.0], fresh_rho[fresh_rho > 0.0])
+        if least <= 0.0:  # coal measures a penetrating pair anew: not always alike
+            continue
+        for mine, theirs in zip(fast.proximities(q, t, within=0.8),
+                                fresh.proximities(q, t, within=0.8), strict=True):
+            assert mine.distance == theirs.distance and mine.rate == theirs.rate
+            assert np.array_equal(mine.gradient, theirs.gradient)
+            assert np.array_equal(mine.point_jacobian, theirs.point_jacobian)
+    assert least < 0.0
