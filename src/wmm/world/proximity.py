@@ -185,16 +185,20 @@ def block(buffer, ints, number):
 
 # the blocks of _Shapes's buffers: float constants, integer constants, float work
 SIZES, BOUNDS, FIXED, STARTS, DRIFTS, TIMES, POINTS, WAYPOINT_DRIFTS, KINDS, FIRST, SECOND, \
-    CARRIERS, MOVERS, WAYPOINTED, SEGMENTS, PLACEMENTS, DISTANCE, NORMAL, BODY_POINT, \
-    OBSTACLE_POINT, REACH, VELOCITIES = range(22)
+    CARRIERS, MOVERS, WAYPOINTED, SEGMENTS, NEAREST, PLACEMENTS, DISTANCE, NORMAL, BODY_POINT, \
+    OBSTACLE_POINT, REACH, VELOCITIES = range(23)
 
 
 @njit(cache=True)
 def _least_distance(rotations, translations, floats, ints, work, flags, t):
     """Every shape placed at the joint placements (rotations, translations) and time t, and
-    every pair measured as far as the least ρ needs (pair_distances with reach ∞ and
-    ``shrink``): the blocks of _Shapes; flags: exact, unsolved per pair. Returns (pairs left
-    to coal, least ρ measured)."""
+    every pair measured as far as the least ρ needs: the blocks of _Shapes; flags: exact,
+    unsolved per pair. Returns (pairs left to coal, least ρ measured).
+
+    The pair nearest at the last call (NEAREST) first, alone: its ρ = U bounds the least ρ,
+    so the others run with reach U and ``shrink`` (pair_distances): each pair nearer than U
+    is measured (a solved GJK does not depend on its cutoff), the others keep lower bounds
+    ≥ U, and the least ρ is the one the pairs in their order give from reach ∞."""
     placements, waypointed = block(work, ints, PLACEMENTS), block(ints, ints, WAYPOINTED)[0]
     _place_shapes(placements, rotations, translations, block(ints, ints, CARRIERS)[0, 0],
                   block(floats, ints, FIXED), block(ints, ints, MOVERS)[0, 0],
@@ -203,16 +207,32 @@ def _least_distance(rotations, translations, floats, ints, work, flags, t):
                       waypointed[1], block(floats, ints, TIMES)[0, 0],
                       block(floats, ints, POINTS)[0], block(ints, ints, SEGMENTS)[0, 0],
                       block(floats, ints, WAYPOINT_DRIFTS)[0], t)
-    exact, reach = flags[0], block(work, ints, REACH)[0, 0]
+    exact, unsolved, reach = flags[0], flags[1], block(work, ints, REACH)[0, 0]
+    kinds, sizes, bounds = block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0], \
+        block(floats, ints, BOUNDS)[0, 0]
+    first, second = block(ints, ints, FIRST)[0, 0], block(ints, ints, SECOND)[0, 0]
+    distance, normal = block(work, ints, DISTANCE)[0, 0], block(work, ints, NORMAL)[0]
+    body_point, obstacle_point = block(work, ints, BODY_POINT)[0], \
+        block(work, ints, OBSTACLE_POINT)[0]
+    nearest = block(ints, ints, NEAREST)[0, 0]
     exact[:] = False
     reach[:] = np.inf
     shrink = len(reach) >= 0  # True, as a value: a literal would compile pair_distances anew
-    return pair_distances(
-        block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0],
-        block(floats, ints, BOUNDS)[0, 0], placements, block(ints, ints, FIRST)[0, 0],
-        block(ints, ints, SECOND)[0, 0], reach, shrink, block(work, ints, DISTANCE)[0, 0],
-        block(work, ints, NORMAL)[0], block(work, ints, BODY_POINT)[0],
-        block(work, ints, OBSTACLE_POINT)[0], exact, flags[1], GJK_TOLERANCE)
+    k = nearest[0]
+    if k < len(first):
+        pair_distances(kinds, sizes, bounds, placements, first[k:k + 1], second[k:k + 1],
+                       reach[k:k + 1], shrink, distance[k:k + 1], normal[k:k + 1],
+                       body_point[k:k + 1], obstacle_point[k:k + 1], exact[k:k + 1],
+                       unsolved[k:k + 1], GJK_TOLERANCE)
+        if exact[k]:
+            reach[:] = distance[k]
+    left, least = pair_distances(kinds, sizes, bounds, placements, first, second, reach,
+                                 shrink, distance, normal, body_point, obstacle_point, exact,
+                                 unsolved, GJK_TOLERANCE)
+    for m in range(len(first)):
+        if exact[m] and distance[m] == least:
+            nearest[0] = m
+    return left, least
 
 
 def _supporting_columns(model: pin.Model, joints: list[int]) -> np.ndarray:
@@ -229,9 +249,10 @@ class _Shapes:
     """The compiled path's flat arrays: every geometry's kind, size, bounding radius and
     placement (4 × 4; bodies from their joints' placements, read through live views of
     Pinocchio's data.oMi, obstacles from their motion), the pairs' measurements (ρ, n, the
-    witnesses, the reach asked for; exact and unsolved in ``flags``) and the obstacles'
-    velocities: views of the buffers ``floats``, ``ints``, ``work`` (``pack_blocks``, blocks
-    SIZES … VELOCITIES) that ``_least_distance`` reads in one call."""
+    witnesses, the reach asked for; exact and unsolved in ``flags``; the pair nearest at the
+    last ``_least_distance``) and the obstacles' velocities: views of the buffers ``floats``,
+    ``ints``, ``work`` (``pack_blocks``, blocks SIZES … VELOCITIES) that ``_least_distance``
+    reads in one call."""
 
     def __init__(self, geometry: pin.GeometryModel, parameters: list[tuple[int, np.ndarray]],
                  pairs: np.ndarray, joints: list[int], data: pin.Data, world: World,
@@ -261,13 +282,14 @@ class _Shapes:
              np.array([obstacle_ids[k] for k in self.movers], dtype=np.int64),
              np.array([[obstacle_ids[k] for k in self.waypointed], self.waypointed],
                       dtype=np.int64).reshape(2, -1),
-             np.cumsum([0, *[len(o.times) for o in walkers]], dtype=np.int64)],
+             np.cumsum([0, *[len(o.times) for o in walkers]], dtype=np.int64),
+             np.zeros(1, dtype=np.int64)],
             [placements, np.empty(count), np.empty((count, 3)), np.empty((count, 3)),
              np.empty((count, 3)), np.empty(count),
              np.array([o.velocity(0.0) for o in obstacles]).reshape(-1, 3)])
         (self.sizes, self.bounds, self.fixed, self.starts, self.drifts, self.times, self.points,
          self.waypoint_drifts, self.kinds, self.first, self.second, self.carriers,
-         self.mover_index, self.waypoint_index, self.segments, self.placements, self.distance,
+         self.mover_index, self.waypoint_index, self.segments, _, self.placements, self.distance,
          self.normal, self.body_point, self.obstacle_point, self.reach,
          self.velocities) = views
         self.flags = np.zeros((2, count), dtype=bool)
