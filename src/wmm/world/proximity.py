@@ -28,7 +28,10 @@ Two paths give ρ, n and the witnesses. When every control body is a box, cylind
 (the paper's robot, the skid steer) the compiled GJK of wmm.world.convex_distance measures all
 pairs of a state in one call, coal only the pairs it leaves unsolved (touching, penetrating);
 a robot with a mesh body uses coal's ``computeDistances`` throughout. The compiled ρ agree
-with coal's to its GJK tolerance (tests/test_convex_distance.py).
+with coal's to its GJK tolerance (tests/test_convex_distance.py). On the compiled path the
+clearance of a new state (the record of every step and sample) is one forward kinematics and
+one compiled call, ``_least_distance`` (the placements and the pairs, from the flat buffers of
+``pack_blocks``); the joint Jacobians are computed only when ``proximities`` needs them.
 
 ``ObstacleDistances.proximities(q, t)`` is the interface for constraint-based controllers
 (e.g. a CBF ρ̇ + α ρ ≥ 0 is linear in v through ``gradient``).
