@@ -6,7 +6,9 @@ outcome and extremes), once to load the compiled code, then ``--repeats`` times,
 two timings of one pin.aba call on the paper's robot (bench_dynamics.aba_call, best of batches).
 
 Prints ``outcome``, ``aba_us`` (the least of the baselines), ``run_wall_s`` (the least of the
-runs) and ``run_wall_over_aba``.
+runs), ``run_wall_over_aba``, and ``run_cpu_s`` and ``run_cpu_over_aba``: the least of the runs'
+process CPU times, which a machine shared with other work (load above its cores) stretches far
+less than their wall times.
 
 Usage: python benchmarks/bench_obstacle_run.py [--world random_03] [--planner apf] [--repeats 3]
 """
@@ -14,6 +16,7 @@ Usage: python benchmarks/bench_obstacle_run.py [--world random_03] [--planner ap
 from __future__ import annotations
 
 import argparse
+import time
 import timeit
 
 import numpy as np
@@ -36,15 +39,19 @@ def main() -> None:
         return min(timeit.repeat(aba, number=2000, repeat=5)) / 2000
 
     row = run(job)  # compiles or loads the kernels
-    bases, walls = [baseline()], []
+    bases, walls, cpus = [baseline()], [], []
     for _ in range(args.repeats):
+        started = time.process_time()
         row = run(job)
+        cpus.append(time.process_time() - started)
         walls.append(row["wall"])
         bases.append(baseline())
     print(f"outcome={row['outcome']}")
     print(f"aba_us={min(bases) * 1e6:.3f}")
     print(f"run_wall_s={min(walls):.3f}")
     print(f"run_wall_over_aba={min(walls) / min(bases):.3g}")
+    print(f"run_cpu_s={min(cpus):.3f}")
+    print(f"run_cpu_over_aba={min(cpus) / min(bases):.3g}")
 
 
 if __name__ == "__main__":
