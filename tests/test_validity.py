@@ -18,6 +18,8 @@ import pytest
 import wmm
 from wmm.dynamics.contact import standing_test, static_margin
 from wmm.planning import validity
+from wmm.planning.base_motion import base_motion
+from wmm.planning.configurations import Configurations
 from wmm.planning.validity import validity_test
 from wmm.world.obstacles import parse_world
 from wmm.world.proximity import ObstacleDistances
@@ -121,3 +123,50 @@ def test_robots_out_of_its_reach_keep_the_reference() -> None:
     """A robot with a mesh body (TIAGo's URDF) has no compiled check."""
     tiago = wmm.Robot.from_config("tiago")
     assert validity_test(tiago, ObstacleDistances(tiago, WORLD), None, 0.1, 0.0) is None
+
+
+def _asking(check, states: np.ndarray, asked: list[int]):
+    """The check, each state it is asked at recorded (its row in ``states``) in ``asked``."""
+    def undecided(q: np.ndarray) -> bool:
+        asked.append(next(k for k in range(len(states)) if np.array_equal(states[k], q)))
+        return check(q)
+
+    return undecided
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_a_batch_answers_as_the_states_checked_one_at_a_time(name: str) -> None:
+    """all_valid(states, order, undecided) is all(check(q) for q in the states in order), the
+    reference asked (``undecided``) exactly at the states the compiled check leaves to it, in
+    order, up to the first invalid one; planned_valid at a planned state (P_x, P_y, φ, θ) is
+    check at its configuration (wmm.planning.configurations). States at tip bounds equal to
+    some states' own margins make the reference decide some of them."""
+    robot = ROBOTS[name]
+    distances = ObstacleDistances(robot, WORLD)
+    states = np.array(_states(robot, 120, seed=9))
+    margins = [static_margin(robot, q) for q in states]
+    rng = np.random.default_rng(2)
+    configurations = Configurations(base_motion(robot), states[0], list(robot.arm_indices))
+    asked_somewhere = False
+    for upright in (float(np.quantile(margins, 0.1)), margins[3], margins[40]):
+        check = validity_test(robot, distances, upright, 0.05, 0.0)
+        assert check is not None
+        outcomes = [_outcome(check, q) for q in states]
+        answers = [check(q) for q in states]
+        for _ in range(30):
+            order = rng.permutation(len(states))[:rng.integers(1, len(states))]
+            asked: list[int] = []
+            expected = all(answers[k] for k in order.tolist())
+            assert check.all_valid(states, order, _asking(check, states, asked)) == expected
+            reached = order.tolist()[:next((i + 1 for i, k in enumerate(order.tolist())
+                                            if not answers[k]), len(order))]
+            assert asked == [k for k in reached if outcomes[k] >= validity.ASK_STANDING]
+            asked_somewhere |= bool(asked)
+        values = np.column_stack((np.array([base_motion(robot).point(q) for q in states]),
+                                  states[:, 2], states[:, list(robot.arm_indices)]))
+        scratch = np.empty(robot.model.nq)
+        for row in values:
+            q = configurations.of_values(row[None])[0]
+            assert check.planned_valid(row, configurations, scratch, check) == check(q)
+            assert scratch.tolist() == q.tolist()
+    assert asked_somewhere

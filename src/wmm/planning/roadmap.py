@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from time import perf_counter
 from typing import Any
@@ -53,8 +53,9 @@ import numpy as np
 from wmm.dynamics.contact import standing_test
 from wmm.model.robot import Robot
 from wmm.planning.base_motion import base_motion
+from wmm.planning.configurations import Configurations
 from wmm.planning.reference import reduced_steps
-from wmm.planning.shortcut import Rates, Shortcutter, polyline_from_path, shortcut
+from wmm.planning.shortcut import AllValid, Rates, Shortcutter, polyline_from_path, shortcut
 from wmm.planning.validity import validity_test
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances
@@ -117,6 +118,7 @@ class _Search:
         self.standing = None if upright is None else standing_test(robot, upright)
         compiled = None if self.distances is None else validity_test(
             robot, self.distances, upright, margin, time)
+        self.compiled = compiled
         self.test = self.reference_test if compiled is None else compiled
         """The validity of one q: compiled (wmm.planning.validity) where it can be, the same
         boolean."""
@@ -129,7 +131,10 @@ class _Search:
         are functions of q alone (coal's but within ~1e-6 m of the margin, where its GJK
         starts from its previous call's guess), so the answer is kept for q's exact values
         (OMPL's motion checks and the shortcuts' legs and turns meet the same states again:
-        10–20 % of the checks), up to ANSWERS_KEPT configurations."""
+        10–20 % of the checks), up to ANSWERS_KEPT configurations: a state met again answers
+        as it did first. With the compiled check the planners ask ``all_valid`` and
+        ``planned_stands``, which decide most states at once (functions of q: asked again,
+        they answer alike) and come here with the rest."""
         key = q.tobytes()
         answers = self.answers
         answer = answers.get(key)
@@ -138,6 +143,23 @@ class _Search:
                 answers.clear()
             answer = answers[key] = self.test(q)
         return answer
+
+    def all_valid(self, states: np.ndarray, order: np.ndarray) -> bool:
+        """Whether every states[k] (rows q), k in ``order``, stands (``stands``' answer, in
+        that order up to the first that does not); with the compiled check, in one call but
+        where it asks the reference (``stands`` then: the answers kept are those)."""
+        if self.compiled is None:
+            return all(self.stands(states[k]) for k in order.tolist())
+        return self.compiled.all_valid(states, order, self.stands)
+
+    def planned_stands(self, values: np.ndarray, configurations: Configurations,
+                       scratch: np.ndarray) -> bool:
+        """``stands`` at the configuration of the planned state ``values`` (P_x, P_y, φ, θ...:
+        an OMPL state's doubles); with the compiled check, in one call but where it asks the
+        reference (``stands`` then); ``scratch`` holds the configuration."""
+        if self.compiled is None:
+            return self.stands(configurations.of_values(values[None])[0])
+        return self.compiled.planned_valid(values, configurations, scratch, self.stands)
 
     def reference_test(self, q: np.ndarray) -> bool:
         """The tip margin by standing_test, then coal's obstacle test."""
@@ -170,16 +192,10 @@ class _Search:
             space = ob.CompoundStateSpace()
             space.addSubspace(base, 1.0)
             space.addSubspace(joints, 1.0)
-        build = _builder(np.array(q_a, dtype=float), arm)
-        platform, serialize = self.motion.platform, space.serialize
-        values = np.empty(space.getSerializationLength() // 8)
+        configurations = Configurations(self.motion, np.asarray(q_a, dtype=float), arm)
+        serialize, scratch = space.serialize, np.empty(len(q_a))
+        values = np.empty(space.getSerializationLength() // 8)  # (P_x, P_y, φ, the joints)
         handle = _handle(values)
-
-        def configuration(state: Any) -> np.ndarray:
-            serialize(handle, state)  # (P_x, P_y, φ, the joints): the state's doubles
-            px, py, yaw, *joints = values.tolist()
-            x, y = platform(px, py, yaw)
-            return build(x, y, yaw, joints if arm_free else None)
 
         def fill(state: Any, q: np.ndarray) -> None:
             pose = state[0] if arm_free else state
@@ -191,7 +207,8 @@ class _Search:
 
         def valid(state: Any) -> bool:
             self.checks += 1
-            return self.stands(configuration(state))
+            serialize(handle, state)
+            return self.planned_stands(values, configurations, scratch)
 
         information = ob.SpaceInformation(space)
         information.setStateValidityChecker(valid)
@@ -210,7 +227,11 @@ class _Search:
         setup.simplifySolution(max(time_limit - (perf_counter() - began), 1e-3))
         path = setup.getSolutionPath()
         path.interpolate(max(2, math.ceil(path.length() / self.resolution) + 1))
-        q = np.array([configuration(path.getState(i)) for i in range(path.getStateCount())])
+        states = np.empty((path.getStateCount(), len(values)))
+        for i in range(len(states)):
+            serialize(handle, path.getState(i))
+            states[i] = values
+        q = configurations.of_values(states)
         q[:, 2] = np.unwrap(q[:, 2])
         return q
 
@@ -309,7 +330,7 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
         shortcut_plans = [(_full_speed_time(robot, q, rates), None, q, kept)
                           for q, kept in finalists]
     else:
-        shortcut_plans = [(*_turn_drive_turn(robot, q, search.stands, search.distances,
+        shortcut_plans = [(*_turn_drive_turn(robot, q, search.all_valid, search.distances,
                                              resolution, rates, shortcuts, rng), kept)
                           for q, kept in finalists]
     _, legs, dense, kept_stowed = min(shortcut_plans, key=lambda plan: plan[0])
@@ -324,27 +345,6 @@ def _handle(buffer: np.ndarray) -> Any:
     capsule.restype, capsule.argtypes = ctypes.py_object, [ctypes.c_void_p, ctypes.c_char_p,
                                                           ctypes.c_void_p]
     return capsule(buffer.ctypes.data, b"nb_handle", None)
-
-
-def _builder(template: np.ndarray, arm: list[int]
-             ) -> Callable[[float, float, float, Sequence[float] | None], np.ndarray]:
-    """q from (x, y, φ) and the driven joints' values (None: the template's), the other
-    coordinates the template's; made from a list (cheaper than an array's copy and index
-    assignment, the same numbers), at once where the joints are all of q after (x, y, φ)."""
-    row = template.tolist()
-    whole = arm == list(range(3, len(row)))
-
-    def build(x: float, y: float, yaw: float, joints: Sequence[float] | None) -> np.ndarray:
-        if whole and joints is not None:
-            return np.array([x, y, yaw, *joints])
-        values = row.copy()
-        values[0], values[1], values[2] = x, y, yaw
-        if joints is not None:
-            for index, value in zip(arm, joints, strict=True):
-                values[index] = value
-        return np.array(values)
-
-    return build
 
 
 def _full_speed_time(robot: Robot, q: np.ndarray, rates: Rates) -> float:
@@ -382,7 +382,7 @@ def _reach(distances: ObstacleDistances | None, robot: Robot) -> Callable[[np.nd
     return reach
 
 
-def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], bool],
+def _turn_drive_turn(robot: Robot, q: np.ndarray, all_valid: AllValid,
                      distances: ObstacleDistances | None, resolution: float, rates: Rates,
                      shortcuts: int, rng: np.random.Generator
                      ) -> tuple[float, int | None, np.ndarray]:
@@ -391,18 +391,13 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, valid: Callable[[np.ndarray], 
     (the time at full speed, None, q) if q cannot be made one (a Reeds–Shepp step whose turn in
     place would graze the margin)."""
     arm, motion = list(robot.arm_indices), base_motion(robot)
-    build = _builder(q[0], arm)
-
-    def configuration(px: float, py: float, heading: float, joints: list[float]) -> np.ndarray:
-        return build(*motion.platform(px, py, heading), heading, joints)
-
     reach_at = _reach(distances, robot)
     reach = max(reach_at(state) for state in q[::max(1, len(q) // 20)])
-    cutter = Shortcutter(valid, configuration, reach, resolution)
+    cutter = Shortcutter(all_valid, Configurations(motion, q[0], arm), reach, resolution)
     points = np.array([motion.point(state) for state in q])
     try:
         line = polyline_from_path(cutter, points, q[:, arm], q[:, 2], spacing=0.25)
     except ValueError:
         return _full_speed_time(robot, q, rates), None, q
     line = shortcut(cutter, line, rates, shortcuts, rng)
-    return line.duration(rates), len(line.points) - 1, np.array(cutter.dense(line))
+    return line.duration(rates), len(line.points) - 1, cutter.dense(line)

@@ -36,14 +36,13 @@ import numpy as np
 
 from wmm.planning.base_motion import wrap_angle
 
-Valid = Callable[[np.ndarray], bool]
-"""Whether a configuration q (rows of the plan's layout) is collision-free with the margin."""
-Configure = Callable[[float, float, float, list[float]], np.ndarray]
-"""q from P = (x, y), the heading and the driven joints' values."""
-Steps = tuple[list[float], Callable[[float], np.ndarray]]
-"""A leg's or a turn's checked steps: their parameters (fractions of the leg, headings of the
-turn) and the configuration at a parameter (its numbers as Python floats: the same arithmetic
-as the arrays', at less cost)."""
+AllValid = Callable[[np.ndarray, np.ndarray], bool]
+"""Whether every configuration q_k (rows of the plan's layout), k in the order given, is
+collision-free with the margin (checked in that order up to the first that is not)."""
+Configure = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""q_k (rows) from the points P_k (n × 2), the headings (n) and the driven joints' values."""
+States = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""A leg's or a turn's checked states: their points P, headings and driven joints (rows)."""
 
 
 @dataclass(frozen=True)
@@ -119,49 +118,37 @@ class Polyline:
 class Shortcutter:
     """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
 
-    def __init__(self, valid: Valid, to_configuration: Configure, body_radius: float,
+    def __init__(self, all_valid: AllValid, configurations: Configure, body_radius: float,
                  resolution: float):
-        self.valid, self.configuration = valid, to_configuration
+        self.all_valid, self.configurations = all_valid, configurations
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
         self._cache: dict[tuple[str, bytes], bool] = {}
 
     def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
-            jb: np.ndarray) -> Steps:
-        """The configurations along a leg (P from a to b at a fixed heading, joints ja → jb),
-        as the fractions w ∈ [0, 1] and the configuration at a fraction."""
+            jb: np.ndarray) -> States:
+        """The states along a leg: P from a to b at a fixed heading, joints ja → jb, at the
+        fractions w ∈ [0, 1] of the leg."""
         steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
                                      np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
-        (ax, ay), (tx, ty) = a.tolist(), (b - a).tolist()
-        start, turning = ja.tolist(), (jb - ja).tolist()
-        return (np.linspace(0.0, 1.0, steps + 1).tolist(),
-                lambda w: self.configuration(ax + tx * w, ay + ty * w, heading, [
-                    j + d * w for j, d in zip(start, turning, strict=True)]))
+        w = np.linspace(0.0, 1.0, steps + 1)[:, None]
+        return a + w * (b - a), np.full(steps + 1, heading), ja + w * (jb - ja)
 
-    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> Steps:
-        """The configurations along a turn in place, as the headings and the configuration at
-        a heading."""
+    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> States:
+        """The states along a turn in place at P = p, from heading ``start`` to ``end``."""
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        (x, y), values = p.tolist(), joints.tolist()
-        return (np.linspace(start, end, steps + 1).tolist(),
-                lambda heading: self.configuration(x, y, heading, values))
+        return (np.tile(p, (steps + 1, 1)), np.linspace(start, end, steps + 1),
+                np.tile(joints, (steps + 1, 1)))
 
-    def clear(self, states: Callable[..., Steps], *motion: Any) -> bool:
+    def clear(self, states: Callable[..., States], *motion: Any) -> bool:
         """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
-        (every 8th first, then all), each configuration made when first checked, cached by the
-        motion's numbers."""
+        (every 8th first, then the others), cached by the motion's numbers."""
         tag = (states.__name__, np.hstack(motion).tobytes())
         if tag not in self._cache:
-            values, make = states(*motion)
-            made: dict[int, np.ndarray] = {}
-
-            def state(k: int) -> np.ndarray:
-                if k not in made:
-                    made[k] = make(values[k])
-                return made[k]
-
-            self._cache[tag] = all(self.valid(state(k)) for k in
-                                   [*range(0, len(values), 8), *range(len(values))])
+            q = self.configurations(*states(*motion))
+            coarse = np.arange(len(q)) % 8 == 0
+            self._cache[tag] = self.all_valid(q, np.r_[np.flatnonzero(coarse),
+                                                       np.flatnonzero(~coarse)])
         return self._cache[tag]
 
     def polyline_clear(self, line: Polyline) -> list[int]:
@@ -177,18 +164,18 @@ class Shortcutter:
                 bad.append(k)
         return bad
 
-    def dense(self, line: Polyline) -> list[np.ndarray]:
-        """The whole path, densely: turn, leg, turn, ..., turn."""
+    def dense(self, line: Polyline) -> np.ndarray:
+        """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
         headings, turns = line.headings(), line.turns()
-        out: list[np.ndarray] = []
+        parts: list[np.ndarray] = []
         for k in range(len(line.points)):
-            angles, turn = self.turn(line.points[k], *turns[k], line.joints[k])
-            out += [turn(h) for h in (angles[1:] if out else angles)]
+            turn = self.configurations(*self.turn(line.points[k], *turns[k], line.joints[k]))
+            parts.append(turn[1:] if parts else turn)
             if k < len(headings):
-                fractions, leg = self.leg(line.points[k], line.points[k + 1], headings[k],
-                                          line.joints[k], line.joints[k + 1])
-                out += [leg(w) for w in fractions[1:]]
-        return out
+                parts.append(self.configurations(*self.leg(
+                    line.points[k], line.points[k + 1], headings[k], line.joints[k],
+                    line.joints[k + 1]))[1:])
+        return np.vstack(parts)
 
 
 def polyline_from_path(shortcutter: Shortcutter, points: np.ndarray, joints: np.ndarray,

@@ -39,6 +39,7 @@ from numba import njit
 
 from wmm.dynamics.contact import MARGIN_ROUNDING, robot_support, static_margin
 from wmm.model.robot import Robot
+from wmm.planning.configurations import Configurations, configure
 from wmm.world.convex_distance import CLEAR, COLLIDING, pairs_clear
 from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
 
@@ -175,6 +176,27 @@ def _check(q, matrices, rows, indices, bound, margin, simplex):
     return INVALID if clearance == COLLIDING else ASK_CLEARANCE
 
 
+@njit(cache=True)
+def _check_planned(values, template, arm, offset, axle, q, matrices, rows, indices, bound,
+                   margin, simplex):
+    """``_check`` at q, the configuration of the planned state ``values`` = (P_x, P_y, φ, θ...)
+    (wmm.planning.configurations, written to q)."""
+    configure(q, values[0], values[1], values[2], values[3:], template, arm, offset, axle)
+    return _check(q, matrices, rows, indices, bound, margin, simplex)
+
+
+@njit(cache=True)
+def _first_not_valid(states, order, start, matrices, rows, indices, bound, margin, simplex):
+    """(position, outcome): the first position ≥ ``start`` of ``order`` whose state (a row of
+    ``states``) ``_check`` does not find VALID, and that outcome; (len(order), VALID) if none."""
+    for position in range(start, len(order)):
+        outcome = _check(states[order[position]], matrices, rows, indices, bound, margin,
+                         simplex)
+        if outcome != VALID:
+            return position, outcome
+    return len(order), VALID
+
+
 class _Validity:
     """The compiled check of one robot among one world's obstacles at one time and margin.
 
@@ -229,9 +251,37 @@ class _Validity:
             return False
         return self.distances.clear(q, self.time, self.margin)
 
+    def planned_valid(self, values: np.ndarray, configurations: Configurations, q: np.ndarray,
+                      undecided: Callable[[np.ndarray], bool]) -> bool:
+        """Whether the configuration of the planned state ``values`` = (P_x, P_y, φ, θ...)
+        (written to q) is valid: one compiled call, and ``undecided`` (the reference, as
+        ``__call__`` asks it) at a copy of q where it does not decide."""
+        outcome = _check_planned(values, configurations.template, configurations.arm,
+                                 configurations.offset, configurations.axle, q, self.matrices,
+                                 self.rows, self.indices, self.bound, self.margin, self.simplex)
+        if outcome == VALID or outcome == INVALID:
+            return outcome == VALID
+        return undecided(q.copy())
+
+    def all_valid(self, states: np.ndarray, order: np.ndarray,
+                  undecided: Callable[[np.ndarray], bool]) -> bool:
+        """Whether every state states[k] (rows q), k in ``order``, is valid, checked in that
+        order up to the first that is not: one compiled call for the states it decides, and
+        ``undecided`` (the reference, as ``__call__`` asks it) at each state it leaves to it."""
+        position = 0
+        while True:
+            position, outcome = _first_not_valid(states, order, position, self.matrices,
+                                                 self.rows, self.indices, self.bound,
+                                                 self.margin, self.simplex)
+            if outcome == VALID:
+                return True
+            if outcome == INVALID or not undecided(states[order[position]]):
+                return False
+            position += 1
+
 
 def validity_test(robot: Robot, distances: ObstacleDistances, upright: float | None,
-                  margin: float, time: float) -> Callable[[np.ndarray], bool] | None:
+                  margin: float, time: float) -> _Validity | None:
     """q ↦ (upright is None or static_margin(robot, q) ≥ upright) and distances.clear(q, time,
     margin), the same boolean at every q, compiled (module docstring); None where the robot's
     joints or bodies are not supported."""

@@ -1,0 +1,75 @@
+"""Configurations of planned states, a batch at a time, compiled.
+
+A planned state is (P, φ, θ): the point the planner moves (wmm.planning.base_motion: the axle
+midpoint P = C + R(φ) o of a base with an axle, the platform point C of a holonomic one), the
+heading and the driven joints' values. Its configuration q is a template's (the coordinates
+the plan does not move) with
+
+    (q_x, q_y) = P − R(φ) o  (an axle; P itself for a holonomic base),  q_φ = φ,  q_arm = θ,
+
+    R(φ) o = (cos φ o_x − sin φ o_y, sin φ o_x + cos φ o_y),
+
+the arithmetic of AxleMotion.platform in the same order with the same cos and sin (libm's, as
+Python's math module), so every q is the one the planners made a float at a time, bit for bit
+(tests/test_planning.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from wmm.planning.base_motion import AxleMotion, BaseMotion
+
+
+@njit(cache=True)
+def configure(out, px, py, phi, joints, template, arm, offset, axle):
+    """out = the configuration of (P = (px, py), φ = phi, θ = joints) (module docstring); with
+    no joints (an empty array) the template's stay."""
+    out[:] = template
+    if axle:
+        cos, sin = math.cos(phi), math.sin(phi)
+        out[0] = px - (cos * offset[0] - sin * offset[1])
+        out[1] = py - (sin * offset[0] + cos * offset[1])
+    else:
+        out[0], out[1] = px, py
+    out[2] = phi
+    for j in range(len(joints)):
+        out[arm[j]] = joints[j]
+
+
+@njit(cache=True)
+def _configurations(points, headings, joints, template, arm, offset, axle, out):
+    """out[k] = the configuration of (points[k], headings[k], joints[k])."""
+    for k in range(len(out)):
+        configure(out[k], points[k, 0], points[k, 1], headings[k], joints[k], template, arm,
+                  offset, axle)
+
+
+class Configurations:
+    """(P_k, φ_k, θ_k) rows ↦ configurations q_k of one robot's layout (module docstring)."""
+
+    def __init__(self, motion: BaseMotion, template: np.ndarray, arm: list[int]):
+        self.axle = isinstance(motion, AxleMotion)
+        self.offset = np.array(motion.offset if isinstance(motion, AxleMotion) else (0.0, 0.0),
+                               dtype=float)
+        self.template = np.array(template, dtype=float)
+        self.arm = np.array(arm, dtype=np.int64)
+
+    def __call__(self, points: np.ndarray, headings: np.ndarray,
+                 joints: np.ndarray) -> np.ndarray:
+        """q_k (rows) of the planned points (n × 2), headings (n) and joints (n × driven, or
+        n × 0: the template's)."""
+        out = np.empty((len(headings), len(self.template)))
+        _configurations(np.ascontiguousarray(points, dtype=float),
+                        np.ascontiguousarray(headings, dtype=float),
+                        np.ascontiguousarray(joints, dtype=float), self.template, self.arm,
+                        self.offset, self.axle, out)
+        return out
+
+    def of_values(self, values: np.ndarray) -> np.ndarray:
+        """q_k (rows) of rows (P_x, P_y, φ, θ...): an OMPL state's doubles (wmm.planning.roadmap;
+        without θ the template's joints)."""
+        return self(values[:, :2], values[:, 2], values[:, 3:])

@@ -1,0 +1,81 @@
+"""Planned states made configurations a batch at a time (wmm.planning.configurations) and the
+shortcutter's legs and turns (wmm.planning.shortcut.Shortcutter) as arrays.
+
+Truth from outside the code under test: the formulation the planners used a float at a time
+before — q from the template's list, (x, y) = BaseMotion.platform(P_x, P_y, φ) in Python floats,
+a leg's states ax + tx·w, j + d·w at the fractions w of np.linspace, a turn's at its headings.
+Asserted bit for bit (no tolerance): the planners' answers are kept for q's exact bytes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import wmm
+from wmm.planning.base_motion import base_motion
+from wmm.planning.configurations import Configurations
+from wmm.planning.shortcut import Shortcutter
+
+ROBOTS = {name: wmm.Robot.from_config(name) for name in ("paper", "skid_ur5", "omni_ur5",
+                                                          "tiago_pro_boxes")}
+
+
+def _one_at_a_time(robot: wmm.Robot, template: np.ndarray, px: float, py: float, phi: float,
+                   joints: list[float] | None) -> np.ndarray:
+    """The planners' former q: platform in Python floats, the driven joints set one by one."""
+    values = template.tolist()
+    values[0], values[1] = base_motion(robot).platform(px, py, phi)
+    values[2] = phi
+    for index, value in zip(robot.arm_indices, joints or [], strict=False):
+        values[index] = value
+    return np.array(values)
+
+
+def _bits(q: np.ndarray) -> list[int]:
+    return np.ascontiguousarray(q).view(np.int64).ravel().tolist()
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_a_batch_of_planned_states_is_the_configurations_made_one_at_a_time(name: str) -> None:
+    """500 random planned states (headings over ±4π, points over ±20 m), the arm free and held
+    (no joints: the template's), bit for bit."""
+    robot = ROBOTS[name]
+    rng = np.random.default_rng(7)
+    template = robot.random_configuration(rng)
+    arm = list(robot.arm_indices)
+    configurations = Configurations(base_motion(robot), template, arm)
+    points = rng.uniform(-20.0, 20.0, (500, 2))
+    headings = rng.uniform(-4 * math.pi, 4 * math.pi, 500)
+    joints = rng.uniform(-3.0, 3.0, (500, len(arm)))
+    free = configurations(points, headings, joints)
+    held = configurations.of_values(np.column_stack((points, headings)))
+    for k in range(500):
+        (px, py), phi = points[k].tolist(), float(headings[k])
+        assert _bits(free[k]) == _bits(_one_at_a_time(robot, template, px, py, phi,
+                                                      joints[k].tolist()))
+        assert _bits(held[k]) == _bits(_one_at_a_time(robot, template, px, py, phi, None))
+
+
+def test_legs_and_turns_are_the_states_made_one_at_a_time() -> None:
+    """A leg's states are P = a + w (b − a), θ = θ_a + w (θ_b − θ_a) at w of np.linspace(0, 1),
+    a turn's P and θ fixed at np.linspace(start, end): 200 random ones, bit for bit."""
+    rng = np.random.default_rng(3)
+    cutter = Shortcutter(lambda q, order: True, lambda p, h, j: p, 0.7, 0.01)
+    for _ in range(200):
+        a, b = rng.uniform(-5.0, 5.0, (2, 2))
+        ja, jb = rng.uniform(-2.0, 2.0, (2, 2))
+        heading, start, end = rng.uniform(-7.0, 7.0, 3).tolist()
+        points, headings, joints = cutter.leg(a, b, heading, ja, jb)
+        fractions = np.linspace(0.0, 1.0, len(headings)).tolist()
+        (ax, ay), (tx, ty) = a.tolist(), (b - a).tolist()
+        assert points.tolist() == [[ax + tx * w, ay + ty * w] for w in fractions]
+        assert joints.tolist() == [[j + d * w for j, d in zip(ja.tolist(), (jb - ja).tolist(),
+                                                              strict=True)] for w in fractions]
+        assert headings.tolist() == [heading] * len(fractions)
+        points, headings, joints = cutter.turn(a, start, end, ja)
+        assert headings.tolist() == np.linspace(start, end, len(headings)).tolist()
+        assert points.tolist() == [a.tolist()] * len(headings)
+        assert joints.tolist() == [ja.tolist()] * len(headings)
