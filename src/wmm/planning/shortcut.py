@@ -28,6 +28,7 @@ farthest body point ``resolution``). The result is densified for the timing pass
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -88,18 +89,21 @@ class Polyline:
     def headings(self) -> list[float]:
         """Each leg's heading, unwrapped so that each turn is the shorter way round."""
         out, previous = [], self.start_heading
-        for a, b, hint in zip(self.points[:-1], self.points[1:], self.hints[:-1], strict=True):
-            d = b - a
-            if np.hypot(*d) > 1e-9:
-                ahead = math.atan2(d[1], d[0])
+        steps = np.diff(self.points, axis=0)
+        moving = (np.hypot(steps[:, 0], steps[:, 1]) > 1e-9).tolist()
+        for (dx, dy), hint, moves in zip(steps.tolist(), self.hints[:-1].tolist(), moving,
+                                         strict=True):
+            if moves:
+                ahead = math.atan2(dy, dx)
                 facing = ahead if abs(wrap_angle(ahead - hint)) <= math.pi / 2 else ahead + math.pi
                 previous = previous + wrap_angle(facing - previous)
             out.append(previous)
         return out
 
-    def turns(self) -> list[tuple[float, float]]:
-        """(from, to) heading at every vertex (unwrapped: to − from is the turn in place)."""
-        legs = self.headings()
+    def turns(self, legs: list[float] | None = None) -> list[tuple[float, float]]:
+        """(from, to) heading at every vertex (unwrapped: to − from is the turn in place);
+        ``legs``: the headings if made already."""
+        legs = self.headings() if legs is None else legs
         before = [self.start_heading, *legs]
         after = [*legs, legs[-1] + wrap_angle(self.goal_heading - legs[-1]) if legs
                  else self.goal_heading]
@@ -142,8 +146,10 @@ class Shortcutter:
 
     def clear(self, states: Callable[..., States], *motion: Any) -> bool:
         """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
-        (every 8th first, then the others), cached by the motion's numbers."""
-        tag = (states.__name__, np.hstack(motion).tobytes())
+        (every 8th first, then the others), cached by the motion's numbers (their doubles'
+        bytes, as np.hstack(motion).tobytes())."""
+        tag = (states.__name__, b"".join([part.tobytes() if isinstance(part, np.ndarray)
+                                          else struct.pack("d", part) for part in motion]))
         if tag not in self._cache:
             q = self.configurations(*states(*motion))
             coarse = np.arange(len(q)) % 8 == 0
@@ -154,7 +160,8 @@ class Shortcutter:
     def polyline_clear(self, line: Polyline) -> list[int]:
         """Indices k of the legs k → k+1 that are not valid, with the turns at their ends."""
         bad = []
-        headings, turns = line.headings(), line.turns()
+        headings = line.headings()
+        turns = line.turns(headings)
         for k, heading in enumerate(headings):
             a, b, ja, jb = line.points[k], line.points[k + 1], line.joints[k], line.joints[k + 1]
             ok = self.clear(self.leg, a, b, heading, ja, jb) and all(
@@ -166,7 +173,8 @@ class Shortcutter:
 
     def dense(self, line: Polyline) -> np.ndarray:
         """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
-        headings, turns = line.headings(), line.turns()
+        headings = line.headings()
+        turns = line.turns(headings)
         parts: list[np.ndarray] = []
         for k in range(len(line.points)):
             turn = self.configurations(*self.turn(line.points[k], *turns[k], line.joints[k]))

@@ -27,6 +27,12 @@ the margin (its GJK starts from the previous call's guess: tests/test_validity.p
 asked as before, and its answer may depend on which states it was asked before. Supported:
 joints revolute or prismatic about any axis (one coordinate each) and primitive bodies
 (ObstacleDistances.compiled); ``validity_test`` is None otherwise.
+
+The planners' states come many at a time: ``all_valid`` checks a batch (a leg's or a turn's
+configurations, wmm.planning.shortcut) in a given order up to the first invalid state in one
+compiled call, ``planned_valid`` an OMPL state from its doubles (P, φ, θ), its configuration
+made in the same call (wmm.planning.configurations); both hand the caller's reference the
+states they leave to it, in order, and stop where it says invalid.
 """
 
 from __future__ import annotations
