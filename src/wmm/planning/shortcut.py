@@ -128,6 +128,10 @@ class Shortcutter:
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
         self._cache: dict[tuple[str, bytes], bool] = {}
+        self._fractions: dict[int, np.ndarray] = {}
+        """np.linspace(0, 1, n) as a column, by n (legs of the same count share it)."""
+        self._orders: dict[int, np.ndarray] = {}
+        """The coarse-to-fine order of n states, by n."""
 
     def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
             jb: np.ndarray) -> States:
@@ -135,14 +139,16 @@ class Shortcutter:
         fractions w ∈ [0, 1] of the leg."""
         steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
                                      np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
-        w = np.linspace(0.0, 1.0, steps + 1)[:, None]
+        w = self._fractions.get(steps + 1)
+        if w is None:
+            w = self._fractions[steps + 1] = np.linspace(0.0, 1.0, steps + 1)[:, None]
         return a + w * (b - a), np.full(steps + 1, heading), ja + w * (jb - ja)
 
     def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> States:
         """The states along a turn in place at P = p, from heading ``start`` to ``end``."""
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return (np.tile(p, (steps + 1, 1)), np.linspace(start, end, steps + 1),
-                np.tile(joints, (steps + 1, 1)))
+        return (np.repeat(p[None], steps + 1, axis=0), np.linspace(start, end, steps + 1),
+                np.repeat(joints[None], steps + 1, axis=0))
 
     def clear(self, states: Callable[..., States], *motion: Any) -> bool:
         """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
@@ -152,9 +158,12 @@ class Shortcutter:
                                           else struct.pack("d", part) for part in motion]))
         if tag not in self._cache:
             q = self.configurations(*states(*motion))
-            coarse = np.arange(len(q)) % 8 == 0
-            self._cache[tag] = self.all_valid(q, np.r_[np.flatnonzero(coarse),
-                                                       np.flatnonzero(~coarse)])
+            order = self._orders.get(len(q))
+            if order is None:
+                coarse = np.arange(len(q)) % 8 == 0
+                order = self._orders[len(q)] = np.r_[np.flatnonzero(coarse),
+                                                     np.flatnonzero(~coarse)]
+            self._cache[tag] = self.all_valid(q, order)
         return self._cache[tag]
 
     def polyline_clear(self, line: Polyline) -> list[int]:
