@@ -113,6 +113,25 @@ def task_jacobian_measure(J: np.ndarray) -> float:
     return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
 
 
+def constraint_residual(robot: Robot, terms: Terms) -> float:
+    """|A(q) q̇|, its largest entry (the record ``residual``; 0 with no constraint)."""
+    return float(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max(initial=0.0))
+
+
+def _standard_records(loop: ClosedLoop) -> dict[str, Recorder]:
+    """The readable loop's standard records, in their order: X, τ, V, detJ, residual,
+    wheel_speed."""
+    controller = loop.controller
+    return {
+        "X": lambda robot, terms, tau, t: terms.X,
+        "tau": lambda robot, terms, tau, t: tau,
+        "V": lambda robot, terms, tau, t: controller.lyapunov(terms),
+        "detJ": lambda robot, terms, tau, t: task_jacobian_measure(terms.J),
+        "residual": lambda robot, terms, tau, t: constraint_residual(robot, terms),
+        "wheel_speed": lambda robot, terms, tau, t: robot.wheel_speeds(terms.q, terms.v),
+    }
+
+
 class ClosedLoop:
     """The closed-loop right-hand side y ↦ ẏ, counting its evaluations: the readable path,
     for any controller (the compiled one, wmm.simulation.compiled, is tested against it)."""
@@ -183,7 +202,9 @@ class _Recorder:
     t and y = [q, v] go into arrays grown as needed. On the compiled loop one kernel call per
     sample gives the standard records and λ, as one row of a table (CompiledLoop.record); only
     other recorders (a controller's ``clearance``, the caller's) get the readable Terms. On the
-    readable loop every record of a sample is one row."""
+    readable loop every record (the standard ones too: X, τ, V, detJ, residual, wheel_speed)
+    is a Recorder. The Recorders' values of a sample are written straight into one row of
+    ``records``, laid out by the first sample (``layout``)."""
 
     def __init__(self, loop: ClosedLoop | CompiledLoop, extra: Mapping[str, Recorder],
                  on_sample: Callable[[float, np.ndarray], None] | None):
@@ -193,14 +214,22 @@ class _Recorder:
         self.readable = cast(ClosedLoop, loop)
         if self.fast and self.extra.get("lam") is lateral_force:
             del self.extra["lam"]  # the kernel's λ
+        self.recorders = self.extra if self.fast else {**_standard_records(self.readable),
+                                                       **self.extra}
         self.count = 0
         self.n_reduced = loop.robot.n_reduced
         size = loop.robot.nq + self.n_reduced
         self.t, self.y = np.zeros(0), np.zeros((0, size))
         self.table = np.zeros((0, self.fast.record_width if self.fast else 0))
-        self.rows: list[np.ndarray] = []
+        self.records = np.zeros((0, 0))
+        """The Recorders' rows (``layout``)."""
         self.layout: list[tuple[str, tuple[int, ...]]] = []
-        """(name, shape) of each record of ``rows``, in row order."""
+        """(name, shape) of each record of ``records``' rows, in row order."""
+        self._slots: list[tuple[Recorder, int, int]] | None = None
+        """Each Recorder and where its values go in a row: [start, stop), stop −1 a scalar
+        (None: not laid out yet)."""
+        self._row = np.zeros(0)
+        """flat_row's row (t, y, the records)."""
 
     def _reserve(self, n: int) -> None:
         """Room for n more samples (capacity doubled as needed)."""
@@ -208,7 +237,7 @@ class _Recorder:
         if needed <= len(self.t):
             return
         capacity = max(needed, 2 * len(self.t))
-        for name in ("t", "y", "table"):
+        for name in ("t", "y", "table", "records"):
             old = getattr(self, name)
             grown = np.empty((capacity, *old.shape[1:]))
             grown[:self.count] = old[:self.count]
@@ -230,54 +259,67 @@ class _Recorder:
         for j, t in enumerate(times.tolist()):
             y = self.y[start + j]
             if not self.fast:
-                self._append(self._readable(self.readable, t, y))
+                terms = self.readable.state_terms(t, y)
+                self._write(terms, self.readable.controller.torque(loop.robot, terms), t,
+                            start + j)
             elif self.extra:
                 tau = self.table[start + j, 4:4 + self.n_reduced].copy()
-                self._append(self._extra(self.fast.state_terms(t, y), tau, t))
+                self._write(self.fast.state_terms(t, y), tau, t, start + j)
             self.count += 1
             if self.on_sample:
                 self.on_sample(t, y[:loop.robot.nq])
 
-    def _readable(self, loop: ClosedLoop, t: float, y: np.ndarray) -> dict[str, np.ndarray]:
-        robot, controller = loop.robot, loop.controller
-        terms = loop.state_terms(t, y)
-        tau = controller.torque(robot, terms)
-        return {
-            "X": terms.X,
-            "tau": tau,
-            "V": np.asarray(controller.lyapunov(terms)),
-            "detJ": np.asarray(task_jacobian_measure(terms.J)),
-            "residual": np.asarray(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max(
-                initial=0.0)),
-            "wheel_speed": robot.wheel_speeds(terms.q, terms.v),
-            **self._extra(terms, tau, t),
-        }
+    def _write(self, terms: Terms, tau: np.ndarray, t: float, sample: int) -> None:
+        """The Recorders' values at this state into records[sample]; the first sample's lay
+        the row out."""
+        if self._slots is None:
+            robot = self.loop.robot
+            values = [np.asarray(record(robot, terms, tau, t), dtype=float)
+                      for record in self.recorders.values()]
+            self._lay_out(values)
+            self.records[sample] = np.concatenate([value.ravel() for value in values])
+        else:
+            self._fill(self.records[sample], terms, tau, t)
 
-    def _extra(self, terms: Terms, tau: np.ndarray, t: float) -> dict[str, np.ndarray]:
-        return {name: np.asarray(record(self.loop.robot, terms, tau, t), dtype=float)
-                for name, record in self.extra.items()}
+    def _lay_out(self, values: list[np.ndarray]) -> None:
+        """``layout`` and the row's slots from the first sample's values, ``records`` as wide."""
+        self._slots, start = [], 0
+        for (name, record), value in zip(self.recorders.items(), values, strict=True):
+            self.layout.append((name, value.shape))
+            self._slots.append((record, start, start + value.size if value.shape else -1))
+            start += value.size
+        self.records = np.empty((len(self.t), start))
 
-    def _append(self, row: dict[str, np.ndarray]) -> None:
-        if row:
-            self.rows.append(self._values(row))
-
-    def _values(self, row: dict[str, np.ndarray]) -> np.ndarray:
-        """The records of one sample as one vector (the first sets ``layout``)."""
-        values = [np.asarray(value, dtype=float) for value in row.values()]
-        if not self.layout:
-            self.layout = [(name, value.shape) for name, value in zip(row, values, strict=True)]
-        return np.concatenate([value.ravel() for value in values])
+    def _fill(self, row: np.ndarray, terms: Terms, tau: np.ndarray, t: float) -> None:
+        """The Recorders' values at this state into ``row``, laid out."""
+        robot = self.loop.robot
+        for record, start, stop in cast(list[tuple[Recorder, int, int]], self._slots):
+            if stop < 0:
+                row[start] = record(robot, terms, tau, t)
+            else:
+                row[start:stop] = np.ravel(record(robot, terms, tau, t))
 
     def flat_row(self, t: float, y: np.ndarray) -> np.ndarray:
         """The row ``flat`` would hold for the state y at t, recorded on the readable loop
-        without the buffers."""
-        return np.concatenate(((t,), y, self._values(self._readable(self.readable, t, y))))
+        without the buffers (the same array each call, overwritten by the next)."""
+        loop = self.readable
+        terms = loop.state_terms(t, y)
+        tau = loop.controller.torque(loop.robot, terms)
+        size = 1 + len(y)
+        if self._slots is None:
+            self._reserve(1)
+            self._write(terms, tau, t, self.count)
+            self._row = np.concatenate((np.zeros(size), self.records[self.count]))
+        else:
+            self._fill(self._row[size:], terms, tau, t)
+        row = self._row
+        row[0], row[1:size] = t, y
+        return row
 
     @property
     def floats(self) -> int:
         """Numbers per sample."""
-        return (1 + self.y.shape[1] + self.table.shape[1]
-                + (len(self.rows[0]) if self.rows else 0))
+        return 1 + self.y.shape[1] + self.table.shape[1] + self.records.shape[1]
 
     @property
     def last_time(self) -> float:
@@ -286,8 +328,7 @@ class _Recorder:
     def flat(self) -> np.ndarray:
         """The samples so far, one row each: t, y, the compiled loop's table, the records."""
         n = self.count
-        rows = np.array(self.rows[:n]) if self.layout else np.zeros((n, 0))
-        return np.hstack((self.t[:n, None], self.y[:n], self.table[:n], rows))
+        return np.hstack((self.t[:n, None], self.y[:n], self.table[:n], self.records[:n]))
 
     def split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
         """Rows laid out as ``flat``'s, as the named records (copies)."""
@@ -353,7 +394,6 @@ class _StepExtremes:
             return
         scratch = self.scratch
         scratch.count = 0
-        scratch.rows.clear()
         scratch.record(np.array(self.times), np.array(self.states))
         flat = scratch.flat()
         self._fold_flat(flat.min(axis=0), flat.max(axis=0))
