@@ -36,8 +36,9 @@ space of A), so f lies in that range; Aᵀ has full column rank (A full row rank
     λ = (A Aᵀ)⁻¹ A f,
 
 an m × m solve (m ≤ 3) instead of the (n + m)-square KKT solve, and no CRBA or RNEA call beyond
-the Terms'. It equals ``constrained_dynamics``'s λ to rounding (tests/test_kkt.py). With no
-constraint (m = 0, an omnidirectional base) λ is empty.
+the Terms'; its arithmetic is one compiled call (wmm.dynamics.multiplier_kernel: the numpy
+formulation's numbers). It equals ``constrained_dynamics``'s λ to rounding (tests/test_kkt.py).
+With no constraint (m = 0, an omnidirectional base) λ is empty.
 """
 
 from __future__ import annotations
@@ -47,7 +48,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wmm.dynamics.reduced import reduced_acceleration, solve_spd
 from wmm.model.robot import Robot, Terms
 
 
@@ -80,13 +80,17 @@ def constrained_dynamics(robot: Robot, q: np.ndarray, qdot: np.ndarray,
 def multiplier(robot: Robot, terms: Terms, tau: np.ndarray) -> float | np.ndarray:
     """λ = (A Aᵀ)⁻¹ A (B τ − M S v̇ − h) at the Terms' state, v̇ the reduced dynamics' (module
     docstring); a float for m = 1, else an array (empty for m = 0), as ConstrainedMotion.lam."""
+    from wmm.dynamics.multiplier_kernel import DPOSV, multiplier_values  # numba: λ's records
+
     A = robot.constraint_matrix(terms.q)
     m = len(A)
     if m == 0:
         return np.zeros(0)
-    vdot = reduced_acceleration(robot, terms, tau)
-    force = robot.input_matrix(terms.q) @ tau - terms.M @ (terms.S @ vdot) - terms.h
-    lam = solve_spd(A @ A.T, A @ force)
+    lam, info = multiplier_values(DPOSV, A, robot.input_matrix(terms.q),
+                                  np.asarray(tau, dtype=float), terms.S, terms.M, terms.h,
+                                  terms.reduced_mass, terms.reduced_bias, robot.reduced_input)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix not positive definite (dposv info={info})")
     return float(lam[0]) if m == 1 else lam
 
 

@@ -114,8 +114,11 @@ def task_jacobian_measure(J: np.ndarray) -> float:
 
 
 def constraint_residual(robot: Robot, terms: Terms) -> float:
-    """|A(q) q̇|, its largest entry (the record ``residual``; 0 with no constraint)."""
-    return float(np.abs(robot.constraint_matrix(terms.q) @ terms.qdot).max(initial=0.0))
+    """|A(q) q̇|, its largest entry (the record ``residual``; 0 with no constraint), compiled
+    (wmm.dynamics.multiplier_kernel)."""
+    from wmm.dynamics.multiplier_kernel import residual_value  # numba: where it is recorded
+
+    return float(residual_value(robot.constraint_matrix(terms.q), terms.qdot))
 
 
 def _standard_records(loop: ClosedLoop) -> dict[str, Recorder]:
