@@ -327,19 +327,18 @@ class Robot:
 
     def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
-        with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base)."""
+        with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base;
+        the rows from the wheel Jacobians: wmm.model.wheel_rows)."""
         q = self._vector(q, self.nq, "q")
         key = q.tobytes()
         if self._constraint_cache is not None and self._constraint_cache[0] == key:
             return self._constraint_cache[1].copy()  # a sample's residual, then its λ
+        from wmm.model.wheel_rows import constraint_rows  # numba: where A is asked for
+
         right, left = self._wheel_jacobians(q)
-        c, s = math.cos(q[_YAW]), math.sin(q[_YAW])
-        forward, lateral = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
-        rows = [lateral @ (right[:3] + left[:3]) / 2]
-        if self.wheel_indices:
-            r = self.axle.wheel_radius
-            rows += [forward @ J[:3] - r * lateral @ J[3:] for J in (right, left)]
-        A = np.array(rows)
+        A = np.empty((self.n_constraints, self.nv))
+        constraint_rows(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]), self.axle.wheel_radius,
+                        bool(self.wheel_indices), A)
         self._constraint_cache = (key, A)
         return A.copy()
 
@@ -358,14 +357,16 @@ class Robot:
     def input_matrix(self, q: np.ndarray) -> np.ndarray:
         """B(q), n × (n − m), for τ = [τ_r, τ_l, arm torques] (eq. 9; see wmm.model.base).
 
-        Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r. Wheel joints: the
-        constant column σ_w e_ψw (the torque on the wheel joint)."""
+        Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r (wmm.model.wheel_rows).
+        Wheel joints: the constant column σ_w e_ψw (the torque on the wheel joint)."""
         q = self._vector(q, self.nq, "q")
         B = self._input_template.copy()
         if not self.wheel_indices:
-            heading = np.array([math.cos(q[_YAW]), math.sin(q[_YAW]), 0.0])
-            for column, jacobian in enumerate(self._wheel_jacobians(q)):
-                B[:, column] = heading @ jacobian[:3] / self.axle.wheel_radius
+            from wmm.model.wheel_rows import wheel_columns  # numba: where B is asked for
+
+            right, left = self._wheel_jacobians(q)
+            wheel_columns(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
+                          self.axle.wheel_radius, B)
         return B
 
     def reduced_input_matrix(self) -> np.ndarray:
