@@ -389,7 +389,8 @@ class Robot:
         q = self._vector(q, self.nq, "q")
         v = self._vector(v, self.n_reduced, "v")
         r, b = self.axle.wheel_radius, self.axle.half_track
-        return np.array([(v[0] + b * v[1]) / r, (v[0] - b * v[1]) / r])
+        v1, v2 = v[:2].tolist()  # Python floats: the same IEEE arithmetic, without numpy's scalars
+        return np.array([(v1 + b * v2) / r, (v1 - b * v2) / r])
 
     # ---- dynamics (Pinocchio) ---------------------------------------------------------------
 
