@@ -42,21 +42,21 @@ def _call_lapack(typingctx, function, uplo, n, nrhs, a, lda, b, ldb, info):
 
 @njit(cache=True)
 def _solve_spd(dposv, matrix, rhs):
-    """(x, info): x with matrix @ x = rhs by dposv on the upper triangle (info ≠ 0: not
-    positive definite)."""
+    """(factor, x, info) as scipy's lapack.dposv(matrix, rhs): x with matrix @ x = rhs from
+    the upper triangle, its Cholesky factor (column-major), info ≠ 0 if not positive definite.
+    Every buffer dposv writes or reads is used after the call (alive through it)."""
     n = matrix.shape[0]
     factor = np.empty(n * n)  # column-major, as scipy's wrapper copies it
     for j in range(n):
         for i in range(n):
             factor[j * n + i] = matrix[i, j]
     x = rhs.copy()
-    upper = np.array([ord("U")], dtype=np.uint8)
-    sizes = np.array([n, 1, n, n, 0], dtype=np.int32)  # n, nrhs, lda, ldb, info
-    _call_lapack(dposv, upper.ctypes.data, sizes[0:].ctypes.data, sizes[1:].ctypes.data,
-                 factor.ctypes.data, sizes[2:].ctypes.data, x.ctypes.data,
-                 sizes[3:].ctypes.data, sizes[4:].ctypes.data)
-    info = sizes[4] + 0 * (upper[0] + factor[0])  # the buffers live until the call returns
-    return x, info
+    # n, nrhs, lda, ldb, info, uplo ('U' in the first byte of a little-endian int32)
+    arguments = np.array([n, 1, n, n, 0, ord("U")], dtype=np.int32)
+    _call_lapack(dposv, arguments[5:].ctypes.data, arguments[0:].ctypes.data,
+                 arguments[1:].ctypes.data, factor.ctypes.data, arguments[2:].ctypes.data,
+                 x.ctypes.data, arguments[3:].ctypes.data, arguments[4:].ctypes.data)
+    return factor, x, arguments[4]
 
 
 @njit(cache=True)
@@ -71,11 +71,12 @@ def _product(matrix, vector):
 def multiplier_values(dposv, A, B, tau, S, M, h, reduced_mass, reduced_bias, reduced_input):
     """(λ, info): λ = (A Aᵀ)⁻¹ A (B τ − M S v̇ − h) for m ≥ 1 rows of A; info ≠ 0 if Sᵀ M S
     or A Aᵀ is not positive definite. ``dposv``: DPOSV."""
-    vdot, info = _solve_spd(dposv, reduced_mass, _product(reduced_input, tau) - reduced_bias)
+    _, vdot, info = _solve_spd(dposv, reduced_mass, _product(reduced_input, tau) - reduced_bias)
     if info != 0:
         return vdot, info
     force = _product(B, tau) - _product(M, _product(S, vdot)) - h
-    return _solve_spd(dposv, np.dot(A, A.T), _product(A, force))
+    _, lam, info = _solve_spd(dposv, np.dot(A, A.T), _product(A, force))
+    return lam, info
 
 
 @njit(cache=True)
