@@ -25,7 +25,8 @@ bench_obstacles.py does (at least T_FINAL, SETTLE after its timed reference) and
   (the distance measure, its broad phase included) and ``com`` (the centre of mass's Pinocchio
   calls), ``tracking_errors`` (the reference's interpolation and the errors) and of it
   ``reference_at``, ``tracking_law`` (the compiled law from the errors), ``reduced_dynamics``
-  (v̇), ``lam`` (the λ record).
+  (v̇), ``lam`` (the λ record), ``record_row`` (one readable row of the records, τ given: X,
+  τ, V, detJ, residual, wheel_speed and λ, written into the recorder's table).
 
 ``--save FILE.npz`` writes the run's arrays and extremes; ``--compare FILE.npz`` prints, per
 record, the largest absolute difference from such a file (``diff.<record>=``, 0 when
@@ -59,7 +60,7 @@ from wmm.output.results import summarize
 from wmm.run import record_contact
 from wmm.scenario.controller import scenario_controller
 from wmm.scenario.scenario import parse_scenario
-from wmm.simulation.simulate import SimulationResult, simulate
+from wmm.simulation.simulate import ClosedLoop, SimulationResult, _Recorder, simulate
 from wmm.world.proximity import ObstacleDistances
 
 
@@ -133,6 +134,9 @@ def part_seconds(controller: Any, result: SimulationResult, samples: int = 200
         terms.t = float(arrays["t"][k])
         states.append((terms, arrays["tau"][k]))
     errors = [tracking._errors_at(terms.q, terms.t) for terms, _ in states]
+    recorder = _Recorder(ClosedLoop(robot, controller), {"lam": lateral_force}, None)
+    recorder.record(arrays["t"][:1], np.concatenate((arrays["q"][:1], arrays["v"][:1]), axis=1))
+    row = recorder.records[0]
     pieces: dict[str, Callable[[Terms, np.ndarray, Any], Any]] = {
         "terms": lambda terms, tau, e: robot.terms(terms.q, terms.v),
         "stack": lambda terms, tau, e: stack(robot, terms),
@@ -145,6 +149,7 @@ def part_seconds(controller: Any, result: SimulationResult, samples: int = 200
             terms.reduced_bias, robot.reduced_input_inverse),
         "reduced_dynamics": lambda terms, tau, e: reduced_acceleration(robot, terms, tau),
         "lam": lambda terms, tau, e: multiplier(robot, terms, tau),
+        "record_row": lambda terms, tau, e: recorder._fill(row, terms, tau, terms.t),
     }
 
     def best(piece: Callable[[Terms, np.ndarray, Any], Any]) -> float:

@@ -44,6 +44,8 @@ With no constraint (m = 0, an omnidirectional base) λ is empty.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
@@ -77,18 +79,27 @@ def constrained_dynamics(robot: Robot, q: np.ndarray, qdot: np.ndarray,
     return ConstrainedMotion(solution[:robot.nv], float(lam[0]) if m == 1 else lam)
 
 
+@cache
+def multiplier_kernel() -> ModuleType:
+    """wmm.dynamics.multiplier_kernel (numba), imported where λ or the residual is first
+    recorded (an import statement per call would cost more than the kernel)."""
+    from wmm.dynamics import multiplier_kernel
+
+    return multiplier_kernel
+
+
 def multiplier(robot: Robot, terms: Terms, tau: np.ndarray) -> float | np.ndarray:
     """λ = (A Aᵀ)⁻¹ A (B τ − M S v̇ − h) at the Terms' state, v̇ the reduced dynamics' (module
     docstring); a float for m = 1, else an array (empty for m = 0), as ConstrainedMotion.lam."""
-    from wmm.dynamics.multiplier_kernel import DPOSV, multiplier_values  # numba: λ's records
-
     A = robot.constraint_matrix(terms.q)
     m = len(A)
     if m == 0:
         return np.zeros(0)
-    lam, info = multiplier_values(DPOSV, A, robot.input_matrix(terms.q),
-                                  np.asarray(tau, dtype=float), terms.S, terms.M, terms.h,
-                                  terms.reduced_mass, terms.reduced_bias, robot.reduced_input)
+    kernel = multiplier_kernel()
+    lam, info = kernel.multiplier_values(kernel.DPOSV, A, robot.input_matrix(terms.q),
+                                         np.asarray(tau, dtype=float), terms.S, terms.M, terms.h,
+                                         terms.reduced_mass, terms.reduced_bias,
+                                         robot.reduced_input)
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix not positive definite (dposv info={info})")
     return float(lam[0]) if m == 1 else lam

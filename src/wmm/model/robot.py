@@ -325,6 +325,14 @@ class Robot:
         self._wheel_cache = (key, jacobians)
         return jacobians
 
+    @cached_property
+    def _wheel_rows(self) -> Any:
+        """wmm.model.wheel_rows (numba), imported where A or B is first asked for (an import
+        statement per call would cost more than the rows)."""
+        from wmm.model import wheel_rows
+
+        return wheel_rows
+
     def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
         with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base;
@@ -333,12 +341,10 @@ class Robot:
         key = q.tobytes()
         if self._constraint_cache is not None and self._constraint_cache[0] == key:
             return self._constraint_cache[1].copy()  # a sample's residual, then its λ
-        from wmm.model.wheel_rows import constraint_rows  # numba: where A is asked for
-
         right, left = self._wheel_jacobians(q)
         A = np.empty((self.n_constraints, self.nv))
-        constraint_rows(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]), self.axle.wheel_radius,
-                        bool(self.wheel_indices), A)
+        self._wheel_rows.constraint_rows(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
+                                         self.axle.wheel_radius, bool(self.wheel_indices), A)
         self._constraint_cache = (key, A)
         return A.copy()
 
@@ -362,11 +368,9 @@ class Robot:
         q = self._vector(q, self.nq, "q")
         B = self._input_template.copy()
         if not self.wheel_indices:
-            from wmm.model.wheel_rows import wheel_columns  # numba: where B is asked for
-
             right, left = self._wheel_jacobians(q)
-            wheel_columns(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
-                          self.axle.wheel_radius, B)
+            self._wheel_rows.wheel_columns(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
+                                           self.axle.wheel_radius, B)
         return B
 
     def reduced_input_matrix(self) -> np.ndarray:

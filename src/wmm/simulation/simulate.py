@@ -41,7 +41,7 @@ from wmm.control.controller import (
     controller_after_step,
     controller_recorders,
 )
-from wmm.dynamics.kkt import lateral_force
+from wmm.dynamics.kkt import lateral_force, multiplier_kernel
 from wmm.dynamics.reduced import reduced_acceleration
 from wmm.errors import InputError, shown
 from wmm.files.tomlfile import check_positive
@@ -116,9 +116,8 @@ def task_jacobian_measure(J: np.ndarray) -> float:
 def constraint_residual(robot: Robot, terms: Terms) -> float:
     """|A(q) q̇|, its largest entry (the record ``residual``; 0 with no constraint), compiled
     (wmm.dynamics.multiplier_kernel)."""
-    from wmm.dynamics.multiplier_kernel import residual_value  # numba: where it is recorded
-
-    return float(residual_value(robot.constraint_matrix(terms.q), terms.qdot))
+    return float(multiplier_kernel().residual_value(robot.constraint_matrix(terms.q),
+                                                    terms.qdot))
 
 
 def _standard_records(loop: ClosedLoop) -> dict[str, Recorder]:
