@@ -12,8 +12,8 @@ import math
 import numpy as np
 
 from wmm import load_paper_robot
-from wmm.control.tracking import TrackingGains
-from wmm.control.tracking_kernel import tracking_errors, tracking_torque
+from wmm.control.tracking import STANDING_SPEED, TrackingGains
+from wmm.control.tracking_kernel import reference_ahead, tracking_errors, tracking_torque
 from wmm.model.robot import Robot, Terms
 
 ROBOT = load_paper_robot()
@@ -88,9 +88,10 @@ def test_the_shared_terms_are_their_definitions() -> None:
         assert np.abs(terms.drift - Sdot @ v).max() <= TOL
 
 
-def test_the_reference_is_interpolated_once_per_clock_and_reference() -> None:
-    """TrackingController._reference_at equals Reference.at bit for bit along a clock that
-    repeats (RK4's shared stage times) and after the reference is replaced (a replanning)."""
+def test_the_errors_are_the_readable_ones_of_the_interpolated_reference() -> None:
+    """TrackingController._errors_at (the reference and the errors in one compiled call) equals
+    Reference.at then the readable errors bit for bit along a clock that repeats (RK4's shared
+    stage times), runs past the end, and after the reference is replaced (a replanning)."""
     from wmm.control.apf import APFController
     from wmm.control.tracking import TrackingController
     from wmm.planning.reference import time_parameterize
@@ -103,10 +104,34 @@ def test_the_reference_is_interpolated_once_per_clock_and_reference() -> None:
     second = time_parameterize(ROBOT, path[::-1].copy(), speed, torque)
     final = APFController(goal=np.zeros(4), K=np.eye(4), KD=np.eye(4))
     tracking = TrackingController(ROBOT, first, final)
-    clocks = [0.0, 0.05, 0.05, 0.1, 0.1, 0.15, 0.15, 0.2, first.duration + 1.0]
+    rng = np.random.default_rng(11)
+    clocks = [0.0, 0.05, 0.05, 0.1, 0.1, 0.15, 0.15, 0.2, *rng.uniform(0.0, first.duration, 50),
+              first.duration, first.duration + 1.0]
     for reference in (first, second):
         tracking.reference = reference
         for clock in clocks:
-            for mine, expected in zip(tracking._reference_at(clock), reference.at(clock),
-                                      strict=True):
-                assert np.array_equal(mine, expected)
+            q = reference.at(clock)[0] + rng.normal(0.0, 0.05, ROBOT.nq)
+            q_ref, v_ref, a_ref = reference.at(clock)
+            expected = (*_readable_errors(ROBOT, q, q_ref), v_ref, a_ref)
+            for mine, readable in zip(tracking._errors_at(q, clock), expected, strict=True):
+                assert np.array_equal(mine, readable)
+
+
+def _readable_behind(base: np.ndarray, joints: np.ndarray, v_ref: np.ndarray) -> float:
+    behind = np.r_[base[0], base[2], joints] * np.sign(v_ref)
+    if abs(v_ref[0]) <= STANDING_SPEED:
+        behind[0] = abs(base[0])
+    return float(behind.max())
+
+
+def test_how_far_the_reference_is_ahead_is_the_readable_measure() -> None:
+    """reference_ahead against e_x, e_φ, e_θ signed by v_ref, the base standing or not and
+    v_ref's entries zero, positive or negative (tolerance 0: signs and maxima are exact)."""
+    rng = np.random.default_rng(13)
+    for _ in range(500):
+        base, joints = rng.normal(size=3), rng.normal(size=len(ROBOT.arm_indices))
+        v_ref = rng.normal(size=ROBOT.n_reduced) * rng.integers(0, 2, ROBOT.n_reduced)
+        if rng.random() < 0.3:
+            v_ref[0] = rng.uniform(-STANDING_SPEED, STANDING_SPEED)
+        ahead = reference_ahead(base, joints, v_ref, STANDING_SPEED)
+        assert ahead == _readable_behind(base, joints, v_ref)

@@ -67,7 +67,7 @@ import numpy as np
 
 from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
-from wmm.control.tracking_kernel import tracking_errors, tracking_torque
+from wmm.control.tracking_kernel import reference_ahead, reference_errors, tracking_torque
 from wmm.model.robot import Robot, Terms
 from wmm.planning.reference import Reference
 from wmm.world.proximity import ObstacleDistances
@@ -139,7 +139,6 @@ class TrackingController:
     """[time, found] of every replanning."""
     _last_step: float = 0.0
     _last_errors: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
-    _last_reference: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
 
     def error(self, X: np.ndarray) -> np.ndarray:
         return self.final.error(X)
@@ -161,19 +160,13 @@ class TrackingController:
 
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        q_ref, v_ref, a_ref = self._reference_at(self._clock(t))
-        base, joints = np.empty(3), np.empty(len(self._arm))
-        tracking_errors(q, q_ref, self.robot.axle.offset, self._arm, base, joints)
+        """``reference.at(clock)``'s v_ref, v̇_ref and the errors of q from its q_ref, in one
+        compiled call (wmm.control.tracking_kernel.reference_errors)."""
+        reference, n = self.reference, self.robot.n_reduced
+        base, joints, v_ref, a_ref = np.empty(3), np.empty(len(self._arm)), np.empty(n), np.empty(n)
+        reference_errors(reference.q, reference.steps, *reference.segment_point(self._clock(t)),
+                         q, self.robot.axle.offset, self._arm, base, joints, v_ref, a_ref)
         return base, joints, v_ref, a_ref
-
-    def _reference_at(self, clock: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``reference.at(clock)``, interpolated once per (reference, clock): an RK4 step's
-        second and third stages share their time, and so do its last stage and its end state's
-        records (the returned arrays are read only)."""
-        cached = self._last_reference
-        if cached is None or cached[0] is not self.reference or cached[1] != clock:
-            cached = self._last_reference = (self.reference, clock, self.reference.at(clock))
-        return cached[2]
 
     @cached_property
     def _arm(self) -> np.ndarray:
@@ -192,13 +185,9 @@ class TrackingController:
 
     def _behind(self, base: np.ndarray, joints: np.ndarray, v_ref: np.ndarray) -> float:
         """How far the reference is ahead along its own motion: the largest of e_x, e_φ and
-        e_θ signed by the reference's velocity on that axis (|e_x| where its base stands)."""
-        behind = np.empty(2 + len(joints))
-        behind[0], behind[1], behind[2:] = base[0], base[2], joints
-        behind *= np.sign(v_ref)  # > 0: the reference is ahead
-        if abs(v_ref[0]) <= STANDING_SPEED:  # a turn in place (or a stop): reach its point first
-            behind[0] = abs(base[0])
-        return float(behind.max())
+        e_θ signed by the reference's velocity on that axis (|e_x| where its base stands: a
+        turn in place, or a stop, reaches its point first)."""
+        return float(reference_ahead(base, joints, v_ref, STANDING_SPEED))
 
     def _clock(self, t: float) -> float:
         """τ: the current reference's time at simulation time t."""

@@ -2,8 +2,10 @@
 
 The math is documented where it is used (wmm.control.tracking's module docstring): the base's
 pose error in the platform frame, e = [e_x, e_y, e_φ] = R(φ)ᵀ(P_ref − P), φ_ref − φ (P the axle
-midpoint, q[:2] + R(φ) o), the joints' e_θ = θ_ref − θ, Kanayama's velocity command and the
-computed torque τ = (Sᵀ B)⁻¹ (Sᵀ M S v̇_des + Sᵀ h). The operations are those of the readable
+midpoint, q[:2] + R(φ) o), the joints' e_θ = θ_ref − θ, found with the reference's q_ref, v_ref,
+v̇_ref in one call (wmm.planning.reference_kernel), how far the reference is ahead (the largest
+of e_x, e_φ, e_θ signed by v_ref on that axis), Kanayama's velocity command and the computed
+torque τ = (Sᵀ B)⁻¹ (Sᵀ M S v̇_des + Sᵀ h). The operations are those of the readable
 formulation in the same order (the matrix products by np.dot, as numpy's), so the results are
 the same numbers; the readable formulation is the reference in tests/test_tracking_kernel.py.
 """
@@ -14,6 +16,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from wmm.planning.reference_kernel import segment_state
 
 K_X, K_Y, K_PHI, K_PHI0, K_V, K_P, K_D = range(7)
 """Positions of TrackingGains' fields in the ``gains`` array."""
@@ -30,6 +34,30 @@ def tracking_errors(q, q_ref, offset, arm, base, joints):
     base[0], base[1], base[2] = c * d0 + s * d1, -s * d0 + c * d1, q_ref[2] - q[2]
     for i in range(len(arm)):
         joints[i] = q_ref[arm[i]] - q[arm[i]]
+
+
+@njit(cache=True)
+def reference_errors(knots, steps, k, fraction, rate, sddot, q, offset, arm, base, joints,
+                     v_ref, a_ref):
+    """Fill ``v_ref``, ``a_ref`` (the reference on segment k, Reference.segment_point) and the
+    errors ``base``, ``joints`` of q from its q_ref (``tracking_errors``)."""
+    q_ref = np.empty(len(q))
+    segment_state(knots, steps, k, fraction, rate, sddot, q_ref, v_ref, a_ref)
+    tracking_errors(q, q_ref, offset, arm, base, joints)
+
+
+@njit(cache=True)
+def reference_ahead(base, joints, v_ref, standing_speed):
+    """The largest of e_x, e_φ and e_θ each times sign(v_ref) on its axis (> 0: the reference
+    is ahead), |e_x| for e_x where |v1_ref| ≤ ``standing_speed`` (the base stands)."""
+    if abs(v_ref[0]) <= standing_speed:
+        ahead = abs(base[0])
+    else:
+        ahead = base[0] * np.sign(v_ref[0])
+    ahead = max(ahead, base[2] * np.sign(v_ref[1]))
+    for i in range(len(joints)):
+        ahead = max(ahead, joints[i] * np.sign(v_ref[2 + i]))
+    return ahead
 
 
 @njit(cache=True)

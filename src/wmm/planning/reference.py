@@ -60,13 +60,17 @@ actual motion within the hard limits; this only makes the reference one the robo
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
+from itertools import pairwise
 
 import numpy as np
 
 from wmm.model.robot import Robot
 from wmm.planning.base_motion import base_motion
+from wmm.planning.reference_kernel import segment_state
 
 
 def reduced_steps(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -138,23 +142,42 @@ class Reference:
 
     @property
     def duration(self) -> float:
-        return float(self.t[-1])
+        return self._knots[0][-1]
+
+    @cached_property
+    def _knots(self) -> tuple[list[float], list[float], list[float]]:
+        """t_k, ṡ_k and s̈_k = (ṡ²_{k+1} − ṡ²_k)/2 as Python floats: the interpolation's scalar
+        arithmetic without numpy's cost per scalar (x ** 2 is libm's pow either way)."""
+        sdot = self.sdot.tolist()
+        return (self.t.tolist(), sdot,
+                [0.5 * (after ** 2 - before ** 2) for before, after in pairwise(sdot)])
 
     def _segment(self, time: float) -> tuple[int, float, float, float]:
         """(k, τ, ṡ_k, s̈_k) at ``time`` within [0, duration]."""
-        k = min(max(int(self.t.searchsorted(time, side="right")) - 1, 0), len(self.t) - 2)
-        return (k, time - self.t[k], float(self.sdot[k]),
-                0.5 * float(self.sdot[k + 1] ** 2 - self.sdot[k] ** 2))
+        times, sdot, sddot = self._knots
+        k = min(max(bisect_right(times, time) - 1, 0), len(times) - 2)
+        return k, time - times[k], sdot[k], sddot[k]
+
+    def _point(self, time: float) -> tuple[int, float, float, float]:
+        """(k, f, ṡ, s̈_k) at ``time`` within [0, duration]: the segment, the path fraction
+        s − k = ṡ_k τ + ½ s̈_k τ² along it (clipped to [0, 1]), the path rate ṡ_k + s̈_k τ."""
+        k, tau, sdot, sddot = self._segment(time)
+        fraction = min(max(sdot * tau + 0.5 * sddot * tau ** 2, 0.0), 1.0)
+        return k, fraction, sdot + sddot * tau, sddot
+
+    def segment_point(self, time: float) -> tuple[int, float, float, float]:
+        """``_point`` at any time: before the start as at it, and k = N − 1 (the last knot,
+        f = 1, at rest) once the reference has ended (wmm.planning.reference_kernel)."""
+        if time >= self.duration:
+            return len(self.t) - 1, 1.0, 0.0, 0.0
+        return self._point(max(time, 0.0))
 
     def at(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_ref, v_ref, v̇_ref) at ``time`` (held at the ends)."""
-        if time >= self.duration:
-            rest = np.zeros(self.steps.shape[1])
-            return self.q[-1].copy(), rest, rest.copy()
-        k, tau, sdot, sddot = self._segment(max(time, 0.0))
-        fraction = min(max(sdot * tau + 0.5 * sddot * tau ** 2, 0.0), 1.0)
-        q = self.q[k] + fraction * (self.q[k + 1] - self.q[k])
-        return q, self.steps[k] * (sdot + sddot * tau), self.steps[k] * sddot
+        n = self.steps.shape[1]
+        q_ref, v_ref, a_ref = np.empty(self.q.shape[1]), np.empty(n), np.empty(n)
+        segment_state(self.q, self.steps, *self.segment_point(time), q_ref, v_ref, a_ref)
+        return q_ref, v_ref, a_ref
 
     def configuration_rates(self, time: float) -> tuple[np.ndarray, np.ndarray]:
         """(q̇_ref, q̈_ref): the time derivatives of ``at``'s q_ref, Δq_k (ṡ_k + s̈_k τ) and
@@ -183,8 +206,7 @@ class Reference:
     def travelled(self, time: float) -> np.ndarray:
         """σ(t): the reduced coordinates travelled since t = 0 (∫ v_ref dt)."""
         time = min(max(time, 0.0), self.duration)
-        k, tau, sdot, sddot = self._segment(time)
-        fraction = min(max(sdot * tau + 0.5 * sddot * tau ** 2, 0.0), 1.0)
+        k, fraction, _, _ = self._point(time)
         return self.steps[:k].sum(axis=0) + fraction * self.steps[k]
 
 
