@@ -126,9 +126,11 @@ class APFController:
         return 0.5 * float(e @ self.K @ e)
 
     def reduced_force(self, terms: Terms) -> np.ndarray:
-        """u = Sᵀ G + Jᵀ (K e − K_D Ẋ): the generalized force the law asks of the inputs."""
-        Xdot = terms.J @ terms.v
-        u = terms.S.T @ terms.G + terms.J.T @ (self.K @ self.error(terms.X) - self.KD @ Xdot)
+        """u = Sᵀ G + Jᵀ (K e − K_D Ẋ): the generalized force the law asks of the inputs
+        (compiled: wmm.control.apf_kernel)."""
+        from wmm.control.apf_kernel import apf_force  # numba: imported where the law runs
+
+        u = apf_force(terms.J, terms.v, terms.S, terms.G, self.K, self.KD, self.goal, terms.X)
         if self.joint_damping is not None:
             u -= self.joint_damping @ terms.v
         if self.posture_gain is not None:
