@@ -12,9 +12,11 @@ import math
 import numpy as np
 
 from wmm import load_paper_robot
-from wmm.control.tracking import STANDING_SPEED, TrackingGains
+from wmm.control.apf import APFController
+from wmm.control.tracking import STANDING_SPEED, TrackingController, TrackingGains
 from wmm.control.tracking_kernel import reference_ahead, tracking_errors, tracking_torque
 from wmm.model.robot import Robot, Terms
+from wmm.planning.reference import Reference, time_parameterize
 
 ROBOT = load_paper_robot()
 TOL = 1e-12
@@ -88,14 +90,8 @@ def test_the_shared_terms_are_their_definitions() -> None:
         assert np.abs(terms.drift - Sdot @ v).max() <= TOL
 
 
-def test_the_errors_are_the_readable_ones_of_the_interpolated_reference() -> None:
-    """TrackingController._errors_at (the reference and the errors in one compiled call) equals
-    Reference.at then the readable errors bit for bit along a clock that repeats (RK4's shared
-    stage times), runs past the end, and after the reference is replaced (a replanning)."""
-    from wmm.control.apf import APFController
-    from wmm.control.tracking import TrackingController
-    from wmm.planning.reference import time_parameterize
-
+def _tracking_two_references() -> tuple[TrackingController, Reference, Reference]:
+    """A tracking controller on the first of two timed paths (there and back)."""
     speed, torque = np.full(ROBOT.n_reduced, 0.5), np.full(ROBOT.n_reduced, 20.0)
     path = np.zeros((40, ROBOT.nq))
     path[:, 0], path[:, 2] = np.linspace(0.0, 1.0, 40), np.linspace(0.0, 0.5, 40)
@@ -103,7 +99,14 @@ def test_the_errors_are_the_readable_ones_of_the_interpolated_reference() -> Non
     first = time_parameterize(ROBOT, path, speed, torque)
     second = time_parameterize(ROBOT, path[::-1].copy(), speed, torque)
     final = APFController(goal=np.zeros(4), K=np.eye(4), KD=np.eye(4))
-    tracking = TrackingController(ROBOT, first, final)
+    return TrackingController(ROBOT, first, final), first, second
+
+
+def test_the_errors_are_the_readable_ones_of_the_interpolated_reference() -> None:
+    """TrackingController._errors_at (the reference and the errors in one compiled call) equals
+    Reference.at then the readable errors bit for bit along a clock that repeats (RK4's shared
+    stage times), runs past the end, and after the reference is replaced (a replanning)."""
+    tracking, first, second = _tracking_two_references()
     rng = np.random.default_rng(11)
     clocks = [0.0, 0.05, 0.05, 0.1, 0.1, 0.15, 0.15, 0.2, *rng.uniform(0.0, first.duration, 50),
               first.duration, first.duration + 1.0]
@@ -115,6 +118,22 @@ def test_the_errors_are_the_readable_ones_of_the_interpolated_reference() -> Non
             expected = (*_readable_errors(ROBOT, q, q_ref), v_ref, a_ref)
             for mine, readable in zip(tracking._errors_at(q, clock), expected, strict=True):
                 assert np.array_equal(mine, readable)
+
+
+def test_the_monitored_energy_is_the_readable_one() -> None:
+    """lyapunov while tracking, W + ½ ė_θᵀ ė_θ + ½ e_θᵀ K_P e_θ, equals its readable numpy
+    formulation bit for bit (tolerance 0) at states off the reference."""
+    tracking, reference, _ = _tracking_two_references()
+    rng = np.random.default_rng(19)
+    for clock in rng.uniform(0.0, reference.duration, 200):
+        q = reference.at(clock)[0] + rng.normal(0.0, 0.05, ROBOT.nq)
+        terms = ROBOT.terms(q, rng.uniform(-0.5, 0.5, ROBOT.n_reduced))
+        terms.t = float(clock)
+        (e_x, e_y, e_phi), e_theta, v_ref, _ = tracking._errors(terms)
+        rate, g = v_ref[2:] - terms.v[2:], tracking.gains
+        expected = float(0.5 * (e_x ** 2 + e_y ** 2) + (1 - math.cos(e_phi)) / g.k_y
+                         + 0.5 * rate @ rate + 0.5 * g.K_P * e_theta @ e_theta)
+        assert tracking.lyapunov(terms) == expected
 
 
 def _readable_behind(base: np.ndarray, joints: np.ndarray, v_ref: np.ndarray) -> float:

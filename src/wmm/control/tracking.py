@@ -67,7 +67,12 @@ import numpy as np
 
 from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
-from wmm.control.tracking_kernel import reference_ahead, reference_errors, tracking_torque
+from wmm.control.tracking_kernel import (
+    reference_ahead,
+    reference_errors,
+    tracking_energy,
+    tracking_torque,
+)
 from wmm.model.robot import Robot, Terms
 from wmm.planning.reference import Reference
 from wmm.world.proximity import ObstacleDistances
@@ -228,11 +233,10 @@ class TrackingController:
     def lyapunov(self, terms: Terms) -> float:
         if not self._tracking(terms):
             return self.final.lyapunov(terms)
-        g = self.gains
-        (e_x, e_y, e_phi), e_theta, v_ref, _ = self._errors(terms)
-        rate = v_ref[2:] - terms.v[2:]
-        return float(0.5 * (e_x ** 2 + e_y ** 2) + (1 - math.cos(e_phi)) / g.k_y
-                     + 0.5 * rate @ rate + 0.5 * g.K_P * e_theta @ e_theta)
+        base, e_theta, v_ref, _ = self._errors(terms)
+        e_x, e_y, e_phi = base.tolist()  # Python floats: ** 2 is libm's pow, as numpy's
+        W = 0.5 * (e_x ** 2 + e_y ** 2) + (1 - math.cos(e_phi)) / self.gains.k_y
+        return float(tracking_energy(W, e_theta, terms.v, v_ref, self.gains.array))
 
 
     def recorders(self) -> dict[str, Recorder]:

@@ -4,10 +4,11 @@ The math is documented where it is used (wmm.control.tracking's module docstring
 pose error in the platform frame, e = [e_x, e_y, e_φ] = R(φ)ᵀ(P_ref − P), φ_ref − φ (P the axle
 midpoint, q[:2] + R(φ) o), the joints' e_θ = θ_ref − θ, found with the reference's q_ref, v_ref,
 v̇_ref in one call (wmm.planning.reference_kernel), how far the reference is ahead (the largest
-of e_x, e_φ, e_θ signed by v_ref on that axis), Kanayama's velocity command and the computed
-torque τ = (Sᵀ B)⁻¹ (Sᵀ M S v̇_des + Sᵀ h). The operations are those of the readable
-formulation in the same order (the matrix products by np.dot, as numpy's), so the results are
-the same numbers; the readable formulation is the reference in tests/test_tracking_kernel.py.
+of e_x, e_φ, e_θ signed by v_ref on that axis), the joints' part of the monitored tracking
+energy, Kanayama's velocity command and the computed torque
+τ = (Sᵀ B)⁻¹ (Sᵀ M S v̇_des + Sᵀ h). The operations are those of the readable formulation in the
+same order (the matrix products by np.dot, as numpy's), so the results are the same numbers;
+the readable formulation is the reference in tests/test_tracking_kernel.py.
 """
 
 from __future__ import annotations
@@ -58,6 +59,14 @@ def reference_ahead(base, joints, v_ref, standing_speed):
     for i in range(len(joints)):
         ahead = max(ahead, joints[i] * np.sign(v_ref[2 + i]))
     return ahead
+
+
+@njit(cache=True)
+def tracking_energy(W, joints, v, v_ref, gains):
+    """The monitored ``lyapunov`` while tracking from the base's W: W + ½ ė_θᵀ ė_θ +
+    ½ K_P e_θᵀ e_θ (ė_θ = θ̇_ref − θ̇, v[2:]), summed in that order."""
+    rate = v_ref[2:] - v[2:]
+    return W + np.dot(0.5 * rate, rate) + np.dot(0.5 * gains[K_P] * joints, joints)
 
 
 @njit(cache=True)
