@@ -157,26 +157,33 @@ class TrackingController:
         """``_errors_at``, computed once per (reference, clock, q): a step's end state is asked
         for by the torque, the records and ``after_step``, and again by the next step's first
         stage (the returned arrays are read only)."""
-        key = (self.reference, self._clock(t), q.tobytes())
-        cached = self._last_errors
-        if cached is None or cached[0] is not key[0] or cached[1:3] != key[1:]:
-            cached = self._last_errors = (*key, self._errors_at(q, t))
+        reference, clock, state, cached = self.reference, self._clock(t), q.tobytes(), \
+            self._last_errors
+        if (cached is None or cached[0] is not reference or cached[1] != clock
+                or cached[2] != state):
+            cached = self._last_errors = (reference, clock, state, self._errors_at(q, t))
         return cached[3]
 
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``reference.at(clock)``'s v_ref, v̇_ref and the errors of q from its q_ref, in one
         compiled call (wmm.control.tracking_kernel.reference_errors)."""
-        reference, n = self.reference, self.robot.n_reduced
-        base, joints, v_ref, a_ref = np.empty(3), np.empty(len(self._arm)), np.empty(n), np.empty(n)
+        reference, arm = self.reference, self._arm
+        base, joints = np.empty(3), np.empty(len(arm))
+        v_ref, a_ref = np.empty(2 + len(arm)), np.empty(2 + len(arm))  # [v1, v2, θ̇]
         reference_errors(reference.q, reference.steps, *reference.segment_point(self._clock(t)),
-                         q, self.robot.axle.offset, self._arm, base, joints, v_ref, a_ref)
+                         q, self._offset, arm, base, joints, v_ref, a_ref)
         return base, joints, v_ref, a_ref
 
     @cached_property
     def _arm(self) -> np.ndarray:
         """The arm joints' positions in q."""
         return np.array(self.robot.arm_indices, dtype=np.int64)
+
+    @cached_property
+    def _offset(self) -> np.ndarray:
+        """The axle midpoint P's offset o from the platform's origin (platform frame)."""
+        return np.array(self.robot.axle.offset, dtype=float)
 
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Hold the reference's clock back by this step while the error exceeds hold_error."""

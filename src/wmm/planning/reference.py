@@ -152,16 +152,13 @@ class Reference:
         return (self.t.tolist(), sdot,
                 [0.5 * (after ** 2 - before ** 2) for before, after in pairwise(sdot)])
 
-    def _segment(self, time: float) -> tuple[int, float, float, float]:
-        """(k, τ, ṡ_k, s̈_k) at ``time`` within [0, duration]."""
-        times, sdot, sddot = self._knots
-        k = min(max(bisect_right(times, time) - 1, 0), len(times) - 2)
-        return k, time - times[k], sdot[k], sddot[k]
-
     def _point(self, time: float) -> tuple[int, float, float, float]:
         """(k, f, ṡ, s̈_k) at ``time`` within [0, duration]: the segment, the path fraction
-        s − k = ṡ_k τ + ½ s̈_k τ² along it (clipped to [0, 1]), the path rate ṡ_k + s̈_k τ."""
-        k, tau, sdot, sddot = self._segment(time)
+        s − k = ṡ_k τ + ½ s̈_k τ² along it (clipped to [0, 1]), the path rate ṡ_k + s̈_k τ
+        (τ = time − t_k)."""
+        times, sdots, sddots = self._knots
+        k = min(max(bisect_right(times, time) - 1, 0), len(times) - 2)
+        tau, sdot, sddot = time - times[k], sdots[k], sddots[k]
         fraction = min(max(sdot * tau + 0.5 * sddot * tau ** 2, 0.0), 1.0)
         return k, fraction, sdot + sddot * tau, sddot
 
@@ -185,9 +182,9 @@ class Reference:
         if time >= self.duration or time < 0.0:
             rest = np.zeros(self.q.shape[1])
             return rest, rest.copy()
-        k, tau, sdot, sddot = self._segment(time)
+        k, _, rate, sddot = self._point(time)
         dq = self.q[k + 1] - self.q[k]
-        return dq * (sdot + sddot * tau), dq * sddot
+        return dq * rate, dq * sddot
 
     def waiting(self, knot: int, delay: float) -> Reference:
         """This reference with a wait of ``delay`` s at ``knot`` (where ṡ = 0: a stop of the
