@@ -157,10 +157,9 @@ class TrackingController:
         """``_errors_at``, computed once per (reference, clock, q): a step's end state is asked
         for by the torque, the records and ``after_step``, and again by the next step's first
         stage (the returned arrays are read only)."""
-        reference, clock, state, cached = self.reference, self._clock(t), q.tobytes(), \
-            self._last_errors
-        if (cached is None or cached[0] is not reference or cached[1] != clock
-                or cached[2] != state):
+        reference, clock, state = self.reference, self._clock(t), q.tobytes()
+        cached = self._last_errors
+        if cached is None or cached[0] is not reference or cached[1] != clock or cached[2] != state:
             cached = self._last_errors = (reference, clock, state, self._errors_at(q, t))
         return cached[3]
 
