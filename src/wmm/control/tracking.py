@@ -67,7 +67,12 @@ import numpy as np
 
 from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
-from wmm.control.tracking_kernel import tracking_errors, tracking_torque
+from wmm.control.tracking_kernel import (
+    reference_ahead,
+    reference_errors,
+    tracking_energy,
+    tracking_torque,
+)
 from wmm.model.robot import Robot, Terms
 from wmm.planning.reference import Reference
 from wmm.world.proximity import ObstacleDistances
@@ -139,7 +144,6 @@ class TrackingController:
     """[time, found] of every replanning."""
     _last_step: float = 0.0
     _last_errors: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
-    _last_reference: tuple[Any, ...] | None = field(default=None, repr=False, compare=False)
 
     def error(self, X: np.ndarray) -> np.ndarray:
         return self.final.error(X)
@@ -153,32 +157,32 @@ class TrackingController:
         """``_errors_at``, computed once per (reference, clock, q): a step's end state is asked
         for by the torque, the records and ``after_step``, and again by the next step's first
         stage (the returned arrays are read only)."""
-        key = (self.reference, self._clock(t), q.tobytes())
+        reference, clock, state = self.reference, self._clock(t), q.tobytes()
         cached = self._last_errors
-        if cached is None or cached[0] is not key[0] or cached[1:3] != key[1:]:
-            cached = self._last_errors = (*key, self._errors_at(q, t))
+        if cached is None or cached[0] is not reference or cached[1] != clock or cached[2] != state:
+            cached = self._last_errors = (reference, clock, state, self._errors_at(q, t))
         return cached[3]
 
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        q_ref, v_ref, a_ref = self._reference_at(self._clock(t))
-        base, joints = np.empty(3), np.empty(len(self._arm))
-        tracking_errors(q, q_ref, self.robot.axle.offset, self._arm, base, joints)
+        """``reference.at(clock)``'s v_ref, v̇_ref and the errors of q from its q_ref, in one
+        compiled call (wmm.control.tracking_kernel.reference_errors)."""
+        reference, arm = self.reference, self._arm
+        base, joints = np.empty(3), np.empty(len(arm))
+        v_ref, a_ref = np.empty(2 + len(arm)), np.empty(2 + len(arm))  # [v1, v2, θ̇]
+        reference_errors(reference.q, reference.steps, *reference.segment_point(self._clock(t)),
+                         q, self._offset, arm, base, joints, v_ref, a_ref)
         return base, joints, v_ref, a_ref
-
-    def _reference_at(self, clock: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``reference.at(clock)``, interpolated once per (reference, clock): an RK4 step's
-        second and third stages share their time, and so do its last stage and its end state's
-        records (the returned arrays are read only)."""
-        cached = self._last_reference
-        if cached is None or cached[0] is not self.reference or cached[1] != clock:
-            cached = self._last_reference = (self.reference, clock, self.reference.at(clock))
-        return cached[2]
 
     @cached_property
     def _arm(self) -> np.ndarray:
         """The arm joints' positions in q."""
         return np.array(self.robot.arm_indices, dtype=np.int64)
+
+    @cached_property
+    def _offset(self) -> np.ndarray:
+        """The axle midpoint P's offset o from the platform's origin (platform frame)."""
+        return np.array(self.robot.axle.offset, dtype=float)
 
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Hold the reference's clock back by this step while the error exceeds hold_error."""
@@ -192,13 +196,9 @@ class TrackingController:
 
     def _behind(self, base: np.ndarray, joints: np.ndarray, v_ref: np.ndarray) -> float:
         """How far the reference is ahead along its own motion: the largest of e_x, e_φ and
-        e_θ signed by the reference's velocity on that axis (|e_x| where its base stands)."""
-        behind = np.empty(2 + len(joints))
-        behind[0], behind[1], behind[2:] = base[0], base[2], joints
-        behind *= np.sign(v_ref)  # > 0: the reference is ahead
-        if abs(v_ref[0]) <= STANDING_SPEED:  # a turn in place (or a stop): reach its point first
-            behind[0] = abs(base[0])
-        return float(behind.max())
+        e_θ signed by the reference's velocity on that axis (|e_x| where its base stands: a
+        turn in place, or a stop, reaches its point first)."""
+        return float(reference_ahead(base, joints, v_ref, STANDING_SPEED))
 
     def _clock(self, t: float) -> float:
         """τ: the current reference's time at simulation time t."""
@@ -239,11 +239,10 @@ class TrackingController:
     def lyapunov(self, terms: Terms) -> float:
         if not self._tracking(terms):
             return self.final.lyapunov(terms)
-        g = self.gains
-        (e_x, e_y, e_phi), e_theta, v_ref, _ = self._errors(terms)
-        rate = v_ref[2:] - terms.v[2:]
-        return float(0.5 * (e_x ** 2 + e_y ** 2) + (1 - math.cos(e_phi)) / g.k_y
-                     + 0.5 * rate @ rate + 0.5 * g.K_P * e_theta @ e_theta)
+        base, e_theta, v_ref, _ = self._errors(terms)
+        e_x, e_y, e_phi = base.tolist()  # Python floats: ** 2 is libm's pow, as numpy's
+        W = 0.5 * (e_x ** 2 + e_y ** 2) + (1 - math.cos(e_phi)) / self.gains.k_y
+        return float(tracking_energy(W, e_theta, terms.v, v_ref, self.gains.array))
 
 
     def recorders(self) -> dict[str, Recorder]:
