@@ -1,9 +1,11 @@
 """Wall time of one obstacle run of bench_obstacles.py, in pin.aba calls.
 
 One world (default benchmarks/scenarios/random_03.toml) with one planner (default "apf"), run as
-bench_obstacles.run runs it (T_FINAL = 150 s, the clearance recorded at every sample, the
-outcome and extremes), once to load the compiled code, then ``--repeats`` times, each between
-two timings of one pin.aba call on the paper's robot (bench_dynamics.aba_call, best of batches).
+bench_obstacles.run runs it (the clearance recorded at every sample, the outcome and extremes) but
+on past a tip-over, to T_FINAL = 150 s (the suite's apf and vortex runs end at their first tipped
+sample, t = 0 in every classic world: this times the compiled loop over a whole run), once to load
+the compiled code, then ``--repeats`` times, each between two timings of one pin.aba call on the
+paper's robot (bench_dynamics.aba_call, best of batches).
 
 Prints ``outcome``, ``aba_us`` (the least of the baselines), ``run_wall_s`` (the least of the
 runs), ``run_wall_over_aba``, and ``run_cpu_s`` and ``run_cpu_over_aba``: the least of the runs'
@@ -38,11 +40,11 @@ def main() -> None:
     def baseline() -> float:
         return min(timeit.repeat(aba, number=2000, repeat=5)) / 2000
 
-    row = run(job)  # compiles or loads the kernels
+    row = run(job, stop_on_tip=False)  # compiles or loads the kernels
     bases, walls, cpus = [baseline()], [], []
     for _ in range(args.repeats):
         started = time.process_time()
-        row = run(job)
+        row = run(job, stop_on_tip=False)
         cpus.append(time.process_time() - started)
         walls.append(row["wall"])
         bases.append(baseline())

@@ -9,7 +9,11 @@ scenario's own controller, ``Scenario.controller``.
 
 Every run lasts at least T_FINAL = 150 s, but a planned run ("plan") ends SETTLE = 30 s after
 its timed reference ends (if that is sooner): success is the goal held within tolerance then,
-as the last 30 s of a longer run would show it. Honest accounting: the minimum clearance, the peak
+as the last 30 s of a longer run would show it. Every run ends at its first tipped sample
+(``simulation.stop_on_tip``, wmm.simulation.simulate): its outcome is decided there — tipped,
+never a success — and past it the model, wheels on the floor, no longer describes the robot, so
+its figures are taken over the steps until then (the unlimited apf and vortex laws tip the
+paper's robot at t = 0 in every classic world). Honest accounting: the minimum clearance, the peak
 torques and speeds are taken over every integrator step (SimulationResult.extremes); a run
 counts as a limit violation when any input, speed or joint position exceeds the robot's default
 limits (wmm.scenario.limits, the paper's PAPER_LIMITS) by more than 1e-6 at any step —
@@ -17,16 +21,16 @@ whichever planner ran. Success is the outcome "succeeded" (wmm.world.outcome: ne
 collision, nor when the robot tipped — its ground contact is recorded, wmm.dynamics.contact)
 without a limit violation.
 
-Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer
-(wmm.sweep.runner: open_client, Tasks), the longest first (LONGEST_FIRST). Prints ``name=value``
-lines per run and per planner (success over each suite and kind; ``<planner>.runs_wall_s``, the
-runs' own wall times added up, and for "plan" ``plan.planning_s``, their planning),
-``suite_wall_s`` (the wall time of all runs, the cluster's start included), ``aba_us`` and
-``aba_us_after`` (one pin.aba call on the paper's robot in this process, best of batches, timed
-before and after the runs: the machine's speed, which moves this shared machine's wall times by
-±20 %) and ``suite_wall_over_aba`` (suite_wall_s over their mean), then a Markdown table, then
-the last lines ``plan_success=``, ``plan_collisions=`` and ``plan_limit_violations=`` (over
-every world run).
+Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer (wmm.sweep.runner:
+open_client, Tasks), the longest first (LONGEST_FIRST). Prints ``name=value`` lines per run
+(outcome, limits, min clearance, time to goal, ``horizon_s`` and ``end_s``, the time of its last
+sample) and per planner (success over each suite and kind; ``<planner>.runs_wall_s``, the runs' own
+wall times added up, and for "plan" ``plan.planning_s``, their planning), ``suite_wall_s`` (the wall
+time of all runs, the cluster's start included), ``aba_us`` and ``aba_us_after`` (one pin.aba call
+on the paper's robot in this process, best of batches, timed before and after the runs: the
+machine's speed, which moves this shared machine's wall times by ±20 %) and ``suite_wall_over_aba``
+(suite_wall_s over their mean), then a Markdown table, then the last lines ``plan_success=``,
+``plan_collisions=`` and ``plan_limit_violations=`` (over every world run).
 
 Usage: python benchmarks/bench_obstacles.py [--suite classic|rooms|all] [--only GLOB]
        [--planners blind,apf,vortex,plan] [--every N] [--workers N]
@@ -71,15 +75,16 @@ EXCESS = 1e-6
 """Above this excess (N m, m/s, rad/s) a run counts as a limit violation."""
 
 
-def run(job: tuple[str, str]) -> dict:
-    """One (scenario file, planner) run → its row."""
+def run(job: tuple[str, str], stop_on_tip: bool = True) -> dict:
+    """One (scenario file, planner) run → its row (``stop_on_tip`` False: on past a tip-over, to
+    T_FINAL, as bench_obstacle_run.py times the loop)."""
     path, method = Path(job[0]), job[1]
     robot = wmm.load_paper_robot()
     raw = tomllib.loads(path.read_text())
     raw.setdefault("planner", {})["method"] = "apf" if method == "blind" else method
     scenario = parse_scenario(raw, robot, path.name)
     scenario = dataclasses.replace(scenario, options=dataclasses.replace(
-        scenario.options, t_final=max(scenario.options.t_final, T_FINAL)))
+        scenario.options, t_final=max(scenario.options.t_final, T_FINAL), stop_on_tip=stop_on_tip))
     q0 = scenario.start_configuration(robot)
     row = {"scenario": path.stem, "kind": _kind(path), "method": method, "planning": None}
     started = time.perf_counter()
@@ -110,7 +115,8 @@ def run(job: tuple[str, str]) -> dict:
             "tau_wheels": float(tau[:2].max()), "tau_arm": float(tau[2:].max()),
             "speed": float(np.abs(extremes["v"][:, 0]).max()), "violation": worst > EXCESS,
             "planning": None if plan is None else plan["planning_time_s"],
-            "horizon": options.t_final, "wall": time.perf_counter() - started}
+            "horizon": options.t_final, "end": float(result.arrays["t"][-1]),
+            "wall": time.perf_counter() - started}
 
 
 def _kind(path: Path) -> str:
@@ -179,7 +185,8 @@ def main() -> None:
             print(f"{prefix}.limits={'exceeded' if r['violation'] else 'held'}")
             print(f"{prefix}.min_clearance_m={r['clearance']}")
             print(f"{prefix}.time_to_goal_s={r['time_to_goal']}")
-            print(f"{prefix}.horizon_s={r.get('horizon')}", flush=True)
+            print(f"{prefix}.horizon_s={r.get('horizon')}")
+            print(f"{prefix}.end_s={r.get('end')}", flush=True)
     for m in planners:
         mine = [r for r in rows if r["method"] == m]
         for kind in sorted({r["kind"] for r in mine}):

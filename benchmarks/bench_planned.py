@@ -74,7 +74,7 @@ def planned_run(world: str) -> tuple[SimulationResult, dict, str, Any]:
     raw.setdefault("planner", {})["method"] = "plan"
     scenario = parse_scenario(raw, robot, path.name)
     scenario = dataclasses.replace(scenario, options=dataclasses.replace(
-        scenario.options, t_final=max(scenario.options.t_final, T_FINAL)))
+        scenario.options, t_final=max(scenario.options.t_final, T_FINAL), stop_on_tip=True))
     distances = ObstacleDistances(robot, scenario.world)
     controller = scenario_controller(robot, scenario)
     tracking = controller.nominal  # type: ignore[attr-defined]

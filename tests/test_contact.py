@@ -452,6 +452,24 @@ def test_history_of_four_tyres_equals_the_state(robot: Robot) -> None:
             assert np.allclose(history[name][i], getattr(state, name), rtol=1e-12, atol=1e-9)
 
 
+@pytest.mark.parametrize("robot", [PAPER, SKID, PRO], ids=lambda r: r.name)
+def test_tipping_test_is_the_histories_margin(robot: Robot) -> None:
+    """tipping_test (one state's Terms, a run's stop at a tip-over) against contact_history's
+    tip margin at random states, the torques scaled from 1/20 to 25 times, some tipped
+    (1e-12 m)."""
+    from wmm.dynamics.contact import contact_history, tipping_test
+
+    states = [(q, v, scale * tau) for (q, v, tau), scale in
+              zip(_random_states(robot, 16, 41), np.geomspace(0.05, 25, 16), strict=True)]
+    arrays = {name: np.array([state[k] for state in states])
+              for k, name in enumerate(("q", "v", "tau"))}
+    expected = contact_history(robot, arrays, MU)["tip_margin"]
+    margin = tipping_test(robot)
+    got = np.array([margin(robot.terms(q, v), tau) for q, v, tau in states])
+    assert (expected < 0).any() and (expected > 0).any()
+    np.testing.assert_allclose(got, expected, rtol=0, atol=LENGTH_TOL)
+
+
 def test_the_centroidal_map_is_right_whatever_ran_on_the_robots_data() -> None:
     """contact_map's wrench against Newton–Euler (FORCE_TOL) after Pinocchio calls that leave
     the centre of mass's velocity in robot.data (centerOfMass with q̇, as the CoM barrier does;

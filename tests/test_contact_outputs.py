@@ -92,9 +92,11 @@ def test_tipped_outranks_success_but_not_collision() -> None:
 
 
 def test_robot_without_supports_has_no_contact(tmp_path: Path) -> None:
-    """A URDF without caster links and no [base] casters: a note, no support, no QP rows."""
+    """A URDF without caster links and no [base] casters: a note, no support, no QP rows, no
+    stop at a tip-over."""
     from wmm.errors import InputError
     from wmm.scenario.limits import parse_limits
+    from wmm.simulation.simulate import SimulationOptions, simulate
 
     source = (Path(__file__).parents[1] / "robots" / "paper.toml").read_text()
     lines = [line for line in source.splitlines() if not line.startswith("casters")]
@@ -107,6 +109,9 @@ def test_robot_without_supports_has_no_contact(tmp_path: Path) -> None:
     assert any("no passive supports" in note for note in robot.notes)
     with pytest.raises(InputError, match="need the robot's support polygon"):
         parse_limits({"hold_zmp": True}, robot)
+    with pytest.raises(InputError, match="stop_on_tip needs a robot with a support polygon"):
+        simulate(robot, None, np.zeros(robot.nq),  # type: ignore[arg-type]
+                 options=SimulationOptions(stop_on_tip=True))
 
 
 @pytest.mark.parametrize("name", ["skid_ur5_reach", "tiago_pro_reach"])

@@ -159,3 +159,37 @@ def test_an_empty_batch_records_nothing(robot: wmm.Robot) -> None:
     recorder.record(np.zeros(0), np.zeros((0, len(y0))))
     assert calls == [] and recorder.count == 1
     np.testing.assert_array_equal(recorder.flat(), before)
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "readable"])
+def test_a_run_ends_at_its_first_tipped_sample(robot: wmm.Robot, compiled: bool) -> None:
+    """With stop_on_tip the paper's scenario (whose APF tips the robot at t = 2 s) ends at the
+    first sample the run's own contact arrays call tipped: the truth is the full run's margins,
+    computed after it (record_contact), ≥ 0 before that sample and < 0 at it; the samples up to
+    it are the full run's, bit for bit (RK4: one sample per step at most)."""
+    from wmm.run import record_contact
+    from wmm.world.outcome import outcome
+
+    scenario = load_scenario(None, robot)
+    options = SimulationOptions(t_final=3.0, method="rk4", rk4_step=0.01, sample_dt=0.05)
+    q0 = scenario.start_configuration(robot)
+    full = simulate(robot, scenario.apf(), q0, options=options, compiled=compiled)
+    stopped = simulate(robot, scenario.apf(), q0, options=replace(options, stop_on_tip=True),
+                       compiled=compiled)
+    record_contact(robot, scenario, full)
+    margins = full.arrays["tip_margin"]
+    first = int(np.argmax(margins < 0))
+    assert full.status == "completed" and 0 < first < len(margins) - 1
+    assert margins[:first].min() >= 0
+    a = stopped.arrays
+    assert stopped.status == "tipped" and len(a["t"]) == first + 1
+    assert stopped.message.startswith(f"stopped at t = {a['t'][-1]:.6g} s: the zero-moment")
+    for name, values in a.items():
+        np.testing.assert_array_equal(values, full.arrays[name][:first + 1], err_msg=name)
+    record_contact(robot, scenario, stopped)
+    assert outcome(stopped.status, stopped.arrays, scenario.goal_X, 0.01, False) == "tipped"
+
+
+def test_stop_on_tip_is_checked(robot: wmm.Robot) -> None:
+    with pytest.raises(wmm.InputError, match="stop_on_tip must be true or false, got 1"):
+        SimulationOptions(stop_on_tip=1)  # type: ignore[arg-type]

@@ -90,7 +90,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wmm.dynamics.reduced import solve_spd, spin_projector
+from wmm.dynamics.reduced import (
+    configuration_acceleration,
+    reduced_acceleration,
+    solve_spd,
+    spin_projector,
+)
 from wmm.errors import InputError
 from wmm.model.robot import Robot, Terms
 from wmm.model.support import AXLE_TOLERANCE, Support
@@ -310,10 +315,7 @@ def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.
               com: np.ndarray, mu: float) -> dict[str, np.ndarray]:
     """The ContactState fields for N samples at once (arrays with a leading sample axis)."""
     force, moment = wrench[:, :3], wrench[:, 3:]
-    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
-    # Rᵀ(−n_y, n_x): the load equations' moments in the platform frame
-    mx, my = -moment[:, 1], moment[:, 0]
-    local_moment = np.column_stack((c * mx + s * my, -s * mx + c * my))
+    c, s, local_moment = _platform_moment(q, moment)
     loads = support.loads(np.column_stack((force[:, 2], local_moment)))
     wheel_loads = loads[:, :support.tyres]
     if support.roller_angles is not None:  # mecanum: along the roller axis
@@ -327,19 +329,69 @@ def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.
     loaded = wheel_loads > 0
     friction = np.full(wheel_loads.shape, np.inf)
     friction[loaded] = grip[loaded] / (mu * wheel_loads[loaded])
-    pushing = force[:, 2] > 0
-    local = np.full((len(q), 2), np.nan)
-    local[pushing] = local_moment[pushing] / force[pushing, 2:3]
+    local, margin = _zmp_margin(support, local_moment, force[:, 2])
     zmp = q[:, :2] + np.column_stack((c * local[:, 0] - s * local[:, 1],
                                       s * local[:, 0] + c * local[:, 1]))
-    normals, offsets = support.edges
-    margin = np.where(pushing, (local @ normals.T - offsets).min(axis=1), -math.inf)
     origin = np.column_stack((q[:, :2], np.full(len(q), support.floor)))
     moment_com = moment - np.cross(com - origin, force)
     angle = force_angle(support.world_polygon(q), com, force, moment_com)
     return {"force": force, "moment": moment, "zmp": zmp, "normal_load": loads,
             "wheel_force": wheel_force, "friction_use": friction, "tip_margin": margin,
             "force_angle": angle}
+
+
+def _ground_wrenches(robot: Robot, q: np.ndarray, momentum_rate: np.ndarray, com: np.ndarray
+                     ) -> np.ndarray:
+    """[F; n_ō] per sample from ḣ_G and c: F = ḣ_lin − m g, n_ō = ḣ_ang + (c − ō) × F."""
+    model = robot.model
+    force = momentum_rate[:, :3] - pin.computeTotalMass(model) * model.gravity.linear
+    wrench = np.empty((len(q), 6))
+    wrench[:, :3] = force
+    x, y = com[:, 0] - q[:, 0], com[:, 1] - q[:, 1]  # c − ō, np.cross's products
+    z = com[:, 2] - robot_support(robot).floor
+    fx, fy, fz = force.T
+    wrench[:, 3] = y * fz - z * fy
+    wrench[:, 4] = z * fx - x * fz
+    wrench[:, 5] = x * fy - y * fx
+    wrench[:, 3:] += momentum_rate[:, 3:]
+    return wrench
+
+
+def _platform_moment(q: np.ndarray, moment: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """cos φ, sin φ and Rᵀ(φ)(−n_y, n_x) per sample: the load equations' moments in the
+    platform frame."""
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    mx, my = -moment[:, 1], moment[:, 0]
+    return c, s, np.column_stack((c * mx + s * my, -s * mx + c * my))
+
+
+def _zmp_margin(support: Support, local_moment: np.ndarray, force_z: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The ZMP in the platform frame (nan where F_z ≤ 0) and the tip margin (−inf there)."""
+    pushing = force_z > 0
+    local = np.full((len(force_z), 2), np.nan)
+    local[pushing] = local_moment[pushing] / force_z[pushing, None]
+    normals, offsets = support.edges
+    return local, np.where(pushing, (local @ normals.T - offsets).min(axis=1), -math.inf)
+
+
+def tipping_test(robot: Robot) -> Callable[[Terms, np.ndarray], float]:
+    """The tip margin (m) at one state under τ, (terms, τ) ↦ margin: contact_history's, from the
+    state's own Terms (v̇ by reduced_acceleration, ḣ_G by one Pinocchio call on a Data of its
+    own), equal to it to rounding — a run's stop at a tip-over (SimulationOptions.stop_on_tip)."""
+    support, model, data = robot_support(robot), robot.model, robot.model.createData()
+    variation = pin.computeCentroidalMomentumTimeVariation
+
+    def margin(terms: Terms, tau: np.ndarray) -> float:
+        qddot = configuration_acceleration(robot, terms, reduced_acceleration(robot, terms, tau))
+        momentum_rate = variation(model, data, terms.q, terms.qdot, qddot).vector
+        q = terms.q[None]
+        wrench = _ground_wrenches(robot, q, momentum_rate[None], data.com[0][None])
+        return float(_zmp_margin(support, _platform_moment(q, wrench[:, 3:])[2],
+                                 wrench[:, 2])[1][0])
+
+    return margin
 
 
 def lateral_split(x: np.ndarray, loads: np.ndarray, total: np.ndarray, moment: np.ndarray
@@ -438,10 +490,8 @@ def contact_history(robot: Robot, arrays: Mapping[str, np.ndarray], mu: float
     forward, spin = _tractions(robot, M, S, h, reduced_mass)
     traction = (forward @ np.concatenate((vdot, np.ones((count, 1))), axis=1)[..., None]
                 + spin @ tau[..., None])[..., 0]
-    force = momentum_rate[:, :3] - pin.computeTotalMass(model) * model.gravity.linear
-    origin = np.column_stack((q[:, :2], np.full(count, support.floor)))
-    wrench = np.hstack((force, momentum_rate[:, 3:] + np.cross(com - origin, force)))
-    states = _evaluate(support, q, wrench, traction, com, mu)
+    states = _evaluate(support, q, _ground_wrenches(robot, q, momentum_rate, com), traction,
+                       com, mu)
     out = {}
     for name in CONTACT_ARRAYS:
         full = np.full((len(finite), *states[name].shape[1:]), np.nan)

@@ -9,6 +9,12 @@ The record ``detJ`` is det J for a square J (the paper's robot: its sign shows c
 singularity); for a redundant robot (J wider than tall) it is the manipulability
 √det(J Jᵀ) ≥ 0, which vanishes at the same singularities (rank J < 4).
 
+Tip-over. With ``stop_on_tip`` the run ends after the step in which a sample first tipped (the
+zero-moment point outside the support polygon, tip margin < 0: wmm.dynamics.contact, the same
+function and arithmetic as the run's recorded contact arrays): the outcome is decided there
+(wmm.world.outcome: never a success after it), and past it the model, its wheels on the floor,
+no longer describes the robot. Its status is 'tipped', every sample so far kept.
+
 Integrators: scipy's adaptive DOP853 (its step arithmetic compiled, wmm.simulation.dop853) or
 RK45 (rtol, atol), or classical fixed-step RK4. The run stops, keeping every sample so far, on a
 non-finite or diverging state, on an integrator failure, on Ctrl-C (KeyboardInterrupt), or when
@@ -77,6 +83,8 @@ class SimulationOptions:
     goal_tolerance: float = 0.01
     singularity_threshold: float = 0.05
     divergence_bound: float = 1e6
+    stop_on_tip: bool = False
+    """End the run at its first tipped sample (status 'tipped'; the module docstring)."""
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -85,6 +93,9 @@ class SimulationOptions:
         check_positive("simulation", self, ("t_final", "rtol", "atol", "sample_dt", "rk4_step",
                                             "goal_tolerance", "singularity_threshold",
                                             "divergence_bound"))
+        if not isinstance(self.stop_on_tip, bool):
+            raise InputError(f"simulation.stop_on_tip must be true or false, got "
+                             f"{shown(self.stop_on_tip)}")
         if self.sample_dt > self.t_final:
             raise InputError(f"simulation.sample_dt = {self.sample_dt:g} s is longer than "
                              f"t_final = {self.t_final:g} s: only the start would be recorded")
@@ -172,7 +183,8 @@ class SimulationResult:
 
     arrays: dict[str, np.ndarray]
     status: str
-    """'completed', 'diverged', 'interrupted' or 'terminated' (STOPS)."""
+    """'completed', 'diverged', 'tipped' (SimulationOptions.stop_on_tip), 'interrupted' or
+    'terminated' (STOPS)."""
     message: str
     rhs_evaluations: int
     wall_time: float
@@ -318,6 +330,17 @@ class _Recorder:
         row[0], row[1:size] = t, y
         return row
 
+    def torque(self, sample: int) -> np.ndarray:
+        """τ recorded at a sample (the compiled loop's table, or the readable ``tau`` record)."""
+        if self.fast:
+            return self.table[sample, 4:4 + self.n_reduced]
+        start = 0
+        for name, shape in self.layout:
+            if name == "tau":
+                return self.records[sample, start:start + math.prod(shape)]
+            start += math.prod(shape)
+        raise KeyError("tau")
+
     @property
     def floats(self) -> int:
         """Numbers per sample."""
@@ -327,10 +350,12 @@ class _Recorder:
     def last_time(self) -> float:
         return float(self.t[self.count - 1]) if self.count else 0.0
 
-    def flat(self) -> np.ndarray:
-        """The samples so far, one row each: t, y, the compiled loop's table, the records."""
+    def flat(self, start: int = 0) -> np.ndarray:
+        """The samples so far from ``start`` on, one row each: t, y, the compiled loop's table,
+        the records."""
         n = self.count
-        return np.hstack((self.t[:n, None], self.y[:n], self.table[:n], self.records[:n]))
+        return np.hstack((self.t[start:n, None], self.y[start:n], self.table[start:n],
+                          self.records[start:n]))
 
     def split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
         """Rows laid out as ``flat``'s, as the named records (copies)."""
@@ -455,7 +480,8 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     the constraint forces λ of eq. (9) (wmm.dynamics.kkt), the controller's own records
     (``controller.recorders()``, e.g. ``clearance``) and any ``recorders`` given here.
     ``stop()`` is asked after each step: a status of STOPS ends the run there, with every
-    sample so far; the controller's optional ``after_step`` is told each step's end state. A
+    sample so far (as does a tipped sample with ``options.stop_on_tip``, a robot with a support
+    polygon only); the controller's optional ``after_step`` is told each step's end state. A
     run whose samples would not fit in memory is refused (InputError) after the first sample,
     before any step (wmm.simulation.budget).
 
@@ -471,6 +497,7 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         raise InputError(f"start state must have {robot.nq} + {robot.n_reduced} values")
     if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(v0))):
         raise InputError("start state has NaN or infinite values")
+    tip_margin = _tipping_test(robot) if options.stop_on_tip else None
     started, cpu_started = time.perf_counter(), time.process_time()
     loop: ClosedLoop | CompiledLoop | None = None
     if compiled:
@@ -484,22 +511,28 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     extremes = _StepExtremes(loop, records)
     after_step = controller_after_step(controller)
     y0 = np.concatenate((q0, v0))
-    status, message = "completed", ""
+    status, message, tipped = "completed", "", ""
     steps_taken = 0
     try:
         recorder.record(np.zeros(1), y0[None])
         check_memory(options.sample_count, recorder.floats)
         samples = options.sample_times()
         message = f"reached t = {samples[-1]:g} s"
+        tipped = _tipped(recorder, 0, tip_margin) if tip_margin else ""
         steps = (_rk4_steps(loop, y0, samples, options) if options.method == "rk4"
                  else _adaptive_steps(loop, y0, samples, options, compiled))
-        for t, times, states, y in steps:
+        for t, times, states, y in () if tipped else steps:
             problem = _check_state(y, options.divergence_bound)
             if problem:
                 status, message = "diverged", f"stopped at t = {t:.6g} s: {problem}"
                 break
             steps_taken += 1
+            first = recorder.count
             recorder.record(times, states)
+            if tip_margin and len(times):
+                tipped = _tipped(recorder, first, tip_margin)
+                if tipped:
+                    break
             if not (len(times) and times[-1] == t):  # a step between samples
                 extremes.add(t, y)
             if after_step is not None:
@@ -518,6 +551,8 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     except KeyboardInterrupt:
         status = "interrupted"
         message = f"{STOPS[status]} at t = {recorder.last_time:.6g} s"
+    if tipped and status == "completed":
+        status, message = "tipped", tipped
     arrays = recorder.arrays()
     try:
         extremes.flush()
@@ -531,6 +566,29 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
 
 class _IntegratorFailure(RuntimeError):
     pass
+
+
+def _tipping_test(robot: Robot) -> Callable[[Terms, np.ndarray], float]:
+    """wmm.dynamics.contact.tipping_test, or an InputError for a robot without a support."""
+    if robot.support is None:
+        raise InputError("simulation.stop_on_tip needs a robot with a support polygon (its "
+                         "ground contact); this robot has none")
+    from wmm.dynamics.contact import tipping_test
+
+    return tipping_test(robot)
+
+
+def _tipped(recorder: _Recorder, first: int, margin: Callable[[Terms, np.ndarray], float]
+            ) -> str:
+    """Why the run ends if a sample from ``first`` on tipped ('' if none did)."""
+    loop = recorder.loop
+    for sample in range(first, recorder.count):
+        t = float(recorder.t[sample])
+        value = margin(loop.state_terms(t, recorder.y[sample]), recorder.torque(sample))
+        if value < 0:
+            return (f"stopped at t = {t:.6g} s: the zero-moment point left the support "
+                    f"polygon (tip margin {value:.3g} m)")
+    return ""
 
 
 def _adaptive_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndarray,
