@@ -315,7 +315,10 @@ def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.
               com: np.ndarray, mu: float) -> dict[str, np.ndarray]:
     """The ContactState fields for N samples at once (arrays with a leading sample axis)."""
     force, moment = wrench[:, :3], wrench[:, 3:]
-    c, s, local_moment = _platform_moment(q, moment)
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    # Rᵀ(−n_y, n_x): the load equations' moments in the platform frame
+    mx, my = -moment[:, 1], moment[:, 0]
+    local_moment = np.column_stack((c * mx + s * my, -s * mx + c * my))
     loads = support.loads(np.column_stack((force[:, 2], local_moment)))
     wheel_loads = loads[:, :support.tyres]
     if support.roller_angles is not None:  # mecanum: along the roller axis
@@ -329,9 +332,13 @@ def _evaluate(support: Support, q: np.ndarray, wrench: np.ndarray, traction: np.
     loaded = wheel_loads > 0
     friction = np.full(wheel_loads.shape, np.inf)
     friction[loaded] = grip[loaded] / (mu * wheel_loads[loaded])
-    local, margin = _zmp_margin(support, local_moment, force[:, 2])
+    pushing = force[:, 2] > 0
+    local = np.full((len(q), 2), np.nan)
+    local[pushing] = local_moment[pushing] / force[pushing, 2:3]
     zmp = q[:, :2] + np.column_stack((c * local[:, 0] - s * local[:, 1],
                                       s * local[:, 0] + c * local[:, 1]))
+    normals, offsets = support.edges
+    margin = np.where(pushing, (local @ normals.T - offsets).min(axis=1), -math.inf)
     origin = np.column_stack((q[:, :2], np.full(len(q), support.floor)))
     moment_com = moment - np.cross(com - origin, force)
     angle = force_angle(support.world_polygon(q), com, force, moment_com)
@@ -357,39 +364,32 @@ def _ground_wrenches(robot: Robot, q: np.ndarray, momentum_rate: np.ndarray, com
     return wrench
 
 
-def _platform_moment(q: np.ndarray, moment: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """cos φ, sin φ and Rᵀ(φ)(−n_y, n_x) per sample: the load equations' moments in the
-    platform frame."""
-    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
-    mx, my = -moment[:, 1], moment[:, 0]
-    return c, s, np.column_stack((c * mx + s * my, -s * mx + c * my))
-
-
-def _zmp_margin(support: Support, local_moment: np.ndarray, force_z: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """The ZMP in the platform frame (nan where F_z ≤ 0) and the tip margin (−inf there)."""
-    pushing = force_z > 0
-    local = np.full((len(force_z), 2), np.nan)
-    local[pushing] = local_moment[pushing] / force_z[pushing, None]
-    normals, offsets = support.edges
-    return local, np.where(pushing, (local @ normals.T - offsets).min(axis=1), -math.inf)
-
-
 def tipping_test(robot: Robot) -> Callable[[Terms, np.ndarray], float]:
     """The tip margin (m) at one state under τ, (terms, τ) ↦ margin: contact_history's, from the
     state's own Terms (v̇ by reduced_acceleration, ḣ_G by one Pinocchio call on a Data of its
-    own), equal to it to rounding — a run's stop at a tip-over (SimulationOptions.stop_on_tip)."""
+    own), in Python floats — the same formulas (F = ḣ_lin − m g, the horizontal n_ō, the ZMP in
+    the platform frame, the least edge distance), equal to it to rounding: a run's stop at a
+    tip-over (SimulationOptions.stop_on_tip), at every sample."""
     support, model, data = robot_support(robot), robot.model, robot.model.createData()
-    variation = pin.computeCentroidalMomentumTimeVariation
+    normals, offsets = support.edges
+    edges = tuple(zip(normals[:, 0].tolist(), normals[:, 1].tolist(), offsets.tolist(),
+                      strict=True))
+    gx, gy, gz = (pin.computeTotalMass(model) * model.gravity.linear).tolist()
+    variation, floor = pin.computeCentroidalMomentumTimeVariation, support.floor
 
     def margin(terms: Terms, tau: np.ndarray) -> float:
         qddot = configuration_acceleration(robot, terms, reduced_acceleration(robot, terms, tau))
-        momentum_rate = variation(model, data, terms.q, terms.qdot, qddot).vector
-        q = terms.q[None]
-        wrench = _ground_wrenches(robot, q, momentum_rate[None], data.com[0][None])
-        return float(_zmp_margin(support, _platform_moment(q, wrench[:, 3:])[2],
-                                 wrench[:, 2])[1][0])
+        rate = variation(model, data, terms.q, terms.qdot, qddot).vector.tolist()
+        cx, cy, cz = data.com[0].tolist()
+        x, y, phi = terms.q.tolist()[:3]
+        fx, fy, fz = rate[0] - gx, rate[1] - gy, rate[2] - gz
+        if not fz > 0:
+            return -math.inf
+        ax, ay, az = cx - x, cy - y, cz - floor
+        nx, ny = rate[3] + ay * fz - az * fy, rate[4] + az * fx - ax * fz
+        cos, sin = math.cos(phi), math.sin(phi)
+        px, py = (cos * -ny + sin * nx) / fz, (-sin * -ny + cos * nx) / fz
+        return min(ux * px + uy * py - c for ux, uy, c in edges)
 
     return margin
 
