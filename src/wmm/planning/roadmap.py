@@ -17,8 +17,9 @@ the robot stands: its static tip margin (wmm.dynamics.contact.static_margin) is 
 Obstacles are placed where they are at ``time``; planned runs pass the world at rest and leave
 the moving obstacles to the time law (wmm.planning.waiting). OMPL checks the local paths at
 a resolution of ``resolution`` (m or rad in its metric), then the path is shortcut and smoothed
-(``simplifySolution``) and interpolated densely. Each OMPL search is bounded by ``time_limit``;
-no path within it is :class:`NoPath`, never a crash.
+(``simplifySolution``, to its end: never bounded by wall time, so the machine's load cannot
+cut it short) and interpolated densely. Each OMPL search is bounded by ``time_limit``; no path
+within it is :class:`NoPath`, never a crash.
 
 Reeds–Shepp paths of a small radius wind (each tree edge keeps its random end headings), so
 with the reference's rates given the path is then made a turn–drive–turn polyline and shortcut
@@ -221,10 +222,9 @@ class _Search:
         setup = og.SimpleSetup(information)
         setup.setStartAndGoalStates(start, goal)
         setup.setPlanner(og.RRTConnect(information))
-        began = perf_counter()
         if not setup.solve(max(time_limit, 1e-3)) or not setup.haveExactSolutionPath():
             return None
-        setup.simplifySolution(max(time_limit - (perf_counter() - began), 1e-3))
+        setup.simplifySolution()
         path = setup.getSolutionPath()
         path.interpolate(max(2, math.ceil(path.length() / self.resolution) + 1))
         states = np.empty((path.getStateCount(), len(values)))
