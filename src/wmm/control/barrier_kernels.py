@@ -135,3 +135,14 @@ def normal_drift(normal, placement, velocity, acceleration, point):
     p1 = a[1] + (w[2] * v[0] - w[0] * v[2]) + (al[2] * r0 - al[0] * r2) + (w[2] * u0 - w[0] * u2)
     p2 = a[2] + (w[0] * v[1] - w[1] * v[0]) + (al[0] * r1 - al[1] * r0) + (w[0] * u1 - w[1] * u0)
     return normal[0] * p0 + normal[1] * p1 + normal[2] * p2
+
+
+@njit(cache=True)
+def normal_drifts(normals, placements, velocities, accelerations, points, joints, pairs, drift):
+    """``normal_drift`` of every row m (normal and body-fixed point: rows m of ``normals``,
+    ``points``; its joint ``joints[m]``: rows of the joints' ``placements``, ``velocities``,
+    ``accelerations``) into drift[pairs[m]]."""
+    for m in range(len(pairs)):
+        j = joints[m]
+        drift[pairs[m]] = normal_drift(normals[m], placements[j], velocities[j],
+                                       accelerations[j], points[m])

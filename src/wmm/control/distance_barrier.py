@@ -116,13 +116,14 @@ class DistanceMeasure:
         self.size = len(distances.pairs)
         self._data = distances.model.createData()
         objects = distances.geometry.geometryObjects
-        self._joints = [objects[body].parentJoint for body, _ in distances.pairs]
-        self._sphere = [isinstance(objects[body].geometry, coal.Sphere)
-                        for body, _ in distances.pairs]
+        joints = [objects[body].parentJoint for body, _ in distances.pairs]
+        self._sphere = np.array([isinstance(objects[body].geometry, coal.Sphere)
+                                 for body, _ in distances.pairs])
+        self._body_of_pair = [body for body, _ in distances.pairs]
         self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
-        self._moving_joints = np.array(sorted(set(self._joints)), dtype=np.int64)
+        self._moving_joints = np.array(sorted(set(joints)), dtype=np.int64)
         self._velocities, self._accelerations, self._placements = _joint_buffers(self._data)
-        self._joint_of_pair = np.array(self._joints, dtype=np.int64)
+        self._joint_of_pair = np.array(joints, dtype=np.int64)
         self._obstacle_of_pair = np.array([k for _, k in distances.pairs])
         obstacles = distances.world.obstacles
         self._waypoint_obstacles = [k for k, o in enumerate(obstacles) if len(o.times) > 1]
@@ -148,9 +149,9 @@ class DistanceMeasure:
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
         self._since_reference = 0
-        from wmm.control.barrier_kernels import distance_screen, normal_drift  # numba
+        from wmm.control.barrier_kernels import distance_screen, normal_drifts  # numba
 
-        self._screen, self._normal_drift = distance_screen, normal_drift
+        self._screen, self._normal_drifts = distance_screen, normal_drifts
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
@@ -209,20 +210,19 @@ class DistanceMeasure:
         h = reach - self.margin
         if not near:  # every row left out: zero rows (read-only, shared by the calls)
             return h, self._no_gradient, self._no_drift, self._no_drift
-        drift, rate = np.zeros(self.size), np.zeros(self.size)
+        rows = self.distances.pair_rows(terms.q, terms.t, near, terms.S)
+        chosen = np.array(near, dtype=np.int64)
+        points = rows.body_points
+        for m in np.flatnonzero(self._sphere[chosen]).tolist():
+            points[m] = self.distances.body_position(self._body_of_pair[near[m]])
+        h[chosen] = rows.distances - self.margin
         dh = np.zeros((self.size, len(terms.v)))
-        for k, proximity in zip(near, self.distances.proximities(terms.q, terms.t, pairs=near),
-                                strict=True):
-            body = self.distances.pairs[k][0]
-            point = (self.distances.body_placement(body).translation if self._sphere[k]
-                     else proximity.body_point)
-            h[k] = proximity.distance - self.margin
-            dh[k] = proximity.gradient
-            joint = self._joints[k]
-            drift[k] = self._normal_drift(proximity.normal, self._placements[joint],
-                                          self._velocities[joint], self._accelerations[joint],
-                                          point)
-            rate[k] = proximity.rate
+        dh[chosen] = rows.gradients
+        drift, rate = np.zeros(self.size), np.zeros(self.size)
+        self._normal_drifts(rows.normals, self._placements, self._velocities,
+                            self._accelerations, points, self._joint_of_pair[chosen], chosen,
+                            drift)
+        rate[chosen] = rows.rates
         return h, dh, drift, rate
 
 

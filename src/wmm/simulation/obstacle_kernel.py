@@ -39,6 +39,7 @@ from wmm.world.convex_distance import pair_distances, shape_parameters
 from wmm.world.proximity import (
     GJK_TOLERANCE,
     ObstacleDistances,
+    _joint_jacobians,
     _place_shapes,
     _place_waypointed,
     _Shapes,
@@ -60,22 +61,6 @@ def _firas(eta, rho0, floor, square, rho):
     rho = max(rho, floor)
     return (eta * (1.0 / rho - 1.0 / rho0) / rho**square,
             0.5 * eta * (1.0 / rho - 1.0 / rho0) ** square)
-
-
-@njit(cache=True)
-def _joint_jacobians(carried, J, S):
-    """(mask ∘ J) S per carrying joint: the world-frame Jacobian of its spatial velocity at the
-    origin, in reduced velocities, (joints, 6, nr)."""
-    count, nv, nr = carried.shape[0], J.shape[1], S.shape[1]
-    out = np.empty((count, 6, nr))
-    for slot in range(count):
-        for row in range(6):
-            for column in range(nr):
-                total = 0.0
-                for k in range(nv):
-                    total += carried[slot, 0, k] * J[row, k] * S[k, column]
-                out[slot, row, column] = total
-    return out
 
 
 # the blocks of the flat buffers: their starts and shapes (three dimensions) in the header of

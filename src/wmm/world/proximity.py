@@ -78,6 +78,19 @@ class Proximity:
     """∂ρ/∂t = −nᵀ ṗ_obstacle, so ρ̇ = gradient · v + rate."""
 
 
+@dataclass(frozen=True)
+class PairRows:
+    """Pairs at (q, t) as arrays, row m for the m-th pair asked for (Proximity's fields)."""
+
+    distances: np.ndarray
+    normals: np.ndarray
+    body_points: np.ndarray
+    obstacle_points: np.ndarray
+    point_jacobians: np.ndarray
+    gradients: np.ndarray
+    rates: np.ndarray
+
+
 @njit(cache=True)
 def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):
     """Per pair m, from the world-frame J S of its joint (slot slots[m]: the spatial velocity
@@ -98,6 +111,25 @@ def _witness_jacobians(joint_jacobians, slots, points, normals, velocities):
                 gradients[m, c] += n[i] * point_jacobians[m, i, c]
         rates[m] = -(n[0] * velocities[m, 0] + n[1] * velocities[m, 1] + n[2] * velocities[m, 2])
     return point_jacobians, gradients, rates
+
+
+@njit(cache=True)
+def _joint_jacobians(carried, J, S):
+    """(mask ∘ J) S per carrying joint (mask: ``_supporting_columns``): the world-frame
+    Jacobian of its spatial velocity at the origin, in reduced velocities, (joints, 6, nr).
+    Each entry is Σ_k in k's order; numpy's ``(mask * J) @ S`` (BLAS: its own order, fused
+    multiply-adds) agrees to round-off, and exactly where every product is exact and at most
+    two are non-zero (the planar bases: S's cos φ, sin φ meet J's unit base columns)."""
+    count, nv, nr = carried.shape[0], J.shape[1], S.shape[1]
+    out = np.empty((count, 6, nr))
+    for slot in range(count):
+        for row in range(6):
+            for column in range(nr):
+                total = 0.0
+                for k in range(nv):
+                    total += carried[slot, 0, k] * J[row, k] * S[k, column]
+                out[slot, row, column] = total
+    return out
 
 
 @njit(cache=True)
@@ -541,41 +573,74 @@ class ObstacleDistances:
         self._covered, self._least, self._least_known, self._measured = least, least, True, True
         return least
 
-    def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
-                    pairs: list[int] | None = None) -> list[Proximity]:
-        """Every pair with ρ < ``within`` (or only the pairs listed, whatever their distance),
-        with witness points, normal, Jacobians and rate."""
+    def body_position(self, body: int) -> np.ndarray:
+        """ᵒp_b, the origin of control body ``body``'s placement at the last state placed: on the
+        compiled path the row ``_place`` computed (bit-identical to ``body_placement``'s product,
+        tests/test_proximity_rows.py), else ``body_placement``'s."""
+        if self._shapes is None:
+            return self.body_placement(body).translation
+        return self._shapes.placements[body, :3, 3]
+
+    def _chosen(self, q: np.ndarray, t: float, within: float, pairs: list[int] | None
+                ) -> np.ndarray:
+        """The pairs ``proximities`` returns (module docstring), measured at (q, t)."""
         if pairs is None:
             self._update(q, t, within)
             if self._least >= within:  # every pair nearer than within is measured: none
-                return []
+                return np.zeros(0, dtype=np.int64)
             chosen = np.flatnonzero(self._distance < within)
             if self._shapes is None:
                 results = self.geometry_data.distanceResults
                 for k in chosen.tolist():
                     self._keep(k, results[k])
-        elif self._shapes is not None:
-            reach = np.full(len(self.pairs), -np.inf)
-            reach[pairs] = np.inf
-            self._update(q, t, reach=reach)
-            chosen = np.array(pairs, dtype=np.int64)
+            return chosen
+        if self._shapes is not None:
+            self._place(q, t)
+            if not (self._measured and self._exact[pairs].all()):  # else measured (closer_than)
+                reach = np.full(len(self.pairs), -np.inf)
+                reach[pairs] = np.inf
+                self._update(q, t, reach=reach)
         else:
             self._place(q, t)
             for k in pairs:
                 self._keep(k, pin.computeDistance(self.geometry, self.geometry_data, k))
-            chosen = np.array(pairs, dtype=np.int64)
-        if len(chosen) == 0:
-            return []
+        return np.array(pairs, dtype=np.int64)
+
+    def pair_rows(self, q: np.ndarray, t: float, pairs: list[int],
+                  null_space: np.ndarray | None = None) -> PairRows:
+        """The pairs listed (indices into ``pairs``) at (q, t) as arrays, one row per pair in
+        their order: what ``proximities(q, t, pairs=pairs)`` returns, without a Python object
+        per pair; ``null_space``: S(q) if the caller has it (Terms.S)."""
+        return self._rows(q, self._chosen(q, t, np.inf, pairs), null_space)
+
+    def _rows(self, q: np.ndarray, chosen: np.ndarray, null_space: np.ndarray | None = None
+              ) -> PairRows:
+        """The measured pairs ``chosen`` with their Jacobians and rates: the joint Jacobians
+        J S of the state (``_joint_jacobians``, data.J computed once per state), then
+        ``_witness_jacobians``."""
         if self._jacobians != self._state:
             pin.computeJointJacobians(self.model, self.data, q)
             self._jacobians = self._state
-        joint_jacobians = (self._carried * self.data.J) @ self.robot.null_space(q)
+        if null_space is None:
+            null_space = self.robot.null_space(q)
+        joint_jacobians = _joint_jacobians(self._carried, self.data.J, null_space)
         normals, points = self._normal[chosen], self._body_point[chosen]
         point_jacobians, gradients, rates = _witness_jacobians(
             joint_jacobians, self._slot[chosen], points, normals,
             self._velocity[self._obstacle_of_pair[chosen]])
+        return PairRows(self._distance[chosen], normals, points, self._obstacle_point[chosen],
+                        point_jacobians, gradients, rates)
+
+    def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
+                    pairs: list[int] | None = None) -> list[Proximity]:
+        """Every pair with ρ < ``within`` (or only the pairs listed, whatever their distance),
+        with witness points, normal, Jacobians and rate."""
+        chosen = self._chosen(q, t, within, pairs)
+        if len(chosen) == 0:
+            return []
+        rows = self._rows(q, chosen)
         return [Proximity(self.body_names[self.pairs[k][0]], self.pairs[k][1],
-                          float(self._distance[k]), normals[m], points[m],
-                          self._obstacle_point[k].copy(), point_jacobians[m], gradients[m],
-                          float(rates[m]))
+                          float(rows.distances[m]), rows.normals[m], rows.body_points[m],
+                          rows.obstacle_points[m], rows.point_jacobians[m], rows.gradients[m],
+                          float(rows.rates[m]))
                 for m, k in enumerate(chosen.tolist())]

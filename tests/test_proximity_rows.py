@@ -1,0 +1,119 @@
+"""The distance measure's array path (ObstacleDistances.pair_rows, body_position, the compiled
+joint Jacobians and normal drifts) against the readable formulation it replaces: per pair a
+Proximity, ``body_placement`` for the sphere's centre and one ``normal_drift`` call; numpy's
+(mask ∘ J) S for the joint Jacobians. Bit-identical unless stated."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wmm import load_paper_robot
+from wmm.control.distance_barrier import DistanceMeasure
+from wmm.scenario.scenario import parse_scenario
+from wmm.world.proximity import ObstacleDistances, _joint_jacobians, _supporting_columns
+
+ROBOT = load_paper_robot()
+ROOM = [{"shape": "box", "size": [0.2, 3.0, 3.0], "position": [2.5, -2.0, 1.5]},
+        {"shape": "cylinder", "size": [0.3, 1.0], "position": [0.5, 1.6, 0.5]},
+        {"shape": "sphere", "size": [0.25], "position": [1.75, 2.2, 2.4],
+         "velocity": [-0.5, 0.0, 0.0]},
+        {"shape": "box", "size": [0.4, 0.4, 0.4],
+         "waypoints": [[0.0, 1.0, 0.0, 0.2], [2.0, 1.0, 1.0, 0.2]]}]
+"""A wall, a column, a drifting ball and a box on waypoints."""
+WORLD = parse_scenario({"obstacles": ROOM}, ROBOT).world
+
+
+def _states(count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = ROBOT.random_configuration(rng)
+        q[4] = rng.uniform(0.3, 1.3)
+        terms = ROBOT.terms(q, rng.uniform(-0.3, 0.3, ROBOT.n_reduced))
+        terms.t = float(rng.uniform(0.0, 3.0))
+        yield terms
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_pair_rows_are_the_proximities(compiled: bool) -> None:
+    """Two instances asked in the same order (coal's GJK starts from its last answer)."""
+    distances = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    reference = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    rng = np.random.default_rng(3)
+    for terms in _states(12, 4):
+        pairs = sorted(rng.choice(len(distances.pairs), size=7, replace=False).tolist())
+        rows = distances.pair_rows(terms.q, terms.t, pairs, terms.S)
+        for m, proximity in enumerate(reference.proximities(terms.q, terms.t, pairs=pairs)):
+            assert rows.distances[m] == proximity.distance
+            for mine, theirs in ((rows.normals, proximity.normal),
+                                 (rows.body_points, proximity.body_point),
+                                 (rows.obstacle_points, proximity.obstacle_point),
+                                 (rows.point_jacobians, proximity.point_jacobian),
+                                 (rows.gradients, proximity.gradient)):
+                np.testing.assert_array_equal(mine[m], theirs)
+            assert rows.rates[m] == proximity.rate
+
+
+def test_body_position_is_the_body_placements_origin() -> None:
+    distances = ObstacleDistances(ROBOT, WORLD)
+    for terms in _states(20, 5):
+        distances.distances(terms.q, terms.t)
+        for body in range(len(distances.body_names)):
+            np.testing.assert_array_equal(distances.body_position(body),
+                                          distances.body_placement(body).translation)
+
+
+def test_joint_jacobians_are_numpys_product() -> None:
+    """Bit-identical for the paper robot (exact products, at most two non-zero per entry);
+    to 1e-12 relative for dense random matrices."""
+    model, data = ROBOT.model, ROBOT.model.createData()
+    carried = _supporting_columns(model, list(range(1, model.njoints)))
+    for terms in _states(20, 6):
+        pin.computeJointJacobians(model, data, terms.q)
+        np.testing.assert_array_equal(_joint_jacobians(carried, data.J, terms.S),
+                                      (carried * data.J) @ terms.S)
+    rng = np.random.default_rng(7)
+    J, S = rng.normal(size=(6, model.nv)), rng.normal(size=(model.nv, ROBOT.n_reduced))
+    expected = (carried * J) @ S
+    np.testing.assert_allclose(_joint_jacobians(carried, J, S), expected, rtol=0,
+                               atol=1e-12 * np.abs(expected).max())
+
+
+def _readable_at(measure: DistanceMeasure, terms) -> tuple[np.ndarray, ...]:
+    """DistanceMeasure.at as a loop over Proximity objects (the formulation before the arrays:
+    ``body_placement`` for a sphere's centre, one ``normal_drift`` per pair)."""
+    from wmm.control.barrier_kernels import normal_drift
+
+    pin.forwardKinematics(ROBOT.model, measure.data, terms.q, terms.qdot, terms.drift)
+    reach, near = measure.near(terms)
+    distances, objects = measure.distances, measure.distances.geometry.geometryObjects
+    h, drift, rate = reach - measure.margin, np.zeros(measure.size), np.zeros(measure.size)
+    dh = np.zeros((measure.size, ROBOT.n_reduced))
+    for k, proximity in zip(near, distances.proximities(terms.q, terms.t, pairs=near),
+                            strict=True):
+        body = distances.pairs[k][0]
+        point = (distances.body_placement(body).translation
+                 if isinstance(objects[body].geometry, coal.Sphere) else proximity.body_point)
+        joint = objects[body].parentJoint
+        placement = np.r_[measure.data.oMi[joint].rotation.T.ravel(),
+                          measure.data.oMi[joint].translation]
+        h[k], dh[k], rate[k] = proximity.distance - measure.margin, proximity.gradient, \
+            proximity.rate
+        drift[k] = normal_drift(proximity.normal, placement, measure.data.v[joint].vector,
+                                measure.data.a[joint].vector, point)
+    return h, dh, drift, rate
+
+
+@pytest.mark.parametrize("buffer", [0.1, 1e3])
+def test_the_measures_rows_are_the_readable_loops(buffer: float) -> None:
+    """``buffer`` 1e3: every pair within reach; 0.1: the broad phase's few."""
+    fast = DistanceMeasure(ObstacleDistances(ROBOT, WORLD), 0.05, buffer=buffer)
+    readable = DistanceMeasure(ObstacleDistances(ROBOT, WORLD), 0.05, buffer=buffer)
+    rows = 0
+    for terms in _states(30, 8):
+        for mine, theirs in zip(fast(ROBOT, terms), _readable_at(readable, terms), strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+        rows = fast.rows_computed
+    assert rows > 0
