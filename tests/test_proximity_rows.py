@@ -56,6 +56,28 @@ def test_pair_rows_are_the_proximities(compiled: bool) -> None:
             assert rows.rates[m] == proximity.rate
 
 
+def test_pair_rows_are_the_numpy_formulation() -> None:
+    """J_p S = (J S)_v − [p]× (J S)_ω (numpy, from Pinocchio's J of the body's joint),
+    gradient nᵀ J_p S, rate −nᵀ ṗ_o: to 1e-12."""
+    distances = ObstacleDistances(ROBOT, WORLD)
+    model, data = ROBOT.model, ROBOT.model.createData()
+    objects = distances.geometry.geometryObjects
+    for terms in _states(12, 9):
+        pairs = list(range(len(distances.pairs)))
+        rows = distances.pair_rows(terms.q, terms.t, pairs)
+        pin.computeJointJacobians(model, data, terms.q)
+        for m, (body, k) in enumerate(distances.pairs):
+            joint = objects[body].parentJoint
+            JS = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.WORLD) @ terms.S
+            p, n = rows.body_points[m], rows.normals[m]
+            point_jacobian = JS[:3] - np.cross(p, JS[3:].T).T
+            np.testing.assert_allclose(rows.point_jacobians[m], point_jacobian, rtol=0,
+                                       atol=1e-12)
+            np.testing.assert_allclose(rows.gradients[m], n @ point_jacobian, rtol=0, atol=1e-12)
+            velocity = WORLD.obstacles[k].velocity(terms.t)
+            assert abs(rows.rates[m] + n @ velocity) <= 1e-12
+
+
 def test_body_position_is_the_body_placements_origin() -> None:
     distances = ObstacleDistances(ROBOT, WORLD)
     for terms in _states(20, 5):

@@ -1,4 +1,4 @@
-"""The barrier rows' small-matrix algebra, in numba: the centre-of-mass measure.
+"""The barrier rows' small-matrix algebra, in numba: the centre-of-mass and distance measures.
 
 The math is documented where it is used (wmm.control.com_barrier); Pinocchio does the
 rigid-body work and these functions only combine its output. The readable numpy formulation
@@ -137,12 +137,20 @@ def normal_drift(normal, placement, velocity, acceleration, point):
     return normal[0] * p0 + normal[1] * p1 + normal[2] * p2
 
 
+
 @njit(cache=True)
-def normal_drifts(normals, placements, velocities, accelerations, points, joints, pairs, drift):
-    """``normal_drift`` of every row m (normal and body-fixed point: rows m of ``normals``,
-    ``points``; its joint ``joints[m]``: rows of the joints' ``placements``, ``velocities``,
-    ``accelerations``) into drift[pairs[m]]."""
+def near_rows(pairs, distances, normals, points, gradients, rates, joint_of_pair, placements,
+              velocities, accelerations, margin, h, dh, drift, rate):
+    """Row k = pairs[m] of the distance measure from the m-th rows of the pairs' measurements
+    (ρ, n, the body-fixed point, ∂ρ/∂q·S, ∂ρ/∂t): h_k = ρ − margin, dh_k, rate_k, and drift_k
+    = ``normal_drift`` at its joint (rows joint_of_pair[k] of the joints' ``placements``,
+    ``velocities``, ``accelerations``)."""
     for m in range(len(pairs)):
-        j = joints[m]
-        drift[pairs[m]] = normal_drift(normals[m], placements[j], velocities[j],
-                                       accelerations[j], points[m])
+        k = pairs[m]
+        j = joint_of_pair[k]
+        h[k] = distances[m] - margin
+        for c in range(dh.shape[1]):
+            dh[k, c] = gradients[m, c]
+        drift[k] = normal_drift(normals[m], placements[j], velocities[j], accelerations[j],
+                                points[m])
+        rate[k] = rates[m]

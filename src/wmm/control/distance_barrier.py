@@ -117,8 +117,8 @@ class DistanceMeasure:
         self._data = distances.model.createData()
         objects = distances.geometry.geometryObjects
         joints = [objects[body].parentJoint for body, _ in distances.pairs]
-        self._sphere = np.array([isinstance(objects[body].geometry, coal.Sphere)
-                                 for body, _ in distances.pairs])
+        self._sphere = [isinstance(objects[body].geometry, coal.Sphere)
+                        for body, _ in distances.pairs]
         self._body_of_pair = [body for body, _ in distances.pairs]
         self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
         self._moving_joints = np.array(sorted(set(joints)), dtype=np.int64)
@@ -149,9 +149,9 @@ class DistanceMeasure:
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
         self._since_reference = 0
-        from wmm.control.barrier_kernels import distance_screen, normal_drifts  # numba
+        from wmm.control.barrier_kernels import distance_screen, near_rows  # numba
 
-        self._screen, self._normal_drifts = distance_screen, normal_drifts
+        self._screen, self._near_rows = distance_screen, near_rows
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
@@ -202,7 +202,8 @@ class DistanceMeasure:
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate); ``moved``: ``data``
         holds the forward kinematics at (q, q̇, Ṡ v) already (Pinocchio's centerOfMass at them:
-        wmm.control.stack_qp)."""
+        wmm.control.stack_qp). The pairs within reach: their measurements as arrays
+        (ObstacleDistances.pair_rows), their rows in one compiled call (``near_rows``)."""
         if not moved:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
         reach, near = self.near(terms)
@@ -211,18 +212,15 @@ class DistanceMeasure:
         if not near:  # every row left out: zero rows (read-only, shared by the calls)
             return h, self._no_gradient, self._no_drift, self._no_drift
         rows = self.distances.pair_rows(terms.q, terms.t, near, terms.S)
-        chosen = np.array(near, dtype=np.int64)
-        points = rows.body_points
-        for m in np.flatnonzero(self._sphere[chosen]).tolist():
-            points[m] = self.distances.body_position(self._body_of_pair[near[m]])
-        h[chosen] = rows.distances - self.margin
-        dh = np.zeros((self.size, len(terms.v)))
-        dh[chosen] = rows.gradients
-        drift, rate = np.zeros(self.size), np.zeros(self.size)
-        self._normal_drifts(rows.normals, self._placements, self._velocities,
-                            self._accelerations, points, self._joint_of_pair[chosen], chosen,
-                            drift)
-        rate[chosen] = rows.rates
+        points = rows.body_points  # a sphere's: its centre (module docstring)
+        for m, k in enumerate(near):
+            if self._sphere[k]:
+                points[m] = self.distances.body_position(self._body_of_pair[k])
+        dh, drift, rate = np.zeros((self.size, len(terms.v))), np.zeros(self.size), \
+            np.zeros(self.size)
+        self._near_rows(np.array(near, dtype=np.int64), rows.distances, rows.normals, points,
+                        rows.gradients, rows.rates, self._joint_of_pair, self._placements,
+                        self._velocities, self._accelerations, self.margin, h, dh, drift, rate)
         return h, dh, drift, rate
 
 

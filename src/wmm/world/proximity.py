@@ -21,8 +21,10 @@ and cylinder side–cylinder side. Box–box and cylinder–box pairs (platform 
 boxes) have kinks where the nearest feature changes (edges, parallel faces): ρ stays
 Lipschitz, its gradient jumps there.
 
-With the joint Jacobians J S of the state computed once (one per carrying joint), the pairs'
-point Jacobians, gradients and rates are one compiled call (``_witness_jacobians``).
+From Pinocchio's world-frame J of the state (computed once), the pairs' joint Jacobians J S
+(one per carrying joint), point Jacobians, gradients and rates are one compiled call
+(``_pair_rows``), as arrays (``pair_rows``: the distance barriers' rows) or as one Proximity
+per pair (``proximities``).
 
 Two paths give ρ, n and the witnesses. When every control body is a box, cylinder or sphere
 (the paper's robot, the skid steer) the compiled GJK of wmm.world.convex_distance measures all
@@ -130,6 +132,28 @@ def _joint_jacobians(carried, J, S):
                     total += carried[slot, 0, k] * J[row, k] * S[k, column]
                 out[slot, row, column] = total
     return out
+
+
+@njit(cache=True)
+def _pair_rows(carried, J, S, slots, chosen, distance, normal, body_point, obstacle_point,
+               velocity, obstacle_of_pair):
+    """The pairs ``chosen`` (indices into the per-pair arrays distance … obstacle_of_pair;
+    ``velocity`` per obstacle) gathered in their order, with their J_p S, gradients and rates
+    (``_joint_jacobians`` of the world-frame J, then ``_witness_jacobians``)."""
+    count = len(chosen)
+    distances, pair_slots = np.empty(count), np.empty(count, dtype=np.int64)
+    normals, body_points = np.empty((count, 3)), np.empty((count, 3))
+    obstacle_points, velocities = np.empty((count, 3)), np.empty((count, 3))
+    for m in range(count):
+        k = chosen[m]
+        distances[m], pair_slots[m] = distance[k], slots[k]
+        for axis in range(3):
+            normals[m, axis], body_points[m, axis] = normal[k, axis], body_point[k, axis]
+            obstacle_points[m, axis] = obstacle_point[k, axis]
+            velocities[m, axis] = velocity[obstacle_of_pair[k], axis]
+    point_jacobians, gradients, rates = _witness_jacobians(
+        _joint_jacobians(carried, J, S), pair_slots, body_points, normals, velocities)
+    return distances, normals, body_points, obstacle_points, point_jacobians, gradients, rates
 
 
 @njit(cache=True)
@@ -615,21 +639,16 @@ class ObstacleDistances:
 
     def _rows(self, q: np.ndarray, chosen: np.ndarray, null_space: np.ndarray | None = None
               ) -> PairRows:
-        """The measured pairs ``chosen`` with their Jacobians and rates: the joint Jacobians
-        J S of the state (``_joint_jacobians``, data.J computed once per state), then
-        ``_witness_jacobians``."""
+        """The measured pairs ``chosen`` with their Jacobians and rates: one compiled call
+        (``_pair_rows``) from data.J (computed once per state)."""
         if self._jacobians != self._state:
             pin.computeJointJacobians(self.model, self.data, q)
             self._jacobians = self._state
         if null_space is None:
             null_space = self.robot.null_space(q)
-        joint_jacobians = _joint_jacobians(self._carried, self.data.J, null_space)
-        normals, points = self._normal[chosen], self._body_point[chosen]
-        point_jacobians, gradients, rates = _witness_jacobians(
-            joint_jacobians, self._slot[chosen], points, normals,
-            self._velocity[self._obstacle_of_pair[chosen]])
-        return PairRows(self._distance[chosen], normals, points, self._obstacle_point[chosen],
-                        point_jacobians, gradients, rates)
+        return PairRows(*_pair_rows(self._carried, self.data.J, null_space, self._slot, chosen,
+                                    self._distance, self._normal, self._body_point,
+                                    self._obstacle_point, self._velocity, self._obstacle_of_pair))
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
