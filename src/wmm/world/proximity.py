@@ -620,7 +620,7 @@ class ObstacleDistances:
             return chosen
         if self._shapes is not None:
             self._place(q, t)
-            if not (self._measured and self._exact[pairs].all()):  # else measured (closer_than)
+            if not (self._measured and all(self._exact[k] for k in pairs)):  # closer_than's
                 reach = np.full(len(self.pairs), -np.inf)
                 reach[pairs] = np.inf
                 self._update(q, t, reach=reach)
