@@ -1,4 +1,4 @@
-"""The barrier rows' small-matrix algebra, in numba: the centre-of-mass measure.
+"""The barrier rows' small-matrix algebra, in numba: the centre-of-mass and distance measures.
 
 The math is documented where it is used (wmm.control.com_barrier); Pinocchio does the
 rigid-body work and these functions only combine its output. The readable numpy formulation
@@ -135,3 +135,22 @@ def normal_drift(normal, placement, velocity, acceleration, point):
     p1 = a[1] + (w[2] * v[0] - w[0] * v[2]) + (al[2] * r0 - al[0] * r2) + (w[2] * u0 - w[0] * u2)
     p2 = a[2] + (w[0] * v[1] - w[1] * v[0]) + (al[0] * r1 - al[1] * r0) + (w[0] * u1 - w[1] * u0)
     return normal[0] * p0 + normal[1] * p1 + normal[2] * p2
+
+
+
+@njit(cache=True)
+def near_rows(pairs, distances, normals, points, gradients, rates, joint_of_pair, placements,
+              velocities, accelerations, margin, h, dh, drift, rate):
+    """Row k = pairs[m] of the distance measure from the m-th rows of the pairs' measurements
+    (ρ, n, the body-fixed point, ∂ρ/∂q·S, ∂ρ/∂t): h_k = ρ − margin, dh_k, rate_k, and drift_k
+    = ``normal_drift`` at its joint (rows joint_of_pair[k] of the joints' ``placements``,
+    ``velocities``, ``accelerations``)."""
+    for m in range(len(pairs)):
+        k = pairs[m]
+        j = joint_of_pair[k]
+        h[k] = distances[m] - margin
+        for c in range(dh.shape[1]):
+            dh[k, c] = gradients[m, c]
+        drift[k] = normal_drift(normals[m], placements[j], velocities[j], accelerations[j],
+                                points[m])
+        rate[k] = rates[m]
