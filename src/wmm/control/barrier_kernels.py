@@ -137,7 +137,6 @@ def normal_drift(normal, placement, velocity, acceleration, point):
     return normal[0] * p0 + normal[1] * p1 + normal[2] * p2
 
 
-
 @njit(cache=True)
 def near_rows(pairs, distances, normals, points, gradients, rates, joint_of_pair, placements,
               velocities, accelerations, margin, h, dh, drift, rate):
