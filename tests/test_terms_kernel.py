@@ -6,6 +6,10 @@ products through the same BLAS routines), so the two agree bit for bit, on every
 the paper's, TIAGo (with and without wheel joints), the omnidirectional and skid-steer bases,
 and the mounted arm. Independently of numpy, every field is also its definition in Robot's
 single-purpose methods to 1e-12 (those methods multiply in other shapes: round-off apart).
+The compiled base motion (S, q̇ = S v, Ṡ v on an axle) is also AxleGeometry's readable methods
+bit for bit on axles of every offset, over angles of every size, and Robot.terms takes what
+Robot's other methods take (lists, other dtypes, strided or read-only arrays) with the same
+numbers, and refuses a wrong size with their InputError.
 """
 
 from __future__ import annotations
@@ -15,7 +19,9 @@ import pinocchio as pin
 import pytest
 
 import wmm
+from wmm.model.base import AxleGeometry
 from wmm.model.robot import Robot, Terms
+from wmm.model.terms_kernel import axle_motion
 
 NAMES = ("paper", "tiago", "tiago_wheels", "tiago_pro", "skid_ur5", "omni_ur5", "rover_panda")
 TOL = 1e-12
@@ -88,3 +94,67 @@ def test_later_terms_leave_earlier_ones_alone(robot: Robot) -> None:
     robot.task_jacobian_rate(q2, v2)
     for name, value in kept.items():
         assert np.array_equal(getattr(terms, name), value), name
+
+
+def test_later_terms_share_no_memory(robot: Robot) -> None:
+    """Every field is its own array: none overlaps another field, the previous Terms' fields or
+    the robot's templates (S is filled from a copy of the null-space template)."""
+    (q, v), (q2, v2) = _states(robot, 2)
+    first, second = robot.terms(q, v), robot.terms(q2, v2)
+    fields = [getattr(terms, name) for terms in (first, second) for name in Terms.__slots__
+              if name not in ("q", "v") and isinstance(getattr(terms, name), np.ndarray)]
+    fields.append(robot._null_space_template)
+    for i, field in enumerate(fields):
+        assert not any(np.shares_memory(field, other) for other in fields[i + 1:])
+
+
+def test_the_compiled_axle_motion_is_the_axle_geometry_bit_for_bit() -> None:
+    """axle_motion against AxleGeometry.null_space, numpy's S @ v and AxleGeometry.drift on axles
+    of any offset (p_y ≠ 0 too), constant rows of any values, φ from 1e-9 to 1e4 rad, both signs,
+    and speeds over six decades."""
+    rng = np.random.default_rng(11)
+    for _ in range(2000):
+        axle = AxleGeometry(tuple(rng.normal(size=2) * 0.3), 0.25, 0.1)
+        nv = int(rng.integers(5, 12))
+        n = int(rng.integers(2, nv - 1))
+        template = np.zeros((nv, n))
+        template[3:] = rng.normal(size=(nv - 3, n))
+        q = rng.normal(size=nv)
+        q[2] = rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-9, 4)
+        v = rng.normal(size=n) * 10.0 ** rng.uniform(-3, 3)
+        S_expected = axle.null_space(q, template.copy())
+        S, qdot, drift = template.copy(), np.empty(nv), np.empty(nv)
+        axle_motion(q, v, *axle.offset, S, qdot, drift)
+        assert np.array_equal(S, S_expected)
+        assert np.array_equal(qdot, S_expected @ v)
+        assert np.array_equal(drift, axle.drift(q, v, np.zeros(nv)))
+
+
+@pytest.mark.filterwarnings("ignore:np.dot\\(\\) is faster on contiguous arrays")
+def test_terms_take_what_the_other_methods_take(robot: Robot) -> None:
+    """A list, a float32 array, a strided view, a read-only array: the Terms of the float64
+    vector _vector makes of them, bit for bit (numba compiles axle_motion for a strided v once,
+    and says that np.dot is faster on a contiguous one)."""
+    (q, v), = _states(robot, 1)
+    q32, v32 = q.astype(np.float32), v.astype(np.float32)
+    padded_q, padded_v = np.repeat(q, 2)[::2], np.repeat(v, 2)[::2]
+    frozen_q, frozen_v = q.copy(), v.copy()
+    frozen_q.flags.writeable = frozen_v.flags.writeable = False
+    for given_q, given_v, float_q, float_v in (
+            (list(q), list(v), q, v), (q32, v32, q32.astype(float), v32.astype(float)),
+            (padded_q, padded_v, q, v), (frozen_q, frozen_v, q, v)):
+        terms, expected = robot.terms(given_q, given_v), robot.terms(float_q, float_v)
+        for name in Terms.__slots__:
+            value = getattr(terms, name)
+            if isinstance(value, np.ndarray):
+                assert value.dtype == np.float64 and np.array_equal(value,
+                                                                    getattr(expected, name))
+
+
+def test_terms_refuse_a_wrong_size_as_the_other_methods_do(robot: Robot) -> None:
+    (q, v), = _states(robot, 1)
+    for bad_q, bad_v, message in ((q[:-1], v, "q must have"), (q, np.append(v, 0.0), "v must have"),
+                                  (q[:, None], v, "q must have"), ("q", v, "q must be"),
+                                  (q, None, "v must")):
+        with pytest.raises(wmm.InputError, match=message):
+            robot.terms(bad_q, bad_v)

@@ -28,7 +28,7 @@ import pinocchio as pin
 from wmm.errors import InputError, shown
 from wmm.files.data import data_dir
 from wmm.files.paths import given_path
-from wmm.model.base import DiffDriveBase
+from wmm.model.base import AxleGeometry, DiffDriveBase
 from wmm.model.base_layout import (
     axle_geometry,
     check_base_joints,
@@ -45,6 +45,11 @@ from wmm.model.terms import Terms
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _YAW = 2
 """Index of φ in q (and of φ̇ in q̇)."""
+_Motion = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""S(q), q̇ = S v and Ṡ v (Robot._base_motion)."""
+_FLOAT = np.dtype(np.float64)
+"""The dtype of the arrays Robot.terms takes unchecked: numpy's own instance, that of its new
+float arrays (another instance, e.g. an unpickled array's, takes the ``_vector`` path)."""
 
 
 class Robot:
@@ -474,19 +479,23 @@ class Robot:
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:
         """M, h = M Ṡ v + C q̇ + G, G, X, J, Sᵀ M S and Sᵀ h at (q, v): four Pinocchio calls, no
-        differencing, then one compiled call for the products (wmm.model.terms_kernel).
+        differencing, with one compiled call before them for S, q̇ = S v and Ṡ v (on an axle;
+        _base_motion) and one after them for the products (wmm.model.terms_kernel).
 
-        This is the simulator's hot path: S is filled in place from a template, J is J_lin S
-        with the constant φ row S[2] (see task_jacobian), and M, h, G are the arrays Pinocchio's
-        bindings return, new at every call (Terms are kept by caches: tests/test_terms_kernel.py).
+        This is the simulator's hot path: q and v are checked by ``_vector`` only when they are
+        not already float vectors of their sizes, S is filled in place from a template, J is
+        J_lin S with the constant φ row S[2] (see task_jacobian), and every field is an array
+        new at this call, M, h, G those Pinocchio's bindings return (Terms are kept by caches:
+        tests/test_terms_kernel.py).
         """
-        model, data, n = self.model, self.data, self.n_reduced
-        q = self._vector(q, model.nq, "q")
-        v = self._vector(v, n, "v")
-        S = self.axle.null_space(q, self._null_space_template.copy())  # null_space(q), checked
-        qdot = S @ v
+        q_shape, v_shape = self._terms_shapes
+        if type(q) is not np.ndarray or q.shape != q_shape or q.dtype is not _FLOAT:
+            q = self._vector(q, q_shape[0], "q")
+        if type(v) is not np.ndarray or v.shape != v_shape or v.dtype is not _FLOAT:
+            v = self._vector(v, v_shape[0], "v")
+        S, qdot, drift = self._base_motion(q, v)
+        model, data, n = self.model, self.data, v_shape[0]
         M = pin.crba(model, data, q)
-        drift = self.axle.drift(q, v, np.zeros(model.nv))  # null_space_rate(q, v)
         h = pin.rnea(model, data, q, qdot, drift)
         G = pin.computeGeneralizedGravity(model, data, q)
         X, J = np.empty(4), np.empty((4, n))
@@ -495,6 +504,35 @@ class Robot:
                                pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD),
                                self._ee_position, q[_YAW], X, J, reduced_mass, reduced_bias)
         return Terms(q, v, S, qdot, M, h, G, X, J, drift, reduced_mass, reduced_bias)
+
+    @cached_property
+    def _terms_shapes(self) -> tuple[tuple[int], tuple[int]]:
+        """The shapes of q and v (terms' check, without the size properties' calls)."""
+        return (self.nq,), (self.n_reduced,)
+
+    @cached_property
+    def _base_motion(self) -> Callable[[np.ndarray, np.ndarray], _Motion]:
+        """(q, v) ↦ S(q), q̇ = S v and Ṡ v, new arrays: null_space(q), its product and
+        null_space_rate(q, v). On an axle (wmm.model.base.AxleGeometry) one compiled call,
+        wmm.model.terms_kernel.axle_motion (imported, with numba, at the first terms); on another
+        base (wmm.model.omni_base.OmniGeometry) the geometry's own methods."""
+        template, nv, axle = self._null_space_template, self.nv, self.axle
+        if type(axle) is not AxleGeometry:
+            def geometry_motion(q: np.ndarray, v: np.ndarray) -> _Motion:
+                S = axle.null_space(q, template.copy())
+                return S, S @ v, axle.drift(q, v, np.zeros(nv))
+
+            return geometry_motion
+        from wmm.model.terms_kernel import axle_motion
+
+        offset_x, offset_y = axle.offset
+
+        def compiled_motion(q: np.ndarray, v: np.ndarray) -> _Motion:
+            S, qdot, drift = template.copy(), np.empty(nv), np.empty(nv)
+            axle_motion(q, v, offset_x, offset_y, S, qdot, drift)
+            return S, qdot, drift
+
+        return compiled_motion
 
     @cached_property
     def _task_and_reduced(self) -> Callable[..., None]:
