@@ -10,10 +10,10 @@ singularity); for a redundant robot (J wider than tall) it is the manipulability
 √det(J Jᵀ) ≥ 0, which vanishes at the same singularities (rank J < 4).
 
 Tip-over. With ``stop_on_tip`` the run ends after the step in which a sample first tipped (the
-zero-moment point outside the support polygon, tip margin < 0: wmm.dynamics.contact, the same
-function and arithmetic as the run's recorded contact arrays): the outcome is decided there
-(wmm.world.outcome: never a success after it), and past it the model, its wheels on the floor,
-no longer describes the robot. Its status is 'tipped', every sample so far kept.
+zero-moment point outside the support polygon, tip margin < 0: wmm.dynamics.contact.tipping_test,
+from the sample's Terms and τ, the recorded contact arrays' margin to rounding): the outcome is
+decided there (wmm.world.outcome: never a success after it), and past it the model, its wheels
+on the floor, no longer describes the robot. Its status is 'tipped', every sample so far kept.
 
 Integrators: scipy's adaptive DOP853 (its step arithmetic compiled, wmm.simulation.dop853) or
 RK45 (rtol, atol), or classical fixed-step RK4. The run stops, keeping every sample so far, on a
@@ -350,12 +350,10 @@ class _Recorder:
     def last_time(self) -> float:
         return float(self.t[self.count - 1]) if self.count else 0.0
 
-    def flat(self, start: int = 0) -> np.ndarray:
-        """The samples so far from ``start`` on, one row each: t, y, the compiled loop's table,
-        the records."""
+    def flat(self) -> np.ndarray:
+        """The samples so far, one row each: t, y, the compiled loop's table, the records."""
         n = self.count
-        return np.hstack((self.t[start:n, None], self.y[start:n], self.table[start:n],
-                          self.records[start:n]))
+        return np.hstack((self.t[:n, None], self.y[:n], self.table[:n], self.records[:n]))
 
     def split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
         """Rows laid out as ``flat``'s, as the named records (copies)."""
