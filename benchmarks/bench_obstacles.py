@@ -22,7 +22,8 @@ collision, nor when the robot tipped — its ground contact is recorded, wmm.dyn
 without a limit violation.
 
 Runs go to a Dask LocalCluster of ``--workers`` processes through the sweep layer (wmm.sweep.runner:
-open_client, Tasks), the longest first (LONGEST_FIRST). Prints ``name=value`` lines per run
+open_client, Tasks), the longest first (LONGEST_FIRST; within a planner the traps before the
+other worlds, ``_longest_first``). Prints ``name=value`` lines per run
 (outcome, limits, min clearance, time to goal, ``horizon_s`` and ``end_s``, the time of its last
 sample) and per planner (success over each suite and kind; ``<planner>.runs_wall_s``, the runs' own
 wall times added up, and for "plan" ``plan.planning_s``, their planning), ``suite_wall_s`` (the wall
@@ -65,6 +66,13 @@ SUITES = {"classic": ["random_*.toml", "trap_*.toml"], "rooms": ["rooms/room_*.t
 PLANNERS = ("blind", "apf", "vortex", "plan")
 LONGEST_FIRST = ("plan", "vortex", "apf", "blind")
 """The planners by their runs' usual cost, the order the runs are submitted in."""
+
+
+def _longest_first(path: Path) -> bool:
+    """The sort key of a planner's worlds: the traps (built to force detours: the longest plans
+    and runs of the classic suite) first, so the last runs to end are short ones and no worker
+    idles long at the end; the others in file order (a stable sort)."""
+    return not path.stem.startswith("trap_")
 T_FINAL = 150.0
 """s at least, for every planner: within the speed limits (V_max = 0.25 m/s) the classic worlds'
 60 s do not cover their paths."""
@@ -174,8 +182,10 @@ def main() -> None:
     rows = []
     aba_before = _aba_us()
     started = time.perf_counter()
-    # longest first (the planned runs, then vortex, apf, blind): no worker idles at the end
-    jobs = [(str(f), m) for m in sorted(planners, key=LONGEST_FIRST.index) for f in files]
+    # longest first (the planned runs, then vortex, apf, blind; the traps first within each):
+    # no worker idles long at the end
+    jobs = [(str(f), m) for m in sorted(planners, key=LONGEST_FIRST.index)
+            for f in sorted(files, key=_longest_first)]
     with open_client(args.workers) as client, Tasks(  # the sweep layer's Dask cluster
             client, run, jobs) as tasks:
         for _, r in tasks.results():  # each run's lines as soon as it ends
