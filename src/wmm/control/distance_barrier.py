@@ -114,7 +114,7 @@ class DistanceMeasure:
                  buffer: float = 0.1):
         self.distances, self.margin, self.alpha, self.buffer = distances, margin, alpha, buffer
         self.size = len(distances.pairs)
-        self._data = distances.model.createData()
+        self._data = distances.data  # one forward kinematics per state for both
         objects = distances.geometry.geometryObjects
         joints = [objects[body].parentJoint for body, _ in distances.pairs]
         self._sphere = [isinstance(objects[body].geometry, coal.Sphere)
@@ -195,7 +195,8 @@ class DistanceMeasure:
     @property
     def data(self) -> pin.Data:
         """The Data whose forward kinematics (placements, velocities, accelerations of the
-        joints) the rows read."""
+        joints) the rows read: the distances' own (ObstacleDistances.kinematics_at), so one
+        pass at (q, q̇, Ṡ v) serves the rows and the pairs' placements."""
         return self._data
 
     def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False
@@ -206,6 +207,7 @@ class DistanceMeasure:
         (ObstacleDistances.pair_rows), their rows in one compiled call (``near_rows``)."""
         if not moved:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
+        self.distances.kinematics_at(terms.q)
         reach, near = self.near(terms)
         self.rows_computed += len(near)
         h = reach - self.margin

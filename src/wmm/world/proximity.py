@@ -425,6 +425,9 @@ class ObstacleDistances:
         self._state: tuple[float, bytes] | None = None
         self._jacobians: tuple[float, bytes] | None = None
         """The state of data.J (computeJointJacobians: proximities alone read it)."""
+        self._kinematics: bytes | None = None
+        """q (its bytes) of the joint placements in data.oMi, None when unknown: ours or a
+        caller's forward kinematics on ``data`` (``kinematics_at``)."""
         self._measured = False
         self._margin: float | None = None
 
@@ -457,8 +460,23 @@ class ObstacleDistances:
         """ᵒM_b = ᵒM_j(b) · ʲM_b of control body ``body`` (an index into the GeometryModel) at the
         last state measured: geometry_data.oMg[body] after updateGeometryPlacements (the same
         product), which the compiled path does not call."""
+        if self._state is not None:
+            self._forward(np.frombuffer(self._state[1]), self._state[1])
         placed = self.geometry.geometryObjects[body]
         return self.data.oMi[placed.parentJoint] * placed.placement
+
+    def kinematics_at(self, q: np.ndarray) -> None:
+        """A caller has just run a forward kinematics at q on ``data`` (e.g. Pinocchio's
+        centerOfMass at (q, q̇, a): the joint placements of forwardKinematics(q), bit for bit;
+        data.J, which jacobianCenterOfMass rewrites, is taken as unknown): the measurements at
+        q use them instead of their own pass."""
+        self._kinematics, self._jacobians = q.tobytes(), None
+
+    def _forward(self, q: np.ndarray, key: bytes) -> None:
+        """data.oMi at q (its bytes ``key``): Pinocchio's forward kinematics unless there."""
+        if self._kinematics != key:
+            pin.forwardKinematics(self.model, self.data, q)
+            self._kinematics = key
 
     def _place(self, q: np.ndarray, t: float) -> None:
         """Kinematics and every body's placement at (q, t), once per state (coal's path:
@@ -467,7 +485,7 @@ class ObstacleDistances:
         if state == self._state:
             return
         self._place_obstacles(t)
-        pin.forwardKinematics(self.model, self.data, q)
+        self._forward(q, state[1])
         if self._shapes is None:
             pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
         else:
@@ -516,7 +534,7 @@ class ObstacleDistances:
                 self._distance, self._normal, self._body_point, self._obstacle_point,
                 self._exact, self._unsolved, GJK_TOLERANCE)
             if left_to_coal:
-                smallest = self._measure_unsolved(smallest)
+                smallest = self._measure_unsolved(q, smallest)
             if least:  # a pair was skipped once shown no nearer than the least so far
                 covered = min(covered, smallest)
         self._covered = max(self._covered, covered) if self._measured else covered
@@ -525,9 +543,10 @@ class ObstacleDistances:
         self._least_known = least or smallest < self._covered or self._covered == np.inf
         self._measured = True
 
-    def _measure_unsolved(self, smallest: float) -> float:
-        """coal's distances of the pairs the compiled GJK left unsolved; the least of
+    def _measure_unsolved(self, q: np.ndarray, smallest: float) -> float:
+        """coal's distances of the pairs the compiled GJK left unsolved at q; the least of
         ``smallest`` and theirs."""
+        self._forward(q, q.tobytes())
         self._pose_obstacles()
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
         for k in np.flatnonzero(self._unsolved).tolist():
@@ -576,6 +595,7 @@ class ObstacleDistances:
                 request.security_margin = margin
             self._margin = margin
         self._state = None  # the placements move to q; the distances cached are another state's
+        self._kinematics = None
         return not pin.computeCollisions(self.model, self.data, self.geometry,
                                          self.geometry_data, q, True)
 
@@ -588,12 +608,12 @@ class ObstacleDistances:
         if shapes is None or state == self._state:
             self._update(q, t, least=True)
             return self._least
-        pin.forwardKinematics(self.model, self.data, q)
+        self._forward(q, state[1])
         left, least = _least_distance(shapes.rotations, shapes.translations, shapes.floats,
                                       shapes.ints, shapes.work, shapes.flags, t)
         self._time, self._state = t, state  # _least_distance placed the obstacles at t
         if left:
-            least = self._measure_unsolved(least)
+            least = self._measure_unsolved(q, least)
         self._covered, self._least, self._least_known, self._measured = least, least, True, True
         return least
 
@@ -642,7 +662,12 @@ class ObstacleDistances:
         """The measured pairs ``chosen`` with their Jacobians and rates: one compiled call
         (``_pair_rows``) from data.J (computed once per state)."""
         if self._jacobians != self._state:
-            pin.computeJointJacobians(self.model, self.data, q)
+            key = q.tobytes()
+            if self._kinematics == key:  # data.J from the placements there (bit for bit)
+                pin.computeJointJacobians(self.model, self.data)
+            else:
+                pin.computeJointJacobians(self.model, self.data, q)
+                self._kinematics = key
             self._jacobians = self._state
         if null_space is None:
             null_space = self.robot.null_space(q)
