@@ -141,13 +141,14 @@ def test_joint_range_rows_equal_the_readable_formula():
 
 
 class _CountingDistances(ObstacleDistances):
-    """Counts coal's collision tests."""
+    """Counts coal's collision tests (the measure's: with the rows, ``rows_closer_than``)."""
 
     tests = 0
 
-    def closer_than(self, q: np.ndarray, t: float, reach: np.ndarray) -> list[int]:
+    def rows_closer_than(self, q: np.ndarray, t: float, reach: np.ndarray,
+                         null_space: np.ndarray | None = None):
         self.tests += 1
-        return super().closer_than(q, t, reach)
+        return super().rows_closer_than(q, t, reach, null_space)
 
 
 def test_distance_pairs_within_reach_are_coals_with_its_test_skipped_where_none_can_be():

@@ -138,18 +138,20 @@ def normal_drift(normal, placement, velocity, acceleration, point):
 
 
 @njit(cache=True)
-def near_rows(pairs, distances, normals, points, gradients, rates, joint_of_pair, placements,
-              velocities, accelerations, margin, h, dh, drift, rate):
+def near_rows(pairs, distances, normals, points, sphere, centres, gradients, rates,
+              joint_of_pair, placements, velocities, accelerations, margin, h, dh, drift, rate):
     """Row k = pairs[m] of the distance measure from the m-th rows of the pairs' measurements
     (ρ, n, the body-fixed point, ∂ρ/∂q·S, ∂ρ/∂t): h_k = ρ − margin, dh_k, rate_k, and drift_k
     = ``normal_drift`` at its joint (rows joint_of_pair[k] of the joints' ``placements``,
-    ``velocities``, ``accelerations``)."""
+    ``velocities``, ``accelerations``) and its point: the row of ``centres`` (the bodies'
+    origins) of its body sphere[k] if that is a sphere (sphere[k] ≥ 0), else points[m]."""
     for m in range(len(pairs)):
         k = pairs[m]
         j = joint_of_pair[k]
         h[k] = distances[m] - margin
         for c in range(dh.shape[1]):
             dh[k, c] = gradients[m, c]
+        point = points[m] if sphere[k] < 0 else centres[sphere[k]]
         drift[k] = normal_drift(normals[m], placements[j], velocities[j], accelerations[j],
-                                points[m])
+                                point)
         rate[k] = rates[m]

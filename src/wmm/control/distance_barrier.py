@@ -117,9 +117,9 @@ class DistanceMeasure:
         self._data = distances.data  # one forward kinematics per state for both
         objects = distances.geometry.geometryObjects
         joints = [objects[body].parentJoint for body, _ in distances.pairs]
-        self._sphere = [isinstance(objects[body].geometry, coal.Sphere)
-                        for body, _ in distances.pairs]
-        self._body_of_pair = [body for body, _ in distances.pairs]
+        self._sphere = np.array([body if isinstance(objects[body].geometry, coal.Sphere) else -1
+                                 for body, _ in distances.pairs], dtype=np.int64)
+        """Per pair, its body if that is a sphere (the row's point: its centre), else −1."""
         self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
         self._moving_joints = np.array(sorted(set(joints)), dtype=np.int64)
         self._velocities, self._accelerations, self._placements = _joint_buffers(self._data)
@@ -159,6 +159,13 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
+        reach, ask = self._screened(terms)
+        return reach, self.distances.closer_than(terms.q, terms.t, reach) if ask else []
+
+    def _screened(self, terms: Terms) -> tuple[np.ndarray, bool]:
+        """Every pair's reach and whether coal's test must find the pairs within it (False:
+        the bound of the module docstring, or the reference's distances, rule every pair
+        out)."""
         placements = self._placements  # live views: the forward kinematics' own buffers
         obstacles, positions = self.distances.world.obstacles, self._positions
         for k in self._waypoint_obstacles:
@@ -176,7 +183,7 @@ class DistanceMeasure:
                         self.alpha, self.buffer, before, measured, self._moving, self._drifting,
                         self._drift_starts, self._drift_velocities, terms.t, positions, then,
                         SURE, reach):
-            return reach, []
+            return reach, False
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
             distances = self.distances.distances(terms.q, terms.t)
@@ -185,8 +192,8 @@ class DistanceMeasure:
                 bool(np.any(distances < reach + SURE)))
             self._since_reference = 0
             if not reference.near:
-                return reach, []
-        return reach, self.distances.closer_than(terms.q, terms.t, reach)
+                return reach, False
+        return reach, True
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -204,25 +211,27 @@ class DistanceMeasure:
         """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate); ``moved``: ``data``
         holds the forward kinematics at (q, q̇, Ṡ v) already (Pinocchio's centerOfMass at them:
         wmm.control.stack_qp). The pairs within reach: their measurements as arrays
-        (ObstacleDistances.pair_rows), their rows in one compiled call (``near_rows``)."""
+        (ObstacleDistances.rows_closer_than), their rows in one compiled call (``near_rows``,
+        a sphere's point its centre: module docstring)."""
         if not moved:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
-        self.distances.kinematics_at(terms.q)
-        reach, near = self.near(terms)
-        self.rows_computed += len(near)
+        distances = self.distances
+        distances.kinematics_at(terms.q)
+        reach, ask = self._screened(terms)
         h = reach - self.margin
-        if not near:  # every row left out: zero rows (read-only, shared by the calls)
+        near, rows = distances.rows_closer_than(terms.q, terms.t, reach, terms.S) if ask \
+            else (None, None)
+        if rows is None:  # every row left out: zero rows (read-only, shared by the calls)
             return h, self._no_gradient, self._no_drift, self._no_drift
-        rows = self.distances.pair_rows(terms.q, terms.t, near, terms.S)
-        points = rows.body_points  # a sphere's: its centre (module docstring)
-        for m, k in enumerate(near):
-            if self._sphere[k]:
-                points[m] = self.distances.body_position(self._body_of_pair[k])
-        dh, drift, rate = np.zeros((self.size, len(terms.v))), np.zeros(self.size), \
-            np.zeros(self.size)
-        self._near_rows(np.array(near, dtype=np.int64), rows.distances, rows.normals, points,
-                        rows.gradients, rows.rates, self._joint_of_pair, self._placements,
-                        self._velocities, self._accelerations, self.margin, h, dh, drift, rate)
+        self.rows_computed += len(near)
+        size, columns = self.size, len(terms.v)
+        rows_out = np.zeros(size * (columns + 2))  # dh, drift, rate: one allocation
+        dh = rows_out[:size * columns].reshape(size, columns)
+        drift, rate = rows_out[size * columns:size * (columns + 1)], rows_out[-size:]
+        self._near_rows(near, rows.distances, rows.normals, rows.body_points, self._sphere,
+                        distances.body_positions(), rows.gradients, rows.rates,
+                        self._joint_of_pair, self._placements, self._velocities,
+                        self._accelerations, self.margin, h, dh, drift, rate)
         return h, dh, drift, rate
 
 

@@ -578,6 +578,18 @@ class ObstacleDistances:
         return [k for k, result in enumerate(self.geometry_data.collisionResults)
                 if result.isCollision()]
 
+    def rows_closer_than(self, q: np.ndarray, t: float, reach: np.ndarray,
+                         null_space: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, PairRows | None]:
+        """``closer_than(q, t, reach)`` and those pairs' ``pair_rows`` in one call: the pairs
+        (an array) and their rows (None when there are none)."""
+        if self._shapes is None:
+            chosen = self._chosen(q, t, np.inf, self.closer_than(q, t, reach))
+        else:
+            self._update(q, t, reach=reach)
+            chosen = np.flatnonzero(self._distance < reach)
+        return chosen, self._rows(q, chosen, null_space) if len(chosen) else None
+
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
         self._update(q, t)
@@ -624,6 +636,14 @@ class ObstacleDistances:
         if self._shapes is None:
             return self.body_placement(body).translation
         return self._shapes.placements[body, :3, 3]
+
+    def body_positions(self) -> np.ndarray:
+        """Every control body's ``body_position`` (rows, in the GeometryModel's order) at the
+        last state placed: on the compiled path a view of the placements ``_place`` computed."""
+        if self._shapes is None:
+            return np.array([self.body_placement(body).translation
+                             for body in range(len(self.body_names))])
+        return self._shapes.placements[:len(self.body_names), :3, 3]
 
     def _chosen(self, q: np.ndarray, t: float, within: float, pairs: list[int] | None
                 ) -> np.ndarray:
