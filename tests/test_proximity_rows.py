@@ -87,6 +87,65 @@ def test_body_position_is_the_body_placements_origin() -> None:
                                           distances.body_placement(body).translation)
 
 
+def test_body_positions_are_each_bodys_position() -> None:
+    for compiled in (True, False):
+        distances = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+        for terms in _states(10, 9):
+            distances.distances(terms.q, terms.t)
+            positions = distances.body_positions()
+            for body in range(len(distances.body_names)):
+                np.testing.assert_array_equal(positions[body], distances.body_position(body))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_rows_closer_than_are_closer_than_then_pair_rows(compiled: bool) -> None:
+    """The pairs (some, none or every one within reach) and every field of their rows."""
+    fused = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    apart = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    rng = np.random.default_rng(10)
+    for index, terms in enumerate(_states(18, 11)):
+        reach = rng.uniform(0.0, 1.5, len(fused.pairs)) * (index % 3)  # index % 3 == 0: none
+        near, rows = fused.rows_closer_than(terms.q, terms.t, reach, terms.S)
+        expected = apart.closer_than(terms.q, terms.t, reach)
+        assert near.tolist() == expected
+        if not expected:
+            assert rows is None
+            continue
+        assert rows is not None
+        for mine, theirs in zip(vars(rows).values(),
+                                vars(apart.pair_rows(terms.q, terms.t, expected, terms.S)).values(),
+                                strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_callers_kinematics_are_its_own(compiled: bool) -> None:
+    """After centerOfMass at (q, q̇, a) on ``data`` and ``kinematics_at(q)`` the distances,
+    rows, clearance and body placements at q are those of an instance running its own
+    kinematics; the state measured before stays right after a caller's pass at another q."""
+    borrowing = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    own = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    model, pairs = ROBOT.model, list(range(len(WORLD.obstacles) * 2))
+    states = list(_states(12, 12))
+    for terms, other in zip(states, states[1:] + states[:1], strict=True):
+        pin.centerOfMass(model, borrowing.data, terms.q, terms.qdot, terms.drift)
+        borrowing.kinematics_at(terms.q)
+        np.testing.assert_array_equal(borrowing.distances(terms.q, terms.t),
+                                      own.distances(terms.q, terms.t))
+        pin.centerOfMass(model, borrowing.data, other.q, other.qdot, other.drift)
+        borrowing.kinematics_at(other.q)  # a caller's pass elsewhere, then q asked again
+        for mine, theirs in zip(vars(borrowing.pair_rows(terms.q, terms.t, pairs)).values(),
+                                vars(own.pair_rows(terms.q, terms.t, pairs)).values(),
+                                strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+        for body in range(len(own.body_names)):
+            np.testing.assert_array_equal(borrowing.body_placement(body).homogeneous,
+                                          own.body_placement(body).homogeneous)
+        pin.centerOfMass(model, borrowing.data, other.q, other.qdot, other.drift)
+        borrowing.kinematics_at(other.q)
+        assert borrowing.clearance(other.q, other.t) == own.clearance(other.q, other.t)
+
+
 def test_joint_jacobians_are_numpys_product() -> None:
     """Bit-identical for the paper robot (exact products, at most two non-zero per entry);
     to 1e-12 relative for dense random matrices."""

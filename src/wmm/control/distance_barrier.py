@@ -141,7 +141,7 @@ class DistanceMeasure:
         self._positions = self._drift_starts.copy()
         """The moving obstacles' centres (rows) at the last call's t (the screen sets those
         without waypoints)."""
-        self._no_distances = np.zeros(0)
+        self._no_distances, self._no_pairs = np.zeros(0), np.zeros(0, dtype=np.int64)
         self._no_gradient = np.zeros((self.size, distances.robot.n_reduced))
         self._no_drift = np.zeros(self.size)
         self._no_gradient.flags.writeable = self._no_drift.flags.writeable = False
@@ -220,7 +220,7 @@ class DistanceMeasure:
         reach, ask = self._screened(terms)
         h = reach - self.margin
         near, rows = distances.rows_closer_than(terms.q, terms.t, reach, terms.S) if ask \
-            else (None, None)
+            else (self._no_pairs, None)
         if rows is None:  # every row left out: zero rows (read-only, shared by the calls)
             return h, self._no_gradient, self._no_drift, self._no_drift
         self.rows_computed += len(near)
