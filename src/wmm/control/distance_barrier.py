@@ -203,7 +203,8 @@ class DistanceMeasure:
     def data(self) -> pin.Data:
         """The Data whose forward kinematics (placements, velocities, accelerations of the
         joints) the rows read: the distances' own (ObstacleDistances.kinematics_at), so one
-        pass at (q, q̇, Ṡ v) serves the rows and the pairs' placements."""
+        pass at (q, q̇, Ṡ v) serves the rows and the pairs' placements. A caller's pass there
+        is followed by ``at(…, moved=True)`` at its state (which tells the distances)."""
         return self._data
 
     def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False

@@ -35,6 +35,13 @@ clearance of a new state (the record of every step and sample) is one forward ki
 one compiled call, ``_least_distance`` (the placements and the pairs, from the flat buffers of
 ``pack_blocks``); the joint Jacobians are computed only when ``proximities`` needs them.
 
+One forward kinematics per state. A caller that has run Pinocchio's kinematics at q on
+``data`` (the distance barriers: centerOfMass at (q, q̇, Ṡ v), whose joint placements are
+forwardKinematics(q)'s bit for bit) says so (``kinematics_at``); the measurements at q then
+read those placements, and data.J comes from them by computeJointJacobians without q (the
+same products as with q). ``_kinematics`` tracks which q data.oMi holds, so a state measured
+earlier is placed anew where data.oMi is read (coal's unsolved pairs, ``body_placement``).
+
 ``ObstacleDistances.proximities(q, t)`` is the interface for constraint-based controllers
 (e.g. a CBF ρ̇ + α ρ ≥ 0 is linear in v through ``gradient``).
 """
