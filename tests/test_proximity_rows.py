@@ -98,24 +98,21 @@ def test_body_positions_are_each_bodys_position() -> None:
 
 
 @pytest.mark.parametrize("compiled", [True, False])
-def test_rows_closer_than_are_closer_than_then_pair_rows(compiled: bool) -> None:
+def test_within_reach_is_closer_than_with_those_pairs_measured(compiled: bool) -> None:
     """The pairs (some, none or every one within reach) and every field of their rows."""
     fused = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
     apart = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
     rng = np.random.default_rng(10)
     for index, terms in enumerate(_states(18, 11)):
         reach = rng.uniform(0.0, 1.5, len(fused.pairs)) * (index % 3)  # index % 3 == 0: none
-        near, rows = fused.rows_closer_than(terms.q, terms.t, reach, terms.S)
+        near = fused.within_reach(terms.q, terms.t, reach)
         expected = apart.closer_than(terms.q, terms.t, reach)
         assert near.tolist() == expected
-        if not expected:
-            assert rows is None
-            continue
-        assert rows is not None
-        for mine, theirs in zip(vars(rows).values(),
-                                vars(apart.pair_rows(terms.q, terms.t, expected, terms.S)).values(),
-                                strict=True):
-            np.testing.assert_array_equal(mine, theirs)
+        if expected:
+            for mine, theirs in zip(vars(fused._rows(terms.q, near, terms.S)).values(),
+                                    vars(apart.pair_rows(terms.q, terms.t, expected,
+                                                         terms.S)).values(), strict=True):
+                np.testing.assert_array_equal(mine, theirs)
 
 
 @pytest.mark.parametrize("compiled", [True, False])

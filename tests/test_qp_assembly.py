@@ -141,14 +141,13 @@ def test_joint_range_rows_equal_the_readable_formula():
 
 
 class _CountingDistances(ObstacleDistances):
-    """Counts coal's collision tests (the measure's: with the rows, ``rows_closer_than``)."""
+    """Counts coal's collision tests (the measure's: ``within_reach``)."""
 
     tests = 0
 
-    def rows_closer_than(self, q: np.ndarray, t: float, reach: np.ndarray,
-                         null_space: np.ndarray | None = None):
+    def within_reach(self, q: np.ndarray, t: float, reach: np.ndarray) -> np.ndarray:
         self.tests += 1
-        return super().rows_closer_than(q, t, reach, null_space)
+        return super().within_reach(q, t, reach)
 
 
 def test_distance_pairs_within_reach_are_coals_with_its_test_skipped_where_none_can_be():

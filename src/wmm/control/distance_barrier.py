@@ -47,7 +47,9 @@ from __future__ import annotations
 
 import ctypes
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import coal
 import numpy as np
@@ -149,9 +151,11 @@ class DistanceMeasure:
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
         self._since_reference = 0
-        from wmm.control.barrier_kernels import distance_screen, near_rows  # numba
+        from wmm.control.barrier_kernels import distance_screen  # numba
+        from wmm.control.distance_kernel import distance_rows
 
-        self._screen, self._near_rows = distance_screen, near_rows
+        self._screen = distance_screen
+        self._rows = cast(Callable[..., None], distance_rows)  # called with row_arguments' *
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
@@ -212,27 +216,25 @@ class DistanceMeasure:
         """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate); ``moved``: ``data``
         holds the forward kinematics at (q, q̇, Ṡ v) already (Pinocchio's centerOfMass at them:
         wmm.control.stack_qp). The pairs within reach: their measurements as arrays
-        (ObstacleDistances.rows_closer_than), their rows in one compiled call (``near_rows``,
-        a sphere's point its centre: module docstring)."""
+        (ObstacleDistances.within_reach), their rows in one compiled call from their
+        measurements (``distance_rows``; a sphere's point its centre: module docstring)."""
         if not moved:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
         distances = self.distances
         distances.kinematics_at(terms.q)
         reach, ask = self._screened(terms)
         h = reach - self.margin
-        near, rows = distances.rows_closer_than(terms.q, terms.t, reach, terms.S) if ask \
-            else (self._no_pairs, None)
-        if rows is None:  # every row left out: zero rows (read-only, shared by the calls)
+        near = distances.within_reach(terms.q, terms.t, reach) if ask else self._no_pairs
+        if len(near) == 0:  # every row left out: zero rows (read-only, shared by the calls)
             return h, self._no_gradient, self._no_drift, self._no_drift
         self.rows_computed += len(near)
         size, columns = self.size, len(terms.v)
         rows_out = np.zeros(size * (columns + 2))  # dh, drift, rate: one allocation
         dh = rows_out[:size * columns].reshape(size, columns)
         drift, rate = rows_out[size * columns:size * (columns + 1)], rows_out[-size:]
-        self._near_rows(near, rows.distances, rows.normals, rows.body_points, self._sphere,
-                        distances.body_positions(), rows.gradients, rows.rates,
-                        self._joint_of_pair, self._placements, self._velocities,
-                        self._accelerations, self.margin, h, dh, drift, rate)
+        self._rows(*distances.row_arguments(terms.q, near, terms.S), self._sphere,
+                   distances.body_positions(), self._joint_of_pair, self._placements,
+                   self._velocities, self._accelerations, self.margin, h, dh, drift, rate)
         return h, dh, drift, rate
 
 

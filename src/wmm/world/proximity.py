@@ -585,17 +585,13 @@ class ObstacleDistances:
         return [k for k, result in enumerate(self.geometry_data.collisionResults)
                 if result.isCollision()]
 
-    def rows_closer_than(self, q: np.ndarray, t: float, reach: np.ndarray,
-                         null_space: np.ndarray | None = None
-                         ) -> tuple[np.ndarray, PairRows | None]:
-        """``closer_than(q, t, reach)`` and those pairs' ``pair_rows`` in one call: the pairs
-        (an array) and their rows (None when there are none)."""
+    def within_reach(self, q: np.ndarray, t: float, reach: np.ndarray) -> np.ndarray:
+        """``closer_than(q, t, reach)`` as an array, those pairs measured for their rows
+        (``row_arguments``)."""
         if self._shapes is None:
-            chosen = self._chosen(q, t, np.inf, self.closer_than(q, t, reach))
-        else:
-            self._update(q, t, reach=reach)
-            chosen = np.flatnonzero(self._distance < reach)
-        return chosen, self._rows(q, chosen, null_space) if len(chosen) else None
+            return self._chosen(q, t, np.inf, self.closer_than(q, t, reach))
+        self._update(q, t, reach=reach)
+        return np.flatnonzero(self._distance < reach)
 
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
@@ -687,7 +683,14 @@ class ObstacleDistances:
     def _rows(self, q: np.ndarray, chosen: np.ndarray, null_space: np.ndarray | None = None
               ) -> PairRows:
         """The measured pairs ``chosen`` with their Jacobians and rates: one compiled call
-        (``_pair_rows``) from data.J (computed once per state)."""
+        (``_pair_rows``)."""
+        return PairRows(*_pair_rows(*self.row_arguments(q, chosen, null_space)))
+
+    def row_arguments(self, q: np.ndarray, chosen: np.ndarray,
+                      null_space: np.ndarray | None = None) -> tuple:
+        """``_pair_rows``' arguments for the measured pairs ``chosen`` at the last state placed
+        (q), from data.J (computed once per state): for a compiled caller that goes on from
+        their rows (wmm.control.distance_kernel); ``null_space``: S(q) if the caller has it."""
         if self._jacobians != self._state:
             key = q.tobytes()
             if self._kinematics == key:  # data.J from the placements there (bit for bit)
@@ -698,9 +701,9 @@ class ObstacleDistances:
             self._jacobians = self._state
         if null_space is None:
             null_space = self.robot.null_space(q)
-        return PairRows(*_pair_rows(self._carried, self.data.J, null_space, self._slot, chosen,
-                                    self._distance, self._normal, self._body_point,
-                                    self._obstacle_point, self._velocity, self._obstacle_of_pair))
+        return (self._carried, self.data.J, null_space, self._slot, chosen, self._distance,
+                self._normal, self._body_point, self._obstacle_point, self._velocity,
+                self._obstacle_of_pair)
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
