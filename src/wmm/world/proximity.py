@@ -256,6 +256,37 @@ SIZES, BOUNDS, FIXED, STARTS, DRIFTS, TIMES, POINTS, WAYPOINT_DRIFTS, KINDS, FIR
 
 
 @njit(cache=True)
+def _place_all(rotations, translations, floats, ints, work, t):
+    """Every shape placed at the joint placements (rotations, translations) and time t, the
+    obstacles on waypoints' velocities too (the blocks of _Shapes); returns the placements."""
+    placements, waypointed = block(work, ints, PLACEMENTS), block(ints, ints, WAYPOINTED)[0]
+    _place_shapes(placements, rotations, translations, block(ints, ints, CARRIERS)[0, 0],
+                  block(floats, ints, FIXED), block(ints, ints, MOVERS)[0, 0],
+                  block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t)
+    _place_waypointed(placements, block(work, ints, VELOCITIES)[0], waypointed[0],
+                      waypointed[1], block(floats, ints, TIMES)[0, 0],
+                      block(floats, ints, POINTS)[0], block(ints, ints, SEGMENTS)[0, 0],
+                      block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    return placements
+
+
+@njit(cache=True)
+def _placed_distances(rotations, translations, floats, ints, work, flags, t, reach, shrink):
+    """``_place_all``, then the pairs measured by ``pair_distances`` with this reach and
+    ``shrink`` (flags: exact, unsolved per pair); returns (pairs left to coal, least ρ
+    measured)."""
+    placements = _place_all(rotations, translations, floats, ints, work, t)
+    flags[0][:] = False
+    return pair_distances(block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0],
+                          block(floats, ints, BOUNDS)[0, 0], placements,
+                          block(ints, ints, FIRST)[0, 0], block(ints, ints, SECOND)[0, 0],
+                          reach, shrink, block(work, ints, DISTANCE)[0, 0],
+                          block(work, ints, NORMAL)[0], block(work, ints, BODY_POINT)[0],
+                          block(work, ints, OBSTACLE_POINT)[0], flags[0], flags[1],
+                          GJK_TOLERANCE)
+
+
+@njit(cache=True)
 def _least_distance(rotations, translations, floats, ints, work, flags, t):
     """Every shape placed at the joint placements (rotations, translations) and time t, and
     every pair measured as far as the least ρ needs: the blocks of _Shapes; flags: exact,
@@ -265,14 +296,7 @@ def _least_distance(rotations, translations, floats, ints, work, flags, t):
     so the others run with reach U and ``shrink`` (pair_distances): each pair nearer than U
     is measured (a solved GJK does not depend on its cutoff), the others keep lower bounds
     ≥ U, and the least ρ is the one the pairs in their order give from reach ∞."""
-    placements, waypointed = block(work, ints, PLACEMENTS), block(ints, ints, WAYPOINTED)[0]
-    _place_shapes(placements, rotations, translations, block(ints, ints, CARRIERS)[0, 0],
-                  block(floats, ints, FIXED), block(ints, ints, MOVERS)[0, 0],
-                  block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t)
-    _place_waypointed(placements, block(work, ints, VELOCITIES)[0], waypointed[0],
-                      waypointed[1], block(floats, ints, TIMES)[0, 0],
-                      block(floats, ints, POINTS)[0], block(ints, ints, SEGMENTS)[0, 0],
-                      block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    placements = _place_all(rotations, translations, floats, ints, work, t)
     exact, unsolved, reach = flags[0], flags[1], block(work, ints, REACH)[0, 0]
     kinds, sizes, bounds = block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0], \
         block(floats, ints, BOUNDS)[0, 0]
@@ -520,11 +544,16 @@ class ObstacleDistances:
         controller and the distance barriers ask at the same state). Coal's path measures
         every pair; the compiled one leaves lower bounds where a pair is shown far enough
         apart, and coal the pairs it does not solve. Keeps ``_covered`` (every pair with ρ
-        below it is measured) and ``_least`` (the least ρ measured)."""
-        self._place(q, t)
-        if self._measured and self._known(within, reach, least):
-            return
-        if self._shapes is None:  # the witnesses are read for the pairs asked for only
+        below it is measured) and ``_least`` (the least ρ measured). At a new state on the
+        compiled path the placements and the measurements are one compiled call
+        (``_placed_distances``)."""
+        state, shapes = (t, q.tobytes()), self._shapes
+        fresh = shapes is not None and state != self._state
+        if not fresh:
+            self._place(q, t)
+            if self._measured and self._known(within, reach, least):
+                return
+        if shapes is None:  # the witnesses are read for the pairs asked for only
             pin.computeDistances(self.geometry, self.geometry_data)
             self._distance[:] = [result.min_distance
                                  for result in self.geometry_data.distanceResults]
@@ -534,12 +563,19 @@ class ObstacleDistances:
             if reach is None:
                 self._reach.fill(within)
             covered = within if reach is None else float(reach.min(initial=np.inf))
-            shapes = self._shapes
-            left_to_coal, smallest = pair_distances(
-                shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
-                shapes.second, self._reach if reach is None else reach, least,
-                self._distance, self._normal, self._body_point, self._obstacle_point,
-                self._exact, self._unsolved, GJK_TOLERANCE)
+            wanted = self._reach if reach is None else reach
+            if fresh:  # _place's work in the same call (the obstacles at t: _place_all)
+                self._forward(q, state[1])
+                left_to_coal, smallest = _placed_distances(
+                    shapes.rotations, shapes.translations, shapes.floats, shapes.ints,
+                    shapes.work, shapes.flags, t, wanted, least)
+                self._time, self._state, self._measured = t, state, False
+            else:
+                left_to_coal, smallest = pair_distances(
+                    shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
+                    shapes.second, wanted, least, self._distance, self._normal,
+                    self._body_point, self._obstacle_point, self._exact, self._unsolved,
+                    GJK_TOLERANCE)
             if left_to_coal:
                 smallest = self._measure_unsolved(q, smallest)
             if least:  # a pair was skipped once shown no nearer than the least so far
