@@ -47,7 +47,9 @@ from __future__ import annotations
 
 import ctypes
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import coal
 import numpy as np
@@ -114,12 +116,12 @@ class DistanceMeasure:
                  buffer: float = 0.1):
         self.distances, self.margin, self.alpha, self.buffer = distances, margin, alpha, buffer
         self.size = len(distances.pairs)
-        self._data = distances.model.createData()
+        self._data = distances.data  # one forward kinematics per state for both
         objects = distances.geometry.geometryObjects
         joints = [objects[body].parentJoint for body, _ in distances.pairs]
-        self._sphere = [isinstance(objects[body].geometry, coal.Sphere)
-                        for body, _ in distances.pairs]
-        self._body_of_pair = [body for body, _ in distances.pairs]
+        self._sphere = np.array([body if isinstance(objects[body].geometry, coal.Sphere) else -1
+                                 for body, _ in distances.pairs], dtype=np.int64)
+        """Per pair, its body if that is a sphere (the row's point: its centre), else −1."""
         self._radius = np.array([_body_radius(objects[body]) for body, _ in distances.pairs])
         self._moving_joints = np.array(sorted(set(joints)), dtype=np.int64)
         self._velocities, self._accelerations, self._placements = _joint_buffers(self._data)
@@ -141,7 +143,7 @@ class DistanceMeasure:
         self._positions = self._drift_starts.copy()
         """The moving obstacles' centres (rows) at the last call's t (the screen sets those
         without waypoints)."""
-        self._no_distances = np.zeros(0)
+        self._no_distances, self._no_pairs = np.zeros(0), np.zeros(0, dtype=np.int64)
         self._no_gradient = np.zeros((self.size, distances.robot.n_reduced))
         self._no_drift = np.zeros(self.size)
         self._no_gradient.flags.writeable = self._no_drift.flags.writeable = False
@@ -149,9 +151,11 @@ class DistanceMeasure:
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
         self._since_reference = 0
-        from wmm.control.barrier_kernels import distance_screen, near_rows  # numba
+        from wmm.control.barrier_kernels import distance_screen  # numba
+        from wmm.control.distance_kernel import distance_rows
 
-        self._screen, self._near_rows = distance_screen, near_rows
+        self._screen = distance_screen
+        self._rows = cast(Callable[..., None], distance_rows)  # called with row_arguments' *
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
 
@@ -159,6 +163,13 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
+        reach, ask = self._screened(terms)
+        return reach, self.distances.closer_than(terms.q, terms.t, reach) if ask else []
+
+    def _screened(self, terms: Terms) -> tuple[np.ndarray, bool]:
+        """Every pair's reach and whether coal's test must find the pairs within it (False:
+        the bound of the module docstring, or the reference's distances, rule every pair
+        out)."""
         placements = self._placements  # live views: the forward kinematics' own buffers
         obstacles, positions = self.distances.world.obstacles, self._positions
         for k in self._waypoint_obstacles:
@@ -176,7 +187,7 @@ class DistanceMeasure:
                         self.alpha, self.buffer, before, measured, self._moving, self._drifting,
                         self._drift_starts, self._drift_velocities, terms.t, positions, then,
                         SURE, reach):
-            return reach, []
+            return reach, False
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
             distances = self.distances.distances(terms.q, terms.t)
@@ -185,8 +196,8 @@ class DistanceMeasure:
                 bool(np.any(distances < reach + SURE)))
             self._since_reference = 0
             if not reference.near:
-                return reach, []
-        return reach, self.distances.closer_than(terms.q, terms.t, reach)
+                return reach, False
+        return reach, True
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -195,7 +206,9 @@ class DistanceMeasure:
     @property
     def data(self) -> pin.Data:
         """The Data whose forward kinematics (placements, velocities, accelerations of the
-        joints) the rows read."""
+        joints) the rows read: the distances' own (ObstacleDistances.kinematics_at), so one
+        pass at (q, q̇, Ṡ v) serves the rows and the pairs' placements. A caller's pass there
+        is followed by ``at(…, moved=True)`` at its state (which tells the distances)."""
         return self._data
 
     def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False
@@ -203,24 +216,25 @@ class DistanceMeasure:
         """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate); ``moved``: ``data``
         holds the forward kinematics at (q, q̇, Ṡ v) already (Pinocchio's centerOfMass at them:
         wmm.control.stack_qp). The pairs within reach: their measurements as arrays
-        (ObstacleDistances.pair_rows), their rows in one compiled call (``near_rows``)."""
+        (ObstacleDistances.within_reach), their rows in one compiled call from their
+        measurements (``distance_rows``; a sphere's point its centre: module docstring)."""
         if not moved:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
-        reach, near = self.near(terms)
-        self.rows_computed += len(near)
+        distances = self.distances
+        distances.kinematics_at(terms.q)
+        reach, ask = self._screened(terms)
         h = reach - self.margin
-        if not near:  # every row left out: zero rows (read-only, shared by the calls)
+        near = distances.within_reach(terms.q, terms.t, reach) if ask else self._no_pairs
+        if len(near) == 0:  # every row left out: zero rows (read-only, shared by the calls)
             return h, self._no_gradient, self._no_drift, self._no_drift
-        rows = self.distances.pair_rows(terms.q, terms.t, near, terms.S)
-        points = rows.body_points  # a sphere's: its centre (module docstring)
-        for m, k in enumerate(near):
-            if self._sphere[k]:
-                points[m] = self.distances.body_position(self._body_of_pair[k])
-        dh, drift, rate = np.zeros((self.size, len(terms.v))), np.zeros(self.size), \
-            np.zeros(self.size)
-        self._near_rows(np.array(near, dtype=np.int64), rows.distances, rows.normals, points,
-                        rows.gradients, rows.rates, self._joint_of_pair, self._placements,
-                        self._velocities, self._accelerations, self.margin, h, dh, drift, rate)
+        self.rows_computed += len(near)
+        size, columns = self.size, len(terms.v)
+        rows_out = np.zeros(size * (columns + 2))  # dh, drift, rate: one allocation
+        dh = rows_out[:size * columns].reshape(size, columns)
+        drift, rate = rows_out[size * columns:size * (columns + 1)], rows_out[-size:]
+        self._rows(*distances.row_arguments(terms.q, near, terms.S), self._sphere,
+                   distances.body_positions(), self._joint_of_pair, self._placements,
+                   self._velocities, self._accelerations, self.margin, h, dh, drift, rate)
         return h, dh, drift, rate
 
 

@@ -35,6 +35,13 @@ clearance of a new state (the record of every step and sample) is one forward ki
 one compiled call, ``_least_distance`` (the placements and the pairs, from the flat buffers of
 ``pack_blocks``); the joint Jacobians are computed only when ``proximities`` needs them.
 
+One forward kinematics per state. A caller that has run Pinocchio's kinematics at q on
+``data`` (the distance barriers: centerOfMass at (q, q̇, Ṡ v), whose joint placements are
+forwardKinematics(q)'s bit for bit) says so (``kinematics_at``); the measurements at q then
+read those placements, and data.J comes from them by computeJointJacobians without q (the
+same products as with q). ``_kinematics`` tracks which q data.oMi holds, so a state measured
+earlier is placed anew where data.oMi is read (coal's unsolved pairs, ``body_placement``).
+
 ``ObstacleDistances.proximities(q, t)`` is the interface for constraint-based controllers
 (e.g. a CBF ρ̇ + α ρ ≥ 0 is linear in v through ``gradient``).
 """
@@ -249,6 +256,37 @@ SIZES, BOUNDS, FIXED, STARTS, DRIFTS, TIMES, POINTS, WAYPOINT_DRIFTS, KINDS, FIR
 
 
 @njit(cache=True)
+def _place_all(rotations, translations, floats, ints, work, t):
+    """Every shape placed at the joint placements (rotations, translations) and time t, the
+    obstacles on waypoints' velocities too (the blocks of _Shapes); returns the placements."""
+    placements, waypointed = block(work, ints, PLACEMENTS), block(ints, ints, WAYPOINTED)[0]
+    _place_shapes(placements, rotations, translations, block(ints, ints, CARRIERS)[0, 0],
+                  block(floats, ints, FIXED), block(ints, ints, MOVERS)[0, 0],
+                  block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t)
+    _place_waypointed(placements, block(work, ints, VELOCITIES)[0], waypointed[0],
+                      waypointed[1], block(floats, ints, TIMES)[0, 0],
+                      block(floats, ints, POINTS)[0], block(ints, ints, SEGMENTS)[0, 0],
+                      block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    return placements
+
+
+@njit(cache=True)
+def _placed_distances(rotations, translations, floats, ints, work, flags, t, reach, shrink):
+    """``_place_all``, then the pairs measured by ``pair_distances`` with this reach and
+    ``shrink`` (flags: exact, unsolved per pair); returns (pairs left to coal, least ρ
+    measured)."""
+    placements = _place_all(rotations, translations, floats, ints, work, t)
+    flags[0][:] = False
+    return pair_distances(block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0],
+                          block(floats, ints, BOUNDS)[0, 0], placements,
+                          block(ints, ints, FIRST)[0, 0], block(ints, ints, SECOND)[0, 0],
+                          reach, shrink, block(work, ints, DISTANCE)[0, 0],
+                          block(work, ints, NORMAL)[0], block(work, ints, BODY_POINT)[0],
+                          block(work, ints, OBSTACLE_POINT)[0], flags[0], flags[1],
+                          GJK_TOLERANCE)
+
+
+@njit(cache=True)
 def _least_distance(rotations, translations, floats, ints, work, flags, t):
     """Every shape placed at the joint placements (rotations, translations) and time t, and
     every pair measured as far as the least ρ needs: the blocks of _Shapes; flags: exact,
@@ -258,14 +296,7 @@ def _least_distance(rotations, translations, floats, ints, work, flags, t):
     so the others run with reach U and ``shrink`` (pair_distances): each pair nearer than U
     is measured (a solved GJK does not depend on its cutoff), the others keep lower bounds
     ≥ U, and the least ρ is the one the pairs in their order give from reach ∞."""
-    placements, waypointed = block(work, ints, PLACEMENTS), block(ints, ints, WAYPOINTED)[0]
-    _place_shapes(placements, rotations, translations, block(ints, ints, CARRIERS)[0, 0],
-                  block(floats, ints, FIXED), block(ints, ints, MOVERS)[0, 0],
-                  block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t)
-    _place_waypointed(placements, block(work, ints, VELOCITIES)[0], waypointed[0],
-                      waypointed[1], block(floats, ints, TIMES)[0, 0],
-                      block(floats, ints, POINTS)[0], block(ints, ints, SEGMENTS)[0, 0],
-                      block(floats, ints, WAYPOINT_DRIFTS)[0], t)
+    placements = _place_all(rotations, translations, floats, ints, work, t)
     exact, unsolved, reach = flags[0], flags[1], block(work, ints, REACH)[0, 0]
     kinds, sizes, bounds = block(ints, ints, KINDS)[0, 0], block(floats, ints, SIZES)[0], \
         block(floats, ints, BOUNDS)[0, 0]
@@ -425,6 +456,9 @@ class ObstacleDistances:
         self._state: tuple[float, bytes] | None = None
         self._jacobians: tuple[float, bytes] | None = None
         """The state of data.J (computeJointJacobians: proximities alone read it)."""
+        self._kinematics: bytes | None = None
+        """q (its bytes) of the joint placements in data.oMi, None when unknown: ours or a
+        caller's forward kinematics on ``data`` (``kinematics_at``)."""
         self._measured = False
         self._margin: float | None = None
 
@@ -457,8 +491,23 @@ class ObstacleDistances:
         """ᵒM_b = ᵒM_j(b) · ʲM_b of control body ``body`` (an index into the GeometryModel) at the
         last state measured: geometry_data.oMg[body] after updateGeometryPlacements (the same
         product), which the compiled path does not call."""
+        if self._state is not None:
+            self._forward(np.frombuffer(self._state[1]), self._state[1])
         placed = self.geometry.geometryObjects[body]
         return self.data.oMi[placed.parentJoint] * placed.placement
+
+    def kinematics_at(self, q: np.ndarray) -> None:
+        """A caller has just run a forward kinematics at q on ``data`` (e.g. Pinocchio's
+        centerOfMass at (q, q̇, a): the joint placements of forwardKinematics(q), bit for bit;
+        data.J, which jacobianCenterOfMass rewrites, is taken as unknown): the measurements at
+        q use them instead of their own pass."""
+        self._kinematics, self._jacobians = q.tobytes(), None
+
+    def _forward(self, q: np.ndarray, key: bytes) -> None:
+        """data.oMi at q (its bytes ``key``): Pinocchio's forward kinematics unless there."""
+        if self._kinematics != key:
+            pin.forwardKinematics(self.model, self.data, q)
+            self._kinematics = key
 
     def _place(self, q: np.ndarray, t: float) -> None:
         """Kinematics and every body's placement at (q, t), once per state (coal's path:
@@ -467,7 +516,7 @@ class ObstacleDistances:
         if state == self._state:
             return
         self._place_obstacles(t)
-        pin.forwardKinematics(self.model, self.data, q)
+        self._forward(q, state[1])
         if self._shapes is None:
             pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
         else:
@@ -495,11 +544,16 @@ class ObstacleDistances:
         controller and the distance barriers ask at the same state). Coal's path measures
         every pair; the compiled one leaves lower bounds where a pair is shown far enough
         apart, and coal the pairs it does not solve. Keeps ``_covered`` (every pair with ρ
-        below it is measured) and ``_least`` (the least ρ measured)."""
-        self._place(q, t)
-        if self._measured and self._known(within, reach, least):
-            return
-        if self._shapes is None:  # the witnesses are read for the pairs asked for only
+        below it is measured) and ``_least`` (the least ρ measured). At a new state on the
+        compiled path the placements and the measurements are one compiled call
+        (``_placed_distances``)."""
+        state, shapes = (t, q.tobytes()), self._shapes
+        fresh = shapes is not None and state != self._state
+        if not fresh:
+            self._place(q, t)
+            if self._measured and self._known(within, reach, least):
+                return
+        if shapes is None:  # the witnesses are read for the pairs asked for only
             pin.computeDistances(self.geometry, self.geometry_data)
             self._distance[:] = [result.min_distance
                                  for result in self.geometry_data.distanceResults]
@@ -509,14 +563,21 @@ class ObstacleDistances:
             if reach is None:
                 self._reach.fill(within)
             covered = within if reach is None else float(reach.min(initial=np.inf))
-            shapes = self._shapes
-            left_to_coal, smallest = pair_distances(
-                shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
-                shapes.second, self._reach if reach is None else reach, least,
-                self._distance, self._normal, self._body_point, self._obstacle_point,
-                self._exact, self._unsolved, GJK_TOLERANCE)
+            wanted = self._reach if reach is None else reach
+            if fresh:  # _place's work in the same call (the obstacles at t: _place_all)
+                self._forward(q, state[1])
+                left_to_coal, smallest = _placed_distances(
+                    shapes.rotations, shapes.translations, shapes.floats, shapes.ints,
+                    shapes.work, shapes.flags, t, wanted, least)
+                self._time, self._state, self._measured = t, state, False
+            else:
+                left_to_coal, smallest = pair_distances(
+                    shapes.kinds, shapes.sizes, shapes.bounds, shapes.placements, shapes.first,
+                    shapes.second, wanted, least, self._distance, self._normal,
+                    self._body_point, self._obstacle_point, self._exact, self._unsolved,
+                    GJK_TOLERANCE)
             if left_to_coal:
-                smallest = self._measure_unsolved(smallest)
+                smallest = self._measure_unsolved(q, smallest)
             if least:  # a pair was skipped once shown no nearer than the least so far
                 covered = min(covered, smallest)
         self._covered = max(self._covered, covered) if self._measured else covered
@@ -525,9 +586,10 @@ class ObstacleDistances:
         self._least_known = least or smallest < self._covered or self._covered == np.inf
         self._measured = True
 
-    def _measure_unsolved(self, smallest: float) -> float:
-        """coal's distances of the pairs the compiled GJK left unsolved; the least of
+    def _measure_unsolved(self, q: np.ndarray, smallest: float) -> float:
+        """coal's distances of the pairs the compiled GJK left unsolved at q; the least of
         ``smallest`` and theirs."""
+        self._forward(q, q.tobytes())
         self._pose_obstacles()
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
         for k in np.flatnonzero(self._unsolved).tolist():
@@ -559,6 +621,14 @@ class ObstacleDistances:
         return [k for k, result in enumerate(self.geometry_data.collisionResults)
                 if result.isCollision()]
 
+    def within_reach(self, q: np.ndarray, t: float, reach: np.ndarray) -> np.ndarray:
+        """``closer_than(q, t, reach)`` as an array, those pairs measured for their rows
+        (``row_arguments``)."""
+        if self._shapes is None:
+            return self._chosen(q, t, np.inf, self.closer_than(q, t, reach))
+        self._update(q, t, reach=reach)
+        return np.flatnonzero(self._distance < reach)
+
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
         self._update(q, t)
@@ -576,6 +646,7 @@ class ObstacleDistances:
                 request.security_margin = margin
             self._margin = margin
         self._state = None  # the placements move to q; the distances cached are another state's
+        self._kinematics = None
         return not pin.computeCollisions(self.model, self.data, self.geometry,
                                          self.geometry_data, q, True)
 
@@ -588,12 +659,12 @@ class ObstacleDistances:
         if shapes is None or state == self._state:
             self._update(q, t, least=True)
             return self._least
-        pin.forwardKinematics(self.model, self.data, q)
+        self._forward(q, state[1])
         left, least = _least_distance(shapes.rotations, shapes.translations, shapes.floats,
                                       shapes.ints, shapes.work, shapes.flags, t)
         self._time, self._state = t, state  # _least_distance placed the obstacles at t
         if left:
-            least = self._measure_unsolved(least)
+            least = self._measure_unsolved(q, least)
         self._covered, self._least, self._least_known, self._measured = least, least, True, True
         return least
 
@@ -604,6 +675,14 @@ class ObstacleDistances:
         if self._shapes is None:
             return self.body_placement(body).translation
         return self._shapes.placements[body, :3, 3]
+
+    def body_positions(self) -> np.ndarray:
+        """Every control body's ``body_position`` (rows, in the GeometryModel's order) at the
+        last state placed: on the compiled path a view of the placements ``_place`` computed."""
+        if self._shapes is None:
+            return np.array([self.body_placement(body).translation
+                             for body in range(len(self.body_names))])
+        return self._shapes.placements[:len(self.body_names), :3, 3]
 
     def _chosen(self, q: np.ndarray, t: float, within: float, pairs: list[int] | None
                 ) -> np.ndarray:
@@ -640,15 +719,27 @@ class ObstacleDistances:
     def _rows(self, q: np.ndarray, chosen: np.ndarray, null_space: np.ndarray | None = None
               ) -> PairRows:
         """The measured pairs ``chosen`` with their Jacobians and rates: one compiled call
-        (``_pair_rows``) from data.J (computed once per state)."""
+        (``_pair_rows``)."""
+        return PairRows(*_pair_rows(*self.row_arguments(q, chosen, null_space)))
+
+    def row_arguments(self, q: np.ndarray, chosen: np.ndarray,
+                      null_space: np.ndarray | None = None) -> tuple:
+        """``_pair_rows``' arguments for the measured pairs ``chosen`` at the last state placed
+        (q), from data.J (computed once per state): for a compiled caller that goes on from
+        their rows (wmm.control.distance_kernel); ``null_space``: S(q) if the caller has it."""
         if self._jacobians != self._state:
-            pin.computeJointJacobians(self.model, self.data, q)
+            key = q.tobytes()
+            if self._kinematics == key:  # data.J from the placements there (bit for bit)
+                pin.computeJointJacobians(self.model, self.data)
+            else:
+                pin.computeJointJacobians(self.model, self.data, q)
+                self._kinematics = key
             self._jacobians = self._state
         if null_space is None:
             null_space = self.robot.null_space(q)
-        return PairRows(*_pair_rows(self._carried, self.data.J, null_space, self._slot, chosen,
-                                    self._distance, self._normal, self._body_point,
-                                    self._obstacle_point, self._velocity, self._obstacle_of_pair))
+        return (self._carried, self.data.J, null_space, self._slot, chosen, self._distance,
+                self._normal, self._body_point, self._obstacle_point, self._velocity,
+                self._obstacle_of_pair)
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
