@@ -14,7 +14,12 @@ import numpy as np
 from wmm import load_paper_robot
 from wmm.control.apf import APFController
 from wmm.control.tracking import STANDING_SPEED, TrackingController, TrackingGains
-from wmm.control.tracking_kernel import reference_ahead, tracking_errors, tracking_torque
+from wmm.control.tracking_kernel import (
+    reference_ahead,
+    reference_point,
+    tracking_errors,
+    tracking_torque,
+)
 from wmm.model.robot import Robot, Terms
 from wmm.planning.reference import Reference, time_parameterize
 
@@ -118,6 +123,27 @@ def test_the_errors_are_the_readable_ones_of_the_interpolated_reference() -> Non
             expected = (*_readable_errors(ROBOT, q, q_ref), v_ref, a_ref)
             for mine, readable in zip(tracking._errors_at(q, clock), expected, strict=True):
                 assert np.array_equal(mine, readable)
+
+
+def test_the_compiled_segment_point_is_the_references_own() -> None:
+    """reference_point(Reference.timing, t, 2.0) equals Reference.segment_point(t) bit for bit
+    (tolerance 0; k and the floats' bits) before the start (−0 too), on the knots, between them,
+    at and past the end. Among the times are some whose τ·τ differs from τ ** 2 (libm's pow) in
+    the last bit, which the kernel must not fold its power into."""
+    _, reference, _ = _tracking_two_references()
+    rng = np.random.default_rng(23)
+    times = [-1.0, -0.0, 0.0, *reference.t, *rng.uniform(0.0, reference.duration, 2000),
+             reference.duration, reference.duration + 0.5]
+    folded = 0
+    for time in map(float, times):
+        expected = reference.segment_point(time)
+        point = reference_point(reference.timing, time, 2.0)
+        assert point[0] == expected[0]
+        assert np.array(point[1:]).tobytes() == np.array(expected[1:]).tobytes()
+        if 0.0 <= time < reference.duration:
+            tau = time - reference.t[expected[0]]
+            folded += tau * tau != tau ** 2
+    assert folded > 0
 
 
 def test_the_monitored_energy_is_the_readable_one() -> None:

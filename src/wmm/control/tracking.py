@@ -69,7 +69,7 @@ from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
 from wmm.control.tracking_kernel import (
     reference_ahead,
-    reference_errors,
+    reference_errors_at,
     tracking_energy,
     tracking_torque,
 )
@@ -166,12 +166,13 @@ class TrackingController:
     def _errors_at(self, q: np.ndarray, t: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``reference.at(clock)``'s v_ref, v̇_ref and the errors of q from its q_ref, in one
-        compiled call (wmm.control.tracking_kernel.reference_errors)."""
+        compiled call, the segment point's search included
+        (wmm.control.tracking_kernel.reference_errors_at)."""
         reference, arm = self.reference, self._arm
         base, joints = np.empty(3), np.empty(len(arm))
         v_ref, a_ref = np.empty(2 + len(arm)), np.empty(2 + len(arm))  # [v1, v2, θ̇]
-        reference_errors(reference.q, reference.steps, *reference.segment_point(self._clock(t)),
-                         q, self._offset, arm, base, joints, v_ref, a_ref)
+        reference_errors_at(reference.timing, self._clock(t), 2.0, reference.q, reference.steps,
+                            q, self._offset, arm, base, joints, v_ref, a_ref)
         return base, joints, v_ref, a_ref
 
     @cached_property

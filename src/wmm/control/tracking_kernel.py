@@ -48,6 +48,53 @@ def reference_errors(knots, steps, k, fraction, rate, sddot, q, offset, arm, bas
 
 
 @njit(cache=True)
+def _first_max(a, b):
+    """Python's max(a, b): a unless b > a (NaN and ±0 kept as it keeps them)."""
+    return b if b > a else a
+
+
+@njit(cache=True)
+def _first_min(a, b):
+    """Python's min(a, b): a unless b < a."""
+    return b if b < a else a
+
+
+@njit(cache=True)
+def reference_point(timing, time, two):
+    """Reference.segment_point(time) from ``timing`` (Reference.timing: rows t_k, ṡ_k, s̈_k):
+    (N − 1, 1, 0, 0) from the end on, else at max(time, 0) the segment k (bisect_right's
+    search, clipped to [0, N − 2]), the fraction min(max(ṡ_k τ + ½ s̈_k τ², 0), 1) and the
+    rate ṡ_k + s̈_k τ, τ = time − t_k, with Python's min and max; τ² is ``τ ** two``, libm's
+    pow as Python's ``τ ** 2`` (``two`` = 2.0 is given at run time so that the power is not
+    folded into τ·τ, which differs from pow in the last bit)."""
+    times, sdots, sddots = timing[0], timing[1], timing[2]
+    last = len(times) - 1
+    if time >= times[last]:
+        return last, 1.0, 0.0, 0.0
+    time = _first_max(time, 0.0)
+    low, high = 0, len(times)
+    while low < high:
+        middle = (low + high) // 2
+        if time < times[middle]:
+            high = middle
+        else:
+            low = middle + 1
+    k = _first_min(_first_max(low - 1, 0), last - 1)
+    tau, sdot, sddot = time - times[k], sdots[k], sddots[k]
+    fraction = _first_min(_first_max(sdot * tau + 0.5 * sddot * tau ** two, 0.0), 1.0)
+    return k, fraction, sdot + sddot * tau, sddot
+
+
+@njit(cache=True)
+def reference_errors_at(timing, clock, two, knots, steps, q, offset, arm, base, joints, v_ref,
+                        a_ref):
+    """``reference_errors`` at the reference's time ``clock`` (``reference_point``)."""
+    k, fraction, rate, sddot = reference_point(timing, clock, two)
+    reference_errors(knots, steps, k, fraction, rate, sddot, q, offset, arm, base, joints,
+                     v_ref, a_ref)
+
+
+@njit(cache=True)
 def reference_ahead(base, joints, v_ref, standing_speed):
     """The largest of e_x, e_φ and e_θ each times sign(v_ref) on its axis (> 0: the reference
     is ahead), |e_x| for e_x where |v1_ref| ≤ ``standing_speed`` (the base stands)."""

@@ -152,6 +152,14 @@ class Reference:
         return (self.t.tolist(), sdot,
                 [0.5 * (after ** 2 - before ** 2) for before, after in pairwise(sdot)])
 
+    @cached_property
+    def timing(self) -> np.ndarray:
+        """``_knots`` as one (3, N) array: rows t_k, ṡ_k and s̈_k (its last entry 0, past the
+        last segment), what the compiled ``segment_point`` reads
+        (wmm.control.tracking_kernel.reference_point)."""
+        times, sdots, sddots = self._knots
+        return np.array([times, sdots, [*sddots, 0.0]], dtype=float)
+
     def _point(self, time: float) -> tuple[int, float, float, float]:
         """(k, f, ṡ, s̈_k) at ``time`` within [0, duration]: the segment, the path fraction
         s − k = ṡ_k τ + ½ s̈_k τ² along it (clipped to [0, 1]), the path rate ṡ_k + s̈_k τ
