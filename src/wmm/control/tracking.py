@@ -70,6 +70,7 @@ from wmm.control.controller import Recorder
 from wmm.control.tracking_kernel import (
     reference_ahead,
     reference_errors_at,
+    reference_torque,
     tracking_energy,
     tracking_torque,
 )
@@ -157,10 +158,21 @@ class TrackingController:
         """``_errors_at``, computed once per (reference, clock, q): a step's end state is asked
         for by the torque, the records and ``after_step``, and again by the next step's first
         stage (the returned arrays are read only)."""
-        reference, clock, state = self.reference, self._clock(t), q.tobytes()
+        clock, state = self._clock(t), q.tobytes()
+        errors = self._known_errors(clock, state)
+        if errors is None:
+            errors = self._errors_at(q, t)
+            self._last_errors = (self.reference, clock, state, errors)
+        return errors
+
+    def _known_errors(self, clock: float, state: bytes
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The cached errors if they are those of the current reference at ``clock`` and the q
+        whose bytes are ``state``, else None."""
         cached = self._last_errors
-        if cached is None or cached[0] is not reference or cached[1] != clock or cached[2] != state:
-            cached = self._last_errors = (reference, clock, state, self._errors_at(q, t))
+        if cached is None or cached[0] is not self.reference or cached[1] != clock or \
+                cached[2] != state:
+            return None
         return cached[3]
 
     def _errors_at(self, q: np.ndarray, t: float
@@ -168,12 +180,15 @@ class TrackingController:
         """``reference.at(clock)``'s v_ref, v̇_ref and the errors of q from its q_ref, in one
         compiled call, the segment point's search included
         (wmm.control.tracking_kernel.reference_errors_at)."""
-        reference, arm = self.reference, self._arm
-        base, joints = np.empty(3), np.empty(len(arm))
-        v_ref, a_ref = np.empty(2 + len(arm)), np.empty(2 + len(arm))  # [v1, v2, θ̇]
+        reference, errors = self.reference, self._new_errors()
         reference_errors_at(reference.timing, self._clock(t), 2.0, reference.q, reference.steps,
-                            q, self._offset, arm, base, joints, v_ref, a_ref)
-        return base, joints, v_ref, a_ref
+                            q, self._offset, self._arm, *errors)
+        return errors
+
+    def _new_errors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Arrays for the base error, e_θ, v_ref and v̇_ref ([v1, v2, θ̇]) to be filled."""
+        joints = len(self._arm)
+        return np.empty(3), np.empty(joints), np.empty(2 + joints), np.empty(2 + joints)
 
     @cached_property
     def _arm(self) -> np.ndarray:
@@ -230,12 +245,24 @@ class TrackingController:
         return True
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
+        """The APF law's after the hand-over; while tracking, the law at ``_errors``' errors:
+        where they are not cached yet, computed with the torque in one compiled call
+        (wmm.control.tracking_kernel.reference_torque) and cached as ``_errors_once`` does."""
         if not self._tracking(terms):
             return self.final.torque(robot, terms)
-        base, e_theta, v_ref, a_ref = self._errors(terms)
-        return tracking_torque(base, e_theta, terms.v, v_ref, a_ref, self.gains.array,
-                               terms.reduced_mass, terms.reduced_bias,
-                               robot.reduced_input_inverse)
+        q, v, clock = terms.q, terms.v, self._clock(terms.t)
+        state = q.tobytes()
+        law = (self.gains.array, terms.reduced_mass, terms.reduced_bias,
+               robot.reduced_input_inverse)
+        errors = self._known_errors(clock, state)
+        if errors is not None:
+            base, e_theta, v_ref, a_ref = errors
+            return tracking_torque(base, e_theta, v, v_ref, a_ref, *law)
+        reference, errors = self.reference, self._new_errors()
+        tau = reference_torque(reference.timing, clock, 2.0, reference.q, reference.steps, q,
+                               self._offset, self._arm, v, *law, *errors)
+        self._last_errors = (reference, clock, state, errors)
+        return tau
 
     def lyapunov(self, terms: Terms) -> float:
         if not self._tracking(terms):

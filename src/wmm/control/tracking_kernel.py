@@ -133,3 +133,13 @@ def tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_
         vdot[i] = (a_ref[i] + gains[K_D] * (v_ref[i] - v[i])) + gains[K_P] * joints[i - 2]
     generalized = np.dot(reduced_mass, vdot) + reduced_bias
     return np.dot(reduced_input_inverse, generalized)
+
+
+@njit(cache=True)
+def reference_torque(timing, clock, two, knots, steps, q, offset, arm, v, gains, reduced_mass,
+                     reduced_bias, reduced_input_inverse, base, joints, v_ref, a_ref):
+    """``reference_errors_at`` then ``tracking_torque`` at its errors, in one call: τ."""
+    reference_errors_at(timing, clock, two, knots, steps, q, offset, arm, base, joints, v_ref,
+                        a_ref)
+    return tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_bias,
+                           reduced_input_inverse)
