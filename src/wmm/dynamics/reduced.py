@@ -12,6 +12,10 @@ through kinematic singularities, unlike the task-space form (10)–(12) (wmm.dyn
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import cache
+from typing import cast
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -21,9 +25,14 @@ from wmm.model.robot import Robot, Terms
 def solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """x with matrix @ x = rhs, matrix symmetric positive definite (LAPACK dposv)."""
     _, x, info = lapack.dposv(matrix, rhs)
+    _check_definite(info)
+    return np.asarray(x)
+
+
+def _check_definite(info: int) -> None:
+    """dposv's failure (info ≠ 0) as numpy's error."""
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix not positive definite (dposv info={info})")
-    return np.asarray(x)
 
 
 def reduced_force(robot: Robot, tau: np.ndarray) -> np.ndarray:
@@ -34,6 +43,33 @@ def reduced_force(robot: Robot, tau: np.ndarray) -> np.ndarray:
 def reduced_acceleration(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndarray:
     """v̇ from Sᵀ M S v̇ = Sᵀ B τ − Sᵀ h."""
     return solve_spd(terms.reduced_mass, reduced_force(robot, tau) - terms.reduced_bias)
+
+
+def state_derivative(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndarray:
+    """ẏ = [q̇, v̇] at the Terms' state under τ: [terms.qdot, reduced_acceleration(robot, terms,
+    tau)] bit for bit, with fewer steps: one compiled call writes q̇ and Sᵀ B τ − Sᵀ h into a new
+    ẏ (wmm.dynamics.reduced_kernel), and dposv solves for v̇ in place there."""
+    nq = len(terms.qdot)
+    rate = np.empty(nq + robot.n_reduced)
+    _rate_kernel()(terms.qdot, robot.reduced_input, np.ascontiguousarray(tau, dtype=float),
+                   terms.reduced_bias, rate)
+    rhs = rate[nq:]
+    _, x, info = _dposv(terms.reduced_mass, rhs, overwrite_b=1)
+    _check_definite(info)
+    if x is not rhs:  # dposv copied its right-hand side (it does not for a contiguous float one)
+        rhs[:] = x
+    return rate
+
+
+_dposv = lapack.dposv
+
+
+@cache
+def _rate_kernel() -> Callable[..., None]:
+    """wmm.dynamics.reduced_kernel.state_rate_rhs, imported (with numba) at the first call."""
+    from wmm.dynamics.reduced_kernel import state_rate_rhs
+
+    return cast(Callable[..., None], state_rate_rhs)
 
 
 def configuration_acceleration(robot: Robot, terms: Terms, vdot: np.ndarray) -> np.ndarray:

@@ -48,7 +48,7 @@ from wmm.control.controller import (
     controller_recorders,
 )
 from wmm.dynamics.kkt import lateral_force, multiplier_kernel
-from wmm.dynamics.reduced import reduced_acceleration
+from wmm.dynamics.reduced import state_derivative
 from wmm.errors import InputError, shown
 from wmm.files.tomlfile import check_positive
 from wmm.model.robot import Robot, Terms
@@ -173,8 +173,7 @@ class ClosedLoop:
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         self.evaluations += 1
         terms = self.state_terms(t, y)
-        tau = self.controller.torque(self.robot, terms)
-        return np.concatenate((terms.qdot, reduced_acceleration(self.robot, terms, tau)))
+        return state_derivative(self.robot, terms, self.controller.torque(self.robot, terms))
 
 
 @dataclass
