@@ -178,7 +178,7 @@ def limit_qp(robot: Robot, terms: Terms, barriers: Sequence[Barrier]) -> LimitQP
     return LimitQP(W, A, b_hat)
 
 
-@dataclass
+@dataclass(slots=True)
 class Solution:
     """One step's result: the torque, the slack per barrier row, and whether it solved."""
 
@@ -202,7 +202,11 @@ class LimitedController:
         self.statistics = QPStatistics()
         self.last: Solution | None = None
         self._last_terms: Terms | None = None
-        self._last_state: tuple[float, bytes, bytes, bytes] | None = None
+        """The Terms ``last`` answers (None after ``after_step``)."""
+        self._state_terms: Terms | None = None
+        """The Terms ``last`` was solved or found at (kept over ``after_step``)."""
+        self._last_nominal = b""
+        """The bytes of τ_nom there."""
         n, p = robot.n_inputs, sum(b.size for b in self.barriers)
         self._n, self._p = n, p
         self._spin = spin_projector(robot)
@@ -229,6 +233,8 @@ class LimitedController:
         self._previous = np.zeros(2 * p + 2 * n, dtype=np.int64)
         self._working = np.zeros_like(self._previous)
         self._start, self._x = np.zeros(n + p), np.zeros(n + p)
+        self._tau, self._slack = np.empty(n), np.empty(p)
+        """limit_step's outputs, new ones once a Solution holds them."""
         self._no_slack = np.zeros(p)
         self._no_slack.flags.writeable = False
 
@@ -253,21 +259,33 @@ class LimitedController:
         unique, so where both repeat the last evaluation's, so does its solution (counted in
         the statistics as the evaluation it stands for). τ_nom is evaluated each time: the
         nominal controller's discrete state may have changed in between (``after_step``)."""
-        if self.last is not None and terms is self._last_terms:
-            return self.last
+        last = self.last
+        if last is not None and terms is self._last_terms:
+            return last
         # float64 and contiguous, as the compiled feasibility test takes it (a no-op for arrays
         # that are already)
         tau_nominal = np.ascontiguousarray(self.nominal.torque(robot, terms), dtype=float)
-        state = (terms.t, terms.q.tobytes(), terms.v.tobytes(), tau_nominal.tobytes())
-        if self.last is not None and state == self._last_state:
-            solution = self.last
+        nominal = tau_nominal.tobytes()
+        if last is not None and nominal == self._last_nominal and self._same_state(terms):
+            solution = last
         else:
-            problem = (limit_qp(robot, terms, self.barriers) if self.stack is None
-                       else self.stack(robot, terms))
+            stack = self.stack
+            problem = (limit_qp(robot, terms, self.barriers) if stack is None
+                       else stack(robot, terms))
             solution = self._solve_qp(problem, tau_nominal)
         self._record(solution)
-        self.last, self._last_terms, self._last_state = solution, terms, state
+        self.last, self._last_terms = solution, terms
+        self._state_terms, self._last_nominal = terms, nominal
         return solution
+
+    def _same_state(self, terms: Terms) -> bool:
+        """Whether ``terms`` are at the (t, q, v) of ``_state_terms``: the same object (Terms
+        are never written to: wmm.simulation.simulate.ClosedLoop.state_terms), or equal t and
+        the same bytes of q and v."""
+        known = self._state_terms
+        return known is not None and (terms is known or (
+            terms.t == known.t and terms.q.tobytes() == known.q.tobytes()
+            and terms.v.tobytes() == known.v.tobytes()))
 
     def after_step(self, robot: Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """The nominal controller's, if it has one; after it τ_nom is evaluated anew, even for
@@ -309,13 +327,14 @@ class LimitedController:
         if self._spin is not None:  # more wheels than base velocities: W is only semidefinite
             spin = self._spin
             factor = SPIN_WEIGHT * problem.W[self._spin_columns, self._spin_columns].mean()
-        tau, slack = np.empty(self._n), np.empty(self._p)
+        tau, slack = self._tau, self._slack
         status, largest = self._step(tau_nominal, self.limits.torque, problem.W, problem.A,
                                      problem.b, spin, factor, self._H, self._g, self._G,
                                      self._low, self._previous, self._start, self._working,
                                      self._x, _MAX_ITERATIONS, tau, slack)
-        if status == self._nominal:
+        if status == self._nominal:  # τ and the slack untouched: kept for the next call
             return Solution(tau_nominal, self._no_slack, True, False, 0.0)
+        self._tau, self._slack = np.empty(self._n), np.empty(self._p)
         return Solution(tau, slack, status == self._solved, True, largest)
 
     def _record(self, solution: Solution) -> None:
