@@ -39,13 +39,24 @@ damped. Two optional terms, both off by default (the paper's law, bit for bit):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
+from typing import cast
 
 import numpy as np
 
 from wmm.dynamics.task_space import task_space_model
 from wmm.errors import InputError, shown
 from wmm.model.robot import Robot, Terms
+
+
+@cache
+def _apf_force() -> Callable[..., np.ndarray]:
+    """wmm.control.apf_kernel.apf_force, imported (with numba) where the law first runs."""
+    from wmm.control.apf_kernel import apf_force
+
+    return cast(Callable[..., np.ndarray], apf_force)
 
 
 def _psd(name: str, matrix: np.ndarray | None) -> np.ndarray | None:
@@ -128,9 +139,8 @@ class APFController:
     def reduced_force(self, terms: Terms) -> np.ndarray:
         """u = Sᵀ G + Jᵀ (K e − K_D Ẋ): the generalized force the law asks of the inputs
         (compiled: wmm.control.apf_kernel)."""
-        from wmm.control.apf_kernel import apf_force  # numba: imported where the law runs
-
-        u = apf_force(terms.J, terms.v, terms.S, terms.G, self.K, self.KD, self.goal, terms.X)
+        u = _apf_force()(terms.J, terms.v, terms.S, terms.G, self.K, self.KD, self.goal,
+                         terms.X)
         if self.joint_damping is not None:
             u -= self.joint_damping @ terms.v
         if self.posture_gain is not None:
@@ -143,8 +153,8 @@ class APFController:
         return q[list(self.posture_joints)] - self.posture_reference
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
-        """τ = (Sᵀ B)⁻¹ u — eq. (19) without J⁻¹."""
-        return robot.reduced_input_inverse @ self.reduced_force(terms)
+        """τ = (Sᵀ B)⁻¹ u — eq. (19) without J⁻¹ (np.dot: BLAS's product, as ``@``'s)."""
+        return np.dot(robot.reduced_input_inverse, self.reduced_force(terms))
 
     def paper_torque(self, robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Eq. (19) literally, τ = B̄⁻¹ [Ḡ + K e − K_D Ẋ]; only where J is invertible."""
