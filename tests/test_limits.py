@@ -164,6 +164,21 @@ def test_the_step_ends_qp_is_reused_by_the_next_stage_unless_the_nominal_changed
     assert reused >= 3 and changed >= 3  # active QPs, and torques the offset changed
 
 
+def test_a_solution_keeps_its_torque_and_slack_over_later_solves(paper):
+    """limit_step's output buffers are reused only while τ_nom is returned: a Solution of an
+    active QP holds arrays no later solve writes to."""
+    limits = Limits(np.array([2.0, 2.0, 3.0, 105.0]), np.array([0.2, 0.2, 0.25, 0.25]),
+                    {4: (0.25, 1.4)}, 2.0, (1.0, 1.0), 1e4)
+    controller = LimitedController(paper.apf(), ROBOT, limits)
+    kept = []
+    for terms in _states(12, 8):
+        solution = controller.solve(ROBOT, terms)
+        kept.append((solution, solution.tau.copy(), solution.slack.copy()))
+    assert sum(solution.active for solution, _, _ in kept) >= 3
+    for solution, tau, slack in kept:
+        assert np.array_equal(solution.tau, tau) and np.array_equal(solution.slack, slack)
+
+
 def test_infeasible_barrier_uses_slack_and_keeps_the_torque_box(paper):
     limits = Limits(np.array([0.5, 0.5, 3.0, 105.0]), np.array([0.2, 0.3, 0.5, 0.5]), {}, 5.0,
                     (1.0, 1.0), 1e3)

@@ -146,6 +146,29 @@ def test_the_compiled_segment_point_is_the_references_own() -> None:
     assert folded > 0
 
 
+def test_the_torque_is_the_law_at_the_errors_cached_or_not() -> None:
+    """TrackingController.torque, where the errors are not cached yet (computed with the torque
+    in one call, reference_torque) and where they are, equals tracking_torque at _errors_at's
+    errors, and caches those errors, bit for bit (tolerance 0)."""
+    tracking, reference, _ = _tracking_two_references()
+    rng = np.random.default_rng(29)
+    for clock in rng.uniform(0.0, reference.duration, 200):
+        q = reference.at(clock)[0] + rng.normal(0.0, 0.05, ROBOT.nq)
+        terms = ROBOT.terms(q, rng.uniform(-0.5, 0.5, ROBOT.n_reduced))
+        terms.t = float(clock)
+        errors = tracking._errors_at(q, terms.t)
+        expected = tracking_torque(*errors[:2], terms.v, *errors[2:], tracking.gains.array,
+                                   terms.reduced_mass, terms.reduced_bias,
+                                   ROBOT.reduced_input_inverse)
+        tracking._last_errors = None
+        fresh = tracking.torque(ROBOT, terms)
+        cached = tracking._errors(terms)
+        assert all(np.array_equal(a, b) for a, b in zip(cached, errors, strict=True))
+        assert fresh.tobytes() == expected.tobytes()
+        assert tracking.torque(ROBOT, terms).tobytes() == expected.tobytes()
+        assert tracking._errors(terms) is cached
+
+
 def test_the_monitored_energy_is_the_readable_one() -> None:
     """lyapunov while tracking, W + ½ ė_θᵀ ė_θ + ½ e_θᵀ K_P e_θ, equals its readable numpy
     formulation bit for bit (tolerance 0) at states off the reference."""
