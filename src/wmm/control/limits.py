@@ -235,6 +235,9 @@ class LimitedController:
         self._start, self._x = np.zeros(n + p), np.zeros(n + p)
         self._tau, self._slack = np.empty(n), np.empty(p)
         """limit_step's outputs, new ones once a Solution holds them."""
+        self._qp = (self._H, self._g, self._G, self._low, self._previous, self._start,
+                    self._working, self._x, _MAX_ITERATIONS)
+        """limit_step's QP buffers and iteration cap, in its order."""
         self._no_slack = np.zeros(p)
         self._no_slack.flags.writeable = False
 
@@ -329,9 +332,7 @@ class LimitedController:
             factor = SPIN_WEIGHT * problem.W[self._spin_columns, self._spin_columns].mean()
         tau, slack = self._tau, self._slack
         status, largest = self._step(tau_nominal, self.limits.torque, problem.W, problem.A,
-                                     problem.b, spin, factor, self._H, self._g, self._G,
-                                     self._low, self._previous, self._start, self._working,
-                                     self._x, _MAX_ITERATIONS, tau, slack)
+                                     problem.b, spin, factor, *self._qp, tau, slack)
         if status == self._nominal:  # τ and the slack untouched: kept for the next call
             return Solution(tau_nominal, self._no_slack, True, False, 0.0)
         self._tau, self._slack = np.empty(self._n), np.empty(self._p)

@@ -94,6 +94,11 @@ class StackQP:
         self._problem = LimitQP(self._W, self._A, self._b_hat)
         self._reduced_input = robot.reduced_input
         self._assemble = cast(Callable[..., bool], assemble_stack)
+        self._rows = (self._speed_index, self._speed_bounds, self._take, self._sign,
+                      self._offset, self._normals, self._edges, self._margin)
+        """assemble_stack's arguments that describe the rows (fixed), in its order."""
+        self._outputs = (self._a, self._b, self._direct, self._W, self._A, self._b_hat)
+        """Its scratch and output buffers, in its order."""
 
     def _speed_rows(self, speed: Barrier | None) -> None:
         """The bounded coordinates and their bounds (none without a speed barrier)."""
@@ -135,12 +140,9 @@ class StackQP:
         # one forward kinematics for both: the centre of mass's, on the distances' Data
         given = (self._no_rows if distances is None
                  else distances.at(robot, terms, drift_q, moved=motion is not None))
-        if not self._assemble(v, q, terms.S, terms.qdot, drift_q, self._speed_index,
-                              self._speed_bounds, self._take, self._sign, self._offset,
-                              self._normals, self._edges, self._margin, *com, *given,
+        if not self._assemble(v, q, terms.S, terms.qdot, drift_q, *self._rows, *com, *given,
                               self._alphas, terms.reduced_mass, self._reduced_input,
-                              terms.reduced_bias, self._a, self._b, self._direct, self._W,
-                              self._A, self._b_hat):
+                              terms.reduced_bias, *self._outputs):
             raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
         return self._problem
 
