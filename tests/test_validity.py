@@ -53,8 +53,7 @@ def _states(robot: wmm.Robot, count: int, seed: int) -> list[np.ndarray]:
 
 
 def _outcome(check, q: np.ndarray) -> int:
-    return validity._check(q, check.matrices, check.rows, check.indices, check.bound,
-                           check.margin, check.simplex)
+    return validity._check(q, check.matrices, check.rows, check.indices, check.simplex)
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))
@@ -108,12 +107,13 @@ def test_the_compiled_kinematics_are_pinocchios(name: str) -> None:
     robot = ROBOTS[name]
     check = validity_test(robot, ObstacleDistances(robot, WORLD), None, 0.1, 0.0)
     assert check is not None
-    joints = check.indices[1:1 + robot.model.njoints]
+    first = 1 + check.indices[0, 2]  # after the head and the driven joints
+    joints = check.indices[first:first + robot.model.njoints]
     data = robot.model.createData()
     frames = np.tile(np.eye(4), (robot.model.njoints, 1, 1))
     for q in _states(robot, 200, seed=11):
         validity._kinematics(q, joints, check.matrices[:robot.model.njoints],
-                             check.rows[:robot.model.njoints], frames)
+                             check.rows[1:1 + robot.model.njoints], frames)
         pin.forwardKinematics(robot.model, data, q)
         expected = np.array([placement.homogeneous for placement in data.oMi])
         np.testing.assert_allclose(frames, expected, rtol=0.0, atol=1e-12)
@@ -123,6 +123,15 @@ def test_robots_out_of_its_reach_keep_the_reference() -> None:
     """A robot with a mesh body (TIAGo's URDF) has no compiled check."""
     tiago = wmm.Robot.from_config("tiago")
     assert validity_test(tiago, ObstacleDistances(tiago, WORLD), None, 0.1, 0.0) is None
+
+
+def _meeting(check, met: list[np.ndarray]):
+    """The check, each configuration it is asked at appended to ``met``."""
+    def undecided(q: np.ndarray) -> bool:
+        met.append(q)
+        return check(q)
+
+    return undecided
 
 
 def _asking(check, states: np.ndarray, asked: list[int]):
@@ -138,8 +147,9 @@ def _asking(check, states: np.ndarray, asked: list[int]):
 def test_a_batch_answers_as_the_states_checked_one_at_a_time(name: str) -> None:
     """all_valid(states, order, undecided) is all(check(q) for q in the states in order), the
     reference asked (``undecided``) exactly at the states the compiled check leaves to it, in
-    order, up to the first invalid one; planned_valid at a planned state (P_x, P_y, φ, θ) is
-    check at its configuration (wmm.planning.configurations). States at tip bounds equal to
+    order, up to the first invalid one; planned_test at a planned state (P_x, P_y, φ, θ) is
+    check at its configuration (wmm.planning.configurations, bit for bit), the reference asked
+    there exactly where the compiled check leaves it. States at tip bounds equal to
     some states' own margins make the reference decide some of them."""
     robot = ROBOTS[name]
     distances = ObstacleDistances(robot, WORLD)
@@ -164,9 +174,13 @@ def test_a_batch_answers_as_the_states_checked_one_at_a_time(name: str) -> None:
             asked_somewhere |= bool(asked)
         values = np.column_stack((np.array([base_motion(robot).point(q) for q in states]),
                                   states[:, 2], states[:, list(robot.arm_indices)]))
-        scratch = np.empty(robot.model.nq)
+        state, met = np.empty(values.shape[1]), []
+        test = check.planned_test(state, configurations.template, _meeting(check, met))
         for row in values:
             q = configurations.of_values(row[None])[0]
-            assert check.planned_valid(row, configurations, scratch, check) == check(q)
-            assert scratch.tolist() == q.tolist()
+            state[:] = row
+            met.clear()
+            assert test() == check(q)
+            assert [m.tobytes() for m in met] == (
+                [q.tobytes()] if _outcome(check, q) >= validity.ASK_STANDING else [])
     assert asked_somewhere

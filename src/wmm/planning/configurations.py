@@ -29,6 +29,13 @@ def configure(out, px, py, phi, joints, template, arm, offset, axle):
     """out = the configuration of (P = (px, py), φ = phi, θ = joints) (module docstring); with
     no joints (an empty array) the template's stay."""
     out[:] = template
+    place(out, px, py, phi, joints, arm, offset, axle)
+
+
+@njit(cache=True)
+def place(out, px, py, phi, joints, arm, offset, axle):
+    """``configure`` but the template: only the planned coordinates of out are written (x, y, φ
+    and the driven joints ``arm``, as many as ``joints`` has)."""
     if axle:
         cos, sin = math.cos(phi), math.sin(phi)
         out[0] = px - (cos * offset[0] - sin * offset[1])

@@ -134,7 +134,7 @@ class _Search:
         (OMPL's motion checks and the shortcuts' legs and turns meet the same states again:
         10–20 % of the checks), up to ANSWERS_KEPT configurations: a state met again answers
         as it did first. With the compiled check the planners ask ``all_valid`` and
-        ``planned_stands``, which decide most states at once (functions of q: asked again,
+        ``planned_test``, which decide most states at once (functions of q: asked again,
         they answer alike) and come here with the rest."""
         key = q.tobytes()
         answers = self.answers
@@ -153,14 +153,14 @@ class _Search:
             return all(self.stands(states[k]) for k in order.tolist())
         return self.compiled.all_valid(states, order, self.stands)
 
-    def planned_stands(self, values: np.ndarray, configurations: Configurations,
-                       scratch: np.ndarray) -> bool:
-        """``stands`` at the configuration of the planned state ``values`` (P_x, P_y, φ, θ...:
-        an OMPL state's doubles); with the compiled check, in one call but where it asks the
-        reference (``stands`` then); ``scratch`` holds the configuration."""
+    def planned_test(self, values: np.ndarray,
+                     configurations: Configurations) -> Callable[[], bool]:
+        """() ↦ ``stands`` at the configuration of the planned state in ``values`` now (P_x,
+        P_y, φ, θ...: an OMPL state's doubles); with the compiled check, in one call but where
+        it asks the reference (``stands`` then)."""
         if self.compiled is None:
-            return self.stands(configurations.of_values(values[None])[0])
-        return self.compiled.planned_valid(values, configurations, scratch, self.stands)
+            return lambda: self.stands(configurations.of_values(values[None])[0])
+        return self.compiled.planned_test(values, configurations.template, self.stands)
 
     def reference_test(self, q: np.ndarray) -> bool:
         """The tip margin by standing_test, then coal's obstacle test."""
@@ -194,9 +194,9 @@ class _Search:
             space.addSubspace(base, 1.0)
             space.addSubspace(joints, 1.0)
         configurations = Configurations(self.motion, np.asarray(q_a, dtype=float), arm)
-        serialize, scratch = space.serialize, np.empty(len(q_a))
+        serialize = space.serialize
         values = np.empty(space.getSerializationLength() // 8)  # (P_x, P_y, φ, the joints)
-        handle = _handle(values)
+        handle, planned_stands = _handle(values), self.planned_test(values, configurations)
 
         def fill(state: Any, q: np.ndarray) -> None:
             pose = state[0] if arm_free else state
@@ -209,7 +209,7 @@ class _Search:
         def valid(state: Any) -> bool:
             self.checks += 1
             serialize(handle, state)
-            return self.planned_stands(values, configurations, scratch)
+            return planned_stands()
 
         information = ob.SpaceInformation(space)
         information.setStateValidityChecker(valid)

@@ -30,7 +30,7 @@ joints revolute or prismatic about any axis (one coordinate each) and primitive 
 
 The planners' states come many at a time: ``all_valid`` checks a batch (a leg's or a turn's
 configurations, wmm.planning.shortcut) in a given order up to the first invalid state in one
-compiled call, ``planned_valid`` an OMPL state from its doubles (P, φ, θ), its configuration
+compiled call, ``planned_test`` an OMPL state from its doubles (P, φ, θ), its configuration
 made in the same call (wmm.planning.configurations); both hand the caller's reference the
 states they leave to it, in order, and stop where it says invalid.
 """
@@ -45,7 +45,8 @@ from numba import njit
 
 from wmm.dynamics.contact import MARGIN_ROUNDING, robot_support, static_margin
 from wmm.model.robot import Robot
-from wmm.planning.configurations import Configurations, configure
+from wmm.planning.base_motion import base_motion
+from wmm.planning.configurations import Configurations, place
 from wmm.world.convex_distance import CLEAR, COLLIDING, pairs_clear
 from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
 
@@ -153,19 +154,22 @@ def _tip_margin(q, frames, joint_parameters, edges, bound, rounding):
 
 
 @njit(cache=True)
-def _check(q, matrices, rows, indices, bound, margin, simplex):
+def _check(q, matrices, rows, indices, simplex):
     """VALID, INVALID, ASK_STANDING or ASK_CLEARANCE at q (module docstring) from the tables of
     ``_Validity`` (one array each: a call's cost grows with its arguments); the clearance is
     measured once the robot is shown to stand."""
-    joint_count, body_count = indices[0, 0], indices[0, 1]
+    joint_count, body_count, driven = indices[0, 0], indices[0, 1], indices[0, 2]
+    bound, margin = rows[0, 0], rows[0, 1]
     shape_count = len(matrices) - 2 * joint_count - body_count
-    joints = indices[1:1 + joint_count]
-    carriers = indices[1 + joint_count:1 + joint_count + body_count, 0]
-    kinds = indices[1 + joint_count + body_count:1 + joint_count + body_count + shape_count, 0]
-    pairs = indices[1 + joint_count + body_count + shape_count:]
-    joint_parameters = rows[:joint_count]
-    shapes = rows[joint_count:joint_count + shape_count]
-    edges = rows[joint_count + shape_count:]
+    first = 1 + driven
+    joints = indices[first:first + joint_count]
+    carriers = indices[first + joint_count:first + joint_count + body_count, 0]
+    kinds = indices[first + joint_count + body_count:
+                    first + joint_count + body_count + shape_count, 0]
+    pairs = indices[first + joint_count + body_count + shape_count:]
+    joint_parameters = rows[1:1 + joint_count]
+    shapes = rows[1 + joint_count:1 + joint_count + shape_count]
+    edges = rows[1 + joint_count + shape_count:]
     frames = matrices[joint_count:2 * joint_count]
     fixed = matrices[2 * joint_count:2 * joint_count + body_count]
     placements = matrices[2 * joint_count + body_count:]
@@ -183,21 +187,21 @@ def _check(q, matrices, rows, indices, bound, margin, simplex):
 
 
 @njit(cache=True)
-def _check_planned(values, template, arm, offset, axle, q, matrices, rows, indices, bound,
-                   margin, simplex):
+def _check_planned(values, q, matrices, rows, indices, simplex):
     """``_check`` at q, the configuration of the planned state ``values`` = (P_x, P_y, φ, θ...)
-    (wmm.planning.configurations, written to q)."""
-    configure(q, values[0], values[1], values[2], values[3:], template, arm, offset, axle)
-    return _check(q, matrices, rows, indices, bound, margin, simplex)
+    (wmm.planning.configurations: its point, heading and driven joints written to q, the other
+    coordinates left as they are)."""
+    place(q, values[0], values[1], values[2], values[3:], indices[1:1 + indices[0, 2], 0],
+          rows[0, 2:4], rows[0, 4] != 0.0)
+    return _check(q, matrices, rows, indices, simplex)
 
 
 @njit(cache=True)
-def _first_not_valid(states, order, start, matrices, rows, indices, bound, margin, simplex):
+def _first_not_valid(states, order, start, matrices, rows, indices, simplex):
     """(position, outcome): the first position ≥ ``start`` of ``order`` whose state (a row of
     ``states``) ``_check`` does not find VALID, and that outcome; (len(order), VALID) if none."""
     for position in range(start, len(order)):
-        outcome = _check(states[order[position]], matrices, rows, indices, bound, margin,
-                         simplex)
+        outcome = _check(states[order[position]], matrices, rows, indices, simplex)
         if outcome != VALID:
             return position, outcome
     return len(order), VALID
@@ -208,11 +212,14 @@ class _Validity:
 
     Its tables (``_check``'s arguments): ``matrices`` (4 × 4) the joints' placements ᴸM_i,
     their ᵒM_i (written at each check), the bodies' ʲM_b, every shape's placement (the
-    obstacles' at ``time``; the bodies' are written at each check); ``rows`` (7 wide) per joint
+    obstacles' at ``time``; the bodies' are written at each check); ``rows`` (7 wide) a head
+    (tip bound, margin, the planned point's offset o, 1 for an axle else 0, 0, 0), per joint
     its axis u, mass and lever, per shape its size and bounding radius, per support edge
-    (u_x, u_y, c); ``indices`` (3 wide) a head (joints, bodies, 0), per joint (parent, kind,
-    index in q), per body its joint, per shape its kind, per pair (body shape, obstacle shape);
-    ``simplex``: GJK's scratch."""
+    (u_x, u_y, c); ``indices`` (3 wide) a head (joints, bodies, driven joints), per driven joint
+    its index in q, per joint (parent, kind, index in q), per body its joint, per shape its
+    kind, per pair (body shape, obstacle shape); ``simplex``: GJK's scratch. The planned
+    point and the driven joints are the planners' (wmm.planning.configurations of the robot's
+    base motion and arm)."""
 
     def __init__(self, robot: Robot, distances: ObstacleDistances, joints: np.ndarray,
                  axes: np.ndarray, upright: float | None, margin: float, time: float):
@@ -235,39 +242,48 @@ class _Validity:
              shapes.fixed, placements))
         self.matrices[:, 3] = (0.0, 0.0, 0.0, 1.0)
         self.simplex = np.zeros((3, 4, 3))
-        self.rows = np.zeros((len(joints) + len(placements) + len(edges), 7))
-        self.rows[:len(joints)] = np.column_stack(
+        layout = Configurations(base_motion(robot), np.zeros(model.nq), list(robot.arm_indices))
+        self.rows = np.zeros((1 + len(joints) + len(placements) + len(edges), 7))
+        self.rows[0, :5] = (self.bound, margin, *layout.offset, float(layout.axle))
+        self.rows[1:1 + len(joints)] = np.column_stack(
             (axes, [(i.mass, *i.lever) for i in model.inertias]))
-        self.rows[len(joints):len(joints) + len(placements), :4] = np.column_stack(
+        self.rows[1 + len(joints):1 + len(joints) + len(placements), :4] = np.column_stack(
             (shapes.sizes, shapes.bounds))
-        self.rows[len(joints) + len(placements):, :3] = edges
-        head = [(len(joints), len(bodies), 0)]
+        self.rows[1 + len(joints) + len(placements):, :3] = edges
+        head = [(len(joints), len(bodies), len(layout.arm))]
         self.indices = np.concatenate(
-            (head, joints, [(body.parentJoint, 0, 0) for body in bodies],
+            (head, [(index, 0, 0) for index in layout.arm.tolist()], joints,
+             [(body.parentJoint, 0, 0) for body in bodies],
              [(kind, 0, 0) for kind in shapes.kinds.tolist()],
              np.column_stack((shapes.first, shapes.second, np.zeros_like(shapes.first))))
         ).astype(np.int64)
 
     def __call__(self, q: np.ndarray) -> bool:
-        outcome = _check(q, self.matrices, self.rows, self.indices, self.bound, self.margin,
-                         self.simplex)
+        outcome = _check(q, self.matrices, self.rows, self.indices, self.simplex)
         if outcome == VALID or outcome == INVALID:
             return outcome == VALID
         if outcome == ASK_STANDING and not static_margin(self.robot, q) >= self.bound:
             return False
         return self.distances.clear(q, self.time, self.margin)
 
-    def planned_valid(self, values: np.ndarray, configurations: Configurations, q: np.ndarray,
-                      undecided: Callable[[np.ndarray], bool]) -> bool:
-        """Whether the configuration of the planned state ``values`` = (P_x, P_y, φ, θ...)
-        (written to q) is valid: one compiled call, and ``undecided`` (the reference, as
-        ``__call__`` asks it) at a copy of q where it does not decide."""
-        outcome = _check_planned(values, configurations.template, configurations.arm,
-                                 configurations.offset, configurations.axle, q, self.matrices,
-                                 self.rows, self.indices, self.bound, self.margin, self.simplex)
-        if outcome == VALID or outcome == INVALID:
-            return outcome == VALID
-        return undecided(q.copy())
+    def planned_test(self, values: np.ndarray, template: np.ndarray,
+                     undecided: Callable[[np.ndarray], bool]) -> Callable[[], bool]:
+        """() ↦ whether the configuration of the planned state in ``values`` = (P_x, P_y, φ,
+        θ...) now is valid (its other coordinates the template's: wmm.planning.configurations):
+        one compiled call, and ``undecided`` (the reference, as ``__call__`` asks it) at a copy
+        of the configuration where it does not decide. The buffers are bound once: the call
+        passes no attribute, and the configuration is written in place (only the planned
+        coordinates change)."""
+        q = np.array(template, dtype=float)
+        matrices, rows, indices, simplex = self.matrices, self.rows, self.indices, self.simplex
+
+        def test() -> bool:
+            outcome = _check_planned(values, q, matrices, rows, indices, simplex)
+            if outcome == VALID or outcome == INVALID:
+                return outcome == VALID
+            return undecided(q.copy())
+
+        return test
 
     def all_valid(self, states: np.ndarray, order: np.ndarray,
                   undecided: Callable[[np.ndarray], bool]) -> bool:
@@ -277,8 +293,7 @@ class _Validity:
         position = 0
         while True:
             position, outcome = _first_not_valid(states, order, position, self.matrices,
-                                                 self.rows, self.indices, self.bound,
-                                                 self.margin, self.simplex)
+                                                 self.rows, self.indices, self.simplex)
             if outcome == VALID:
                 return True
             if outcome == INVALID or not undecided(states[order[position]]):
