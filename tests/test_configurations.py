@@ -59,6 +59,20 @@ def test_a_batch_of_planned_states_is_the_configurations_made_one_at_a_time(name
         assert _bits(held[k]) == _bits(_one_at_a_time(robot, template, px, py, phi, None))
 
 
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_the_planned_points_of_configurations_are_base_motions_points(name: str) -> None:
+    """Configurations.points at 500 random configurations (headings over ±4π, the base over
+    ±20 m) is BaseMotion.point of each (Python floats), bit for bit."""
+    robot = ROBOTS[name]
+    rng = np.random.default_rng(8)
+    motion = base_motion(robot)
+    q = np.array([robot.random_configuration(rng) for _ in range(500)])
+    q[:, :2] = rng.uniform(-20.0, 20.0, (500, 2))
+    q[:, 2] = rng.uniform(-4 * math.pi, 4 * math.pi, 500)
+    points = Configurations(motion, q[0], list(robot.arm_indices)).points(q)
+    assert _bits(points) == _bits(np.array([motion.point(state) for state in q]))
+
+
 def test_legs_and_turns_are_the_states_made_one_at_a_time() -> None:
     """A leg's states are P = a + w (b − a), θ = θ_a + w (θ_b − θ_a) at w of np.linspace(0, 1),
     a turn's P and θ fixed at np.linspace(start, end): 200 random ones, bit for bit."""

@@ -11,7 +11,9 @@ the plan does not move) with
 
 the arithmetic of AxleMotion.platform in the same order with the same cos and sin (libm's, as
 Python's math module), so every q is the one the planners made a float at a time, bit for bit
-(tests/test_planning.py).
+(tests/test_planning.py). The other way, ``points`` gives the planned points of configurations
+with AxleMotion.point's arithmetic, P = (q_x + cos φ o_x − sin φ o_y, q_y + sin φ o_x +
+cos φ o_y), bit for bit too.
 """
 
 from __future__ import annotations
@@ -55,6 +57,19 @@ def _configurations(points, headings, joints, template, arm, offset, axle, out):
                   offset, axle)
 
 
+@njit(cache=True)
+def _points(q, offset, axle, out):
+    """out[k] = the planned point of q[k]: P = C + R(φ) o (AxleMotion.point's arithmetic in
+    its order) for an axle, else C."""
+    for k in range(len(out)):
+        if axle:
+            cos, sin = math.cos(q[k, 2]), math.sin(q[k, 2])
+            out[k, 0] = q[k, 0] + cos * offset[0] - sin * offset[1]
+            out[k, 1] = q[k, 1] + sin * offset[0] + cos * offset[1]
+        else:
+            out[k, 0], out[k, 1] = q[k, 0], q[k, 1]
+
+
 class Configurations:
     """(P_k, φ_k, θ_k) rows ↦ configurations q_k of one robot's layout (module docstring)."""
 
@@ -74,6 +89,13 @@ class Configurations:
                         np.ascontiguousarray(headings, dtype=float),
                         np.ascontiguousarray(joints, dtype=float), self.template, self.arm,
                         self.offset, self.axle, out)
+        return out
+
+    def points(self, q: np.ndarray) -> np.ndarray:
+        """The planned points P_k (n × 2) of configurations q_k (rows): BaseMotion.point of
+        each, bit for bit."""
+        out = np.empty((len(q), 2))
+        _points(np.ascontiguousarray(q, dtype=float), self.offset, self.axle, out)
         return out
 
     def of_values(self, values: np.ndarray) -> np.ndarray:

@@ -393,8 +393,9 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, all_valid: AllValid,
     arm, motion = list(robot.arm_indices), base_motion(robot)
     reach_at = _reach(distances, robot)
     reach = max(reach_at(state) for state in q[::max(1, len(q) // 20)])
-    cutter = Shortcutter(all_valid, Configurations(motion, q[0], arm), reach, resolution)
-    points = np.array([motion.point(state) for state in q])
+    configurations = Configurations(motion, q[0], arm)
+    cutter = Shortcutter(all_valid, configurations, reach, resolution)
+    points = configurations.points(q)
     try:
         line = polyline_from_path(cutter, points, q[:, arm], q[:, 2], spacing=0.25)
     except ValueError:
