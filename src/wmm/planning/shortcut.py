@@ -28,10 +28,8 @@ farthest body point ``resolution``). The result is densified for the timing pass
 from __future__ import annotations
 
 import math
-import struct
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -127,7 +125,10 @@ class Shortcutter:
         self.all_valid, self.configurations = all_valid, configurations
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
-        self._cache: dict[tuple[str, bytes], bool] = {}
+        self._legs: dict[bytes, bool] = {}
+        """Each leg's validity, by its numbers (a, b, heading, θ_a, θ_b: their doubles' bytes)."""
+        self._turns: dict[bytes, bool] = {}
+        """Each turn's validity, by its numbers (p, start, end, θ: their doubles' bytes)."""
         self._fractions: dict[int, np.ndarray] = {}
         """np.linspace(0, 1, n) as a column, by n (legs of the same count share it)."""
         self._orders: dict[int, np.ndarray] = {}
@@ -150,32 +151,40 @@ class Shortcutter:
         return (np.repeat(p[None], steps + 1, axis=0), np.linspace(start, end, steps + 1),
                 np.repeat(joints[None], steps + 1, axis=0))
 
-    def clear(self, states: Callable[..., States], *motion: Any) -> bool:
-        """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
-        (every 8th first, then the others), cached by the motion's numbers (their doubles'
-        bytes, as np.hstack(motion).tobytes())."""
-        tag = (states.__name__, b"".join([part.tobytes() if isinstance(part, np.ndarray)
-                                          else struct.pack("d", part) for part in motion]))
-        if tag not in self._cache:
-            q = self.configurations(*states(*motion))
-            order = self._orders.get(len(q))
-            if order is None:
-                coarse = np.arange(len(q)) % 8 == 0
-                order = self._orders[len(q)] = np.r_[np.flatnonzero(coarse),
-                                                     np.flatnonzero(~coarse)]
-            self._cache[tag] = self.all_valid(q, order)
-        return self._cache[tag]
+    def valid(self, states: States) -> bool:
+        """Whether every state of a leg or a turn is valid: coarse to fine (every 8th first,
+        then the others)."""
+        q = self.configurations(*states)
+        order = self._orders.get(len(q))
+        if order is None:
+            coarse = np.arange(len(q)) % 8 == 0
+            order = self._orders[len(q)] = np.r_[np.flatnonzero(coarse),
+                                                 np.flatnonzero(~coarse)]
+        return self.all_valid(q, order)
 
     def polyline_clear(self, line: Polyline) -> list[int]:
-        """Indices k of the legs k → k+1 that are not valid, with the turns at their ends."""
+        """Indices k of the legs k → k+1 that are not valid, with the turns at their ends: leg
+        k, then (if valid) the turns at k and k + 1, each checked (``valid``) the first time
+        its numbers are met and then answered from its cache."""
         bad = []
         headings = line.headings()
         turns = line.turns(headings)
+        points, joints, legs, stops = line.points, line.joints, self._legs, self._turns
+        leg_tags = _row_bytes(np.column_stack((points[:-1], points[1:], headings, joints[:-1],
+                                               joints[1:])))
+        turn_tags = _row_bytes(np.column_stack((points, turns, joints)))
         for k, heading in enumerate(headings):
-            a, b, ja, jb = line.points[k], line.points[k + 1], line.joints[k], line.joints[k + 1]
-            ok = self.clear(self.leg, a, b, heading, ja, jb) and all(
-                self.clear(self.turn, line.points[v], *turns[v], line.joints[v])
-                for v in (k, k + 1))
+            ok = legs.get(leg_tags[k])
+            if ok is None:
+                ok = legs[leg_tags[k]] = self.valid(self.leg(points[k], points[k + 1], heading,
+                                                             joints[k], joints[k + 1]))
+            for v in (k, k + 1):
+                if not ok:
+                    break
+                ok = stops.get(turn_tags[v])
+                if ok is None:
+                    ok = stops[turn_tags[v]] = self.valid(self.turn(points[v], *turns[v],
+                                                                    joints[v]))
             if not ok:
                 bad.append(k)
         return bad
@@ -193,6 +202,12 @@ class Shortcutter:
                     line.points[k], line.points[k + 1], headings[k], line.joints[k],
                     line.joints[k + 1]))[1:])
         return np.vstack(parts)
+
+
+def _row_bytes(rows: np.ndarray) -> list[bytes]:
+    """Each row's doubles' bytes (a leg's or a turn's numbers in order: its cache key)."""
+    data, width = rows.tobytes(), rows.shape[1] * rows.itemsize
+    return [data[start:start + width] for start in range(0, len(data), width)]
 
 
 def polyline_from_path(shortcutter: Shortcutter, points: np.ndarray, joints: np.ndarray,
