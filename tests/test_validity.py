@@ -111,9 +111,10 @@ def test_the_compiled_kinematics_are_pinocchios(name: str) -> None:
     joints = check.indices[first:first + robot.model.njoints]
     data = robot.model.createData()
     frames = np.tile(np.eye(4), (robot.model.njoints, 1, 1))
+    work = np.zeros((2, 4, 4))
     for q in _states(robot, 200, seed=11):
         validity._kinematics(q, joints, check.matrices[:robot.model.njoints],
-                             check.rows[1:1 + robot.model.njoints], frames)
+                             check.rows[1:1 + robot.model.njoints], frames, work)
         pin.forwardKinematics(robot.model, data, q)
         expected = np.array([placement.homogeneous for placement in data.oMi])
         np.testing.assert_allclose(frames, expected, rtol=0.0, atol=1e-12)

@@ -97,10 +97,13 @@ def _product(left, right, out):
 
 
 @njit(cache=True)
-def _kinematics(q, joints, joint_placements, joint_parameters, frames):
-    """frames[i] = ᵒM_i at q (module docstring)."""
-    motion, local = np.eye(4), np.eye(4)
-    frames[0] = motion
+def _kinematics(q, joints, joint_placements, joint_parameters, frames, work):
+    """frames[i] = ᵒM_i at q (module docstring); ``work`` (2 × 4 × 4): M_J and ᴸM_i · M_J
+    (their first three rows are written: the placements' products read no more)."""
+    motion, local = work[0], work[1]
+    for row in range(3):
+        for column in range(4):
+            frames[0, row, column] = 1.0 if row == column else 0.0
     for i in range(1, len(joints)):
         parent, kind, index = joints[i, 0], joints[i, 1], joints[i, 2]
         ux, uy, uz = joint_parameters[i, 0], joint_parameters[i, 1], joint_parameters[i, 2]
@@ -118,7 +121,9 @@ def _kinematics(q, joints, joint_placements, joint_parameters, frames):
                                                         cos + rest * uz * uz)
             motion[0, 3] = motion[1, 3] = motion[2, 3] = 0.0
         else:
-            motion[:3, :3] = np.eye(3)
+            for row in range(3):
+                for column in range(3):
+                    motion[row, column] = 1.0 if row == column else 0.0
             motion[0, 3], motion[1, 3], motion[2, 3] = ux * q[index], uy * q[index], uz * q[index]
         _product(joint_placements[i], motion, local)
         _product(frames[parent], local, frames[i])
@@ -160,7 +165,7 @@ def _check(q, matrices, rows, indices, simplex):
     measured once the robot is shown to stand."""
     joint_count, body_count, driven = indices[0, 0], indices[0, 1], indices[0, 2]
     bound, margin = rows[0, 0], rows[0, 1]
-    shape_count = len(matrices) - 2 * joint_count - body_count
+    shape_count = len(matrices) - 2 * joint_count - 2 - body_count
     first = 1 + driven
     joints = indices[first:first + joint_count]
     carriers = indices[first + joint_count:first + joint_count + body_count, 0]
@@ -171,9 +176,10 @@ def _check(q, matrices, rows, indices, simplex):
     shapes = rows[1 + joint_count:1 + joint_count + shape_count]
     edges = rows[1 + joint_count + shape_count:]
     frames = matrices[joint_count:2 * joint_count]
-    fixed = matrices[2 * joint_count:2 * joint_count + body_count]
-    placements = matrices[2 * joint_count + body_count:]
-    _kinematics(q, joints, matrices[:joint_count], joint_parameters, frames)
+    work = matrices[2 * joint_count:2 * joint_count + 2]
+    fixed = matrices[2 * joint_count + 2:2 * joint_count + 2 + body_count]
+    placements = matrices[2 * joint_count + 2 + body_count:]
+    _kinematics(q, joints, matrices[:joint_count], joint_parameters, frames, work)
     standing = _tip_margin(q, frames, joint_parameters, edges, bound, MARGIN_ROUNDING)
     if standing != STANDS:
         return INVALID if standing == FALLS else ASK_STANDING
@@ -211,15 +217,15 @@ class _Validity:
     """The compiled check of one robot among one world's obstacles at one time and margin.
 
     Its tables (``_check``'s arguments): ``matrices`` (4 × 4) the joints' placements ᴸM_i,
-    their ᵒM_i (written at each check), the bodies' ʲM_b, every shape's placement (the
-    obstacles' at ``time``; the bodies' are written at each check); ``rows`` (7 wide) a head
-    (tip bound, margin, the planned point's offset o, 1 for an axle else 0, 0, 0), per joint
-    its axis u, mass and lever, per shape its size and bounding radius, per support edge
-    (u_x, u_y, c); ``indices`` (3 wide) a head (joints, bodies, driven joints), per driven joint
-    its index in q, per joint (parent, kind, index in q), per body its joint, per shape its
-    kind, per pair (body shape, obstacle shape); ``simplex``: GJK's scratch. The planned
-    point and the driven joints are the planners' (wmm.planning.configurations of the robot's
-    base motion and arm)."""
+    their ᵒM_i (written at each check), two for the kinematics' work, the bodies' ʲM_b, every
+    shape's placement (the obstacles' at ``time``; the bodies' are written at each check);
+    ``rows`` (7 wide) a head (tip bound, margin, the planned point's offset o, 1 for an axle
+    else 0, 0, 0), per joint its axis u, mass and lever, per shape its size and bounding
+    radius, per support edge (u_x, u_y, c); ``indices`` (3 wide) a head (joints, bodies,
+    driven joints), per driven joint its index in q, per joint (parent, kind, index in q), per
+    body its joint, per shape its kind, per pair (body shape, obstacle shape); ``simplex``:
+    GJK's scratch. The planned point and the driven joints are the planners'
+    (wmm.planning.configurations of the robot's base motion and arm)."""
 
     def __init__(self, robot: Robot, distances: ObstacleDistances, joints: np.ndarray,
                  axes: np.ndarray, upright: float | None, margin: float, time: float):
@@ -238,7 +244,7 @@ class _Validity:
                                    strict=True):
             placements[index] = obstacle.placement(time).homogeneous
         self.matrices = np.concatenate(
-            ([p.homogeneous for p in model.jointPlacements], np.zeros((len(joints), 4, 4)),
+            ([p.homogeneous for p in model.jointPlacements], np.zeros((len(joints) + 2, 4, 4)),
              shapes.fixed, placements))
         self.matrices[:, 3] = (0.0, 0.0, 0.0, 1.0)
         self.simplex = np.zeros((3, 4, 3))
