@@ -73,23 +73,29 @@ def test_the_planned_points_of_configurations_are_base_motions_points(name: str)
     assert _bits(points) == _bits(np.array([motion.point(state) for state in q]))
 
 
-def test_legs_and_turns_are_the_states_made_one_at_a_time() -> None:
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_legs_and_turns_are_the_configurations_made_one_at_a_time(name: str) -> None:
     """A leg's states are P = a + w (b − a), θ = θ_a + w (θ_b − θ_a) at w of np.linspace(0, 1),
-    a turn's P and θ fixed at np.linspace(start, end): 200 random ones, bit for bit."""
+    a turn's P and θ fixed at np.linspace(start, end): the configurations of 200 random ones
+    (Python floats), bit for bit."""
+    robot = ROBOTS[name]
     rng = np.random.default_rng(3)
-    cutter = Shortcutter(lambda q, order: True, lambda p, h, j: p, 0.7, 0.01)
+    template = robot.random_configuration(rng)
+    arm = list(robot.arm_indices)
+    cutter = Shortcutter(lambda q, order: True,
+                         Configurations(base_motion(robot), template, arm), 0.7, 0.01)
     for _ in range(200):
         a, b = rng.uniform(-5.0, 5.0, (2, 2))
-        ja, jb = rng.uniform(-2.0, 2.0, (2, 2))
+        ja, jb = rng.uniform(-2.0, 2.0, (2, len(arm)))
         heading, start, end = rng.uniform(-7.0, 7.0, 3).tolist()
-        points, headings, joints = cutter.leg(a, b, heading, ja, jb)
-        fractions = np.linspace(0.0, 1.0, len(headings)).tolist()
+        q = cutter.leg(a, b, heading, ja, jb)
+        fractions = np.linspace(0.0, 1.0, len(q)).tolist()
         (ax, ay), (tx, ty) = a.tolist(), (b - a).tolist()
-        assert points.tolist() == [[ax + tx * w, ay + ty * w] for w in fractions]
-        assert joints.tolist() == [[j + d * w for j, d in zip(ja.tolist(), (jb - ja).tolist(),
-                                                              strict=True)] for w in fractions]
-        assert headings.tolist() == [heading] * len(fractions)
-        points, headings, joints = cutter.turn(a, start, end, ja)
-        assert headings.tolist() == np.linspace(start, end, len(headings)).tolist()
-        assert points.tolist() == [a.tolist()] * len(headings)
-        assert joints.tolist() == [ja.tolist()] * len(headings)
+        assert _bits(q) == _bits(np.array([_one_at_a_time(
+            robot, template, ax + tx * w, ay + ty * w, heading,
+            [j + d * w for j, d in zip(ja.tolist(), (jb - ja).tolist(), strict=True)])
+            for w in fractions]))
+        q = cutter.turn(a, start, end, ja)
+        headings = np.linspace(start, end, len(q)).tolist()
+        assert _bits(q) == _bits(np.array([_one_at_a_time(robot, template, ax, ay, phi,
+                                                          ja.tolist()) for phi in headings]))

@@ -58,6 +58,26 @@ def _configurations(points, headings, joints, template, arm, offset, axle, out):
 
 
 @njit(cache=True)
+def _leg(a, b, heading, ja, jb, fractions, template, arm, offset, axle, out):
+    """out[k] = the configuration at the fraction w_k of a leg: P = a + w_k (b − a), φ =
+    heading, θ = θ_a + w_k (θ_b − θ_a) (numpy's a + w (b − a): the same operations in order)."""
+    joints = np.empty(len(ja))
+    for k in range(len(out)):
+        w = fractions[k]
+        for j in range(len(ja)):
+            joints[j] = ja[j] + w * (jb[j] - ja[j])
+        configure(out[k], a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), heading, joints,
+                  template, arm, offset, axle)
+
+
+@njit(cache=True)
+def _turn(p, headings, joints, template, arm, offset, axle, out):
+    """out[k] = the configuration of a turn in place at P = p with θ = joints, at headings[k]."""
+    for k in range(len(out)):
+        configure(out[k], p[0], p[1], headings[k], joints, template, arm, offset, axle)
+
+
+@njit(cache=True)
 def _points(q, offset, axle, out):
     """out[k] = the planned point of q[k]: P = C + R(φ) o (AxleMotion.point's arithmetic in
     its order) for an axle, else C."""
@@ -89,6 +109,26 @@ class Configurations:
                         np.ascontiguousarray(headings, dtype=float),
                         np.ascontiguousarray(joints, dtype=float), self.template, self.arm,
                         self.offset, self.axle, out)
+        return out
+
+    def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
+            jb: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+        """q_k (rows) along a leg at the fractions w_k: P_k = a + w_k (b − a) at the heading,
+        θ_k = θ_a + w_k (θ_b − θ_a) (a × 2, ja and jb × driven), bit for bit the configurations
+        of those states made by numpy."""
+        out = np.empty((len(fractions), len(self.template)))
+        _leg(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float),
+             float(heading), np.ascontiguousarray(ja, dtype=float),
+             np.ascontiguousarray(jb, dtype=float), fractions, self.template, self.arm,
+             self.offset, self.axle, out)
+        return out
+
+    def turn(self, p: np.ndarray, headings: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """q_k (rows) of a turn in place at P = p with θ = joints, at the headings."""
+        out = np.empty((len(headings), len(self.template)))
+        _turn(np.ascontiguousarray(p, dtype=float), headings,
+              np.ascontiguousarray(joints, dtype=float), self.template, self.arm, self.offset,
+              self.axle, out)
         return out
 
     def points(self, q: np.ndarray) -> np.ndarray:

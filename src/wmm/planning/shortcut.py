@@ -34,14 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmm.planning.base_motion import wrap_angle
+from wmm.planning.configurations import Configurations
 
 AllValid = Callable[[np.ndarray, np.ndarray], bool]
 """Whether every configuration q_k (rows of the plan's layout), k in the order given, is
 collision-free with the margin (checked in that order up to the first that is not)."""
-Configure = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-"""q_k (rows) from the points P_k (n × 2), the headings (n) and the driven joints' values."""
-States = tuple[np.ndarray, np.ndarray, np.ndarray]
-"""A leg's or a turn's checked states: their points P, headings and driven joints (rows)."""
 
 
 @dataclass(frozen=True)
@@ -120,7 +117,7 @@ class Polyline:
 class Shortcutter:
     """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
 
-    def __init__(self, all_valid: AllValid, configurations: Configure, body_radius: float,
+    def __init__(self, all_valid: AllValid, configurations: Configurations, body_radius: float,
                  resolution: float):
         self.all_valid, self.configurations = all_valid, configurations
         self.angle_step = resolution / max(body_radius, resolution)
@@ -130,31 +127,30 @@ class Shortcutter:
         self._turns: dict[bytes, bool] = {}
         """Each turn's validity, by its numbers (p, start, end, θ: their doubles' bytes)."""
         self._fractions: dict[int, np.ndarray] = {}
-        """np.linspace(0, 1, n) as a column, by n (legs of the same count share it)."""
+        """np.linspace(0, 1, n), by n (legs of the same count share it)."""
         self._orders: dict[int, np.ndarray] = {}
         """The coarse-to-fine order of n states, by n."""
 
     def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
-            jb: np.ndarray) -> States:
-        """The states along a leg: P from a to b at a fixed heading, joints ja → jb, at the
-        fractions w ∈ [0, 1] of the leg."""
+            jb: np.ndarray) -> np.ndarray:
+        """The configurations along a leg (rows q): P from a to b at a fixed heading, joints
+        ja → jb, at the fractions w ∈ [0, 1] of the leg (np.linspace)."""
         steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
                                      np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
         w = self._fractions.get(steps + 1)
         if w is None:
-            w = self._fractions[steps + 1] = np.linspace(0.0, 1.0, steps + 1)[:, None]
-        return a + w * (b - a), np.full(steps + 1, heading), ja + w * (jb - ja)
+            w = self._fractions[steps + 1] = np.linspace(0.0, 1.0, steps + 1)
+        return self.configurations.leg(a, b, heading, ja, jb, w)
 
-    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> States:
-        """The states along a turn in place at P = p, from heading ``start`` to ``end``."""
+    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> np.ndarray:
+        """The configurations along a turn in place at P = p (rows q), from heading ``start``
+        to ``end`` (np.linspace)."""
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return (np.repeat(p[None], steps + 1, axis=0), np.linspace(start, end, steps + 1),
-                np.repeat(joints[None], steps + 1, axis=0))
+        return self.configurations.turn(p, np.linspace(start, end, steps + 1), joints)
 
-    def valid(self, states: States) -> bool:
-        """Whether every state of a leg or a turn is valid: coarse to fine (every 8th first,
-        then the others)."""
-        q = self.configurations(*states)
+    def valid(self, q: np.ndarray) -> bool:
+        """Whether every configuration of a leg or a turn (rows q) is valid: coarse to fine
+        (every 8th first, then the others)."""
         order = self._orders.get(len(q))
         if order is None:
             coarse = np.arange(len(q)) % 8 == 0
@@ -195,12 +191,11 @@ class Shortcutter:
         turns = line.turns(headings)
         parts: list[np.ndarray] = []
         for k in range(len(line.points)):
-            turn = self.configurations(*self.turn(line.points[k], *turns[k], line.joints[k]))
+            turn = self.turn(line.points[k], *turns[k], line.joints[k])
             parts.append(turn[1:] if parts else turn)
             if k < len(headings):
-                parts.append(self.configurations(*self.leg(
-                    line.points[k], line.points[k + 1], headings[k], line.joints[k],
-                    line.joints[k + 1]))[1:])
+                parts.append(self.leg(line.points[k], line.points[k + 1], headings[k],
+                                      line.joints[k], line.joints[k + 1])[1:])
         return np.vstack(parts)
 
 
