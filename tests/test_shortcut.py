@@ -46,8 +46,7 @@ def _former_polyline_clear(cutter: Shortcutter, line: Polyline,
         return cache[tag]
 
     bad = []
-    headings = line.headings()
-    turns = line.turns(headings)
+    headings, turns = line.headings, line.turns
     for k, heading in enumerate(headings):
         a, b, ja, jb = line.points[k], line.points[k + 1], line.joints[k], line.joints[k + 1]
         ok = clear(cutter.leg, a, b, heading, ja, jb) and all(

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -66,7 +67,8 @@ class Rates:
 
 @dataclass
 class Polyline:
-    """Vertices (P_k, θ_k) between a start heading and a goal heading."""
+    """Vertices (P_k, θ_k) between a start heading and a goal heading; never changed once made
+    (its headings and turns are made once, when first asked)."""
 
     points: np.ndarray
     """P_k, (n, 2)."""
@@ -81,6 +83,7 @@ class Polyline:
         return Polyline(self.points[keep], self.joints[keep], self.hints[keep],
                         self.start_heading, self.goal_heading)
 
+    @cached_property
     def headings(self) -> list[float]:
         """Each leg's heading, unwrapped so that each turn is the shorter way round."""
         out, previous = [], self.start_heading
@@ -95,10 +98,10 @@ class Polyline:
             out.append(previous)
         return out
 
-    def turns(self, legs: list[float] | None = None) -> list[tuple[float, float]]:
-        """(from, to) heading at every vertex (unwrapped: to − from is the turn in place);
-        ``legs``: the headings if made already."""
-        legs = self.headings() if legs is None else legs
+    @cached_property
+    def turns(self) -> list[tuple[float, float]]:
+        """(from, to) heading at every vertex (unwrapped: to − from is the turn in place)."""
+        legs = self.headings
         before = [self.start_heading, *legs]
         after = [*legs, legs[-1] + wrap_angle(self.goal_heading - legs[-1]) if legs
                  else self.goal_heading]
@@ -109,7 +112,7 @@ class Polyline:
         lengths = np.hypot(*np.diff(self.points, axis=0).T)
         joint = np.abs(np.diff(self.joints, axis=0)) / rates.joints
         legs = np.maximum(lengths / rates.forward, joint.max(axis=1, initial=0.0))
-        turning = np.array([abs(b - a) for a, b in self.turns()])
+        turning = np.array([abs(b - a) for a, b in self.turns])
         stops = np.count_nonzero(turning > 1e-6) + len(lengths)
         return float(legs.sum() + turning.sum() / rates.turn + stops * rates.stop)
 
@@ -163,8 +166,7 @@ class Shortcutter:
         k, then (if valid) the turns at k and k + 1, each checked (``valid``) the first time
         its numbers are met and then answered from its cache."""
         bad = []
-        headings = line.headings()
-        turns = line.turns(headings)
+        headings, turns = line.headings, line.turns
         points, joints, legs, stops = line.points, line.joints, self._legs, self._turns
         leg_tags = _row_bytes(np.column_stack((points[:-1], points[1:], headings, joints[:-1],
                                                joints[1:])))
@@ -187,8 +189,7 @@ class Shortcutter:
 
     def dense(self, line: Polyline) -> np.ndarray:
         """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
-        headings = line.headings()
-        turns = line.turns(headings)
+        headings, turns = line.headings, line.turns
         parts: list[np.ndarray] = []
         for k in range(len(line.points)):
             turn = self.turn(line.points[k], *turns[k], line.joints[k])
@@ -233,7 +234,7 @@ def polyline_from_path(shortcutter: Shortcutter, points: np.ndarray, joints: np.
 
 def _point_on(line: Polyline, leg: int, w: float) -> Polyline:
     """A one-vertex polyline at fraction w of the leg ``leg`` (its hint: the leg's heading)."""
-    heading = line.headings()[leg]
+    heading = line.headings[leg]
     a, b = leg, leg + 1
     return Polyline(line.points[a] + w * (line.points[b] - line.points[a])[None],
                     line.joints[a] + w * (line.joints[b] - line.joints[a])[None],
