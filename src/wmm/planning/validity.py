@@ -279,12 +279,18 @@ class _Validity:
         one compiled call, and ``undecided`` (the reference, as ``__call__`` asks it) at a copy
         of the configuration where it does not decide. The buffers are bound once: the call
         passes no attribute, and the configuration is written in place (only the planned
-        coordinates change)."""
+        coordinates change), and the compiled call is made without numba's type dispatch
+        (wmm.simulation.compiled.entry_point: its overload for these very buffers; found by a
+        call at copies of them, harmless: a check keeps nothing from one call to the next)."""
+        from wmm.simulation.compiled import entry_point
+
         q = np.array(template, dtype=float)
         matrices, rows, indices, simplex = self.matrices, self.rows, self.indices, self.simplex
+        check = entry_point(_check_planned, np.zeros_like(values), q.copy(), matrices, rows,
+                            indices, simplex)
 
         def test() -> bool:
-            outcome = _check_planned(values, q, matrices, rows, indices, simplex)
+            outcome = check(values, q, matrices, rows, indices, simplex)
             if outcome == VALID or outcome == INVALID:
                 return outcome == VALID
             return undecided(q.copy())
