@@ -76,8 +76,8 @@ def test_the_planned_points_of_configurations_are_base_motions_points(name: str)
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_legs_and_turns_are_the_configurations_made_one_at_a_time(name: str) -> None:
     """A leg's states are P = a + w (b − a), θ = θ_a + w (θ_b − θ_a) at w of np.linspace(0, 1),
-    a turn's P and θ fixed at np.linspace(start, end): the configurations of 200 random ones
-    (Python floats), bit for bit."""
+    a turn's P and θ fixed at np.linspace(start, end) (and turns of none): the configurations
+    of 200 random ones (Python floats), bit for bit."""
     robot = ROBOTS[name]
     rng = np.random.default_rng(3)
     template = robot.random_configuration(rng)
@@ -95,7 +95,8 @@ def test_legs_and_turns_are_the_configurations_made_one_at_a_time(name: str) -> 
             robot, template, ax + tx * w, ay + ty * w, heading,
             [j + d * w for j, d in zip(ja.tolist(), (jb - ja).tolist(), strict=True)])
             for w in fractions]))
-        q = cutter.turn(a, start, end, ja)
-        headings = np.linspace(start, end, len(q)).tolist()
-        assert _bits(q) == _bits(np.array([_one_at_a_time(robot, template, ax, ay, phi,
-                                                          ja.tolist()) for phi in headings]))
+        for stop in (end, start):  # a turn, and none (np.linspace's step 0)
+            q = cutter.turn(a, start, stop, ja)
+            headings = np.linspace(start, stop, len(q)).tolist()
+            assert _bits(q) == _bits(np.array([_one_at_a_time(robot, template, ax, ay, phi,
+                                                              ja.tolist()) for phi in headings]))

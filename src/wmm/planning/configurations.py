@@ -71,10 +71,22 @@ def _leg(a, b, heading, ja, jb, fractions, template, arm, offset, axle, out):
 
 
 @njit(cache=True)
-def _turn(p, headings, joints, template, arm, offset, axle, out):
-    """out[k] = the configuration of a turn in place at P = p with θ = joints, at headings[k]."""
+def _turn(p, start, end, joints, template, arm, offset, axle, out):
+    """out[k] = the configuration of a turn in place at P = p with θ = joints, at the k-th of
+    len(out) ≥ 2 headings from ``start`` to ``end``: np.linspace's, its operations in order
+    (k · step + start, step = (end − start)/(n − 1); (k/(n − 1)) · (end − start) + start
+    where the step is 0; the last is ``end``)."""
+    div = len(out) - 1
+    delta = end - start
+    step = delta / div
     for k in range(len(out)):
-        configure(out[k], p[0], p[1], headings[k], joints, template, arm, offset, axle)
+        if k == div:
+            heading = end
+        elif step == 0.0:
+            heading = (k / div) * delta + start
+        else:
+            heading = k * step + start
+        configure(out[k], p[0], p[1], heading, joints, template, arm, offset, axle)
 
 
 @njit(cache=True)
@@ -123,10 +135,12 @@ class Configurations:
              self.offset, self.axle, out)
         return out
 
-    def turn(self, p: np.ndarray, headings: np.ndarray, joints: np.ndarray) -> np.ndarray:
-        """q_k (rows) of a turn in place at P = p with θ = joints, at the headings."""
-        out = np.empty((len(headings), len(self.template)))
-        _turn(np.ascontiguousarray(p, dtype=float), headings,
+    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray,
+             count: int) -> np.ndarray:
+        """q_k (rows) of a turn in place at P = p with θ = joints, at ``count`` ≥ 2 headings
+        from ``start`` to ``end`` (np.linspace's, bit for bit)."""
+        out = np.empty((count, len(self.template)))
+        _turn(np.ascontiguousarray(p, dtype=float), float(start), float(end),
               np.ascontiguousarray(joints, dtype=float), self.template, self.arm, self.offset,
               self.axle, out)
         return out

@@ -149,7 +149,7 @@ class Shortcutter:
         """The configurations along a turn in place at P = p (rows q), from heading ``start``
         to ``end`` (np.linspace)."""
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return self.configurations.turn(p, np.linspace(start, end, steps + 1), joints)
+        return self.configurations.turn(p, start, end, joints, steps + 1)
 
     def valid(self, q: np.ndarray) -> bool:
         """Whether every configuration of a leg or a turn (rows q) is valid: coarse to fine
