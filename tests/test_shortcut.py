@@ -1,6 +1,7 @@
 """The shortcutter's polyline check (wmm.planning.shortcut.Shortcutter.polyline_clear) against
 the formulation it replaces: each leg and turn keyed by its kind and its numbers' bytes joined
-one part at a time (ndarray.tobytes, struct.pack of a heading), checked the first time met.
+one part at a time (ndarray.tobytes, struct.pack of a heading), checked the first time met; a
+polyline's headings (compiled) against the Python floats' formulation they replace.
 
 Asserted exactly: the same bad legs, and the same validity calls (the configurations' bytes and
 the order, in sequence: the planner's reference answers may depend on the states it was asked
@@ -10,6 +11,7 @@ candidates do.
 
 from __future__ import annotations
 
+import math
 import struct
 import zlib
 from collections.abc import Callable
@@ -18,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import wmm
-from wmm.planning.base_motion import base_motion
+from wmm.planning.base_motion import base_motion, wrap_angle
 from wmm.planning.configurations import Configurations
 from wmm.planning.shortcut import Polyline, Shortcutter
 
@@ -79,3 +81,39 @@ def test_a_polylines_check_is_the_former_one_call_for_call() -> None:
                     == _former_polyline_clear(cutters[1], candidate, cache))
             assert calls[0] == calls[1]
     assert len(calls[0]) > 500
+
+
+def _former_headings(line: Polyline) -> list[float]:
+    """The replaced formulation of Polyline.headings (numpy's hypot, Python's floats)."""
+    out, previous = [], line.start_heading
+    steps = np.diff(line.points, axis=0)
+    moving = (np.hypot(steps[:, 0], steps[:, 1]) > 1e-9).tolist()
+    for (dx, dy), hint, moves in zip(steps.tolist(), line.hints[:-1].tolist(), moving,
+                                     strict=True):
+        if moves:
+            ahead = math.atan2(dy, dx)
+            facing = ahead if abs(wrap_angle(ahead - hint)) <= math.pi / 2 else ahead + math.pi
+            previous = previous + wrap_angle(facing - previous)
+        out.append(previous)
+    return out
+
+
+def test_a_polylines_headings_are_the_former_ones_bit_for_bit() -> None:
+    """2000 random polylines of 1–12 vertices (points over ±3 m, some repeated or 1e-9 m
+    apart: legs that do not move, or barely; hints and end headings over ±4π, some hints ±π/2
+    from a leg's direction): the same headings, bit for bit."""
+    rng = np.random.default_rng(6)
+    for trial in range(2000):
+        n = int(rng.integers(1, 13))
+        points = rng.uniform(-3.0, 3.0, (n, 2))
+        hints = rng.uniform(-4 * math.pi, 4 * math.pi, n)
+        if n > 2 and trial % 3 == 0:
+            points[2] = points[1] + rng.choice([0.0, 1e-9, 2e-9]) * np.array([0.6, 0.8])
+        if n > 1 and trial % 5 == 0:
+            dx, dy = points[1] - points[0]
+            hints[0] = math.atan2(dy, dx) + rng.choice([-1.0, 1.0]) * math.pi / 2
+        line = Polyline(points, np.zeros((n, 0)), hints, *rng.uniform(-4 * math.pi,
+                                                                      4 * math.pi, 2).tolist())
+        expected = _former_headings(line)
+        assert np.array(line.headings).view(np.int64).tolist() == np.array(
+            expected, dtype=float).view(np.int64).tolist()

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from wmm.planning.base_motion import wrap_angle
 from wmm.planning.configurations import Configurations
@@ -85,18 +86,14 @@ class Polyline:
 
     @cached_property
     def headings(self) -> list[float]:
-        """Each leg's heading, unwrapped so that each turn is the shorter way round."""
-        out, previous = [], self.start_heading
-        steps = np.diff(self.points, axis=0)
-        moving = (np.hypot(steps[:, 0], steps[:, 1]) > 1e-9).tolist()
-        for (dx, dy), hint, moves in zip(steps.tolist(), self.hints[:-1].tolist(), moving,
-                                         strict=True):
-            if moves:
-                ahead = math.atan2(dy, dx)
-                facing = ahead if abs(wrap_angle(ahead - hint)) <= math.pi / 2 else ahead + math.pi
-                previous = previous + wrap_angle(facing - previous)
-            out.append(previous)
-        return out
+        """Each leg's heading, unwrapped so that each turn is the shorter way round: a leg
+        that moves P (by more than 1e-9 m) faces its direction or the opposite, whichever is
+        nearer the hint at its first vertex, reached from the previous heading the shorter way
+        round; one that does not keeps the previous heading (compiled: ``_headings``)."""
+        out = np.empty(len(self.points) - 1)
+        _headings(np.ascontiguousarray(self.points, dtype=float),
+                  np.ascontiguousarray(self.hints, dtype=float), float(self.start_heading), out)
+        return out.tolist()
 
     @cached_property
     def turns(self) -> list[tuple[float, float]]:
@@ -198,6 +195,27 @@ class Shortcutter:
                 parts.append(self.leg(line.points[k], line.points[k + 1], headings[k],
                                       line.joints[k], line.joints[k + 1])[1:])
         return np.vstack(parts)
+
+
+@njit(cache=True)
+def _wrap(angle):
+    """wrap_angle (wmm.planning.base_motion), compiled: the same float operations (numba's %
+    is Python's)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _headings(points, hints, start, out):
+    """out[k] = leg k's heading (Polyline.headings), its arithmetic in Python's order (libm's
+    atan2 and hypot, as Python's math and numpy's)."""
+    previous = start
+    for k in range(len(out)):
+        dx, dy = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1]
+        if math.hypot(dx, dy) > 1e-9:
+            ahead = math.atan2(dy, dx)
+            facing = ahead if abs(_wrap(ahead - hints[k])) <= math.pi / 2 else ahead + math.pi
+            previous = previous + _wrap(facing - previous)
+        out[k] = previous
 
 
 def _row_bytes(rows: np.ndarray) -> list[bytes]:
