@@ -11,7 +11,9 @@ the plan does not move) with
 
 the arithmetic of AxleMotion.platform in the same order with the same cos and sin (libm's, as
 Python's math module), so every q is the one the planners made a float at a time, bit for bit
-(tests/test_planning.py).
+(tests/test_planning.py). The other way, ``points`` gives the planned points of configurations
+with AxleMotion.point's arithmetic, P = (q_x + cos φ o_x − sin φ o_y, q_y + sin φ o_x +
+cos φ o_y), bit for bit too.
 """
 
 from __future__ import annotations
@@ -29,6 +31,13 @@ def configure(out, px, py, phi, joints, template, arm, offset, axle):
     """out = the configuration of (P = (px, py), φ = phi, θ = joints) (module docstring); with
     no joints (an empty array) the template's stay."""
     out[:] = template
+    place(out, px, py, phi, joints, arm, offset, axle)
+
+
+@njit(cache=True)
+def place(out, px, py, phi, joints, arm, offset, axle):
+    """``configure`` but the template: only the planned coordinates of out are written (x, y, φ
+    and the driven joints ``arm``, as many as ``joints`` has)."""
     if axle:
         cos, sin = math.cos(phi), math.sin(phi)
         out[0] = px - (cos * offset[0] - sin * offset[1])
@@ -46,6 +55,51 @@ def _configurations(points, headings, joints, template, arm, offset, axle, out):
     for k in range(len(out)):
         configure(out[k], points[k, 0], points[k, 1], headings[k], joints[k], template, arm,
                   offset, axle)
+
+
+@njit(cache=True)
+def _leg(a, b, heading, ja, jb, fractions, template, arm, offset, axle, out):
+    """out[k] = the configuration at the fraction w_k of a leg: P = a + w_k (b − a), φ =
+    heading, θ = θ_a + w_k (θ_b − θ_a) (numpy's a + w (b − a): the same operations in order)."""
+    joints = np.empty(len(ja))
+    for k in range(len(out)):
+        w = fractions[k]
+        for j in range(len(ja)):
+            joints[j] = ja[j] + w * (jb[j] - ja[j])
+        configure(out[k], a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), heading, joints,
+                  template, arm, offset, axle)
+
+
+@njit(cache=True)
+def _turn(p, start, end, joints, template, arm, offset, axle, out):
+    """out[k] = the configuration of a turn in place at P = p with θ = joints, at the k-th of
+    len(out) ≥ 2 headings from ``start`` to ``end``: np.linspace's, its operations in order
+    (k · step + start, step = (end − start)/(n − 1); (k/(n − 1)) · (end − start) + start
+    where the step is 0; the last is ``end``)."""
+    div = len(out) - 1
+    delta = end - start
+    step = delta / div
+    for k in range(len(out)):
+        if k == div:
+            heading = end
+        elif step == 0.0:
+            heading = (k / div) * delta + start
+        else:
+            heading = k * step + start
+        configure(out[k], p[0], p[1], heading, joints, template, arm, offset, axle)
+
+
+@njit(cache=True)
+def _points(q, offset, axle, out):
+    """out[k] = the planned point of q[k]: P = C + R(φ) o (AxleMotion.point's arithmetic in
+    its order) for an axle, else C."""
+    for k in range(len(out)):
+        if axle:
+            cos, sin = math.cos(q[k, 2]), math.sin(q[k, 2])
+            out[k, 0] = q[k, 0] + cos * offset[0] - sin * offset[1]
+            out[k, 1] = q[k, 1] + sin * offset[0] + cos * offset[1]
+        else:
+            out[k, 0], out[k, 1] = q[k, 0], q[k, 1]
 
 
 class Configurations:
@@ -67,6 +121,35 @@ class Configurations:
                         np.ascontiguousarray(headings, dtype=float),
                         np.ascontiguousarray(joints, dtype=float), self.template, self.arm,
                         self.offset, self.axle, out)
+        return out
+
+    def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
+            jb: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+        """q_k (rows) along a leg at the fractions w_k: P_k = a + w_k (b − a) at the heading,
+        θ_k = θ_a + w_k (θ_b − θ_a) (a × 2, ja and jb × driven), bit for bit the configurations
+        of those states made by numpy."""
+        out = np.empty((len(fractions), len(self.template)))
+        _leg(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float),
+             float(heading), np.ascontiguousarray(ja, dtype=float),
+             np.ascontiguousarray(jb, dtype=float), fractions, self.template, self.arm,
+             self.offset, self.axle, out)
+        return out
+
+    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray,
+             count: int) -> np.ndarray:
+        """q_k (rows) of a turn in place at P = p with θ = joints, at ``count`` ≥ 2 headings
+        from ``start`` to ``end`` (np.linspace's, bit for bit)."""
+        out = np.empty((count, len(self.template)))
+        _turn(np.ascontiguousarray(p, dtype=float), float(start), float(end),
+              np.ascontiguousarray(joints, dtype=float), self.template, self.arm, self.offset,
+              self.axle, out)
+        return out
+
+    def points(self, q: np.ndarray) -> np.ndarray:
+        """The planned points P_k (n × 2) of configurations q_k (rows): BaseMotion.point of
+        each, bit for bit."""
+        out = np.empty((len(q), 2))
+        _points(np.ascontiguousarray(q, dtype=float), self.offset, self.axle, out)
         return out
 
     def of_values(self, values: np.ndarray) -> np.ndarray:

@@ -28,22 +28,19 @@ farthest body point ``resolution``). The result is densified for the timing pass
 from __future__ import annotations
 
 import math
-import struct
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from wmm.planning.base_motion import wrap_angle
+from wmm.planning.configurations import Configurations
 
 AllValid = Callable[[np.ndarray, np.ndarray], bool]
 """Whether every configuration q_k (rows of the plan's layout), k in the order given, is
 collision-free with the margin (checked in that order up to the first that is not)."""
-Configure = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-"""q_k (rows) from the points P_k (n × 2), the headings (n) and the driven joints' values."""
-States = tuple[np.ndarray, np.ndarray, np.ndarray]
-"""A leg's or a turn's checked states: their points P, headings and driven joints (rows)."""
 
 
 @dataclass(frozen=True)
@@ -71,7 +68,8 @@ class Rates:
 
 @dataclass
 class Polyline:
-    """Vertices (P_k, θ_k) between a start heading and a goal heading."""
+    """Vertices (P_k, θ_k) between a start heading and a goal heading; never changed once made
+    (its headings and turns are made once, when first asked)."""
 
     points: np.ndarray
     """P_k, (n, 2)."""
@@ -86,24 +84,21 @@ class Polyline:
         return Polyline(self.points[keep], self.joints[keep], self.hints[keep],
                         self.start_heading, self.goal_heading)
 
+    @cached_property
     def headings(self) -> list[float]:
-        """Each leg's heading, unwrapped so that each turn is the shorter way round."""
-        out, previous = [], self.start_heading
-        steps = np.diff(self.points, axis=0)
-        moving = (np.hypot(steps[:, 0], steps[:, 1]) > 1e-9).tolist()
-        for (dx, dy), hint, moves in zip(steps.tolist(), self.hints[:-1].tolist(), moving,
-                                         strict=True):
-            if moves:
-                ahead = math.atan2(dy, dx)
-                facing = ahead if abs(wrap_angle(ahead - hint)) <= math.pi / 2 else ahead + math.pi
-                previous = previous + wrap_angle(facing - previous)
-            out.append(previous)
-        return out
+        """Each leg's heading, unwrapped so that each turn is the shorter way round: a leg
+        that moves P (by more than 1e-9 m) faces its direction or the opposite, whichever is
+        nearer the hint at its first vertex, reached from the previous heading the shorter way
+        round; one that does not keeps the previous heading (compiled: ``_headings``)."""
+        out = np.empty(len(self.points) - 1)
+        _headings(np.ascontiguousarray(self.points, dtype=float),
+                  np.ascontiguousarray(self.hints, dtype=float), float(self.start_heading), out)
+        return out.tolist()
 
-    def turns(self, legs: list[float] | None = None) -> list[tuple[float, float]]:
-        """(from, to) heading at every vertex (unwrapped: to − from is the turn in place);
-        ``legs``: the headings if made already."""
-        legs = self.headings() if legs is None else legs
+    @cached_property
+    def turns(self) -> list[tuple[float, float]]:
+        """(from, to) heading at every vertex (unwrapped: to − from is the turn in place)."""
+        legs = self.headings
         before = [self.start_heading, *legs]
         after = [*legs, legs[-1] + wrap_angle(self.goal_heading - legs[-1]) if legs
                  else self.goal_heading]
@@ -114,7 +109,7 @@ class Polyline:
         lengths = np.hypot(*np.diff(self.points, axis=0).T)
         joint = np.abs(np.diff(self.joints, axis=0)) / rates.joints
         legs = np.maximum(lengths / rates.forward, joint.max(axis=1, initial=0.0))
-        turning = np.array([abs(b - a) for a, b in self.turns()])
+        turning = np.array([abs(b - a) for a, b in self.turns])
         stops = np.count_nonzero(turning > 1e-6) + len(lengths)
         return float(legs.sum() + turning.sum() / rates.turn + stops * rates.stop)
 
@@ -122,77 +117,111 @@ class Polyline:
 class Shortcutter:
     """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
 
-    def __init__(self, all_valid: AllValid, configurations: Configure, body_radius: float,
+    def __init__(self, all_valid: AllValid, configurations: Configurations, body_radius: float,
                  resolution: float):
         self.all_valid, self.configurations = all_valid, configurations
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
-        self._cache: dict[tuple[str, bytes], bool] = {}
+        self._legs: dict[bytes, bool] = {}
+        """Each leg's validity, by its numbers (a, b, heading, θ_a, θ_b: their doubles' bytes)."""
+        self._turns: dict[bytes, bool] = {}
+        """Each turn's validity, by its numbers (p, start, end, θ: their doubles' bytes)."""
         self._fractions: dict[int, np.ndarray] = {}
-        """np.linspace(0, 1, n) as a column, by n (legs of the same count share it)."""
+        """np.linspace(0, 1, n), by n (legs of the same count share it)."""
         self._orders: dict[int, np.ndarray] = {}
         """The coarse-to-fine order of n states, by n."""
 
     def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
-            jb: np.ndarray) -> States:
-        """The states along a leg: P from a to b at a fixed heading, joints ja → jb, at the
-        fractions w ∈ [0, 1] of the leg."""
+            jb: np.ndarray) -> np.ndarray:
+        """The configurations along a leg (rows q): P from a to b at a fixed heading, joints
+        ja → jb, at the fractions w ∈ [0, 1] of the leg (np.linspace)."""
         steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
                                      np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
         w = self._fractions.get(steps + 1)
         if w is None:
-            w = self._fractions[steps + 1] = np.linspace(0.0, 1.0, steps + 1)[:, None]
-        return a + w * (b - a), np.full(steps + 1, heading), ja + w * (jb - ja)
+            w = self._fractions[steps + 1] = np.linspace(0.0, 1.0, steps + 1)
+        return self.configurations.leg(a, b, heading, ja, jb, w)
 
-    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> States:
-        """The states along a turn in place at P = p, from heading ``start`` to ``end``."""
+    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> np.ndarray:
+        """The configurations along a turn in place at P = p (rows q), from heading ``start``
+        to ``end`` (np.linspace)."""
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return (np.repeat(p[None], steps + 1, axis=0), np.linspace(start, end, steps + 1),
-                np.repeat(joints[None], steps + 1, axis=0))
+        return self.configurations.turn(p, start, end, joints, steps + 1)
 
-    def clear(self, states: Callable[..., States], *motion: Any) -> bool:
-        """Whether every state of ``states(*motion)`` (a leg or a turn) is valid: coarse to fine
-        (every 8th first, then the others), cached by the motion's numbers (their doubles'
-        bytes, as np.hstack(motion).tobytes())."""
-        tag = (states.__name__, b"".join([part.tobytes() if isinstance(part, np.ndarray)
-                                          else struct.pack("d", part) for part in motion]))
-        if tag not in self._cache:
-            q = self.configurations(*states(*motion))
-            order = self._orders.get(len(q))
-            if order is None:
-                coarse = np.arange(len(q)) % 8 == 0
-                order = self._orders[len(q)] = np.r_[np.flatnonzero(coarse),
-                                                     np.flatnonzero(~coarse)]
-            self._cache[tag] = self.all_valid(q, order)
-        return self._cache[tag]
+    def valid(self, q: np.ndarray) -> bool:
+        """Whether every configuration of a leg or a turn (rows q) is valid: coarse to fine
+        (every 8th first, then the others)."""
+        order = self._orders.get(len(q))
+        if order is None:
+            coarse = np.arange(len(q)) % 8 == 0
+            order = self._orders[len(q)] = np.r_[np.flatnonzero(coarse),
+                                                 np.flatnonzero(~coarse)]
+        return self.all_valid(q, order)
 
     def polyline_clear(self, line: Polyline) -> list[int]:
-        """Indices k of the legs k → k+1 that are not valid, with the turns at their ends."""
+        """Indices k of the legs k → k+1 that are not valid, with the turns at their ends: leg
+        k, then (if valid) the turns at k and k + 1, each checked (``valid``) the first time
+        its numbers are met and then answered from its cache."""
         bad = []
-        headings = line.headings()
-        turns = line.turns(headings)
+        headings, turns = line.headings, line.turns
+        points, joints, legs, stops = line.points, line.joints, self._legs, self._turns
+        leg_tags = _row_bytes(np.column_stack((points[:-1], points[1:], headings, joints[:-1],
+                                               joints[1:])))
+        turn_tags = _row_bytes(np.column_stack((points, turns, joints)))
         for k, heading in enumerate(headings):
-            a, b, ja, jb = line.points[k], line.points[k + 1], line.joints[k], line.joints[k + 1]
-            ok = self.clear(self.leg, a, b, heading, ja, jb) and all(
-                self.clear(self.turn, line.points[v], *turns[v], line.joints[v])
-                for v in (k, k + 1))
+            ok = legs.get(leg_tags[k])
+            if ok is None:
+                ok = legs[leg_tags[k]] = self.valid(self.leg(points[k], points[k + 1], heading,
+                                                             joints[k], joints[k + 1]))
+            for v in (k, k + 1):
+                if not ok:
+                    break
+                ok = stops.get(turn_tags[v])
+                if ok is None:
+                    ok = stops[turn_tags[v]] = self.valid(self.turn(points[v], *turns[v],
+                                                                    joints[v]))
             if not ok:
                 bad.append(k)
         return bad
 
     def dense(self, line: Polyline) -> np.ndarray:
         """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
-        headings = line.headings()
-        turns = line.turns(headings)
+        headings, turns = line.headings, line.turns
         parts: list[np.ndarray] = []
         for k in range(len(line.points)):
-            turn = self.configurations(*self.turn(line.points[k], *turns[k], line.joints[k]))
+            turn = self.turn(line.points[k], *turns[k], line.joints[k])
             parts.append(turn[1:] if parts else turn)
             if k < len(headings):
-                parts.append(self.configurations(*self.leg(
-                    line.points[k], line.points[k + 1], headings[k], line.joints[k],
-                    line.joints[k + 1]))[1:])
+                parts.append(self.leg(line.points[k], line.points[k + 1], headings[k],
+                                      line.joints[k], line.joints[k + 1])[1:])
         return np.vstack(parts)
+
+
+@njit(cache=True)
+def _wrap(angle):
+    """wrap_angle (wmm.planning.base_motion), compiled: the same float operations (numba's %
+    is Python's)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _headings(points, hints, start, out):
+    """out[k] = leg k's heading (Polyline.headings), its arithmetic in Python's order (libm's
+    atan2 and hypot, as Python's math and numpy's)."""
+    previous = start
+    for k in range(len(out)):
+        dx, dy = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1]
+        if math.hypot(dx, dy) > 1e-9:
+            ahead = math.atan2(dy, dx)
+            facing = ahead if abs(_wrap(ahead - hints[k])) <= math.pi / 2 else ahead + math.pi
+            previous = previous + _wrap(facing - previous)
+        out[k] = previous
+
+
+def _row_bytes(rows: np.ndarray) -> list[bytes]:
+    """Each row's doubles' bytes (a leg's or a turn's numbers in order: its cache key)."""
+    data, width = rows.tobytes(), rows.shape[1] * rows.itemsize
+    return [data[start:start + width] for start in range(0, len(data), width)]
 
 
 def polyline_from_path(shortcutter: Shortcutter, points: np.ndarray, joints: np.ndarray,
@@ -223,7 +252,7 @@ def polyline_from_path(shortcutter: Shortcutter, points: np.ndarray, joints: np.
 
 def _point_on(line: Polyline, leg: int, w: float) -> Polyline:
     """A one-vertex polyline at fraction w of the leg ``leg`` (its hint: the leg's heading)."""
-    heading = line.headings()[leg]
+    heading = line.headings[leg]
     a, b = leg, leg + 1
     return Polyline(line.points[a] + w * (line.points[b] - line.points[a])[None],
                     line.joints[a] + w * (line.joints[b] - line.joints[a])[None],
