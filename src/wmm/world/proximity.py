@@ -23,8 +23,9 @@ Lipschitz, its gradient jumps there.
 
 From Pinocchio's world-frame J of the state (computed once), the pairs' joint Jacobians J S
 (one per carrying joint), point Jacobians, gradients and rates are one compiled call
-(``_pair_rows``), as arrays (``pair_rows``: the distance barriers' rows) or as one Proximity
-per pair (``proximities``).
+(``_pair_rows``), as arrays (``pair_rows``), as one Proximity per pair (``proximities``), or
+inside a caller's compiled call from their arguments (``row_arguments``: the distance
+barriers' rows, wmm.control.distance_kernel).
 
 Two paths give ρ, n and the witnesses. When every control body is a box, cylinder or sphere
 (the paper's robot, the skid steer) the compiled GJK of wmm.world.convex_distance measures all
