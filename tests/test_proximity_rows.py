@@ -184,11 +184,15 @@ def _readable_at(measure: DistanceMeasure, terms) -> tuple[np.ndarray, ...]:
     return h, dh, drift, rate
 
 
+@pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("buffer", [0.1, 1e3])
-def test_the_measures_rows_are_the_readable_loops(buffer: float) -> None:
-    """``buffer`` 1e3: every pair within reach; 0.1: the broad phase's few."""
-    fast = DistanceMeasure(ObstacleDistances(ROBOT, WORLD), 0.05, buffer=buffer)
-    readable = DistanceMeasure(ObstacleDistances(ROBOT, WORLD), 0.05, buffer=buffer)
+def test_the_measures_rows_are_the_readable_loops(buffer: float, compiled: bool) -> None:
+    """``buffer`` 1e3: every pair within reach; 0.1: the broad phase's few; on both paths of
+    ObstacleDistances (the compiled GJK, coal)."""
+    fast = DistanceMeasure(ObstacleDistances(ROBOT, WORLD, compiled=compiled), 0.05,
+                           buffer=buffer)
+    readable = DistanceMeasure(ObstacleDistances(ROBOT, WORLD, compiled=compiled), 0.05,
+                               buffer=buffer)
     rows = 0
     for terms in _states(30, 8):
         for mine, theirs in zip(fast(ROBOT, terms), _readable_at(readable, terms), strict=True):
