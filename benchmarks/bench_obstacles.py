@@ -50,6 +50,7 @@ import numpy as np
 from bench_dynamics import aba_call
 
 import wmm
+from wmm.control.controller import Controller, Recorder, controller_recorders
 from wmm.control.limits import violations
 from wmm.output.results import summarize
 from wmm.planning.roadmap import NoPath
@@ -110,8 +111,7 @@ def run(job: tuple[str, str], stop_on_tip: bool = True) -> dict:
         options = dataclasses.replace(options, t_final=min(
             options.t_final, tracking.reference.duration + SETTLE))  # type: ignore[union-attr]
     result = simulate(robot, controller, q0, options=options,
-                      recorders={"clearance": lambda robot, terms, tau, t:
-                                 distances.clearance(terms.q, t)})
+                      recorders=clearance_record(controller, distances))
     record_contact(robot, scenario, result)  # the outcome reads the tip margin: tipped
     summary = summarize(robot, result, scenario.goal_X)
     extremes = result.extremes
@@ -125,6 +125,16 @@ def run(job: tuple[str, str], stop_on_tip: bool = True) -> dict:
             "planning": None if plan is None else plan["planning_time_s"],
             "horizon": options.t_final, "end": float(result.arrays["t"][-1]),
             "wall": time.perf_counter() - started}
+
+
+def clearance_record(controller: Controller, distances: ObstacleDistances
+                     ) -> dict[str, Recorder]:
+    """The ``clearance`` record of a run: none where the controller records its own (the planned
+    and the obstacle controllers, from the distances their barrier rows or forces measure at the
+    same states, as the CLI records it), else one from ``distances`` (the blind APF)."""
+    if "clearance" in controller_recorders(controller):
+        return {}
+    return {"clearance": lambda robot, terms, tau, t: distances.clearance(terms.q, t)}
 
 
 def _kind(path: Path) -> str:

@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from bench_obstacles import SCENARIOS, SETTLE, T_FINAL
+from bench_obstacles import SCENARIOS, SETTLE, T_FINAL, clearance_record
 
 import wmm
 from wmm.control.com_barrier import CentreOfMassMotion
@@ -81,8 +81,7 @@ def planned_run(world: str) -> tuple[SimulationResult, dict, str, Any]:
     options = dataclasses.replace(scenario.options, t_final=min(
         scenario.options.t_final, tracking.reference.duration + SETTLE))
     result = simulate(robot, controller, scenario.start_configuration(robot), options=options,
-                      recorders={"clearance": lambda robot, terms, tau, t:
-                                 distances.clearance(terms.q, t)})
+                      recorders=clearance_record(controller, distances))
     record_contact(robot, scenario, result)
     rows = "limit_qp" if controller.stack is None else "stack"  # type: ignore[attr-defined]
     return result, summarize(robot, result, scenario.goal_X), rows, controller
