@@ -49,12 +49,14 @@ def state_derivative(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndarray:
     """ẏ = [q̇, v̇] at the Terms' state under τ: [terms.qdot, reduced_acceleration(robot, terms,
     tau)] bit for bit, with fewer steps: one compiled call writes q̇ and Sᵀ B τ − Sᵀ h into a new
     ẏ (wmm.dynamics.reduced_kernel), and dposv solves for v̇ in place there."""
-    nq = len(terms.qdot)
-    rate = np.empty(nq + robot.n_reduced)
-    _rate_kernel()(terms.qdot, robot.reduced_input, np.ascontiguousarray(tau, dtype=float),
+    qdot = terms.qdot
+    nq = len(qdot)
+    rate = np.empty(nq + len(terms.v))  # n + (n − m), without Robot's size properties' calls
+    _rate_kernel()(qdot, robot.reduced_input, np.ascontiguousarray(tau, dtype=float),
                    terms.reduced_bias, rate)
     rhs = rate[nq:]
-    _, x, info = _dposv(terms.reduced_mass, rhs, overwrite_b=1)
+    # lower = 0, overwrite_a = 0, overwrite_b = 1, by position (f2py parses keywords slowly)
+    _, x, info = _dposv(terms.reduced_mass, rhs, 0, 0, 1)
     _check_definite(info)
     if x is not rhs:  # dposv copied its right-hand side (it does not for a contiguous float one)
         rhs[:] = x
