@@ -25,8 +25,9 @@ bench_obstacles.py does (at least T_FINAL, SETTLE after its timed reference) and
   (the distance measure, its broad phase included) and ``com`` (the centre of mass's Pinocchio
   calls), ``tracking_errors`` (the reference's interpolation and the errors) and of it
   ``reference_at``, ``tracking_law`` (the compiled law from the errors), ``reduced_dynamics``
-  (v̇), ``lam`` (the λ record), ``record_row`` (one readable row of the records, τ given: X,
-  τ, V, detJ, residual, wheel_speed and λ, written into the recorder's table).
+  (ẏ = [q̇, v̇] as the loop makes it: wmm.dynamics.reduced.state_derivative), ``lam`` (the λ
+  record), ``record_row`` (one readable row of the records, τ given: X, τ, V, detJ, residual,
+  wheel_speed and λ, written into the recorder's table).
 
 ``--save FILE.npz`` writes the run's arrays and extremes; ``--compare FILE.npz`` prints, per
 record, the largest absolute difference from such a file (``diff.<record>=``, 0 when
@@ -54,7 +55,7 @@ import wmm
 from wmm.control.com_barrier import CentreOfMassMotion
 from wmm.control.tracking_kernel import tracking_torque
 from wmm.dynamics.kkt import constrained_dynamics, lateral_force, multiplier
-from wmm.dynamics.reduced import reduced_acceleration
+from wmm.dynamics.reduced import state_derivative
 from wmm.model.robot import Terms
 from wmm.output.results import summarize
 from wmm.run import record_contact
@@ -147,7 +148,7 @@ def part_seconds(controller: Any, result: SimulationResult, samples: int = 200
         "tracking_law": lambda terms, tau, e: tracking_torque(
             e[0], e[1], terms.v, e[2], e[3], tracking.gains.array, terms.reduced_mass,
             terms.reduced_bias, robot.reduced_input_inverse),
-        "reduced_dynamics": lambda terms, tau, e: reduced_acceleration(robot, terms, tau),
+        "reduced_dynamics": lambda terms, tau, e: state_derivative(robot, terms, tau),
         "lam": lambda terms, tau, e: multiplier(robot, terms, tau),
         "record_row": lambda terms, tau, e: recorder._fill(row, terms, tau, terms.t),
     }
