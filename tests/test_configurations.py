@@ -41,7 +41,7 @@ def _bits(q: np.ndarray) -> list[int]:
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_a_batch_of_planned_states_is_the_configurations_made_one_at_a_time(name: str) -> None:
     """500 random planned states (headings over ±4π, points over ±20 m), the arm free and held
-    (no joints: the template's), bit for bit."""
+    (no joints: the template's), bit for bit; one at a time (``of_state``) as in a batch."""
     robot = ROBOTS[name]
     rng = np.random.default_rng(7)
     template = robot.random_configuration(rng)
@@ -52,6 +52,9 @@ def test_a_batch_of_planned_states_is_the_configurations_made_one_at_a_time(name
     joints = rng.uniform(-3.0, 3.0, (500, len(arm)))
     free = configurations(points, headings, joints)
     held = configurations.of_values(np.column_stack((points, headings)))
+    for rows, batch in ((np.column_stack((points, headings, joints)), free),
+                        (np.column_stack((points, headings)), held)):
+        assert _bits(np.array([configurations.of_state(row) for row in rows])) == _bits(batch)
     for k in range(500):
         (px, py), phi = points[k].tolist(), float(headings[k])
         assert _bits(free[k]) == _bits(_one_at_a_time(robot, template, px, py, phi,

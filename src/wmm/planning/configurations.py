@@ -156,3 +156,10 @@ class Configurations:
         """q_k (rows) of rows (P_x, P_y, φ, θ...): an OMPL state's doubles (wmm.planning.roadmap;
         without θ the template's joints)."""
         return self(values[:, :2], values[:, 2], values[:, 3:])
+
+    def of_state(self, values: np.ndarray) -> np.ndarray:
+        """q of one row (P_x, P_y, φ, θ...) (``of_values`` of it, in one compiled call)."""
+        out = np.empty(len(self.template))
+        configure(out, values[0], values[1], values[2], values[3:], self.template, self.arm,
+                  self.offset, self.axle)
+        return out

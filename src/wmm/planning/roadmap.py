@@ -159,7 +159,7 @@ class _Search:
         P_y, φ, θ...: an OMPL state's doubles); with the compiled check, in one call but where
         it asks the reference (``stands`` then)."""
         if self.compiled is None:
-            return lambda: self.stands(configurations.of_values(values[None])[0])
+            return lambda: self.stands(configurations.of_state(values))
         return self.compiled.planned_test(values, configurations.template, self.stands)
 
     def reference_test(self, q: np.ndarray) -> bool:
