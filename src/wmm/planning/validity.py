@@ -280,9 +280,9 @@ class _Validity:
         of the configuration where it does not decide. The buffers are bound once: the call
         passes no attribute, and the configuration is written in place (only the planned
         coordinates change), and the compiled call is made without numba's type dispatch
-        (wmm.simulation.compiled.entry_point: its overload for these very buffers; found by a
+        (wmm.compiled_call.entry_point: its overload for these very buffers; found by a
         call at copies of them, harmless: a check keeps nothing from one call to the next)."""
-        from wmm.simulation.compiled import entry_point
+        from wmm.compiled_call import entry_point
 
         q = np.array(template, dtype=float)
         matrices, rows, indices, simplex = self.matrices, self.rows, self.indices, self.simplex

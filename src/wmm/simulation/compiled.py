@@ -27,13 +27,13 @@ it (~0.2 s).
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
 from dataclasses import fields
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pinocchio as pin
 
+from wmm.compiled_call import entry_point
 from wmm.control.apf import APFController
 from wmm.control.controller import Controller
 from wmm.model.robot import Robot, Terms
@@ -79,14 +79,6 @@ def compiled_loop(robot: Robot, controller: Controller) -> CompiledLoop | None:
         if type(avoiding.apf) is APFController and _kernel_knows(avoiding.apf):
             return CompiledLoop(robot, avoiding.apf, avoiding)
     return None
-
-
-def entry_point(function: Any, *args: Any) -> Callable[..., Any]:
-    """Call the numba function once (compiling it or loading it from the cache) and return
-    its compiled overload for these argument types, callable without type dispatch: the caller
-    must pass arguments of exactly these types (array layouts included) from then on."""
-    function(*args)
-    return function.overloads[tuple(function.typeof_pyval(a) for a in args)].entry_point
 
 
 class _Packing:

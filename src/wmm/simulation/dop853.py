@@ -20,7 +20,7 @@ from scipy.integrate import DOP853
 from scipy.integrate._ivp import dop853_coefficients as coefficients
 from scipy.integrate._ivp.base import DenseOutput
 
-from wmm.simulation.compiled import entry_point
+from wmm.compiled_call import entry_point
 
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 """scipy's step-size controller constants (scipy.integrate._ivp.rk)."""
