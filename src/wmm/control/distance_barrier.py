@@ -57,6 +57,7 @@ import pinocchio as pin
 
 from wmm.control.barriers import PositionBarrier
 from wmm.control.limits import Limits
+from wmm.flat_buffers import pack_blocks
 from wmm.model.robot import Robot, Terms
 from wmm.world.proximity import ObstacleDistances
 
@@ -151,10 +152,18 @@ class DistanceMeasure:
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
         self._reference: _Reference | None = None
         self._since_reference = 0
-        from wmm.control.barrier_kernels import distance_screen  # numba
-        from wmm.control.distance_kernel import distance_rows
+        from wmm.control.distance_kernel import distance_rows, screen  # numba
 
-        self._screen = distance_screen
+        self._screen_ints, self._screen_floats, self._screen_work, views = pack_blocks(
+            [self._radius, self._drift_starts, self._drift_velocities,
+             np.array([margin, alpha, buffer, SURE], dtype=float)],
+            [self._moving_joints, self._joint_of_pair, self._obstacle_of_pair, self._moving,
+             self._drifting],
+            [self._obstacle_speed, self._positions])
+        """``screen``'s buffers, in the order of its blocks (wmm.control.distance_kernel);
+        ``_obstacle_speed`` and ``_positions``, which Python writes, become views of them."""
+        self._obstacle_speed, self._positions = views[-2:]
+        self._screen = screen
         self._rows = cast(Callable[..., None], distance_rows)  # called with row_arguments' *
         self.rows_computed = 0
         """How many pairs' rows were computed (the rest were left out), over every call."""
@@ -182,11 +191,8 @@ class DistanceMeasure:
         else:
             before, measured, then = (reference.placements, reference.distances,
                                       reference.obstacles)
-        if self._screen(self._velocities, placements, self._moving_joints, self._obstacle_speed,
-                        self._joint_of_pair, self._obstacle_of_pair, self._radius, self.margin,
-                        self.alpha, self.buffer, before, measured, self._moving, self._drifting,
-                        self._drift_starts, self._drift_velocities, terms.t, positions, then,
-                        SURE, reach):
+        if self._screen(self._velocities, placements, self._screen_ints, self._screen_floats,
+                        self._screen_work, before, measured, then, terms.t, reach):
             return reach, False
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:

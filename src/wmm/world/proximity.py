@@ -49,7 +49,6 @@ earlier is placed anew where data.oMi is read (coal's unsolved pairs, ``body_pla
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import coal
@@ -58,6 +57,7 @@ import pinocchio as pin
 from numba import njit
 
 from wmm.errors import InputError
+from wmm.flat_buffers import block, pack_blocks
 from wmm.model.robot import Robot
 from wmm.world.convex_distance import bounding_radius, pair_distances, shape_parameters
 from wmm.world.obstacles import World
@@ -212,42 +212,6 @@ def _place_waypointed(placements, velocities, objects, obstacles, times, points,
                     position = slope * (t - times[at]) + points[at, axis]
             placements[objects[m], axis, 3] = position + drifts[m, axis] * t
             velocities[obstacles[m], axis] = velocity
-
-
-def pack_blocks(floats: list[np.ndarray], ints: list[np.ndarray], work: list[np.ndarray]
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
-    """Arrays packed into three flat buffers for a compiled call: (ints, floats, work) and each
-    array as a view of its buffer (its own shape). The blocks are numbered floats first, then
-    ints, then work; ``ints`` starts with the header, per block its start in its buffer and
-    its shape padded to three dimensions (``block`` reads it). numba unboxes every array
-    argument at every call: a few buffers cost less than many arrays."""
-    groups = (floats, ints, work)
-    count = sum(map(len, groups))
-    header = np.zeros(4 * count, dtype=np.int64)
-    layout, number = [], 0
-    for group, arrays in enumerate(groups):
-        used = len(header) if group == 1 else 0
-        for array in arrays:
-            header[4 * number:4 * number + 4] = used, *((1,) * (3 - array.ndim) + array.shape)
-            layout.append((group, used, array.shape))
-            used += array.size
-            number += 1
-    buffers = (np.concatenate([np.zeros(0), *[a.ravel() for a in floats]]),
-               np.concatenate([header, *[a.ravel() for a in ints]]).astype(np.int64),
-               np.concatenate([np.zeros(0), *[a.ravel() for a in work]]))
-    views = [buffers[group][start:start + math.prod(shape)].reshape(shape)
-             for group, start, shape in layout]
-    return buffers[1], buffers[0], buffers[2], views
-
-
-@njit(cache=True, inline="always")
-def block(buffer, ints, number):
-    """Block ``number`` of ``buffer`` (packed by ``pack_blocks``) as a 3-d view (its shape from
-    the header); inlined (each block number is a literal: called, it would compile once per
-    block)."""
-    start, a, b, c = ints[4 * number], ints[4 * number + 1], ints[4 * number + 2], \
-        ints[4 * number + 3]
-    return buffer[start:start + a * b * c].reshape((a, b, c))
 
 
 # the blocks of _Shapes's buffers: float constants, integer constants, float work
