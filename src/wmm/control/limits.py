@@ -213,31 +213,33 @@ class LimitedController:
         self._spin_columns = (np.array([], dtype=np.int64) if self._spin is None
                               else np.flatnonzero(np.diag(self._spin) > 1e-12))
         # x = [τ, δ]; rows: barriers [Â I] x ≥ b̂, slacks δ ≥ 0, the box ±τ ≥ −τ_max
-        self._H = np.zeros((n + p, n + p))
-        self._H[n:, n:] = _EPSILON * limits.slack_penalty * np.eye(p)
-        self._g = np.zeros(n + p)
-        self._g[n:] = limits.slack_penalty
-        self._G = np.zeros((2 * p + 2 * n, n + p))
-        self._G[:p, n:] = self._G[p:2 * p, n:] = np.eye(p)
-        self._G[2 * p:2 * p + n, :n], self._G[2 * p + n:, :n] = np.eye(n), -np.eye(n)
-        self._low = np.concatenate((np.zeros(2 * p), -limits.torque, -limits.torque))
+        H = np.zeros((n + p, n + p))
+        H[n:, n:] = _EPSILON * limits.slack_penalty * np.eye(p)
+        g = np.zeros(n + p)
+        g[n:] = limits.slack_penalty
+        G = np.zeros((2 * p + 2 * n, n + p))
+        G[:p, n:] = G[p:2 * p, n:] = np.eye(p)
+        G[2 * p:2 * p + n, :n], G[2 * p + n:, :n] = np.eye(n), -np.eye(n)
+        low = np.concatenate((np.zeros(2 * p), -limits.torque, -limits.torque))
         from wmm.control import active_set, qp_assembly  # numba: imported where a QP is built
+        from wmm.control.stack_qp import stack_qp
+        from wmm.flat_buffers import pack_blocks
 
         self._solved, self._nominal = active_set.SOLVED, qp_assembly.NOMINAL
-        self._step = cast(Callable[..., tuple[int, float]], qp_assembly.limit_step)
-        self._no_spin = np.zeros((0, 0))
-        from wmm.control.stack_qp import stack_qp  # numba: imported where a QP is built
-
+        self._step = cast(Callable[..., tuple[int, float]], qp_assembly.packed_limit_step)
         self.stack = stack_qp(robot, self.barriers)
         """The compiled QP of a stack of known barriers (wmm.control.stack_qp), else None."""
-        self._previous = np.zeros(2 * p + 2 * n, dtype=np.int64)
-        self._working = np.zeros_like(self._previous)
-        self._start, self._x = np.zeros(n + p), np.zeros(n + p)
+        self._ints, self._floats, self._work, _ = pack_blocks(
+            [np.asarray(limits.torque, dtype=float),
+             np.zeros((0, 0)) if self._spin is None else self._spin],
+            [np.array([_MAX_ITERATIONS]), np.zeros(2 * p + 2 * n, dtype=np.int64),
+             np.zeros(2 * p + 2 * n, dtype=np.int64)],
+            [H, g, G, low, np.zeros(n + p), np.zeros(n + p)])
+        """packed_limit_step's buffers (wmm.control.qp_assembly: its blocks, in this order):
+        τ_max and the spin projector Π (0 × 0 for none); the iteration cap, the previous and
+        the current working sets; the QP's H, g, G, low, start and x."""
         self._tau, self._slack = np.empty(n), np.empty(p)
         """limit_step's outputs, new ones once a Solution holds them."""
-        self._qp = (self._H, self._g, self._G, self._low, self._previous, self._start,
-                    self._working, self._x, _MAX_ITERATIONS)
-        """limit_step's QP buffers and iteration cap, in its order."""
         self._no_slack = np.zeros(p)
         self._no_slack.flags.writeable = False
 
@@ -326,13 +328,12 @@ class LimitedController:
         set, else from τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0): H_ττ = W (+ the spin term), g_τ
         = −W τ_nom, the rows [Â I] x ≥ b̂, δ ≥ 0, ±τ ≥ −τ_max; the answer clipped to the box and
         δ ≥ 0. One compiled call (wmm.control.qp_assembly.limit_step)."""
-        spin, factor = self._no_spin, 0.0
+        factor = 0.0
         if self._spin is not None:  # more wheels than base velocities: W is only semidefinite
-            spin = self._spin
             factor = SPIN_WEIGHT * problem.W[self._spin_columns, self._spin_columns].mean()
         tau, slack = self._tau, self._slack
-        status, largest = self._step(tau_nominal, self.limits.torque, problem.W, problem.A,
-                                     problem.b, spin, factor, *self._qp, tau, slack)
+        status, largest = self._step(tau_nominal, problem.W, problem.A, problem.b, factor,
+                                     self._ints, self._floats, self._work, tau, slack)
         if status == self._nominal:  # τ and the slack untouched: kept for the next call
             return Solution(tau_nominal, self._no_slack, True, False, 0.0)
         self._tau, self._slack = np.empty(self._n), np.empty(self._p)

@@ -20,6 +20,7 @@ from numba import njit
 
 from wmm.control.active_set import solve
 from wmm.control.barrier_kernels import com_rows
+from wmm.flat_buffers import block
 
 
 @njit(cache=True)
@@ -220,3 +221,52 @@ def assemble_stack(v, q, S, qdot, drift_q, speed_index, speed_bounds, range_take
     _hocbf_block(a, b, row, given_dh, given_h, given_drift, given_rate, v, alphas[5],
                  alphas[6])
     return assemble(reduced_mass, reduced_input, generalized, a, b, direct, W, A, b_hat)
+
+
+SPEED_BOUNDS, RANGE_SIGN, RANGE_OFFSET, COM_NORMALS, COM_OFFSETS, COM_MARGIN, ALPHAS, \
+    REDUCED_INPUT, SPEED_INDEX, RANGE_TAKE, ROWS, OFFSETS, DIRECT, METRIC, NORMALIZED, \
+    NORMALIZED_OFFSETS = range(16)
+"""``packed_stack``'s blocks (wmm.flat_buffers.pack_blocks: floats, ints, work), the fixed
+arguments of ``assemble_stack`` in its order: floats speed_bounds, range_sign, range_offset,
+com_normals, com_offsets, [com_margin], alphas, SᵀB; ints speed_index, range_take; work the
+scratch a, b, direct (zero) and the outputs W, A, b_hat."""
+
+
+@njit(cache=True)
+def packed_stack(v, q, S, qdot, drift_q, com, com_rate, com_accel, com_jacobian, given_h,
+                 given_dh, given_drift, given_rate, reduced_mass, generalized, ints, floats,
+                 work):
+    """``assemble_stack`` with its fixed arguments read from the blocks of ``ints``,
+    ``floats``, ``work`` (SPEED_BOUNDS … NORMALIZED_OFFSETS); the others are the state's."""
+    return assemble_stack(
+        v, q, S, qdot, drift_q, block(ints, ints, SPEED_INDEX)[0, 0],
+        block(floats, ints, SPEED_BOUNDS)[0, 0], block(ints, ints, RANGE_TAKE)[0, 0],
+        block(floats, ints, RANGE_SIGN)[0, 0], block(floats, ints, RANGE_OFFSET)[0, 0],
+        block(floats, ints, COM_NORMALS)[0], block(floats, ints, COM_OFFSETS)[0, 0],
+        block(floats, ints, COM_MARGIN)[0, 0, 0], com, com_rate, com_accel, com_jacobian,
+        given_h, given_dh, given_drift, given_rate, block(floats, ints, ALPHAS)[0, 0],
+        reduced_mass, block(floats, ints, REDUCED_INPUT)[0], generalized,
+        block(work, ints, ROWS)[0], block(work, ints, OFFSETS)[0, 0],
+        block(work, ints, DIRECT)[0], block(work, ints, METRIC)[0],
+        block(work, ints, NORMALIZED)[0], block(work, ints, NORMALIZED_OFFSETS)[0, 0])
+
+
+TORQUE, SPIN, ITERATIONS, PREVIOUS, WORKING, HESSIAN, GRADIENT, CONSTRAINTS, LOW, START, \
+    SOLUTION = range(11)
+"""``packed_limit_step``'s blocks (pack_blocks: floats, ints, work), the fixed arguments of
+``limit_step``: floats τ_max, Π (0 × 0 for none); ints [max_iterations], previous, working;
+work H, g, G, low, start, x."""
+
+
+@njit(cache=True)
+def packed_limit_step(tau_nominal, W, A, b, spin_factor, ints, floats, work, tau, slack):
+    """``limit_step`` with its fixed arguments read from the blocks of ``ints``, ``floats``,
+    ``work`` (TORQUE … SOLUTION); τ_nom, the QP (W, Â, b̂), the spin factor and the outputs
+    are the call's."""
+    return limit_step(
+        tau_nominal, block(floats, ints, TORQUE)[0, 0], W, A, b, block(floats, ints, SPIN)[0],
+        spin_factor, block(work, ints, HESSIAN)[0], block(work, ints, GRADIENT)[0, 0],
+        block(work, ints, CONSTRAINTS)[0], block(work, ints, LOW)[0, 0],
+        block(ints, ints, PREVIOUS)[0, 0], block(work, ints, START)[0, 0],
+        block(ints, ints, WORKING)[0, 0], block(work, ints, SOLUTION)[0, 0],
+        block(ints, ints, ITERATIONS)[0, 0, 0], tau, slack)

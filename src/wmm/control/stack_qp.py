@@ -11,10 +11,11 @@ makes the same QP with Ṡ v and Sᵀ h read from the Terms (computed once per s
 two centre-of-mass calls on the distance measure's Data (centerOfMass's forward kinematics at
 (q, q̇, Ṡ v) are the distance rows' own, bit for bit, so one pass serves both), the distance
 measure's call (its broad phase, coal where a pair may be within reach), and one compiled call
-for every row and the assembly (wmm.control.qp_assembly.assemble_stack). The
-arithmetic is the barriers' own in the same order, so the QP is bit-identical to
-``limit_qp``'s (tests/test_stack_qp.py). Any other barrier (friction, ZMP, a user's) or order
-makes :func:`stack_qp` return None, and ``limit_qp`` runs.
+for every row and the assembly (wmm.control.qp_assembly.packed_stack: assemble_stack, its
+fixed arrays in three flat buffers, wmm.flat_buffers). The arithmetic is the barriers' own in
+the same order, so the QP is bit-identical to ``limit_qp``'s (tests/test_stack_qp.py). Any
+other barrier (friction, ZMP, a user's) or order makes :func:`stack_qp` return None, and
+``limit_qp`` runs.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ import numpy as np
 from wmm.control.barriers import Barrier, JointRangeMeasure, PositionBarrier, SpeedBarrier
 from wmm.control.com_barrier import CentreOfMassMeasure, CentreOfMassMotion
 from wmm.control.limits import LimitQP
-from wmm.control.qp_assembly import assemble_stack
+from wmm.control.qp_assembly import packed_stack
+from wmm.flat_buffers import pack_blocks
 from wmm.model.robot import Robot, Terms
 
 if TYPE_CHECKING:
@@ -87,18 +89,16 @@ class StackQP:
             robot, None if self._distances is None else self._distances.data))
         """The centre of mass's Pinocchio calls, on the distance measure's Data if there is one
         (its forward kinematics then serve the distance rows too)."""
-        self._a, self._b = np.empty((size, n)), np.empty(size)
-        self._direct = np.zeros((size, inputs))
-        self._W, self._A, self._b_hat = (np.empty((inputs, inputs)), np.empty((size, inputs)),
-                                         np.empty(size))
-        self._problem = LimitQP(self._W, self._A, self._b_hat)
-        self._reduced_input = robot.reduced_input
-        self._assemble = cast(Callable[..., bool], assemble_stack)
-        self._rows = (self._speed_index, self._speed_bounds, self._take, self._sign,
-                      self._offset, self._normals, self._edges, self._margin)
-        """assemble_stack's arguments that describe the rows (fixed), in its order."""
-        self._outputs = (self._a, self._b, self._direct, self._W, self._A, self._b_hat)
-        """Its scratch and output buffers, in its order."""
+        self._ints, self._floats, self._work, views = pack_blocks(
+            [self._speed_bounds, self._sign, self._offset, self._normals, self._edges,
+             np.array([self._margin]), self._alphas, robot.reduced_input],
+            [self._speed_index, self._take],
+            [np.empty((size, n)), np.empty(size), np.zeros((size, inputs)),
+             np.empty((inputs, inputs)), np.empty((size, inputs)), np.empty(size)])
+        """packed_stack's buffers (wmm.control.qp_assembly: its blocks, in this order): the
+        rows' fixed arrays, the scratch a, b, direct = 0 and the outputs W, Â, b̂."""
+        self._problem = LimitQP(*views[-3:])
+        self._assemble = cast(Callable[..., bool], packed_stack)
 
     def _speed_rows(self, speed: Barrier | None) -> None:
         """The bounded coordinates and their bounds (none without a speed barrier)."""
@@ -140,9 +140,9 @@ class StackQP:
         # one forward kinematics for both: the centre of mass's, on the distances' Data
         given = (self._no_rows if distances is None
                  else distances.at(robot, terms, drift_q, moved=motion is not None))
-        if not self._assemble(v, q, terms.S, terms.qdot, drift_q, *self._rows, *com, *given,
-                              self._alphas, terms.reduced_mass, self._reduced_input,
-                              terms.reduced_bias, *self._outputs):
+        if not self._assemble(v, q, terms.S, terms.qdot, drift_q, *com, *given,
+                              terms.reduced_mass, terms.reduced_bias, self._ints, self._floats,
+                              self._work):
             raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
         return self._problem
 
