@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from wmm.control.active_set import solve  # noqa: F401  (numba: the step's solver, compiled)
 from wmm.control.barrier_kernels import distance_screen
 from wmm.control.distance_kernel import screen
 from wmm.control.qp_assembly import assemble_stack, limit_step, packed_limit_step, packed_stack
