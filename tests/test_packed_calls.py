@@ -45,8 +45,8 @@ def test_packed_blocks_are_views_of_their_buffers_with_the_arrays_numbers_and_sh
 
 def test_the_packed_screen_is_distance_screen_bit_for_bit():
     """screen against distance_screen with the same arrays, with and without a reference, with
-    drifting obstacles (the positions it sets) and without moving ones: reach, the answer and
-    the positions."""
+    drifting obstacles (the positions it sets) and without moving ones: reach, the answer, the
+    positions, and h = reach − margin as numpy's subtraction."""
     rng = np.random.default_rng(5)
     answers = set()
     for case in range(40):
@@ -81,11 +81,13 @@ def test_the_packed_screen_is_distance_screen_bit_for_bit():
                                    margin, alpha, buffer, before, distances, moving, drifting,
                                    arrays["starts"], arrays["drifts"], t, positions,
                                    then if reference else positions, sure, expected_reach)
+        h = np.empty(pairs)
         answer = screen(velocities, placements, ints, floats, work, before, distances,
-                        then if reference else views[-1], t, reach)
+                        then if reference else views[-1], t, reach, h)
         answers.add(answer)
         assert answer == expected
         assert _same(reach, expected_reach) and _same(views[-1], positions)
+        assert _same(h, expected_reach - margin)
     assert answers == {True, False}
 
 
@@ -172,3 +174,21 @@ def test_the_packed_limit_step_is_limit_step_bit_for_bit():
             for ours, theirs in zip(views[3:], [*sets, *qp], strict=True):
                 assert _same(ours, theirs)
     assert len(statuses) > 1  # τ_nom feasible (NOMINAL) and QPs solved
+
+
+def test_the_compiled_least_and_closer_are_numpys():
+    """proximity's _least and _closer against ``min(initial=inf)`` and ``flatnonzero``: random
+    entries, ties, infinities, NaN (propagated, as numpy's), none."""
+    from wmm.world.proximity import _closer, _least
+
+    rng = np.random.default_rng(13)
+    cases = [np.zeros(0), np.array([np.inf, 1.0]), np.array([2.0, np.nan, -1.0]),
+             np.array([-np.inf, 0.5]), *[rng.normal(size=int(rng.integers(1, 9)))
+                                         for _ in range(30)]]
+    for values in cases:
+        expected = float(values.min(initial=np.inf))
+        assert _least(values) == expected or (np.isnan(expected) and np.isnan(_least(values)))
+        other = np.round(rng.normal(size=len(values)), 1)
+        closer = _closer(other, np.round(values, 1))
+        assert closer.dtype == np.int64
+        assert np.array_equal(closer, np.flatnonzero(other < np.round(values, 1)))

@@ -172,28 +172,28 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
-        reach, ask = self._screened(terms)
+        reach, _, ask = self._screened(terms)
         return reach, self.distances.closer_than(terms.q, terms.t, reach) if ask else []
 
-    def _screened(self, terms: Terms) -> tuple[np.ndarray, bool]:
-        """Every pair's reach and whether coal's test must find the pairs within it (False:
-        the bound of the module docstring, or the reference's distances, rule every pair
-        out)."""
+    def _screened(self, terms: Terms) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Every pair's reach, reach − margin (the pairs' h where beyond reach) and whether
+        coal's test must find the pairs within it (False: the bound of the module docstring,
+        or the reference's distances, rule every pair out)."""
         placements = self._placements  # live views: the forward kinematics' own buffers
         obstacles, positions = self.distances.world.obstacles, self._positions
         for k in self._waypoint_obstacles:
             self._obstacle_speed[k] = math.hypot(*obstacles[k].velocity(terms.t))
         for i, k in self._waypoint_rows:
             positions[i] = obstacles[k].position(terms.t)
-        reference, reach = self._reference, np.empty(self.size)
+        reference, reach, h = self._reference, np.empty(self.size), np.empty(self.size)
         if reference is None:
             before, measured, then = placements, self._no_distances, positions
         else:
             before, measured, then = (reference.placements, reference.distances,
                                       reference.obstacles)
         if self._screen(self._velocities, placements, self._screen_ints, self._screen_floats,
-                        self._screen_work, before, measured, then, terms.t, reach):
-            return reach, False
+                        self._screen_work, before, measured, then, terms.t, reach, h):
+            return reach, h, False
         self._since_reference += 1
         if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
             distances = self.distances.distances(terms.q, terms.t)
@@ -202,8 +202,8 @@ class DistanceMeasure:
                 bool(np.any(distances < reach + SURE)))
             self._since_reference = 0
             if not reference.near:
-                return reach, False
-        return reach, True
+                return reach, h, False
+        return reach, h, True
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -228,8 +228,7 @@ class DistanceMeasure:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
         distances = self.distances
         distances.kinematics_at(terms.q)
-        reach, ask = self._screened(terms)
-        h = reach - self.margin
+        reach, h, ask = self._screened(terms)
         near = distances.within_reach(terms.q, terms.t, reach) if ask else self._no_pairs
         if len(near) == 0:  # every row left out: zero rows (read-only, shared by the calls)
             return h, self._no_gradient, self._no_drift, self._no_drift

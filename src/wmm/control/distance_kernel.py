@@ -27,12 +27,13 @@ the moving obstacles, the drifting rows; ‖ṗ_o‖ per obstacle and the moving
 
 @njit(cache=True)
 def screen(velocities, placements, ints, floats, work, reference_placements,
-           reference_distances, reference_positions, t, reach):
+           reference_distances, reference_positions, t, reach, h):
     """``distance_screen`` with its fixed arrays read from the blocks of ``ints``, ``floats``,
-    ``work`` (RADIUS … POSITIONS); ``velocities`` and ``placements`` are Pinocchio's live
-    views, the reference's arrays and ``reach`` the call's."""
+    ``work`` (RADIUS … POSITIONS), and h = reach − margin (the lower bound of each pair's h:
+    wmm.control.distance_barrier); ``velocities`` and ``placements`` are Pinocchio's live
+    views, the reference's arrays, ``reach`` and ``h`` the call's."""
     constants = block(floats, ints, CONSTANTS)[0, 0]
-    return distance_screen(
+    answer = distance_screen(
         velocities, placements, block(ints, ints, JOINTS)[0, 0],
         block(work, ints, OBSTACLE_SPEED)[0, 0], block(ints, ints, JOINT_OF_PAIR)[0, 0],
         block(ints, ints, OBSTACLE_OF_PAIR)[0, 0], block(floats, ints, RADIUS)[0, 0],
@@ -40,6 +41,9 @@ def screen(velocities, placements, ints, floats, work, reference_placements,
         block(ints, ints, MOVING)[0, 0], block(ints, ints, DRIFTING)[0, 0],
         block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t,
         block(work, ints, POSITIONS)[0], reference_positions, constants[3], reach)
+    for k in range(len(reach)):
+        h[k] = reach[k] - constants[0]
+    return answer
 
 
 @njit(cache=True)

@@ -49,6 +49,7 @@ earlier is placed anew where data.oMi is read (coal's unsolved pairs, ``body_pla
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import coal
@@ -212,6 +213,25 @@ def _place_waypointed(placements, velocities, objects, obstacles, times, points,
                     position = slope * (t - times[at]) + points[at, axis]
             placements[objects[m], axis, 3] = position + drifts[m, axis] * t
             velocities[obstacles[m], axis] = velocity
+
+
+@njit(cache=True)
+def _least(values):
+    """``values.min(initial=np.inf)``: the least entry, NaN if one is (as numpy's), inf for
+    none; compiled, as numpy's reduction costs ~ an aba call on a few entries."""
+    least = np.inf
+    for value in values:
+        if math.isnan(value):
+            return value
+        if value < least:
+            least = value
+    return least
+
+
+@njit(cache=True)
+def _closer(distance, reach):
+    """``np.flatnonzero(distance < reach)`` (int64 indices), compiled as ``_least``."""
+    return np.flatnonzero(distance < reach)
 
 
 # the blocks of _Shapes's buffers: float constants, integer constants, float work
@@ -527,7 +547,7 @@ class ObstacleDistances:
         else:
             if reach is None:
                 self._reach.fill(within)
-            covered = within if reach is None else float(reach.min(initial=np.inf))
+            covered = within if reach is None else float(_least(reach))
             wanted = self._reach if reach is None else reach
             if fresh:  # _place's work in the same call (the obstacles at t: _place_all)
                 self._forward(q, state[1])
@@ -577,7 +597,7 @@ class ObstacleDistances:
         these pairs' distances are computed (``proximities(pairs=...)``)."""
         if self._shapes is not None:
             self._update(q, t, reach=np.asarray(reach, dtype=float))
-            return np.flatnonzero(self._distance < reach).tolist()
+            return _closer(self._distance, reach).tolist()
         self._place(q, t)
         for request, margin in zip(self.geometry_data.collisionRequests, reach, strict=True):
             request.security_margin = float(margin)
@@ -592,7 +612,7 @@ class ObstacleDistances:
         if self._shapes is None:
             return self._chosen(q, t, np.inf, self.closer_than(q, t, reach))
         self._update(q, t, reach=reach)
-        return np.flatnonzero(self._distance < reach)
+        return _closer(self._distance, reach)
 
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
