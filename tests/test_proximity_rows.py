@@ -199,3 +199,16 @@ def test_the_measures_rows_are_the_readable_loops(buffer: float, compiled: bool)
             np.testing.assert_array_equal(mine, theirs)
         rows = fast.rows_computed
     assert rows > 0
+
+
+def test_the_kept_world_jacobian_is_pinocchios_data_j_live() -> None:
+    """row_arguments' J, the view of data.J kept at construction, holds data.J exactly after
+    every computeJointJacobians (with q and from the placements), on both paths."""
+    for compiled in (True, False):
+        distances = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+        for terms in _states(4, 21):
+            distances.distances(terms.q, terms.t)
+            J = distances.row_arguments(terms.q, np.zeros(0, dtype=np.int64), terms.S)[1]
+            assert np.array_equal(J, distances.data.J) and np.any(J != 0.0)
+            pin.computeJointJacobians(ROBOT.model, distances.data, terms.q * 0.5)
+            assert np.array_equal(J, distances.data.J)

@@ -408,6 +408,11 @@ class ObstacleDistances:
         self._slot = np.array([joints.index(geometry.geometryObjects[b].parentJoint)
                                for b, _ in self.pairs], dtype=np.int64)
         self._carried = _supporting_columns(self.model, joints)
+        self._world_jacobian = self.data.J
+        """data.J, Pinocchio's live view (the 6 × nv matrix createData sized, written in place
+        by computeJointJacobians): one wrapper, not one per call (a copy would be refused)."""
+        if self._world_jacobian.flags.owndata:
+            raise RuntimeError("Pinocchio's data.J is not a view of its Data")
         self._obstacle_of_pair = np.array([k for _, k in self.pairs], dtype=np.int64)
         parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
         primitive = compiled and all(p is not None for p in parameters)
@@ -722,9 +727,9 @@ class ObstacleDistances:
             self._jacobians = self._state
         if null_space is None:
             null_space = self.robot.null_space(q)
-        return (self._carried, self.data.J, null_space, self._slot, chosen, self._distance,
-                self._normal, self._body_point, self._obstacle_point, self._velocity,
-                self._obstacle_of_pair)
+        return (self._carried, self._world_jacobian, null_space, self._slot, chosen,
+                self._distance, self._normal, self._body_point, self._obstacle_point,
+                self._velocity, self._obstacle_of_pair)
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
