@@ -1,8 +1,8 @@
 """Arrays packed into a few flat buffers for a compiled call, and their blocks read back.
 
-numba unboxes every array argument of a compiled call at every call (≈ 60 ns each, whether the
-array changed or not): a call that takes its fixed arrays as three flat buffers (ints, floats,
-work) costs three unboxings, not one per array. ``pack_blocks`` builds the buffers, a header
+numba unboxes every array argument of a compiled call at every call, whether the array changed
+or not: a call that takes its fixed arrays as three flat buffers (ints, floats, work) costs
+three unboxings, not one per array. ``pack_blocks`` builds the buffers, a header
 at the start of ``ints`` (per block its start in its buffer and its shape padded to three
 dimensions) and each array as a view of its buffer, so that Python reads and writes the
 arrays in place; ``block`` is the compiled side's view of a block. The blocks are the same
