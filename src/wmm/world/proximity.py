@@ -58,6 +58,7 @@ import pinocchio as pin
 from numba import njit
 
 from wmm.errors import InputError
+from wmm.flat_buffers import block, pack_blocks
 from wmm.model.robot import Robot
 from wmm.world.convex_distance import bounding_radius, pair_distances, shape_parameters
 from wmm.world.obstacles import World
@@ -214,40 +215,23 @@ def _place_waypointed(placements, velocities, objects, obstacles, times, points,
             velocities[obstacles[m], axis] = velocity
 
 
-def pack_blocks(floats: list[np.ndarray], ints: list[np.ndarray], work: list[np.ndarray]
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
-    """Arrays packed into three flat buffers for a compiled call: (ints, floats, work) and each
-    array as a view of its buffer (its own shape). The blocks are numbered floats first, then
-    ints, then work; ``ints`` starts with the header, per block its start in its buffer and
-    its shape padded to three dimensions (``block`` reads it). numba unboxes every array
-    argument at every call: a few buffers cost less than many arrays."""
-    groups = (floats, ints, work)
-    count = sum(map(len, groups))
-    header = np.zeros(4 * count, dtype=np.int64)
-    layout, number = [], 0
-    for group, arrays in enumerate(groups):
-        used = len(header) if group == 1 else 0
-        for array in arrays:
-            header[4 * number:4 * number + 4] = used, *((1,) * (3 - array.ndim) + array.shape)
-            layout.append((group, used, array.shape))
-            used += array.size
-            number += 1
-    buffers = (np.concatenate([np.zeros(0), *[a.ravel() for a in floats]]),
-               np.concatenate([header, *[a.ravel() for a in ints]]).astype(np.int64),
-               np.concatenate([np.zeros(0), *[a.ravel() for a in work]]))
-    views = [buffers[group][start:start + math.prod(shape)].reshape(shape)
-             for group, start, shape in layout]
-    return buffers[1], buffers[0], buffers[2], views
+@njit(cache=True)
+def _least(values):
+    """``values.min(initial=np.inf)``: the least entry, NaN if one is (as numpy's), inf for
+    none; compiled, as numpy's reduction costs ~ an aba call on a few entries."""
+    least = np.inf
+    for value in values:
+        if math.isnan(value):
+            return value
+        if value < least:
+            least = value
+    return least
 
 
-@njit(cache=True, inline="always")
-def block(buffer, ints, number):
-    """Block ``number`` of ``buffer`` (packed by ``pack_blocks``) as a 3-d view (its shape from
-    the header); inlined (each block number is a literal: called, it would compile once per
-    block)."""
-    start, a, b, c = ints[4 * number], ints[4 * number + 1], ints[4 * number + 2], \
-        ints[4 * number + 3]
-    return buffer[start:start + a * b * c].reshape((a, b, c))
+@njit(cache=True)
+def _closer(distance, reach):
+    """``np.flatnonzero(distance < reach)`` (int64 indices), compiled as ``_least``."""
+    return np.flatnonzero(distance < reach)
 
 
 # the blocks of _Shapes's buffers: float constants, integer constants, float work
@@ -424,6 +408,11 @@ class ObstacleDistances:
         self._slot = np.array([joints.index(geometry.geometryObjects[b].parentJoint)
                                for b, _ in self.pairs], dtype=np.int64)
         self._carried = _supporting_columns(self.model, joints)
+        self._world_jacobian = self.data.J
+        """data.J, Pinocchio's live view (the 6 × nv matrix createData sized, written in place
+        by computeJointJacobians): one wrapper, not one per call (a copy would be refused)."""
+        if self._world_jacobian.flags.owndata:
+            raise RuntimeError("Pinocchio's data.J is not a view of its Data")
         self._obstacle_of_pair = np.array([k for _, k in self.pairs], dtype=np.int64)
         parameters = [shape_parameters(g.geometry) for g in geometry.geometryObjects]
         primitive = compiled and all(p is not None for p in parameters)
@@ -563,7 +552,7 @@ class ObstacleDistances:
         else:
             if reach is None:
                 self._reach.fill(within)
-            covered = within if reach is None else float(reach.min(initial=np.inf))
+            covered = within if reach is None else float(_least(reach))
             wanted = self._reach if reach is None else reach
             if fresh:  # _place's work in the same call (the obstacles at t: _place_all)
                 self._forward(q, state[1])
@@ -613,7 +602,7 @@ class ObstacleDistances:
         these pairs' distances are computed (``proximities(pairs=...)``)."""
         if self._shapes is not None:
             self._update(q, t, reach=np.asarray(reach, dtype=float))
-            return np.flatnonzero(self._distance < reach).tolist()
+            return _closer(self._distance, reach).tolist()
         self._place(q, t)
         for request, margin in zip(self.geometry_data.collisionRequests, reach, strict=True):
             request.security_margin = float(margin)
@@ -628,7 +617,7 @@ class ObstacleDistances:
         if self._shapes is None:
             return self._chosen(q, t, np.inf, self.closer_than(q, t, reach))
         self._update(q, t, reach=reach)
-        return np.flatnonzero(self._distance < reach)
+        return _closer(self._distance, reach)
 
     def distances(self, q: np.ndarray, t: float) -> np.ndarray:
         """Signed distance of every pair (ordered as ``pairs``) at (q, t)."""
@@ -738,9 +727,9 @@ class ObstacleDistances:
             self._jacobians = self._state
         if null_space is None:
             null_space = self.robot.null_space(q)
-        return (self._carried, self.data.J, null_space, self._slot, chosen, self._distance,
-                self._normal, self._body_point, self._obstacle_point, self._velocity,
-                self._obstacle_of_pair)
+        return (self._carried, self._world_jacobian, null_space, self._slot, chosen,
+                self._distance, self._normal, self._body_point, self._obstacle_point,
+                self._velocity, self._obstacle_of_pair)
 
     def proximities(self, q: np.ndarray, t: float, within: float = np.inf,
                     pairs: list[int] | None = None) -> list[Proximity]:
