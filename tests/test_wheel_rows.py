@@ -7,12 +7,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import wmm
 
 
-@pytest.fixture(scope="module", params=["paper", "tiago_wheels", "rover_panda"])
+@pytest.fixture(scope="module", params=["paper", "tiago_wheels", "rover_panda", "skid_ur5"])
 def robot(request) -> wmm.Robot:
     if request.param == "paper":
         return wmm.load_paper_robot()
@@ -44,6 +45,39 @@ def test_rows_and_columns_are_the_numpy_formulation_bit_for_bit(robot: wmm.Robot
         np.testing.assert_array_equal(A, expected_A)
         np.testing.assert_array_equal(B, expected_B)
         assert A.shape == (robot.n_constraints, robot.nv)
+
+
+def test_wheel_jacobians_are_pinocchio_s_full_pass_bit_for_bit(robot: wmm.Robot) -> None:
+    """Without updateFramePlacements, on a Data whose frames were placed at another q: the
+    Jacobians of computeJointJacobians + updateFramePlacements + getFrameJacobian on a fresh
+    Data (getFrameJacobian places the frame itself)."""
+    rng = np.random.default_rng(13)
+    model, world = robot.model, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for _ in range(100):
+        q = robot.random_configuration(rng)
+        pin.framesForwardKinematics(model, robot.data, robot.random_configuration(rng))
+        fresh = model.createData()
+        pin.computeJointJacobians(model, fresh, q)
+        pin.updateFramePlacements(model, fresh)
+        for got, frame in zip(robot._wheel_jacobians(q), robot.wheel_ids, strict=True):
+            np.testing.assert_array_equal(got, pin.getFrameJacobian(model, fresh, frame, world))
+
+
+def test_shared_matrices_are_read_only_and_the_copies_are_the_callers(robot: wmm.Robot) -> None:
+    """_constraint_and_input's A and B (the records') are constraint_matrix's and input_matrix's
+    values, read-only; the public methods' copies can be written without changing them."""
+    q = robot.random_configuration(np.random.default_rng(14))
+    A, B = robot.constraint_matrix(q), robot.input_matrix(q)
+    shared_A, shared_B = robot._constraint_and_input(q)
+    np.testing.assert_array_equal(shared_A, A)
+    np.testing.assert_array_equal(shared_B, B)
+    assert not shared_A.flags.writeable and not shared_B.flags.writeable
+    A[...], B[...] = np.nan, np.nan
+    np.testing.assert_array_equal(robot.constraint_matrix(q), shared_A)
+    np.testing.assert_array_equal(robot.input_matrix(q), shared_B)
+    assert robot._constraint_and_input(q)[0] is shared_A
+    other = robot.random_configuration(np.random.default_rng(15))
+    np.testing.assert_array_equal(robot._constraint_and_input(other)[0], _readable(robot, other)[0])
 
 
 def test_wheel_speeds_are_the_numpy_formulation_bit_for_bit(robot: wmm.Robot) -> None:

@@ -90,13 +90,13 @@ def multiplier_kernel() -> ModuleType:
 
 def multiplier(robot: Robot, terms: Terms, tau: np.ndarray) -> float | np.ndarray:
     """λ = (A Aᵀ)⁻¹ A (B τ − M S v̇ − h) at the Terms' state, v̇ the reduced dynamics' (module
-    docstring); a float for m = 1, else an array (empty for m = 0), as ConstrainedMotion.lam."""
-    A = robot.constraint_matrix(terms.q)
-    m = len(A)
+    docstring); a float for m = 1, else an array (empty for m = 0), as ConstrainedMotion.lam.
+    A and B are read where the robot keeps them (no copies: a step's residual computed A)."""
+    m = robot.n_constraints
     if m == 0:
         return np.zeros(0)
-    kernel = multiplier_kernel()
-    lam, info = kernel.multiplier_values(kernel.DPOSV, A, robot.input_matrix(terms.q),
+    q, kernel = terms.q, multiplier_kernel()
+    lam, info = kernel.multiplier_values(kernel.DPOSV, *robot._constraint_and_input(q),
                                          np.asarray(tau, dtype=float), terms.S, terms.M, terms.h,
                                          terms.reduced_mass, terms.reduced_bias,
                                          robot.reduced_input)

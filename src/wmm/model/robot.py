@@ -103,8 +103,7 @@ class Robot:
         self._ee_position = self.data.oMf[self.ee_id].translation
         """A live view of the end-effector frame's position in ``data`` (Pinocchio writes it in
         place)."""
-        self._wheel_cache: tuple[bytes, list[np.ndarray]] | None = None
-        self._constraint_cache: tuple[bytes, np.ndarray] | None = None
+        self._constraint_cache: tuple[bytes, tuple[np.ndarray, np.ndarray]] | None = None
         self._reduced_input = self._reduced_input_matrix()
         self._reduced_input_inverse = (
             np.linalg.inv(self._reduced_input) if self.n_inputs == self.n_reduced
@@ -316,19 +315,12 @@ class Robot:
         return self.axle.drift(q, v, np.zeros(self.nv))
 
     def _wheel_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
-        """Jacobians (world axes, linear then angular) of the right and left wheel frames,
-        read-only; the last q's are kept (a sample's records ask for A(q) and B(q) at one q)."""
-        key = q.tobytes()
-        if self._wheel_cache is not None and self._wheel_cache[0] == key:
-            return self._wheel_cache[1]
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateFramePlacements(self.model, self.data)
-        jacobians = [pin.getFrameJacobian(self.model, self.data, i, _WORLD)
-                     for i in self.wheel_ids]
-        for jacobian in jacobians:
-            jacobian.flags.writeable = False
-        self._wheel_cache = (key, jacobians)
-        return jacobians
+        """Jacobians (world axes, linear then angular) of the right and left wheel frames at q.
+        getFrameJacobian places the frame from its joint's oMi itself (computeJointJacobians
+        computes every oMi), so no updateFramePlacements is needed: the same numbers."""
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        return [pin.getFrameJacobian(model, data, i, _WORLD) for i in self.wheel_ids]
 
     @cached_property
     def _wheel_rows(self) -> Any:
@@ -342,16 +334,32 @@ class Robot:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
         with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base;
         the rows from the wheel Jacobians: wmm.model.wheel_rows)."""
-        q = self._vector(q, self.nq, "q")
+        return self._constraint_and_input(q)[0].copy()
+
+    def _constraint_and_input(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Robot's own A(q) and B(q) (constraint_matrix, input_matrix), read-only and shared:
+        both from one pass over the wheel Jacobians, the last q's kept (a step's residual and
+        its λ read them at one q). For callers that only read them and that check
+        ``n_constraints`` first (OmniRobot has no rows, and its own input_matrix)."""
+        q = self._vector(q, self._terms_shapes[0][0], "q")
         key = q.tobytes()
-        if self._constraint_cache is not None and self._constraint_cache[0] == key:
-            return self._constraint_cache[1].copy()  # a sample's residual, then its λ
+        cached = self._constraint_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        shape, radius, jointed = self._wheel_row_layout
         right, left = self._wheel_jacobians(q)
-        A = np.empty((self.n_constraints, self.nv))
-        self._wheel_rows.constraint_rows(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
-                                         self.axle.wheel_radius, bool(self.wheel_indices), A)
-        self._constraint_cache = (key, A)
-        return A.copy()
+        A, B = np.empty(shape), self._input_template.copy()
+        self._wheel_rows.constraint_and_input(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
+                                              radius, jointed, A, B)
+        A.flags.writeable = B.flags.writeable = False
+        self._constraint_cache = (key, (A, B))
+        return A, B
+
+    @cached_property
+    def _wheel_row_layout(self) -> tuple[tuple[int, int], float, bool]:
+        """A's shape (m, n), the wheel radius and whether the wheels are joints (their rolling
+        rows in A, B's wheel columns constant): _constraint_and_input's constants."""
+        return (self.n_constraints, self.nv), self.axle.wheel_radius, bool(self.wheel_indices)
 
     def constraint_matrix_rate(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Ȧ(q, q̇), m × n. A varies only through φ: the lateral row is
@@ -370,13 +378,7 @@ class Robot:
 
         Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r (wmm.model.wheel_rows).
         Wheel joints: the constant column σ_w e_ψw (the torque on the wheel joint)."""
-        q = self._vector(q, self.nq, "q")
-        B = self._input_template.copy()
-        if not self.wheel_indices:
-            right, left = self._wheel_jacobians(q)
-            self._wheel_rows.wheel_columns(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
-                                           self.axle.wheel_radius, B)
-        return B
+        return self._constraint_and_input(q)[1].copy()
 
     def reduced_input_matrix(self) -> np.ndarray:
         """Sᵀ B: constant for a differential drive (proof in wmm.model.base)."""
@@ -395,9 +397,11 @@ class Robot:
     def wheel_speeds(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """ψ̇_r, ψ̇_l (rad/s), counted positive rolling forward — what a real base is commanded
         with: (v1 ± b v2) / r (with wheel joints: σ_w times the joint velocities)."""
-        q = self._vector(q, self.nq, "q")
-        v = self._vector(v, self.n_reduced, "v")
-        r, b = self.axle.wheel_radius, self.axle.half_track
+        q_shape, v_shape = self._terms_shapes
+        self._vector(q, q_shape[0], "q")
+        v = self._vector(v, v_shape[0], "v")
+        axle = self.axle
+        r, b = axle.wheel_radius, axle.half_track
         v1, v2 = v[:2].tolist()  # Python floats: the same IEEE arithmetic, without numpy's scalars
         return np.array([(v1 + b * v2) / r, (v1 - b * v2) / r])
 

@@ -31,3 +31,12 @@ def wheel_columns(right, left, c, s, radius, B):
     heading = np.array([c, s, 0.0])
     B[:, 0] = np.dot(heading, right[:3]) / radius
     B[:, 1] = np.dot(heading, left[:3]) / radius
+
+
+@njit(cache=True)
+def constraint_and_input(right, left, c, s, radius, jointed, A, B):
+    """Fill A (constraint_rows) and, for massless wheels (not ``jointed``), B's wheel columns
+    (wheel_columns; with wheel joints they are constant): both in one call at one q."""
+    constraint_rows(right, left, c, s, radius, jointed, A)
+    if not jointed:
+        wheel_columns(right, left, c, s, radius, B)

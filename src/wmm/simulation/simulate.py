@@ -126,8 +126,11 @@ def task_jacobian_measure(J: np.ndarray) -> float:
 
 def constraint_residual(robot: Robot, terms: Terms) -> float:
     """|A(q) q̇|, its largest entry (the record ``residual``; 0 with no constraint), compiled
-    (wmm.dynamics.multiplier_kernel)."""
-    return float(multiplier_kernel().residual_value(robot.constraint_matrix(terms.q),
+    (wmm.dynamics.multiplier_kernel), A read where the robot keeps it (no copy: the step's λ
+    reads it too)."""
+    if robot.n_constraints == 0:
+        return 0.0
+    return float(multiplier_kernel().residual_value(robot._constraint_and_input(terms.q)[0],
                                                     terms.qdot))
 
 
