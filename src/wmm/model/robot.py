@@ -351,7 +351,8 @@ class Robot:
         A, B = np.empty(shape), self._input_template.copy()
         self._wheel_rows.constraint_and_input(right, left, math.cos(q[_YAW]), math.sin(q[_YAW]),
                                               radius, jointed, A, B)
-        A.flags.writeable = B.flags.writeable = False
+        A.setflags(write=False)  # read-only (setflags: cheaper than the flags object)
+        B.setflags(write=False)
         self._constraint_cache = (key, (A, B))
         return A, B
 
