@@ -25,11 +25,11 @@ from wmm.model.robot import Robot, Terms
 def solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """x with matrix @ x = rhs, matrix symmetric positive definite (LAPACK dposv)."""
     _, x, info = lapack.dposv(matrix, rhs)
-    _check_definite(info)
+    check_definite(info)
     return np.asarray(x)
 
 
-def _check_definite(info: int) -> None:
+def check_definite(info: int) -> None:
     """dposv's failure (info ≠ 0) as numpy's error."""
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix not positive definite (dposv info={info})")
@@ -47,31 +47,30 @@ def reduced_acceleration(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndar
 
 def state_derivative(robot: Robot, terms: Terms, tau: np.ndarray) -> np.ndarray:
     """ẏ = [q̇, v̇] at the Terms' state under τ: [terms.qdot, reduced_acceleration(robot, terms,
-    tau)] bit for bit, with fewer steps: one compiled call writes q̇ and Sᵀ B τ − Sᵀ h into a new
-    ẏ (wmm.dynamics.reduced_kernel), and dposv solves for v̇ in place there."""
-    qdot = terms.qdot
-    nq = len(qdot)
-    rate = np.empty(nq + len(terms.v))  # n + (n − m), without Robot's size properties' calls
-    _rate_kernel()(qdot, robot.reduced_input, np.ascontiguousarray(tau, dtype=float),
-                   terms.reduced_bias, rate)
-    rhs = rate[nq:]
-    # lower = 0, overwrite_a = 0, overwrite_b = 1, by position (f2py parses keywords slowly)
-    _, x, info = _dposv(terms.reduced_mass, rhs, 0, 0, 1)
-    _check_definite(info)
-    if x is not rhs:  # dposv copied its right-hand side (it does not for a contiguous float one)
-        rhs[:] = x
+    tau)] bit for bit, in one compiled call (wmm.dynamics.reduced_kernel.state_rate: q̇, then
+    LAPACK's dposv, the routine scipy calls, for v̇)."""
+    rate = np.empty(len(terms.qdot) + len(terms.v))  # without Robot's size properties' calls
+    write_state_derivative(robot, terms, np.ascontiguousarray(tau, dtype=float), rate)
     return rate
 
 
-_dposv = lapack.dposv
+def write_state_derivative(robot: Robot, terms: Terms, tau: np.ndarray,
+                           rate: np.ndarray) -> None:
+    """``state_derivative`` written into ``rate`` (n + (n − m) entries), τ float64 and
+    contiguous."""
+    kernel, dposv = state_rate_kernel()
+    check_definite(kernel(dposv, terms.qdot, robot.reduced_input, tau, terms.reduced_bias,
+                          terms.reduced_mass, rate))
 
 
 @cache
-def _rate_kernel() -> Callable[..., None]:
-    """wmm.dynamics.reduced_kernel.state_rate_rhs, imported (with numba) at the first call."""
-    from wmm.dynamics.reduced_kernel import state_rate_rhs
+def state_rate_kernel() -> tuple[Callable[..., int], int]:
+    """wmm.dynamics.reduced_kernel.state_rate and the address of dposv it takes, imported (with
+    numba) at the first call."""
+    from wmm.dynamics.multiplier_kernel import DPOSV
+    from wmm.dynamics.reduced_kernel import state_rate
 
-    return cast(Callable[..., None], state_rate_rhs)
+    return cast(Callable[..., int], state_rate), DPOSV
 
 
 def configuration_acceleration(robot: Robot, terms: Terms, vdot: np.ndarray) -> np.ndarray:
