@@ -68,7 +68,12 @@ from wmm.control.controller import (
 from wmm.control.friction_barrier import FrictionBarrier
 from wmm.control.zmp_barrier import ZMPBarrier
 from wmm.dynamics.contact import DEFAULT_FRICTION
-from wmm.dynamics.reduced import spin_projector
+from wmm.dynamics.reduced import (
+    check_definite,
+    spin_projector,
+    state_rate_kernel,
+    write_state_derivative,
+)
 from wmm.model.robot import Robot, Terms
 
 SLACK_TOLERANCE = 1e-7
@@ -227,6 +232,9 @@ class LimitedController:
 
         self._solved, self._nominal = active_set.SOLVED, qp_assembly.NOMINAL
         self._step = cast(Callable[..., tuple[int, float]], qp_assembly.packed_limit_step)
+        self._step_rate = cast(Callable[..., tuple[int, float, int]],
+                               qp_assembly.packed_limit_rate)
+        self._dposv = state_rate_kernel()[1]
         self.stack = stack_qp(robot, self.barriers)
         """The compiled QP of a stack of known barriers (wmm.control.stack_qp), else None."""
         self._ints, self._floats, self._work, _ = pack_blocks(
@@ -255,8 +263,18 @@ class LimitedController:
         """τ from the QP (τ_nom itself where it is feasible)."""
         return self.solve(robot, terms).tau
 
-    def solve(self, robot: Robot, terms: Terms) -> Solution:
-        """The QP at this state; asked again with the same ``terms`` object, the same answer.
+    def state_derivative(self, robot: Robot, terms: Terms) -> np.ndarray:
+        """ẏ = [q̇, v̇] under this state's torque (``solve``'s): the closed loop's right-hand
+        side (wmm.simulation.simulate.ClosedLoop), where the QP runs in the same compiled call
+        (wmm.control.qp_assembly.packed_limit_rate); wmm.dynamics.reduced.state_derivative's
+        numbers bit for bit."""
+        rate = np.empty(len(terms.qdot) + len(terms.v))
+        self.solve(robot, terms, rate)
+        return rate
+
+    def solve(self, robot: Robot, terms: Terms, rate: np.ndarray | None = None) -> Solution:
+        """The QP at this state; asked again with the same ``terms`` object, the same answer;
+        with ``rate``, ẏ under its torque written there (``state_derivative``).
 
         The same QP at the same state is not solved twice either: the simulator records each
         step's end state and the next step's first stage evaluates it again. The QP is a
@@ -266,21 +284,27 @@ class LimitedController:
         nominal controller's discrete state may have changed in between (``after_step``)."""
         last = self.last
         if last is not None and terms is self._last_terms:
-            return last
-        # float64 and contiguous, as the compiled feasibility test takes it (a no-op for arrays
-        # that are already)
-        tau_nominal = np.ascontiguousarray(self.nominal.torque(robot, terms), dtype=float)
-        nominal = tau_nominal.tobytes()
-        if last is not None and nominal == self._last_nominal and self._same_state(terms):
-            solution = last
+            solution, written = last, None
         else:
-            stack = self.stack
-            problem = (limit_qp(robot, terms, self.barriers) if stack is None
-                       else stack(robot, terms))
-            solution = self._solve_qp(problem, tau_nominal)
-        self._record(solution)
-        self.last, self._last_terms = solution, terms
-        self._state_terms, self._last_nominal = terms, nominal
+            # float64 and contiguous, as the compiled feasibility test takes it (a no-op for
+            # arrays that are already)
+            tau_nominal = np.ascontiguousarray(self.nominal.torque(robot, terms), dtype=float)
+            nominal = tau_nominal.tobytes()
+            if last is not None and nominal == self._last_nominal and self._same_state(terms):
+                solution, written = last, None
+            else:
+                stack = self.stack
+                problem = (limit_qp(robot, terms, self.barriers) if stack is None
+                           else stack(robot, terms))
+                solution, written = self._solve_qp(problem, tau_nominal, robot, terms, rate)
+            self._record(solution)
+            self.last, self._last_terms = solution, terms
+            self._state_terms, self._last_nominal = terms, nominal
+        if rate is not None:
+            if written is None:  # a known answer: ẏ under its torque
+                write_state_derivative(robot, terms, solution.tau, rate)
+            else:
+                check_definite(written)
         return solution
 
     def _same_state(self, terms: Terms) -> bool:
@@ -322,22 +346,32 @@ class LimitedController:
             "qp": self.statistics.as_dict(),
         }}
 
-    def _solve_qp(self, problem: LimitQP, tau_nominal: np.ndarray) -> Solution:
+    def _solve_qp(self, problem: LimitQP, tau_nominal: np.ndarray, robot: Robot, terms: Terms,
+                  rate: np.ndarray | None) -> tuple[Solution, int | None]:
         """τ_nom where it satisfies the QP (its unique optimum, no solve), else the QP in
         x = [τ, δ] by the active-set method (wmm.control.active_set), from the previous working
         set, else from τ = clip(τ_nom) with δ = max(b̂ − Â τ, 0): H_ττ = W (+ the spin term), g_τ
         = −W τ_nom, the rows [Â I] x ≥ b̂, δ ≥ 0, ±τ ≥ −τ_max; the answer clipped to the box and
-        δ ≥ 0. One compiled call (wmm.control.qp_assembly.limit_step)."""
+        δ ≥ 0. One compiled call (wmm.control.qp_assembly.limit_step), which also writes ẏ
+        under the answer into ``rate`` if given (packed_limit_rate); with dposv's info there
+        (None without ``rate``)."""
         factor = 0.0
         if self._spin is not None:  # more wheels than base velocities: W is only semidefinite
             factor = SPIN_WEIGHT * problem.W[self._spin_columns, self._spin_columns].mean()
         tau, slack = self._tau, self._slack
-        status, largest = self._step(tau_nominal, problem.W, problem.A, problem.b, factor,
-                                     self._ints, self._floats, self._work, tau, slack)
+        arguments = (tau_nominal, problem.W, problem.A, problem.b, factor, self._ints,
+                     self._floats, self._work, tau, slack)
+        if rate is None:
+            status, largest = self._step(*arguments)
+            info = None
+        else:
+            status, largest, info = self._step_rate(
+                *arguments, self._dposv, terms.qdot, robot.reduced_input, terms.reduced_bias,
+                terms.reduced_mass, rate)
         if status == self._nominal:  # τ and the slack untouched: kept for the next call
-            return Solution(tau_nominal, self._no_slack, True, False, 0.0)
+            return Solution(tau_nominal, self._no_slack, True, False, 0.0), info
         self._tau, self._slack = np.empty(self._n), np.empty(self._p)
-        return Solution(tau, slack, status == self._solved, True, largest)
+        return Solution(tau, slack, status == self._solved, True, largest), info
 
     def _record(self, solution: Solution) -> None:
         stats = self.statistics

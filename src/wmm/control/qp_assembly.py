@@ -20,6 +20,7 @@ from numba import njit
 
 from wmm.control.active_set import solve
 from wmm.control.barrier_kernels import com_rows
+from wmm.dynamics.reduced_kernel import state_rate
 from wmm.flat_buffers import block
 
 
@@ -270,3 +271,16 @@ def packed_limit_step(tau_nominal, W, A, b, spin_factor, ints, floats, work, tau
         block(ints, ints, PREVIOUS)[0, 0], block(work, ints, START)[0, 0],
         block(ints, ints, WORKING)[0, 0], block(work, ints, SOLUTION)[0, 0],
         block(ints, ints, ITERATIONS)[0, 0, 0], tau, slack)
+
+
+@njit(cache=True)
+def packed_limit_rate(tau_nominal, W, A, b, spin_factor, ints, floats, work, tau, slack, dposv,
+                      qdot, reduced_input, reduced_bias, reduced_mass, rate):
+    """``packed_limit_step``, then ẏ = [q̇, v̇] under its torque (τ_nom where it answers NOMINAL,
+    else ``tau``) into ``rate`` (wmm.dynamics.reduced_kernel.state_rate, ``dposv`` its
+    address): (status, largest slack, dposv's info)."""
+    status, largest = packed_limit_step(tau_nominal, W, A, b, spin_factor, ints, floats, work,
+                                        tau, slack)
+    info = state_rate(dposv, qdot, reduced_input, tau_nominal if status == NOMINAL else tau,
+                      reduced_bias, reduced_mass, rate)
+    return status, largest, info

@@ -150,13 +150,18 @@ def _standard_records(loop: ClosedLoop) -> dict[str, Recorder]:
 
 class ClosedLoop:
     """The closed-loop right-hand side y ↦ ẏ, counting its evaluations: the readable path,
-    for any controller (the compiled one, wmm.simulation.compiled, is tested against it)."""
+    for any controller (the compiled one, wmm.simulation.compiled, is tested against it).
+    A controller with a ``state_derivative(robot, terms)`` (the limit QP's,
+    wmm.control.limits.LimitedController) gives ẏ itself, else it is
+    wmm.dynamics.reduced.state_derivative under its torque."""
 
     path = "readable"
 
     def __init__(self, robot: Robot, controller: Controller):
         self.robot, self.controller = robot, controller
         self.evaluations = 0
+        self._derivative: Callable[[Robot, Terms], np.ndarray] | None = getattr(
+            controller, "state_derivative", None)
         self._nq = robot.nq
         self._last: tuple[float, bytes, Terms] | None = None
 
@@ -176,6 +181,9 @@ class ClosedLoop:
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         self.evaluations += 1
         terms = self.state_terms(t, y)
+        derivative = self._derivative
+        if derivative is not None:
+            return derivative(self.robot, terms)
         return state_derivative(self.robot, terms, self.controller.torque(self.robot, terms))
 
 
