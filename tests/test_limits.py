@@ -20,7 +20,7 @@ from wmm import InputError, load_paper_robot
 from wmm.cli import main
 from wmm.control.distance_barrier import DistanceMeasure, distance_barrier
 from wmm.control.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
-from wmm.dynamics.reduced import reduced_acceleration
+from wmm.dynamics.reduced import reduced_acceleration, state_derivative
 from wmm.output.results import time_to_goal
 from wmm.scenario.limits import PAPER_LIMITS, parse_limits
 from wmm.scenario.scenario import parse_scenario
@@ -177,6 +177,39 @@ def test_a_solution_keeps_its_torque_and_slack_over_later_solves(paper):
     assert sum(solution.active for solution, _, _ in kept) >= 3
     for solution, tau, slack in kept:
         assert np.array_equal(solution.tau, tau) and np.array_equal(solution.slack, slack)
+
+
+@pytest.mark.parametrize("tight", [True, False], ids=["active", "nominal"])
+def test_the_fused_state_derivative_is_the_solve_then_the_reduced_dynamics(paper, tight):
+    """LimitedController.state_derivative (the QP's step and ẏ in one compiled call) against
+    two calls on a twin controller: its solve, then wmm.dynamics.reduced.state_derivative
+    under that τ, bit for bit (tolerance 0), with the same statistics and the same ``last``;
+    over active QPs (tight limits) and nominal ones (loose), the same terms asked again and
+    the same state in another terms object (the cached answers)."""
+    limits = (Limits(np.array([2.0, 2.0, 3.0, 105.0]), np.array([0.2, 0.2, 0.25, 0.25]),
+                     {4: (0.25, 1.4)}, 2.0, (1.0, 1.0), 1e4) if tight else
+              Limits(np.full(4, 1e3), np.full(4, 10.0), {4: (-3.0, 3.0)}, 2.0, (1.0, 1.0), 1e3))
+    fused = LimitedController(paper.apf(), ROBOT, limits)
+    twin = LimitedController(paper.apf(), ROBOT, limits)
+    for terms in _states(20, 11):
+        for asked in (terms, terms, dataclasses.replace(terms)):
+            rate = fused.state_derivative(ROBOT, asked)
+            expected = state_derivative(ROBOT, asked, twin.solve(ROBOT, asked).tau)
+            assert rate.tobytes() == expected.tobytes()
+            assert fused.last is not None and twin.last is not None
+            assert fused.last.tau.tobytes() == twin.last.tau.tobytes()
+            assert fused.last.slack.tobytes() == twin.last.slack.tobytes()
+            assert fused.statistics == twin.statistics
+    assert fused.statistics.evaluations == 40
+    assert fused.statistics.solves == (40 if tight else 0)
+
+
+def test_the_fused_state_derivative_refuses_a_mass_matrix_not_positive_definite(paper):
+    controller = LimitedController(paper.apf(), ROBOT, paper.limits)
+    terms = next(_states(1, 3))
+    terms.reduced_mass = -terms.reduced_mass
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        controller.state_derivative(ROBOT, terms)
 
 
 def test_infeasible_barrier_uses_slack_and_keeps_the_torque_box(paper):

@@ -33,3 +33,26 @@ def test_a_reduced_mass_matrix_not_positive_definite_is_refused() -> None:
     terms.reduced_mass = -terms.reduced_mass
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         state_derivative(robot, terms, np.zeros(robot.n_inputs))
+
+
+def test_lapacks_dposv_from_numba_is_scipys_bit_for_bit() -> None:
+    """The compiled solve (wmm.dynamics.multiplier_kernel's dposv call, used by
+    reduced_kernel.state_rate) against scipy's lapack.dposv on random symmetric positive
+    definite matrices of the sizes here (and matrices off symmetry by round-off: the same
+    triangle is read), tolerance 0."""
+    from scipy.linalg import lapack
+
+    from wmm.dynamics.reduced import state_rate_kernel
+    from wmm.dynamics.reduced_kernel import state_rate
+
+    _, dposv = state_rate_kernel()
+    rng = np.random.default_rng(9)
+    for trial in range(400):
+        n = int(rng.integers(1, 12))
+        root = rng.standard_normal((n, n))
+        mass = root @ root.T + 0.1 * np.eye(n) + 1e-15 * (trial % 2) * rng.standard_normal((n, n))
+        rhs = rng.standard_normal(n)
+        rate = np.empty(1 + n)
+        info = state_rate(dposv, np.array([0.5]), np.eye(n), rhs, np.zeros(n), mass, rate)
+        _, expected, expected_info = lapack.dposv(mass, rhs)
+        assert info == expected_info == 0 and rate[1:].tobytes() == expected.tobytes()
