@@ -45,7 +45,10 @@ does not change.
 
 The rows and W come from ``limit_qp`` (each barrier's rows, then one compiled assembly), or,
 for a stack of the planned run's barrier kinds only, from one compiled call that makes the same
-QP bit for bit (wmm.control.stack_qp; ``LimitedController.stack``).
+QP bit for bit (wmm.control.stack_qp; ``LimitedController.stack``). On the closed loop
+(``LimitedController.state_derivative``) the QP's step and ẏ = [q̇, v̇] under its answer are one
+compiled call (wmm.control.qp_assembly.packed_limit_rate: LAPACK's dposv, the routine scipy
+calls, for v̇): wmm.dynamics.reduced.state_derivative's numbers bit for bit.
 """
 
 from __future__ import annotations
