@@ -41,7 +41,7 @@ def _call_lapack(typingctx, function, uplo, n, nrhs, a, lda, b, ldb, info):
 
 
 @njit(cache=True)
-def _solve_spd(dposv, matrix, rhs):
+def lapack_solve_spd(dposv, matrix, rhs):
     """(factor, x, info) as scipy's lapack.dposv(matrix, rhs): x with matrix @ x = rhs from
     the upper triangle, its Cholesky factor (column-major), info ≠ 0 if not positive definite.
     Every buffer dposv writes or reads is used after the call (alive through it)."""
@@ -71,11 +71,12 @@ def _product(matrix, vector):
 def multiplier_values(dposv, A, B, tau, S, M, h, reduced_mass, reduced_bias, reduced_input):
     """(λ, info): λ = (A Aᵀ)⁻¹ A (B τ − M S v̇ − h) for m ≥ 1 rows of A; info ≠ 0 if Sᵀ M S
     or A Aᵀ is not positive definite. ``dposv``: DPOSV."""
-    _, vdot, info = _solve_spd(dposv, reduced_mass, _product(reduced_input, tau) - reduced_bias)
+    _, vdot, info = lapack_solve_spd(dposv, reduced_mass,
+                                     _product(reduced_input, tau) - reduced_bias)
     if info != 0:
         return vdot, info
     force = _product(B, tau) - _product(M, _product(S, vdot)) - h
-    _, lam, info = _solve_spd(dposv, np.dot(A, A.T), _product(A, force))
+    _, lam, info = lapack_solve_spd(dposv, np.dot(A, A.T), _product(A, force))
     return lam, info
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from wmm.dynamics.multiplier_kernel import _solve_spd
+from wmm.dynamics.multiplier_kernel import lapack_solve_spd
 
 
 @njit(cache=True)
@@ -34,6 +34,6 @@ def state_rate(dposv, qdot, reduced_input, tau, reduced_bias, reduced_mass, rate
     positive definite, v̇ then meaningless). ``dposv``: multiplier_kernel.DPOSV."""
     state_rate_rhs(qdot, reduced_input, tau, reduced_bias, rate)
     n = len(qdot)
-    _, vdot, info = _solve_spd(dposv, reduced_mass, rate[n:])
+    _, vdot, info = lapack_solve_spd(dposv, reduced_mass, rate[n:])
     rate[n:] = vdot
     return info
