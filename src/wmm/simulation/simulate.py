@@ -441,9 +441,9 @@ class _StepExtremes:
         return {name: np.stack((self.low[name], self.high[name])) for name in self.low}
 
 
-def _check_state(y: np.ndarray, bound: float) -> str | None:
-    if np.abs(y).max() <= bound:  # False for a NaN too
-        return None
+def _state_problem(y: np.ndarray, bound: float) -> str:
+    """Why a state outside the divergence bound stops the run (wmm.simulation.rk4_kernel's
+    ``within_bound`` is False: some |y_i| > bound, or a NaN)."""
     if not np.all(np.isfinite(y)):
         return "the state became NaN or infinite"
     return f"the state diverged (|y| > {bound:g})"
@@ -521,9 +521,12 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         tipped = _tipped(recorder, 0, tip_margin) if tip_margin else ""
         steps = (_rk4_steps(loop, y0, samples, options) if options.method == "rk4"
                  else _adaptive_steps(loop, y0, samples, options, compiled))
+        from wmm.simulation.rk4_kernel import within_bound
+
+        bound = options.divergence_bound
         for t, times, states, y in () if tipped else steps:
-            problem = _check_state(y, options.divergence_bound)
-            if problem:
+            if not within_bound(y, bound):
+                problem = _state_problem(y, bound)
                 status, message = "diverged", f"stopped at t = {t:.6g} s: {problem}"
                 break
             steps_taken += 1
@@ -620,18 +623,23 @@ def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndar
     """Classical RK4 with step rk4_step; samples fall on steps (sample_dt a multiple of it).
     Yields after every step, with the sample when the step ends on one. A step ends at the time
     the next one starts from, computed as that one computes it (t + h may differ from it by an
-    ulp): its end state is then evaluated at one (t, y), by the records and the next stage."""
+    ulp): its end state is then evaluated at one (t, y), by the records and the next stage.
+    The stage states and the step's combination are compiled (wmm.simulation.rk4_kernel),
+    numpy's arithmetic bit for bit."""
+    from wmm.simulation.rk4_kernel import rk4_combine, rk4_stage
+
     per_sample = round(options.sample_dt / options.rk4_step)
     h, y = options.rk4_step, y0.copy()
+    half, sixth = h / 2, h / 6
     no_time, no_state = np.zeros(0), np.zeros((0, len(y0)))
     for index in range(1, len(samples)):
         for step in range(per_sample):
             t = samples[index - 1] + step * h
             k1 = loop(t, y)
-            k2 = loop(t + h / 2, y + h / 2 * k1)
-            k3 = loop(t + h / 2, y + h / 2 * k2)
-            k4 = loop(t + h, y + h * k3)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            k2 = loop(t + half, rk4_stage(y, half, k1))
+            k3 = loop(t + half, rk4_stage(y, half, k2))
+            k4 = loop(t + h, rk4_stage(y, h, k3))
+            y = rk4_combine(y, sixth, k1, k2, k3, k4)
             if step < per_sample - 1:
                 yield samples[index - 1] + (step + 1) * h, no_time, no_state, y
         yield samples[index], samples[index:index + 1], y[None], y
