@@ -241,9 +241,9 @@ class _Recorder:
         """The Recorders' rows (``layout``)."""
         self.layout: list[tuple[str, tuple[int, ...]]] = []
         """(name, shape) of each record of ``records``' rows, in row order."""
-        self._slots: list[tuple[Recorder, int, int]] | None = None
-        """Each Recorder and where its values go in a row: [start, stop), stop −1 a scalar
-        (None: not laid out yet)."""
+        self._slots: list[tuple[Recorder, int, int, bool]] | None = None
+        """Each Recorder, where its values go in a row: [start, stop), stop −1 a scalar, and
+        whether they are raveled first (more than one axis) (None: not laid out yet)."""
         self._row = np.zeros(0)
         """flat_row's row (t, y, the records)."""
 
@@ -302,18 +302,22 @@ class _Recorder:
         self._slots, start = [], 0
         for (name, record), value in zip(self.recorders.items(), values, strict=True):
             self.layout.append((name, value.shape))
-            self._slots.append((record, start, start + value.size if value.shape else -1))
+            self._slots.append((record, start, start + value.size if value.shape else -1,
+                                value.ndim > 1))
             start += value.size
         self.records = np.empty((len(self.t), start))
 
     def _fill(self, row: np.ndarray, terms: Terms, tau: np.ndarray, t: float) -> None:
         """The Recorders' values at this state into ``row``, laid out."""
         robot = self.loop.robot
-        for record, start, stop in cast(list[tuple[Recorder, int, int]], self._slots):
+        for record, start, stop, ravel in cast(list[tuple[Recorder, int, int, bool]],
+                                               self._slots):
             if stop < 0:
                 row[start] = record(robot, terms, tau, t)
-            else:
+            elif ravel:
                 row[start:stop] = np.ravel(record(robot, terms, tau, t))
+            else:
+                row[start:stop] = record(robot, terms, tau, t)
 
     def flat_row(self, t: float, y: np.ndarray) -> np.ndarray:
         """The row ``flat`` would hold for the state y at t, recorded on the readable loop
@@ -396,11 +400,19 @@ class _StepExtremes:
         self.flat_low: np.ndarray | None = None
         self.flat_high: np.ndarray | None = None
         """The steps' extremes so far, laid out as the scratch recorder's ``flat`` rows."""
+        if self.chunk == 1:
+            from wmm.simulation.step_arithmetic import fold_extremes
+
+            self.fold_row = fold_extremes
+            """A row folded into flat_low and flat_high in place (np.minimum, np.maximum)."""
 
     def add(self, t: float, y: np.ndarray) -> None:
         if self.chunk == 1:  # the readable loop: this step's row, folded at once
             row = self.scratch.flat_row(t, y)
-            self._fold_flat(row, row)
+            if self.flat_low is None or self.flat_high is None:
+                self._fold_flat(row, row)
+            else:
+                self.fold_row(self.flat_low, self.flat_high, row)
             return
         self.times.append(t)
         self.states.append(np.array(y))
@@ -442,7 +454,7 @@ class _StepExtremes:
 
 
 def _state_problem(y: np.ndarray, bound: float) -> str:
-    """Why a state outside the divergence bound stops the run (wmm.simulation.rk4_kernel's
+    """Why a state outside the divergence bound stops the run (wmm.simulation.step_arithmetic's
     ``within_bound`` is False: some |y_i| > bound, or a NaN)."""
     if not np.all(np.isfinite(y)):
         return "the state became NaN or infinite"
@@ -521,7 +533,7 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
         tipped = _tipped(recorder, 0, tip_margin) if tip_margin else ""
         steps = (_rk4_steps(loop, y0, samples, options) if options.method == "rk4"
                  else _adaptive_steps(loop, y0, samples, options, compiled))
-        from wmm.simulation.rk4_kernel import within_bound
+        from wmm.simulation.step_arithmetic import within_bound
 
         bound = options.divergence_bound
         for t, times, states, y in () if tipped else steps:
@@ -624,9 +636,9 @@ def _rk4_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndar
     Yields after every step, with the sample when the step ends on one. A step ends at the time
     the next one starts from, computed as that one computes it (t + h may differ from it by an
     ulp): its end state is then evaluated at one (t, y), by the records and the next stage.
-    The stage states and the step's combination are compiled (wmm.simulation.rk4_kernel),
+    The stage states and the step's combination are compiled (wmm.simulation.step_arithmetic),
     numpy's arithmetic bit for bit."""
-    from wmm.simulation.rk4_kernel import rk4_combine, rk4_stage
+    from wmm.simulation.step_arithmetic import rk4_combine, rk4_stage
 
     per_sample = round(options.sample_dt / options.rk4_step)
     h, y = options.rk4_step, y0.copy()

@@ -1,4 +1,5 @@
-"""Classical RK4's per-step arithmetic and the state's divergence check, compiled (numba).
+"""The simulation loop's own per-step arithmetic, compiled (numba): classical RK4's stage
+states and combination, the state's divergence check, the step extremes' fold.
 
 One RK4 step from y with step h and stages k₁ … k₄ (wmm.simulation.simulate._rk4_steps):
 
@@ -10,6 +11,10 @@ order, no fused multiply-add), so the states are numpy's bit for bit. Every stat
 array: the caches keep Terms whose q, v are views of it.
 
 The divergence check: every |y_i| ≤ bound, False for a NaN (as ``np.abs(y).max() <= bound``).
+
+The fold of a step's record row into the extremes so far, in place: low = np.minimum(low, row),
+high = np.maximum(high, row) with numpy's semantics (a NaN on either side wins; of two equal
+values, ±0 included, the row's).
 """
 
 from __future__ import annotations
@@ -44,3 +49,13 @@ def within_bound(y: np.ndarray, bound: float) -> bool:
         if not abs(y[i]) <= bound:
             return False
     return True
+
+
+@njit(cache=True)
+def fold_extremes(low: np.ndarray, high: np.ndarray, row: np.ndarray) -> None:
+    """low = np.minimum(low, row), high = np.maximum(high, row), in place."""
+    for i in range(len(row)):
+        if not (low[i] < row[i] or low[i] != low[i]):
+            low[i] = row[i]
+        if not (high[i] > row[i] or high[i] != high[i]):
+            high[i] = row[i]
