@@ -81,15 +81,23 @@ def test_rk4_agrees_with_dop853(robot: wmm.Robot) -> None:
 def test_extremes_are_taken_over_every_step(robot: wmm.Robot, compiled: bool) -> None:
     """RK4 sampled every 25 steps: SimulationResult.extremes equal the minima and maxima of the
     same run sampled at every step (the same steps, so to 1e-12), and they exceed the sparse
-    samples' peak torque (the samples miss the peak)."""
+    samples' peak torque (the samples miss the peak). Two records of the caller's, one with
+    two axes and one a list, are laid out in the rows as they are returned (closed form of t)."""
     scenario = load_scenario(None, robot)
     q0 = scenario.start_configuration(robot)
     dense = replace(scenario.options, t_final=4.0, method="rk4", rk4_step=0.004,
                     sample_dt=0.004)
-    every = simulate(robot, scenario.apf(), q0, options=dense, compiled=compiled)
+    recorders = {"grid": lambda robot, terms, tau, t: np.array([[t, 2 * t], [3 * t, -t]]),
+                 "pair": lambda robot, terms, tau, t: [t, -t]}
+    every = simulate(robot, scenario.apf(), q0, options=dense, compiled=compiled,
+                     recorders=recorders)
     sparse = simulate(robot, scenario.apf(), q0, options=replace(dense, sample_dt=0.1),
-                      compiled=compiled)
+                      compiled=compiled, recorders=recorders)
     assert sparse.steps == every.steps == 1000
+    t = every.arrays["t"]
+    grid = np.stack(([t, 2 * t], [3 * t, -t])).transpose(2, 0, 1)
+    assert np.array_equal(every.arrays["grid"], grid)
+    assert np.array_equal(every.arrays["pair"], np.stack((t, -t), axis=1))
     for name, values in every.arrays.items():
         truth = np.stack((values.min(axis=0), values.max(axis=0)))
         np.testing.assert_allclose(sparse.extremes[name], truth, atol=1e-12, rtol=0,
