@@ -367,29 +367,22 @@ def _ground_wrenches(robot: Robot, q: np.ndarray, momentum_rate: np.ndarray, com
 def tipping_test(robot: Robot) -> Callable[[Terms, np.ndarray], float]:
     """The tip margin (m) at one state under τ, (terms, τ) ↦ margin: contact_history's, from the
     state's own Terms (v̇ by reduced_acceleration, ḣ_G by one Pinocchio call on a Data of its
-    own), in Python floats — the same formulas (F = ḣ_lin − m g, the horizontal n_ō, the ZMP in
-    the platform frame, the least edge distance), equal to it to rounding: a run's stop at a
-    tip-over (SimulationOptions.stop_on_tip), at every sample."""
+    own), the arithmetic after it compiled (wmm.dynamics.tip_margin_kernel) — the same formulas
+    (F = ḣ_lin − m g, the horizontal n_ō, the ZMP in the platform frame, the least edge
+    distance), equal to it to rounding: a run's stop at a tip-over
+    (SimulationOptions.stop_on_tip), at every sample."""
+    from wmm.dynamics.tip_margin_kernel import tip_margin
+
     support, model, data = robot_support(robot), robot.model, robot.model.createData()
     normals, offsets = support.edges
-    edges = tuple(zip(normals[:, 0].tolist(), normals[:, 1].tolist(), offsets.tolist(),
-                      strict=True))
-    gx, gy, gz = (pin.computeTotalMass(model) * model.gravity.linear).tolist()
-    variation, floor = pin.computeCentroidalMomentumTimeVariation, support.floor
+    edges = np.ascontiguousarray(np.column_stack((normals[:, :2], offsets)), dtype=float)
+    weight = np.ascontiguousarray(pin.computeTotalMass(model) * model.gravity.linear, dtype=float)
+    variation, floor = pin.computeCentroidalMomentumTimeVariation, float(support.floor)
 
     def margin(terms: Terms, tau: np.ndarray) -> float:
         qddot = configuration_acceleration(robot, terms, reduced_acceleration(robot, terms, tau))
-        rate = variation(model, data, terms.q, terms.qdot, qddot).vector.tolist()
-        cx, cy, cz = data.com[0].tolist()
-        x, y, phi = terms.q.tolist()[:3]
-        fx, fy, fz = rate[0] - gx, rate[1] - gy, rate[2] - gz
-        if not fz > 0:
-            return -math.inf
-        ax, ay, az = cx - x, cy - y, cz - floor
-        nx, ny = rate[3] + ay * fz - az * fy, rate[4] + az * fx - ax * fz
-        cos, sin = math.cos(phi), math.sin(phi)
-        px, py = (cos * -ny + sin * nx) / fz, (-sin * -ny + cos * nx) / fz
-        return min(ux * px + uy * py - c for ux, uy, c in edges)
+        rate = variation(model, data, terms.q, terms.qdot, qddot).vector
+        return float(tip_margin(rate, data.com[0], terms.q, weight, floor, edges))
 
     return margin
 
