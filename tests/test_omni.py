@@ -111,6 +111,15 @@ def test_null_space_its_rate_and_the_input(pro: wmm.Robot, states) -> None:
         assert abs(tau[:4] @ spin) < TOL
 
 
+def test_the_shared_constraint_and_input_are_its_own_read_only(pro: wmm.Robot, states) -> None:
+    """constraint_and_input (the records' read-only A and B) on the omni base: its no rows and
+    its B, not the axle's wheel rows of Robot."""
+    for q, _ in states:
+        A, B = pro.constraint_and_input(q)
+        assert A.shape == (0, pro.nv) and not A.flags.writeable and not B.flags.writeable
+        np.testing.assert_array_equal(B, pro.input_matrix(q))
+
+
 def test_mass_matrix_coriolis_and_task_jacobian(pro: wmm.Robot, states) -> None:
     for q, v in states:
         M = pro.mass_matrix(q)

@@ -64,20 +64,20 @@ def test_wheel_jacobians_are_pinocchio_s_full_pass_bit_for_bit(robot: wmm.Robot)
 
 
 def test_shared_matrices_are_read_only_and_the_copies_are_the_callers(robot: wmm.Robot) -> None:
-    """_constraint_and_input's A and B (the records') are constraint_matrix's and input_matrix's
+    """constraint_and_input's A and B (the records') are constraint_matrix's and input_matrix's
     values, read-only; the public methods' copies can be written without changing them."""
     q = robot.random_configuration(np.random.default_rng(14))
     A, B = robot.constraint_matrix(q), robot.input_matrix(q)
-    shared_A, shared_B = robot._constraint_and_input(q)
+    shared_A, shared_B = robot.constraint_and_input(q)
     np.testing.assert_array_equal(shared_A, A)
     np.testing.assert_array_equal(shared_B, B)
     assert not shared_A.flags.writeable and not shared_B.flags.writeable
     A[...], B[...] = np.nan, np.nan
     np.testing.assert_array_equal(robot.constraint_matrix(q), shared_A)
     np.testing.assert_array_equal(robot.input_matrix(q), shared_B)
-    assert robot._constraint_and_input(q)[0] is shared_A
+    assert robot.constraint_and_input(q)[0] is shared_A
     other = robot.random_configuration(np.random.default_rng(15))
-    np.testing.assert_array_equal(robot._constraint_and_input(other)[0], _readable(robot, other)[0])
+    np.testing.assert_array_equal(robot.constraint_and_input(other)[0], _readable(robot, other)[0])
 
 
 def test_wheel_speeds_are_the_numpy_formulation_bit_for_bit(robot: wmm.Robot) -> None:

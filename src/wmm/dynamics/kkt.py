@@ -96,7 +96,7 @@ def multiplier(robot: Robot, terms: Terms, tau: np.ndarray) -> float | np.ndarra
     if m == 0:
         return np.zeros(0)
     q, kernel = terms.q, multiplier_kernel()
-    lam, info = kernel.multiplier_values(kernel.DPOSV, *robot._constraint_and_input(q),
+    lam, info = kernel.multiplier_values(kernel.DPOSV, *robot.constraint_and_input(q),
                                          np.asarray(tau, dtype=float), terms.S, terms.M, terms.h,
                                          terms.reduced_mass, terms.reduced_bias,
                                          robot.reduced_input)

@@ -70,6 +70,13 @@ class OmniRobot(Robot):
         self._vector(q, self.nq, "q")
         return np.zeros((0, self.nv))
 
+    def constraint_and_input(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A(q) (no rows) and B(q), read-only (Robot.constraint_and_input's contract)."""
+        A, B = self.constraint_matrix(q), self.input_matrix(q)
+        A.setflags(write=False)
+        B.setflags(write=False)
+        return A, B
+
     def constraint_matrix_rate(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Ȧ: no rows."""
         self._vector(q, self.nq, "q")

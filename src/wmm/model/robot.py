@@ -334,13 +334,13 @@ class Robot:
         """A(q), m × n, from Pinocchio: the lateral velocity of the axle midpoint P (eq. 1–2);
         with wheel joints also each wheel's rolling row e_f · v_w − r e_l · ω_w (wmm.model.base;
         the rows from the wheel Jacobians: wmm.model.wheel_rows)."""
-        return self._constraint_and_input(q)[0].copy()
+        return self.constraint_and_input(q)[0].copy()
 
-    def _constraint_and_input(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Robot's own A(q) and B(q) (constraint_matrix, input_matrix), read-only and shared:
-        both from one pass over the wheel Jacobians, the last q's kept (a step's residual and
-        its λ read them at one q). For callers that only read them and that check
-        ``n_constraints`` first (OmniRobot has no rows, and its own input_matrix)."""
+    def constraint_and_input(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A(q) and B(q) (constraint_matrix, input_matrix) read-only, the robot's own and
+        shared with the next caller at the same q (no copies: for callers that only read them,
+        as a step's residual and its λ records): both from one pass over the wheel Jacobians,
+        the last q's kept."""
         q = self._vector(q, self._terms_shapes[0][0], "q")
         key = q.tobytes()
         cached = self._constraint_cache
@@ -359,7 +359,7 @@ class Robot:
     @cached_property
     def _wheel_row_layout(self) -> tuple[tuple[int, int], float, bool]:
         """A's shape (m, n), the wheel radius and whether the wheels are joints (their rolling
-        rows in A, B's wheel columns constant): _constraint_and_input's constants."""
+        rows in A, B's wheel columns constant): constraint_and_input's constants."""
         return (self.n_constraints, self.nv), self.axle.wheel_radius, bool(self.wheel_indices)
 
     def constraint_matrix_rate(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -379,7 +379,7 @@ class Robot:
 
         Massless wheels: a wheel column is the wheel force's J_wᵀ e_f / r (wmm.model.wheel_rows).
         Wheel joints: the constant column σ_w e_ψw (the torque on the wheel joint)."""
-        return self._constraint_and_input(q)[1].copy()
+        return self.constraint_and_input(q)[1].copy()
 
     def reduced_input_matrix(self) -> np.ndarray:
         """Sᵀ B: constant for a differential drive (proof in wmm.model.base)."""

@@ -130,7 +130,7 @@ def constraint_residual(robot: Robot, terms: Terms) -> float:
     reads it too)."""
     if robot.n_constraints == 0:
         return 0.0
-    return float(multiplier_kernel().residual_value(robot._constraint_and_input(terms.q)[0],
+    return float(multiplier_kernel().residual_value(robot.constraint_and_input(terms.q)[0],
                                                     terms.qdot))
 
 
