@@ -3,7 +3,7 @@
 ``screen``: every pair's reach and whether the bound from the reference state rules every pair
 out (wmm.control.barrier_kernels ``distance_screen``), its fixed arrays in three flat buffers
 (wmm.flat_buffers: a few arguments keep numba's call cheap). ``distance_rows``: the pairs'
-gradients and rates (wmm.world.proximity's ``_pair_rows``, from their measurements and the
+gradients and rates (wmm.world.proximity's ``gather_pair_rows``, from their measurements and the
 world-frame J) and the rows of the measure (wmm.control.barrier_kernels ``near_rows``: h,
 ∂h/∂q·S, the drift nᵀ p̈ at v̇ = 0, ∂h/∂t; the math: wmm.control.distance_barrier), without a
 Python array in between.
@@ -15,7 +15,7 @@ from numba import njit
 
 from wmm.control.barrier_kernels import distance_screen, near_rows
 from wmm.flat_buffers import block
-from wmm.world.proximity import _pair_rows
+from wmm.world.proximity import gather_pair_rows
 
 RADIUS, STARTS, DRIFTS, CONSTANTS, JOINTS, JOINT_OF_PAIR, OBSTACLE_OF_PAIR, MOVING, DRIFTING, \
     OBSTACLE_SPEED, POSITIONS = range(11)
@@ -51,8 +51,8 @@ def distance_rows(carried, J, S, slots, chosen, distance, normal, body_point, ob
                   velocity, obstacle_of_pair, sphere, centres, joint_of_pair, placements,
                   velocities, accelerations, margin, h, dh, drift, rate):
     """The rows k = chosen[m] of h, dh, drift, rate: ``near_rows`` of the pairs' rows that
-    ``_pair_rows`` gathers (its arguments: ObstacleDistances.row_arguments)."""
-    distances, normals, points, _, _, gradients, rates = _pair_rows(
+    ``gather_pair_rows`` gathers (its arguments: ObstacleDistances.row_arguments)."""
+    distances, normals, points, _, _, gradients, rates = gather_pair_rows(
         carried, J, S, slots, chosen, distance, normal, body_point, obstacle_point, velocity,
         obstacle_of_pair)
     near_rows(chosen, distances, normals, points, sphere, centres, gradients, rates,

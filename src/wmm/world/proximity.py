@@ -23,7 +23,7 @@ Lipschitz, its gradient jumps there.
 
 From Pinocchio's world-frame J of the state (computed once), the pairs' joint Jacobians J S
 (one per carrying joint), point Jacobians, gradients and rates are one compiled call
-(``_pair_rows``), as arrays (``pair_rows``), as one Proximity per pair (``proximities``), or
+(``gather_pair_rows``), as arrays (``pair_rows``), as one Proximity per pair (``proximities``), or
 inside a caller's compiled call from their arguments (``row_arguments``: the distance
 barriers' rows, wmm.control.distance_kernel).
 
@@ -144,8 +144,8 @@ def _joint_jacobians(carried, J, S):
 
 
 @njit(cache=True)
-def _pair_rows(carried, J, S, slots, chosen, distance, normal, body_point, obstacle_point,
-               velocity, obstacle_of_pair):
+def gather_pair_rows(carried, J, S, slots, chosen, distance, normal, body_point,
+                     obstacle_point, velocity, obstacle_of_pair):
     """The pairs ``chosen`` (indices into the per-pair arrays distance … obstacle_of_pair;
     ``velocity`` per obstacle) gathered in their order, with their J_p S, gradients and rates
     (``_joint_jacobians`` of the world-frame J, then ``_witness_jacobians``)."""
@@ -709,13 +709,13 @@ class ObstacleDistances:
     def _rows(self, q: np.ndarray, chosen: np.ndarray, null_space: np.ndarray | None = None
               ) -> PairRows:
         """The measured pairs ``chosen`` with their Jacobians and rates: one compiled call
-        (``_pair_rows``)."""
-        return PairRows(*_pair_rows(*self.row_arguments(q, chosen, null_space)))
+        (``gather_pair_rows``)."""
+        return PairRows(*gather_pair_rows(*self.row_arguments(q, chosen, null_space)))
 
     def row_arguments(self, q: np.ndarray, chosen: np.ndarray,
                       null_space: np.ndarray | None = None) -> tuple:
-        """``_pair_rows``' arguments for the measured pairs ``chosen`` at the last state placed
-        (q), from data.J (computed once per state): for a compiled caller that goes on from
+        """``gather_pair_rows``' arguments for the measured pairs ``chosen`` at the last state
+        placed (q), from data.J (computed once per state): for a compiled caller that goes on from
         their rows (wmm.control.distance_kernel); ``null_space``: S(q) if the caller has it."""
         if self._jacobians != self._state:
             key = q.tobytes()
