@@ -21,6 +21,7 @@ import pytest
 import wmm
 from wmm.model.base import AxleGeometry
 from wmm.model.robot import Robot, Terms
+from wmm.model.terms import LazyTerms
 from wmm.model.terms_kernel import axle_motion
 
 NAMES = ("paper", "tiago", "tiago_wheels", "tiago_pro", "skid_ur5", "omni_ur5", "rover_panda")
@@ -106,6 +107,23 @@ def test_later_terms_share_no_memory(robot: Robot) -> None:
     fields.append(robot._null_space_template)
     for i, field in enumerate(fields):
         assert not any(np.shares_memory(field, other) for other in fields[i + 1:])
+
+
+def test_gravity_is_computed_at_its_first_read_with_the_same_bits(robot: Robot) -> None:
+    """G is made at its first read (Terms.G), on a Data of its own: read after later terms and
+    other Pinocchio calls on the robot's Data, it is computeGeneralizedGravity at the Terms' q
+    on a fresh Data bit for bit, the same array at every read; LazyTerms reads it the same."""
+    (q, v), (q2, v2) = _states(robot, 2)
+    terms = robot.terms(q, v)
+    assert terms._gravity is None
+    robot.terms(q2, v2)
+    robot.task_jacobian_rate(q2, v2)
+    expected = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
+    assert np.array_equal(terms.G, expected)
+    assert terms.G is terms.G
+    lazy = LazyTerms(robot, q, v, 0.0)
+    assert np.array_equal(lazy.G, expected)
+    assert np.array_equal(lazy.M, terms.M)
 
 
 def test_the_compiled_axle_motion_is_the_axle_geometry_bit_for_bit() -> None:

@@ -483,9 +483,10 @@ class Robot:
     # ---- one pass for the simulator --------------------------------------------------------
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> Terms:
-        """M, h = M Ṡ v + C q̇ + G, G, X, J, Sᵀ M S and Sᵀ h at (q, v): four Pinocchio calls, no
+        """M, h = M Ṡ v + C q̇ + G, X, J, Sᵀ M S and Sᵀ h at (q, v): three Pinocchio calls, no
         differencing, with one compiled call before them for S, q̇ = S v and Ṡ v (on an axle;
-        _base_motion) and one after them for the products (wmm.model.terms_kernel).
+        _base_motion) and one after them for the products (wmm.model.terms_kernel). G is a
+        fourth call made at its first read (Terms.G, by _gravity_at: only the APF law reads it).
 
         This is the simulator's hot path: q and v are checked by ``_vector`` only when they are
         not already float vectors of their sizes, S is filled in place from a template, J is
@@ -502,13 +503,25 @@ class Robot:
         model, data, n = self.model, self.data, v_shape[0]
         M = pin.crba(model, data, q)
         h = pin.rnea(model, data, q, qdot, drift)
-        G = pin.computeGeneralizedGravity(model, data, q)
         X, J = np.empty(4), np.empty((4, n))
         reduced_mass, reduced_bias = np.empty((n, n)), np.empty(n)
         self._task_and_reduced(S, M, h,
                                pin.computeFrameJacobian(model, data, q, self.ee_id, _WORLD),
                                self._ee_position, q[_YAW], X, J, reduced_mass, reduced_bias)
-        return Terms(q, v, S, qdot, M, h, G, X, J, drift, reduced_mass, reduced_bias)
+        return Terms(q, v, S, qdot, M, h, self._gravity_at, X, J, drift, reduced_mass,
+                     reduced_bias)
+
+    @cached_property
+    def _gravity_at(self) -> Callable[[np.ndarray], np.ndarray]:
+        """q ↦ G(q), a new array: computeGeneralizedGravity on a Data of its own (Terms.G's
+        lazy read: the robot's Data may hold a later state's kinematics by then; G reads only q,
+        so the bits are those of the same call on the robot's Data)."""
+        model, data = self.model, self.model.createData()
+
+        def gravity_at(q: np.ndarray) -> np.ndarray:
+            return pin.computeGeneralizedGravity(model, data, q)
+
+        return gravity_at
 
     @cached_property
     def _terms_shapes(self) -> tuple[tuple[int], tuple[int]]:

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from wmm.model.robot import Robot
 
 
@@ -23,6 +25,9 @@ class Terms:
     """Everything one closed-loop step needs at (t, q, v), computed once (see Robot.terms).
 
     ``t`` is the time of the state; the simulator sets it (moving obstacles depend on it).
+    ``G`` is computed at its first read, by ``gravity_at(q)`` (Robot.terms: the generalized
+    gravity on a Data of its own, the same bits as on the robot's Data): only the APF law reads
+    it, so a run's tracking RHS makes no gravity pass.
     """
 
     q: np.ndarray
@@ -32,7 +37,8 @@ class Terms:
     M: np.ndarray
     h: np.ndarray
     """M Ṡ v + C q̇ + G: RNEA at q̈ = Ṡ v."""
-    G: np.ndarray
+    gravity_at: Callable[[np.ndarray], np.ndarray]
+    """q ↦ G(q), a new array at each call (G's first read calls it)."""
     X: np.ndarray
     J: np.ndarray
     drift: np.ndarray
@@ -42,9 +48,19 @@ class Terms:
     reduced_bias: np.ndarray
     """Sᵀ h."""
     t: float = 0.0
+    _gravity: np.ndarray | None = None
+    """G once read (None before)."""
+
+    @property
+    def G(self) -> np.ndarray:
+        """G(q), the generalized gravity: gravity_at(q) at the first read, the same array after."""
+        if self._gravity is None:
+            self._gravity = self.gravity_at(self.q)
+        return self._gravity
 
 
-_COMPUTED = ("S", "qdot", "M", "h", "G", "X", "J", "drift", "reduced_mass", "reduced_bias")
+_COMPUTED = ("S", "qdot", "M", "h", "gravity_at", "X", "J", "drift", "reduced_mass",
+             "reduced_bias")
 """The fields Robot.terms computes (Pinocchio's calls)."""
 
 
@@ -57,7 +73,7 @@ class LazyTerms(Terms):
 
     def __init__(self, robot: Robot, q: np.ndarray, v: np.ndarray, t: float):
         self._robot = robot
-        self.q, self.v, self.t = q, v, t
+        self.q, self.v, self.t, self._gravity = q, v, t, None
 
     def __getattr__(self, name: str) -> Any:
         """Called for an unset field only: computes every one of them, then answers."""
