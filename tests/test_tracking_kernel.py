@@ -15,7 +15,9 @@ from wmm import load_paper_robot
 from wmm.control.apf import APFController
 from wmm.control.tracking import STANDING_SPEED, TrackingController, TrackingGains
 from wmm.control.tracking_kernel import (
+    REFERENCE_ERROR_JOINTS,
     reference_ahead,
+    reference_error,
     reference_point,
     tracking_errors,
     tracking_torque,
@@ -203,3 +205,19 @@ def test_how_far_the_reference_is_ahead_is_the_readable_measure() -> None:
             v_ref[0] = rng.uniform(-STANDING_SPEED, STANDING_SPEED)
         ahead = reference_ahead(base, joints, v_ref, STANDING_SPEED)
         assert ahead == _readable_behind(base, joints, v_ref)
+
+
+def test_the_reference_error_is_numpys_bit_for_bit() -> None:
+    """hypot + Σ|e_θ| as numpy's np.hypot(e_x, e_y) + np.abs(e_θ).sum(), exactly (0 difference),
+    for every joint count it takes, magnitudes 1e-8 to 1e3 mixed so that another summation
+    order would show (it does at 8 joints, numpy's pairwise sum: checked too)."""
+    rng = np.random.default_rng(7)
+    for _ in range(20000):
+        n = int(rng.integers(0, REFERENCE_ERROR_JOINTS + 1))
+        joints = rng.standard_normal(n) * 10.0 ** rng.integers(-8, 4, n)
+        base = rng.standard_normal(3) * 10.0 ** rng.integers(-8, 3, 3)
+        assert reference_error(base, joints) == float(np.hypot(base[0], base[1]) +
+                                                      np.abs(joints).sum())
+    joints = rng.standard_normal((2000, REFERENCE_ERROR_JOINTS + 1)) * 10.0 ** rng.integers(
+        -8, 4, (2000, REFERENCE_ERROR_JOINTS + 1))
+    assert any(reference_error(np.zeros(3), row) != float(np.abs(row).sum()) for row in joints)

@@ -68,12 +68,14 @@ import numpy as np
 from wmm.control.apf import APFController
 from wmm.control.controller import Recorder
 from wmm.control.tracking_kernel import (
+    REFERENCE_ERROR_JOINTS,
     reference_ahead,
     reference_errors_at,
     reference_torque,
     tracking_energy,
     tracking_torque,
 )
+from wmm.control.tracking_kernel import reference_error as compiled_reference_error
 from wmm.model.robot import Robot, Terms
 from wmm.planning.reference import Reference
 from wmm.world.proximity import ObstacleDistances
@@ -274,9 +276,14 @@ class TrackingController:
 
 
     def recorders(self) -> dict[str, Recorder]:
-        """``clearance`` (with obstacles) and ``reference_error``: |P_ref − P| + |θ_ref − θ|."""
+        """``clearance`` (with obstacles) and ``reference_error``: |P_ref − P| + |θ_ref − θ|
+        (compiled up to REFERENCE_ERROR_JOINTS joints, numpy's numbers)."""
+        compiled = len(self._arm) <= REFERENCE_ERROR_JOINTS
+
         def reference_error(robot: Robot, terms: Terms, tau: np.ndarray, t: float) -> float:
             base, joints, _, _ = self._errors(terms)
+            if compiled:
+                return compiled_reference_error(base, joints)
             return float(np.hypot(base[0], base[1]) + np.abs(joints).sum())
 
         records: dict[str, Recorder] = {"reference_error": reference_error}

@@ -116,6 +116,21 @@ def tracking_energy(W, joints, v, v_ref, gains):
     return W + np.dot(0.5 * rate, rate) + np.dot(0.5 * gains[K_P] * joints, joints)
 
 
+REFERENCE_ERROR_JOINTS = 7
+"""The most joints ``reference_error`` sums as numpy does (numpy sums 8 or more pairwise)."""
+
+
+@njit(cache=True)
+def reference_error(base, joints):
+    """The record ``reference_error``, |P_ref − P| + Σ |e_θ|, as numpy's
+    np.hypot(base[0], base[1]) + np.abs(joints).sum() for at most REFERENCE_ERROR_JOINTS joints:
+    libm's hypot, and numpy's sum of fewer than 8 entries, in order from 0."""
+    total = 0.0
+    for value in joints:
+        total += abs(value)
+    return np.hypot(base[0], base[1]) + total
+
+
 @njit(cache=True)
 def tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_bias,
                     reduced_input_inverse):
