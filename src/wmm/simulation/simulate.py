@@ -36,6 +36,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
@@ -348,10 +349,15 @@ class _Recorder:
         """τ recorded at a sample (the compiled loop's table, or the readable ``tau`` record)."""
         if self.fast:
             return self.table[sample, 4:4 + self.n_reduced]
+        return self.records[sample, self._tau_columns]
+
+    @cached_property
+    def _tau_columns(self) -> slice:
+        """Where the readable ``tau`` record lies in ``records``' rows (laid out by then)."""
         start = 0
         for name, shape in self.layout:
             if name == "tau":
-                return self.records[sample, start:start + math.prod(shape)]
+                return slice(start, start + math.prod(shape))
             start += math.prod(shape)
         raise KeyError("tau")
 
