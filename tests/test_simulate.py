@@ -16,7 +16,7 @@ import pytest
 import wmm
 from wmm.output.results import time_to_goal
 from wmm.scenario.scenario import load_scenario
-from wmm.simulation.simulate import SimulationOptions, simulate
+from wmm.simulation.simulate import SimulationOptions, simulate, task_jacobian_measure
 from wmm.simulation.singularity import singularity_passages
 
 ARRAYS = {"t", "q", "v", "X", "tau", "V", "detJ", "residual", "wheel_speed"}
@@ -201,3 +201,12 @@ def test_a_run_ends_at_its_first_tipped_sample(robot: wmm.Robot, compiled: bool)
 def test_stop_on_tip_is_checked(robot: wmm.Robot) -> None:
     with pytest.raises(wmm.InputError, match="stop_on_tip must be true or false, got 1"):
         SimulationOptions(stop_on_tip=1)  # type: ignore[arg-type]
+
+
+def test_the_manipulability_is_numpys_square_root() -> None:
+    """√max(det(J Jᵀ), 0) with math's sqrt: numpy's np.sqrt's number exactly (both IEEE
+    correctly rounded), over random wide Jacobians and a rank-deficient one."""
+    rng = np.random.default_rng(3)
+    for J in [*rng.standard_normal((500, 6, 9)), np.zeros((6, 9))]:
+        want = float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+        assert task_jacobian_measure(J) == want

@@ -119,10 +119,11 @@ class SimulationOptions:
 
 
 def task_jacobian_measure(J: np.ndarray) -> float:
-    """det J if J is square, else the manipulability √det(J Jᵀ) (the record ``detJ``)."""
+    """det J if J is square, else the manipulability √det(J Jᵀ) (the record ``detJ``; math's
+    sqrt, correctly rounded as numpy's, without a ufunc call on a scalar)."""
     if J.shape[0] == J.shape[1]:
         return float(np.linalg.det(J))
-    return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+    return math.sqrt(max(float(np.linalg.det(J @ J.T)), 0.0))
 
 
 def constraint_residual(robot: Robot, terms: Terms) -> float:
