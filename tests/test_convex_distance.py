@@ -17,13 +17,10 @@ import pinocchio as pin
 import pytest
 
 import wmm
-from wmm.world import convex_distance
 from wmm.world.convex_distance import (
-    BEYOND,
     CLEAR,
     CLEAR_SCRATCH,
     COLLIDING,
-    SOLVED,
     UNDECIDED,
     bounding_radius,
     pair_distances,
@@ -45,26 +42,20 @@ def _shape(kind: str, rng: np.random.Generator) -> coal.ShapeBase:
     return coal.Cylinder(rng.uniform(0.05, 0.5), rng.uniform(0.1, 1.5))
 
 
-def _arrays(shapes: list[coal.ShapeBase], placements: list[pin.SE3]) -> tuple[np.ndarray, ...]:
-    """(kinds, sizes, bounds, placements) of the compiled path."""
-    parameters = [shape_parameters(s) for s in shapes]
-    kinds = np.array([p[0] for p in parameters])  # type: ignore[index]
-    sizes = np.array([p[1] for p in parameters])  # type: ignore[index]
-    bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
-    return kinds, sizes, bounds, np.array([p.homogeneous for p in placements])
-
-
 def _solve(shapes: list[coal.ShapeBase], placements: list[pin.SE3],
            reach: float = np.inf) -> dict[str, np.ndarray]:
     """pair_distances over the pairs (shapes[2m], shapes[2m+1]), bounding radii from
     convex_distance.bounding_radius."""
-    kinds, sizes, bounds, placed = _arrays(shapes, placements)
+    parameters = [shape_parameters(s) for s in shapes]
+    kinds = np.array([p[0] for p in parameters])  # type: ignore[index]
+    sizes = np.array([p[1] for p in parameters])  # type: ignore[index]
     count = len(shapes) // 2
     out = {"distance": np.empty(count), "normal": np.empty((count, 3)),
            "first": np.empty((count, 3)), "second": np.empty((count, 3)),
            "exact": np.zeros(count, dtype=bool), "unsolved": np.zeros(count, dtype=bool)}
+    bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
     left, least = pair_distances(
-        kinds, sizes, bounds, placed,
+        kinds, sizes, bounds, np.array([p.homogeneous for p in placements]),
         np.arange(0, 2 * count, 2), np.arange(1, 2 * count, 2), np.full(count, reach), False,
         out["distance"], out["normal"], out["first"], out["second"], out["exact"],
         out["unsolved"], GJK_TOLERANCE)
@@ -180,7 +171,11 @@ def _coal_distance(a: coal.ShapeBase, pa: pin.SE3, b: coal.ShapeBase, pb: pin.SE
 def _pair_outcome(a: coal.ShapeBase, pa: pin.SE3, b: coal.ShapeBase, pb: pin.SE3,
                   margin: float, band: float, scratch: np.ndarray | None = None) -> int:
     """pairs_clear of the one pair (a, b) (a fresh zero scratch unless given)."""
-    return pairs_clear(*_arrays([a, b], [pa, pb]),
+    parameters = [shape_parameters(a), shape_parameters(b)]
+    kinds = np.array([kind for kind, _ in parameters])  # type: ignore[misc]
+    sizes = np.array([size for _, size in parameters])  # type: ignore[misc]
+    bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
+    return pairs_clear(kinds, sizes, bounds, np.array([pa.homogeneous, pb.homogeneous]),
                        np.array([0]), np.array([1]), margin, band, GJK_TOLERANCE,
                        np.zeros(CLEAR_SCRATCH) if scratch is None else scratch)
 
@@ -202,92 +197,6 @@ def test_pairs_clear_decides_beyond_its_band(random_pairs: tuple[list, list, dic
         assert _pair_outcome(*pair, rho + 2 * band, band) == COLLIDING
         assert _pair_outcome(*pair, rho, band) == UNDECIDED
     assert penetrating >= 10
-
-
-def _gjk_clear(kinds: np.ndarray, sizes: np.ndarray, bounds: np.ndarray, placed: np.ndarray,
-               first: np.ndarray, second: np.ndarray, margin: float, band: float) -> int:
-    """The readable formulation the culls must leave alone: per pair the first's bounding ball
-    against the second shape, else GJK decides (CLEAR, COLLIDING at the first colliding pair,
-    else UNDECIDED)."""
-    simplex, weights, undecided = np.zeros((3, 4, 3)), np.zeros((2, 4)), False
-    for i, j in zip(first, second, strict=True):
-        bound = convex_distance._ball_lower_bound(kinds, sizes, bounds, placed, i, j)
-        if bound > 0.0 and bound >= margin + band:
-            continue
-        radii = sum(sizes[k, 0] if kinds[k] == convex_distance.SPHERE else 0.0 for k in (i, j))
-        outcome, delta, *_ = convex_distance.gjk(
-            kinds, sizes, placed, i, j, margin + band + radii, GJK_TOLERANCE, simplex[0],
-            simplex[1], simplex[2], weights[0], weights[1])
-        if (outcome == BEYOND and delta > 0.0) or (outcome == SOLVED
-                                                   and delta - radii >= margin + band):
-            continue
-        if outcome == SOLVED and delta - radii < margin - band:
-            return COLLIDING
-        undecided = True
-    return UNDECIDED if undecided else CLEAR
-
-
-def test_the_culls_are_lower_bounds(random_pairs: tuple[list, list, dict]) -> None:
-    """Both bounding balls against the other shape and the slabs of both shapes' axes are at
-    most the measured ρ (+1e-12 m: the measured ρ is ‖v‖, at least the distance) wherever it is
-    measured; the best of them is within 1e-12 m of ρ for a sphere's ball (exact there) and
-    decides ρ ≥ ρ/2 on most pairs where the first ball does not."""
-    shapes, placements, out = random_pairs
-    kinds, sizes, bounds, placed = _arrays(shapes, placements)
-    left, decided = 0, 0
-    for m in np.flatnonzero(~out["unsolved"]):
-        i, j, rho = 2 * m, 2 * m + 1, out["distance"][m]
-        balls = [convex_distance._ball_lower_bound(kinds, sizes, bounds, placed, *p)
-                 for p in ((i, j), (j, i))]
-        slabs = [convex_distance._axes_lower_bound(kinds, sizes, placed, *p)
-                 for p in ((i, j), (j, i))]
-        assert max(balls + slabs) <= rho + 1e-12
-        if kinds[j] == convex_distance.SPHERE:
-            assert balls[1] == pytest.approx(rho, abs=1e-12)
-        if balls[0] < 0.5 * rho:
-            left += 1
-            decided += max(balls[1:] + slabs) >= 0.5 * rho
-    assert left >= 20 and decided >= 0.9 * left  # measured: 23 of 23
-
-
-def test_two_facing_boxes_slab_is_their_distance() -> None:
-    """Closed form: boxes of half extents (0.5, 0.2, 0.3) and (0.1, 0.4, 0.2), both axis
-    aligned, centres 1.0 m apart along x (0.1 along y): ρ = 1.0 − 0.5 − 0.1 = 0.4, the x
-    slab of either."""
-    shapes = [coal.Box(1.0, 0.4, 0.6), coal.Box(0.2, 0.8, 0.4)]  # full sides
-    kinds, sizes, _, placed = _arrays(
-        shapes, [pin.SE3(np.eye(3), np.zeros(3)), pin.SE3(np.eye(3), np.array([1.0, 0.1, 0.0]))])
-    for i, j in ((0, 1), (1, 0)):
-        assert convex_distance._axes_lower_bound(kinds, sizes, placed, i, j) == pytest.approx(
-            0.4, abs=1e-15)
-
-
-def test_pairs_clear_answers_as_gjk_alone(random_pairs: tuple[list, list, dict]) -> None:
-    """Bit-identical outcomes to the formulation without the extra culls (``_gjk_clear``):
-    each pair alone at margins about its ρ and fixed ones (negative too), and random sets of
-    six pairs (which pair collides first matters) at the planners' margins."""
-    shapes, placements, out = random_pairs
-    kinds, sizes, bounds, placed = _arrays(shapes, placements)
-    band, rng, scratch = 1e-5, np.random.default_rng(5), np.zeros(CLEAR_SCRATCH)
-    count = len(shapes) // 2
-    for m in range(count):
-        rho = out["distance"][m] if out["exact"][m] else 0.0
-        for margin in (rho - 2 * band, rho, rho + 2 * band, rho - 1e-12 - band, -0.1, 0.0,
-                       0.05, 0.1, 0.3):
-            pair = np.array([2 * m]), np.array([2 * m + 1])
-            assert (pairs_clear(kinds, sizes, bounds, placed, *pair, margin, band,
-                                GJK_TOLERANCE, scratch)
-                    == _gjk_clear(kinds, sizes, bounds, placed, *pair, margin, band))
-    outcomes = set()
-    for _ in range(400):
-        chosen = rng.choice(count, 6, replace=False)
-        pair = 2 * chosen, 2 * chosen + 1
-        for margin in (0.05, 0.1, 0.3):
-            expected = _gjk_clear(kinds, sizes, bounds, placed, *pair, margin, band)
-            assert pairs_clear(kinds, sizes, bounds, placed, *pair, margin, band,
-                               GJK_TOLERANCE, scratch) == expected
-            outcomes.add(expected)
-    assert outcomes == {CLEAR, COLLIDING, UNDECIDED}
 
 
 def test_pairs_clear_keeps_nothing_in_its_scratch(random_pairs: tuple[list, list, dict]) -> None:

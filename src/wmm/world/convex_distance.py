@@ -348,10 +348,6 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
 
 CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
 """``pairs_clear`` outcomes."""
-CULL_ROUNDING = 1e-12
-"""m above margin + band from which ``pairs_clear``'s extra lower bounds cull a pair: thousands
-of times their roundings and GJK's (a few operations on coordinates of metres, 2⁻⁵³ relative),
-so a culled pair is one GJK would have found clear."""
 CLEAR_SCRATCH = 3 * 4 * 3 + 2 * 4
 """Length of ``pairs_clear``'s scratch: GJK's simplex (w, a, b: 4 × 3 each), weights, trial."""
 
@@ -382,96 +378,23 @@ def _ball_lower_bound(kinds, sizes, bounds, placements, i, j):
 
 
 @njit(cache=True)
-def _extent(kinds, sizes, placements, index, dx, dy, dz):
-    """max over shape ``index`` of dᵀ(x − t) for the world direction d: with u = Rᵀd, box
-    |u_x| a + |u_y| b + |u_z| c, cylinder r ‖u_xy‖ + h |u_z|, sphere r (d a unit vector)."""
-    ux = placements[index, 0, 0] * dx + placements[index, 1, 0] * dy + placements[index, 2, 0] * dz
-    uy = placements[index, 0, 1] * dx + placements[index, 1, 1] * dy + placements[index, 2, 1] * dz
-    uz = placements[index, 0, 2] * dx + placements[index, 1, 2] * dy + placements[index, 2, 2] * dz
-    a, b, c = sizes[index, 0], sizes[index, 1], sizes[index, 2]
-    if kinds[index] == BOX:
-        return abs(ux) * a + abs(uy) * b + abs(uz) * c
-    if kinds[index] == CYLINDER:
-        return a * math.sqrt(ux * ux + uy * uy) + b * abs(uz)
-    return a
-
-
-@njit(cache=True)
-def _axes_lower_bound(kinds, sizes, placements, i, j):
-    """max over the axes d of shape j of the slab gap |dᵀ(t_i − t_j)| − e_i(d) − e_j(d) ≤ ρ
-    (e: ``_extent``; the shapes lie in their slabs, so every point pair is at least the gap
-    apart along the unit d): a box's three face normals; a cylinder's axis and the radial
-    direction towards t_i (its rim's extent r there); a sphere none (−∞: its bounding ball
-    is itself)."""
-    dx = placements[i, 0, 3] - placements[j, 0, 3]
-    dy = placements[i, 1, 3] - placements[j, 1, 3]
-    dz = placements[i, 2, 3] - placements[j, 2, 3]
-    best = -np.inf
-    if kinds[j] == BOX:
-        for k in range(3):
-            ex, ey, ez = placements[j, 0, k], placements[j, 1, k], placements[j, 2, k]
-            gap = (abs(ex * dx + ey * dy + ez * dz) - sizes[j, k]
-                   - _extent(kinds, sizes, placements, i, ex, ey, ez))
-            best = max(best, gap)
-    elif kinds[j] == CYLINDER:
-        ex, ey, ez = placements[j, 0, 2], placements[j, 1, 2], placements[j, 2, 2]
-        best = (abs(ex * dx + ey * dy + ez * dz) - sizes[j, 1]
-                - _extent(kinds, sizes, placements, i, ex, ey, ez))
-        ux = placements[j, 0, 0] * dx + placements[j, 1, 0] * dy + placements[j, 2, 0] * dz
-        uy = placements[j, 0, 1] * dx + placements[j, 1, 1] * dy + placements[j, 2, 1] * dz
-        radial = math.sqrt(ux * ux + uy * uy)
-        if radial > 0.0:
-            ux, uy = ux / radial, uy / radial
-            gap = radial - sizes[j, 0] - _extent(
-                kinds, sizes, placements, i,
-                placements[j, 0, 0] * ux + placements[j, 0, 1] * uy,
-                placements[j, 1, 0] * ux + placements[j, 1, 1] * uy,
-                placements[j, 2, 0] * ux + placements[j, 2, 1] * uy)
-            best = max(best, gap)
-    return best
-
-
-@njit(cache=True)
-def _culled(kinds, sizes, bounds, placements, i, j, threshold):
-    """Whether a lower bound of ρ shows ρ ≥ threshold: the first's bounding ball against the
-    second shape (``_ball_lower_bound``) from ``threshold``; else, from threshold +
-    CULL_ROUNDING, the second's ball against the first shape, the slabs of the first's
-    axes, of the second's (``_axes_lower_bound``) — where GJK would have found the pair clear
-    too (see ``pairs_clear``); the extra bounds only for a positive threshold."""
-    bound = _ball_lower_bound(kinds, sizes, bounds, placements, i, j)
-    if bound > 0.0 and bound >= threshold:
-        return True
-    if threshold <= 0.0:
-        return False
-    safe = threshold + CULL_ROUNDING
-    return (_ball_lower_bound(kinds, sizes, bounds, placements, j, i) >= safe
-            or _axes_lower_bound(kinds, sizes, placements, j, i) >= safe
-            or _axes_lower_bound(kinds, sizes, placements, i, j) >= safe)
-
-
-@njit(cache=True)
 def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, tolerance,
                 scratch):
     """Whether every pair k (shapes first[k], second[k]) is at least ``margin`` apart, decided
     where the compiled ρ is more than ``band`` from it: CLEAR when every pair is shown
-    ρ ≥ margin + band (by a lower bound of ``_culled``, a separating plane or GJK's ρ),
-    COLLIDING at the first pair with ρ < margin − band, else UNDECIDED (a pair within the
-    band, or unsolved: touching, penetrating, see ``gjk``) — another test decides then.
-    ``scratch``: GJK's work, CLEAR_SCRATCH long (no allocation per call; ``gjk`` overwrites
-    it before reading).
-
-    The outcomes are GJK's alone (the culls only save its work): a pair ``_culled`` by more
-    than its bounding ball has ρ ≥ margin + band + CULL_ROUNDING − (its roundings) > margin +
-    band > 0, and there GJK ends BEYOND (δ ≥ its cutoff margin + band + r_A + r_B > 0) or
-    SOLVED with δ = ‖v‖ ≥ min ‖M‖ (v ∈ M, to a rounding) — clear both ways; its other ends
-    need the cores within CONTACT, overlapping, or 200 steps (measured ≤ 32)."""
+    ρ ≥ margin + band (by the first's bounding ball against the second shape, a separating
+    plane or GJK's ρ), COLLIDING at the
+    first pair with ρ < margin − band, else UNDECIDED (a pair within the band, or unsolved:
+    touching, penetrating, see ``gjk``) — another test decides then. ``scratch``: GJK's
+    work, CLEAR_SCRATCH long (no allocation per call; ``gjk`` overwrites it before reading)."""
     w, a, b = scratch[0:12].reshape((4, 3)), scratch[12:24].reshape((4, 3)), \
         scratch[24:36].reshape((4, 3))
     weights, trial = scratch[36:40], scratch[40:44]
     undecided = False
     for k in range(len(first)):
         i, j = first[k], second[k]
-        if _culled(kinds, sizes, bounds, placements, i, j, margin + band):
+        bound = _ball_lower_bound(kinds, sizes, bounds, placements, i, j)
+        if bound > 0.0 and bound >= margin + band:  # (≤ 0: penetration, ρ may be below it)
             continue
         radii = _radius(kinds, sizes, i) + _radius(kinds, sizes, j)
         outcome, delta, _, _, _, _, _, _ = gjk(kinds, sizes, placements, i, j,
