@@ -19,7 +19,6 @@ import pytest
 import wmm
 from wmm.world.convex_distance import (
     CLEAR,
-    CLEAR_SCRATCH,
     COLLIDING,
     UNDECIDED,
     bounding_radius,
@@ -169,15 +168,15 @@ def _coal_distance(a: coal.ShapeBase, pa: pin.SE3, b: coal.ShapeBase, pb: pin.SE
 
 
 def _pair_outcome(a: coal.ShapeBase, pa: pin.SE3, b: coal.ShapeBase, pb: pin.SE3,
-                  margin: float, band: float, scratch: np.ndarray | None = None) -> int:
-    """pairs_clear of the one pair (a, b) (a fresh zero scratch unless given)."""
+                  margin: float, band: float) -> int:
+    """pairs_clear of the one pair (a, b)."""
     parameters = [shape_parameters(a), shape_parameters(b)]
     kinds = np.array([kind for kind, _ in parameters])  # type: ignore[misc]
     sizes = np.array([size for _, size in parameters])  # type: ignore[misc]
     bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
     return pairs_clear(kinds, sizes, bounds, np.array([pa.homogeneous, pb.homogeneous]),
                        np.array([0]), np.array([1]), margin, band, GJK_TOLERANCE,
-                       np.zeros(CLEAR_SCRATCH) if scratch is None else scratch)
+                       np.zeros((3, 4, 3)))
 
 
 def test_pairs_clear_decides_beyond_its_band(random_pairs: tuple[list, list, dict]) -> None:
@@ -197,19 +196,6 @@ def test_pairs_clear_decides_beyond_its_band(random_pairs: tuple[list, list, dic
         assert _pair_outcome(*pair, rho + 2 * band, band) == COLLIDING
         assert _pair_outcome(*pair, rho, band) == UNDECIDED
     assert penetrating >= 10
-
-
-def test_pairs_clear_keeps_nothing_in_its_scratch(random_pairs: tuple[list, list, dict]) -> None:
-    """The scratch is GJK's work only: one scratch reused over every pair and margin, first
-    filled with NaN, gives the outcomes of a fresh zero scratch at each call."""
-    shapes, placements, _ = random_pairs
-    band, reused = 1e-5, np.full(CLEAR_SCRATCH, np.nan)
-    for m in range(len(shapes) // 2):
-        pair = shapes[2 * m], placements[2 * m], shapes[2 * m + 1], placements[2 * m + 1]
-        rho = _coal_distance(*pair)
-        for margin in (rho - 2 * band, rho, rho + 2 * band, 0.5 * rho, 2.0 * rho + 0.1):
-            assert (_pair_outcome(*pair, margin, band, reused)
-                    == _pair_outcome(*pair, margin, band))
 
 
 def test_degenerate_pairs_are_exact() -> None:

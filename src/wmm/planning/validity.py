@@ -47,7 +47,7 @@ from wmm.dynamics.contact import MARGIN_ROUNDING, robot_support, static_margin
 from wmm.model.robot import Robot
 from wmm.planning.base_motion import base_motion
 from wmm.planning.configurations import Configurations, place
-from wmm.world.convex_distance import CLEAR, CLEAR_SCRATCH, COLLIDING, pairs_clear
+from wmm.world.convex_distance import CLEAR, COLLIDING, pairs_clear
 from wmm.world.proximity import GJK_TOLERANCE, ObstacleDistances
 
 CLEARANCE_BAND = 1e-5
@@ -247,7 +247,7 @@ class _Validity:
             ([p.homogeneous for p in model.jointPlacements], np.zeros((len(joints) + 2, 4, 4)),
              shapes.fixed, placements))
         self.matrices[:, 3] = (0.0, 0.0, 0.0, 1.0)
-        self.simplex = np.zeros(CLEAR_SCRATCH)
+        self.simplex = np.zeros((3, 4, 3))
         layout = Configurations(base_motion(robot), np.zeros(model.nq), list(robot.arm_indices))
         self.rows = np.zeros((1 + len(joints) + len(placements) + len(edges), 7))
         self.rows[0, :5] = (self.bound, margin, *layout.offset, float(layout.axle))

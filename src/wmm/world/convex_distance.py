@@ -348,8 +348,6 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
 
 CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
 """``pairs_clear`` outcomes."""
-CLEAR_SCRATCH = 3 * 4 * 3 + 2 * 4
-"""Length of ``pairs_clear``'s scratch: GJK's simplex (w, a, b: 4 × 3 each), weights, trial."""
 
 
 @njit(cache=True)
@@ -386,10 +384,9 @@ def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, t
     plane or GJK's ρ), COLLIDING at the
     first pair with ρ < margin − band, else UNDECIDED (a pair within the band, or unsolved:
     touching, penetrating, see ``gjk``) — another test decides then. ``scratch``: GJK's
-    work, CLEAR_SCRATCH long (no allocation per call; ``gjk`` overwrites it before reading)."""
-    w, a, b = scratch[0:12].reshape((4, 3)), scratch[12:24].reshape((4, 3)), \
-        scratch[24:36].reshape((4, 3))
-    weights, trial = scratch[36:40], scratch[40:44]
+    simplex, 3 × 4 × 3."""
+    w, a, b = scratch[0], scratch[1], scratch[2]
+    weights, trial = np.zeros(4), np.zeros(4)
     undecided = False
     for k in range(len(first)):
         i, j = first[k], second[k]
