@@ -17,9 +17,12 @@ import pinocchio as pin
 import pytest
 
 import wmm
+from wmm.world import convex_distance
 from wmm.world.convex_distance import (
+    BEYOND,
     CLEAR,
     COLLIDING,
+    SOLVED,
     UNDECIDED,
     bounding_radius,
     pair_distances,
@@ -39,6 +42,15 @@ def _shape(kind: str, rng: np.random.Generator) -> coal.ShapeBase:
     if kind == "box":
         return coal.Box(*rng.uniform(0.05, 1.0, 3))
     return coal.Cylinder(rng.uniform(0.05, 0.5), rng.uniform(0.1, 1.5))
+
+
+def _arrays(shapes: list[coal.ShapeBase], placements: list[pin.SE3]) -> tuple[np.ndarray, ...]:
+    """(kinds, sizes, bounds, placements) of the compiled path."""
+    parameters = [shape_parameters(s) for s in shapes]
+    kinds = np.array([p[0] for p in parameters])  # type: ignore[index]
+    sizes = np.array([p[1] for p in parameters])  # type: ignore[index]
+    bounds = np.array([bounding_radius(k, size) for k, size in zip(kinds, sizes, strict=True)])
+    return kinds, sizes, bounds, np.array([p.homogeneous for p in placements])
 
 
 def _solve(shapes: list[coal.ShapeBase], placements: list[pin.SE3],
@@ -332,3 +344,54 @@ def test_reach_and_least_give_the_same_numbers(robot: wmm.Robot) -> None:
             assert later.closer_than(q, 0.0, reach) == np.flatnonzero(everything < within).tolist()
             assert len(later.proximities(q, 0.0, within=2 * within)) == \
                 int(np.sum(everything < 2 * within))
+
+
+def _gjk_clear(kinds: np.ndarray, sizes: np.ndarray, bounds: np.ndarray, placed: np.ndarray,
+               first: np.ndarray, second: np.ndarray, margin: float, band: float) -> int:
+    """The readable formulation the prefilter must leave alone: per pair the first's bounding ball
+    against the second shape, else GJK decides (CLEAR, COLLIDING at the first colliding pair,
+    else UNDECIDED)."""
+    simplex, weights, undecided = np.zeros((3, 4, 3)), np.zeros((2, 4)), False
+    for i, j in zip(first, second, strict=True):
+        bound = convex_distance._ball_lower_bound(kinds, sizes, bounds, placed, i, j)
+        if bound > 0.0 and bound >= margin + band:
+            continue
+        radii = sum(sizes[k, 0] if kinds[k] == convex_distance.SPHERE else 0.0 for k in (i, j))
+        outcome, delta, *_ = convex_distance.gjk(
+            kinds, sizes, placed, i, j, margin + band + radii, GJK_TOLERANCE, simplex[0],
+            simplex[1], simplex[2], weights[0], weights[1])
+        if (outcome == BEYOND and delta > 0.0) or (outcome == SOLVED
+                                                   and delta - radii >= margin + band):
+            continue
+        if outcome == SOLVED and delta - radii < margin - band:
+            return COLLIDING
+        undecided = True
+    return UNDECIDED if undecided else CLEAR
+
+
+def test_pairs_clear_answers_as_gjk_alone(random_pairs: tuple[list, list, dict]) -> None:
+    """Bit-identical outcomes to the formulation without the balls' prefilter (``_gjk_clear``):
+    each pair alone at margins about its ρ and fixed ones (negative too), and random sets of
+    six pairs (which pair collides first matters) at the planners' margins."""
+    shapes, placements, out = random_pairs
+    kinds, sizes, bounds, placed = _arrays(shapes, placements)
+    band, rng, scratch = 1e-5, np.random.default_rng(5), np.zeros((3, 4, 3))
+    count = len(shapes) // 2
+    for m in range(count):
+        rho = out["distance"][m] if out["exact"][m] else 0.0
+        for margin in (rho - 2 * band, rho, rho + 2 * band, rho - 1e-12 - band, -0.1, 0.0,
+                       0.05, 0.1, 0.3):
+            pair = np.array([2 * m]), np.array([2 * m + 1])
+            assert (pairs_clear(kinds, sizes, bounds, placed, *pair, margin, band,
+                                GJK_TOLERANCE, scratch)
+                    == _gjk_clear(kinds, sizes, bounds, placed, *pair, margin, band))
+    outcomes = set()
+    for _ in range(400):
+        chosen = rng.choice(count, 6, replace=False)
+        pair = 2 * chosen, 2 * chosen + 1
+        for margin in (0.05, 0.1, 0.3):
+            expected = _gjk_clear(kinds, sizes, bounds, placed, *pair, margin, band)
+            assert pairs_clear(kinds, sizes, bounds, placed, *pair, margin, band,
+                               GJK_TOLERANCE, scratch) == expected
+            outcomes.add(expected)
+    assert outcomes == {CLEAR, COLLIDING, UNDECIDED}

@@ -348,6 +348,9 @@ def pair_distances(kinds, sizes, bounds, placements, first, second, reach, shrin
 
 CLEAR, COLLIDING, UNDECIDED = 0, 1, 2
 """``pairs_clear`` outcomes."""
+CULL_ROUNDING = 1e-12
+"""m by which ``pairs_clear``'s bounding balls' test clears margin + band: thousands of times
+its roundings (a few operations on coordinates of metres, 2⁻⁵³ relative)."""
 
 
 @njit(cache=True)
@@ -384,12 +387,23 @@ def pairs_clear(kinds, sizes, bounds, placements, first, second, margin, band, t
     plane or GJK's ρ), COLLIDING at the
     first pair with ρ < margin − band, else UNDECIDED (a pair within the band, or unsolved:
     touching, penetrating, see ``gjk``) — another test decides then. ``scratch``: GJK's
-    simplex, 3 × 4 × 3."""
+    simplex, 3 × 4 × 3.
+
+    Before the ball against the shape, the two bounding balls (no rotation, no root): where
+    ‖t_i − t_j‖² ≥ (R_i + R_j + margin + band + CULL_ROUNDING)² and margin + band > 0, the ball
+    bound, at least ‖t_i − t_j‖ − R_i − R_j (shape j lies in its ball), is above margin + band
+    by more than both tests' roundings, so the outcome is the one without this test."""
     w, a, b = scratch[0], scratch[1], scratch[2]
     weights, trial = np.zeros(4), np.zeros(4)
     undecided = False
     for k in range(len(first)):
         i, j = first[k], second[k]
+        dx = placements[i, 0, 3] - placements[j, 0, 3]
+        dy = placements[i, 1, 3] - placements[j, 1, 3]
+        dz = placements[i, 2, 3] - placements[j, 2, 3]
+        apart = bounds[i] + bounds[j] + margin + band + CULL_ROUNDING
+        if margin + band > 0.0 and dx * dx + dy * dy + dz * dz >= apart * apart:
+            continue  # the balls apart: the ball bound below would pass too
         bound = _ball_lower_bound(kinds, sizes, bounds, placements, i, j)
         if bound > 0.0 and bound >= margin + band:  # (≤ 0: penetration, ρ may be below it)
             continue
