@@ -148,17 +148,25 @@ def test_the_compiled_segment_point_is_the_references_own() -> None:
     assert folded > 0
 
 
+def _states_off_the_reference(reference, seed: int, count: int = 200) -> list:
+    """Terms at ``count`` random clocks of the reference, q 5 cm / rad off it, v random, t set."""
+    rng = np.random.default_rng(seed)
+    states = []
+    for clock in rng.uniform(0.0, reference.duration, count):
+        q = reference.at(clock)[0] + rng.normal(0.0, 0.05, ROBOT.nq)
+        terms = ROBOT.terms(q, rng.uniform(-0.5, 0.5, ROBOT.n_reduced))
+        terms.t = float(clock)
+        states.append(terms)
+    return states
+
+
 def test_the_torque_is_the_law_at_the_errors_cached_or_not() -> None:
     """TrackingController.torque, where the errors are not cached yet (computed with the torque
     in one call, reference_torque) and where they are, equals tracking_torque at _errors_at's
     errors, and caches those errors, bit for bit (tolerance 0)."""
     tracking, reference, _ = _tracking_two_references()
-    rng = np.random.default_rng(29)
-    for clock in rng.uniform(0.0, reference.duration, 200):
-        q = reference.at(clock)[0] + rng.normal(0.0, 0.05, ROBOT.nq)
-        terms = ROBOT.terms(q, rng.uniform(-0.5, 0.5, ROBOT.n_reduced))
-        terms.t = float(clock)
-        errors = tracking._errors_at(q, terms.t)
+    for terms in _states_off_the_reference(reference, seed=29):
+        errors = tracking._errors_at(terms.q, terms.t)
         expected = tracking_torque(*errors[:2], terms.v, *errors[2:], tracking.gains.array,
                                    terms.reduced_mass, terms.reduced_bias,
                                    ROBOT.reduced_input_inverse)
@@ -175,11 +183,7 @@ def test_the_monitored_energy_is_the_readable_one() -> None:
     """lyapunov while tracking, W + ½ ė_θᵀ ė_θ + ½ e_θᵀ K_P e_θ, equals its readable numpy
     formulation bit for bit (tolerance 0) at states off the reference."""
     tracking, reference, _ = _tracking_two_references()
-    rng = np.random.default_rng(19)
-    for clock in rng.uniform(0.0, reference.duration, 200):
-        q = reference.at(clock)[0] + rng.normal(0.0, 0.05, ROBOT.nq)
-        terms = ROBOT.terms(q, rng.uniform(-0.5, 0.5, ROBOT.n_reduced))
-        terms.t = float(clock)
+    for terms in _states_off_the_reference(reference, seed=19):
         (e_x, e_y, e_phi), e_theta, v_ref, _ = tracking._errors(terms)
         rate, g = v_ref[2:] - terms.v[2:], tracking.gains
         expected = float(0.5 * (e_x ** 2 + e_y ** 2) + (1 - math.cos(e_phi)) / g.k_y
