@@ -5,7 +5,7 @@ planned scenario (tiago_pro_plan, omni_ur5_plan: one box), built as described
 (``collision.meshes = "mesh"``) and with ``collision.meshes = "box"``
 (wmm.model.collision_boxes): one ``ObstacleDistances.distances`` call, every (body, obstacle)
 pair, at each of 30 postures (the scenario's base pose, the arm drawn within its limits),
-timed in batches alternating with one pin.aba call on the same model (bench_dynamics.paired).
+timed in batches alternating with one pin.aba call on the same model (baseline.paired).
 
 Prints ``name=value`` lines per robot and collision model: ``pairs``, ``meshes`` (mesh bodies),
 ``aba_us`` (the baseline), ``distance_us`` (one evaluation, all pairs), ``distance_over_aba``;
@@ -31,7 +31,7 @@ from typing import Any
 
 import coal
 import numpy as np
-from bench_dynamics import aba_call, paired
+from baseline import aba_call, paired
 
 import wmm
 from wmm.files.data import robots_dir

@@ -34,13 +34,11 @@ import itertools
 import tempfile
 import time
 import timeit
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-import pinocchio as pin
+from baseline import aba_call, paired
 
 import wmm
 from wmm.control.apf import APFController
@@ -59,26 +57,6 @@ from wmm.simulation.simulate import ClosedLoop, _Recorder, simulate
 def best_of(stmt, number: int, repeat: int = 7) -> float:
     """Best time per call (seconds) over ``repeat`` batches of ``number`` calls."""
     return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
-
-
-def aba_call(robot: wmm.Robot, rng: np.random.Generator) -> tuple[Callable[[], Any], np.ndarray]:
-    """One pin.aba call at a random state, and a random closed-loop state y = [q, v]."""
-    q = robot.random_configuration(rng)
-    v = rng.normal(size=robot.n_reduced)
-    qdot, tau_full = robot.null_space(q) @ v, rng.normal(size=robot.nv)
-    model, data = robot.model, robot.model.createData()
-    return (lambda: pin.aba(model, data, q, qdot, tau_full)), np.concatenate((q, v))
-
-
-def paired(baseline: Callable[[], Any], stmt: Callable[[], Any], number: int,
-           rounds: int = 9) -> tuple[float, float]:
-    """Best times per call of ``baseline`` and ``stmt``, timed in alternating batches (so that
-    a change of the machine's load hits both)."""
-    base, other = np.inf, np.inf
-    for _ in range(rounds):
-        base = min(base, timeit.timeit(baseline, number=4 * number) / (4 * number))
-        other = min(other, timeit.timeit(stmt, number=number) / number)
-    return base, other
 
 
 def jointed_paper_robot(folder: Path) -> wmm.Robot:

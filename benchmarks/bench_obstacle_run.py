@@ -5,7 +5,7 @@ bench_obstacles.run runs it (the clearance recorded at every sample, the outcome
 on past a tip-over, to T_FINAL = 150 s (the suite's apf and vortex runs end at their first tipped
 sample, t = 0 in every classic world: this times the compiled loop over a whole run), once to load
 the compiled code, then ``--repeats`` times, each between two timings of one pin.aba call on the
-paper's robot (bench_dynamics.aba_call, best of batches).
+paper's robot (baseline.aba_call, best of batches).
 
 Prints ``outcome``, ``aba_us`` (the least of the baselines), ``run_wall_s`` (the least of the
 runs), ``run_wall_over_aba``, and ``run_cpu_s`` and ``run_cpu_over_aba``: the least of the runs'
@@ -22,7 +22,7 @@ import time
 import timeit
 
 import numpy as np
-from bench_dynamics import aba_call
+from baseline import aba_call
 from bench_obstacles import SCENARIOS, run
 
 import wmm

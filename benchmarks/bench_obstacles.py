@@ -47,7 +47,7 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-from bench_dynamics import aba_call
+from baseline import aba_call
 
 import wmm
 from wmm.control.controller import Controller, Recorder, controller_recorders

@@ -26,7 +26,7 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-from bench_dynamics import aba_call
+from baseline import aba_call
 from bench_obstacles import SCENARIOS, SUITES
 
 import wmm

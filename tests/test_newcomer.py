@@ -12,6 +12,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
@@ -217,4 +218,4 @@ def test_figures_are_returned_one_axis_per_joint_with_units_and_passages(paper, 
     torso = plots.link_torques(tiago, {"t": np.zeros(2), "tau": np.zeros((2, tiago.n_reduced))})
     assert torso.axes[0].get_ylabel() == "torso_lift_joint\n(N)"
     for fig in [*made.values(), torso]:
-        plots.plt.close(fig)
+        plt.close(fig)

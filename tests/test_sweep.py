@@ -400,3 +400,16 @@ def test_simulate_and_the_sweep_modules_do_not_import_dask(tmp_path: Path) -> No
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert run.stdout.split("\n")[-2] == "0 []"
+
+
+def test_a_sweep_run_without_its_folder_does_not_import_matplotlib() -> None:
+    """A worker's run without a per-run folder (wmm.sweep.task.execute) draws no figure, so it
+    never loads matplotlib (a worker's start-up cost); a run's plots load it."""
+    code = ("import sys; from wmm.sweep.file import RunSpec; from wmm.sweep.task import execute; "
+            "row = execute(RunSpec(0, 'r', None, {'simulation': {'t_final': 0.2, "
+            "'sample_dt': 0.1}}, {}, 'inline')); before = 'matplotlib' in sys.modules; "
+            "from wmm.output.plots import _pyplot; _pyplot(); "
+            "print(row['error'], row['outcome'] != '', before, 'matplotlib.pyplot' in sys.modules)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert run.stdout.split("\n")[-2] == "None True False True"

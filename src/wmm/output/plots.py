@@ -21,23 +21,34 @@ from __future__ import annotations
 import io
 from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
 from wmm.files.atomic import write_atomic
 from wmm.model.robot import Robot
 from wmm.simulation.simulate import SimulationOptions
 from wmm.simulation.singularity import SingularityPassage, singularity_passages
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 FIGURES = ("wheel_torques", "link_torques", "task", "lyapunov", "top_view", "lateral_force",
            "ground_contact")
 """The figure names; each is written as NAME.png."""
+
+
+def _pyplot() -> ModuleType:
+    """matplotlib's pyplot on the Agg backend, imported at the first figure: a run that writes
+    no plots (a sweep's worker, a benchmark) never loads matplotlib."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+
+    return matplotlib.pyplot
 
 
 def _outside_legend(ax: Axes) -> None:
@@ -53,7 +64,7 @@ def _mark_passages(ax: Axes, passages: Sequence[SingularityPassage], label: bool
 
 
 def _time_axes(rows: int, height: float) -> tuple[Figure, list[Axes]]:
-    fig, axes = plt.subplots(rows, 1, figsize=(7.5, height), sharex=True, squeeze=False,
+    fig, axes = _pyplot().subplots(rows, 1, figsize=(7.5, height), sharex=True, squeeze=False,
                              layout="constrained")
     axes[-1, 0].set_xlabel("t (s)")
     return fig, list(axes[:, 0])
@@ -133,7 +144,7 @@ def lyapunov(arrays: dict[str, np.ndarray],
 def top_view(arrays: dict[str, np.ndarray], goal: np.ndarray) -> Figure:
     """The paths of the base point C and the end effector A seen from above."""
     q, X = arrays["q"], arrays["X"]
-    fig, ax = plt.subplots(figsize=(7.5, 6), layout="constrained")
+    fig, ax = _pyplot().subplots(figsize=(7.5, 6), layout="constrained")
     ax.plot(q[:, 0], q[:, 1], color="tab:blue", label="base C")
     ax.plot(X[:, 0], X[:, 1], color="tab:orange", label="end effector A")
     ax.plot(*q[0, :2], "s", color="tab:blue", mfc="white", label="base start")
@@ -164,7 +175,7 @@ def ground_contact(robot: Robot, arrays: dict[str, np.ndarray],
                    passages: Sequence[SingularityPassage] = ()) -> Figure:
     """Normal loads, friction use, tip margin and force angle against time."""
     if "tip_margin" not in arrays or robot.support is None:
-        fig, ax = plt.subplots(figsize=(7.5, 2), layout="constrained")
+        fig, ax = _pyplot().subplots(figsize=(7.5, 2), layout="constrained")
         ax.axis("off")
         ax.text(0.5, 0.5, "no support polygon: give [base] casters in the robot description"
                 if robot.support is None else "no contact outputs in these results",
@@ -211,7 +222,7 @@ def save_png(fig: Figure, path: Path) -> Path:
     """Write ``fig`` to ``path`` atomically and close it."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    _pyplot().close(fig)
     return write_atomic(path, lambda f: f.write(buffer.getvalue()))
 
 
