@@ -40,7 +40,6 @@ from functools import cached_property
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
-from scipy.integrate import DOP853, RK45, OdeSolver
 
 from wmm.control.controller import (
     Controller,
@@ -624,7 +623,10 @@ def _tipped(recorder: _Recorder, first: int, margin: Callable[[Terms, np.ndarray
 def _adaptive_steps(loop: ClosedLoop | CompiledLoop, y0: np.ndarray, samples: np.ndarray,
                     options: SimulationOptions, compiled: bool):
     """Yield (t, sample times, their states (rows), y) after each accepted adaptive step
-    (DOP853: scipy's, its step arithmetic compiled unless ``compiled`` is False)."""
+    (DOP853: scipy's, its step arithmetic compiled unless ``compiled`` is False). scipy.integrate
+    is imported here: an RK4 run (a sweep's worker, a planned run) does without it."""
+    from scipy.integrate import DOP853, RK45, OdeSolver
+
     solver_type: type[OdeSolver] = RK45
     if options.method == "DOP853":
         solver_type = DOP853
