@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 import wmm
+from wmm.control.apf import APFController
+from wmm.model.robot import Terms
 from wmm.output.results import time_to_goal
 from wmm.scenario.scenario import load_scenario
 from wmm.simulation.simulate import SimulationOptions, simulate, task_jacobian_measure
@@ -210,3 +212,36 @@ def test_the_manipulability_is_numpys_square_root() -> None:
     for J in [*rng.standard_normal((500, 6, 9)), np.zeros((6, 9))]:
         want = float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
         assert task_jacobian_measure(J) == want
+
+
+class _SteppedAPF:
+    """The paper's APF law plus an offset that every step's ``after_step`` raises by 1 N m: a
+    controller with a discrete state (as a tracking law's held clock)."""
+
+    def __init__(self, law: APFController) -> None:
+        self.law, self.offset = law, 0.0
+
+    def torque(self, robot: wmm.Robot, terms: Terms) -> np.ndarray:
+        return self.law.torque(robot, terms) + self.offset
+
+    def lyapunov(self, terms: Terms) -> float:
+        return self.law.lyapunov(terms)
+
+    def after_step(self, robot: wmm.Robot, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        self.offset += 1.0
+
+
+def test_a_step_ends_record_is_the_law_the_next_step_applies(robot: wmm.Robot) -> None:
+    """``after_step`` is told a step's end state before it is recorded: the torque recorded at
+    a step's end (every sample here, sample_dt = rk4_step) is the one the next step's first
+    stage applies there — the law after its change — bit for bit."""
+    scenario = load_scenario(None, robot)
+    controller = _SteppedAPF(scenario.apf())
+    options = SimulationOptions(t_final=0.05, sample_dt=0.01, method="rk4", rk4_step=0.01)
+    result = simulate(robot, controller, scenario.start_configuration(robot), options=options)
+    a = result.arrays
+    assert len(a["t"]) == 6 and controller.offset == 5.0
+    for k in range(6):
+        terms = robot.terms(a["q"][k], a["v"][k])
+        terms.t = a["t"][k]
+        assert np.array_equal(a["tau"][k], controller.law.torque(robot, terms) + float(k))

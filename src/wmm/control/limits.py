@@ -279,8 +279,9 @@ class LimitedController:
         """The QP at this state; asked again with the same ``terms`` object, the same answer;
         with ``rate``, ẏ under its torque written there (``state_derivative``).
 
-        The same QP at the same state is not solved twice either: the simulator records each
-        step's end state and the next step's first stage evaluates it again. The QP is a
+        The simulator records each step's end state (after ``after_step``) and the next step's
+        first stage evaluates it again, with the same ``terms``: one QP. Nor is it solved twice
+        at the same state asked with another ``terms`` object: the QP is a
         function of (t, q, v) and τ_nom (its rows depend on the state only), and its optimum is
         unique, so where both repeat the last evaluation's, so does its solution (counted in
         the statistics as the evaluation it stands for). τ_nom is evaluated each time: the

@@ -158,8 +158,8 @@ class TrackingController:
     def _errors_once(self, q: np.ndarray, t: float
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``_errors_at``, computed once per (reference, clock, q): a step's end state is asked
-        for by the torque, the records and ``after_step``, and again by the next step's first
-        stage (the returned arrays are read only)."""
+        for by ``after_step``, then by the records' torque and the records, and again by the
+        next step's first stage (the returned arrays are read only)."""
         clock, state = self._clock(t), q.tobytes()
         errors = self._known_errors(clock, state)
         if errors is None:

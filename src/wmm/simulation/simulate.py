@@ -507,7 +507,9 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
     (``controller.recorders()``, e.g. ``clearance``) and any ``recorders`` given here.
     ``stop()`` is asked after each step: a status of STOPS ends the run there, with every
     sample so far (as does a tipped sample with ``options.stop_on_tip``, a robot with a support
-    polygon only); the controller's optional ``after_step`` is told each step's end state. A
+    polygon only); the controller's optional ``after_step`` is told each step's end state
+    before it is recorded, so that a step end's records (τ, V, the controller's) are those of
+    the law the next step applies from there (its first stage evaluates that state again). A
     run whose samples would not fit in memory is refused (InputError) after the first sample,
     before any step (wmm.simulation.budget).
 
@@ -556,6 +558,8 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
                 status, message = "diverged", f"stopped at t = {t:.6g} s: {problem}"
                 break
             steps_taken += 1
+            if after_step is not None:
+                after_step(robot, float(t), y[:robot.nq], y[robot.nq:])
             first = recorder.count
             recorder.record(times, states)
             if tip_margin and len(times):
@@ -564,8 +568,6 @@ def simulate(robot: Robot, controller: Controller, q0: np.ndarray, v0: np.ndarra
                     break
             if not (len(times) and times[-1] == t):  # a step between samples
                 extremes.add(t, y)
-            if after_step is not None:
-                after_step(robot, float(t), y[:robot.nq], y[robot.nq:])
             if progress:
                 progress(t, options.t_final)
             requested = stop() if stop else None
