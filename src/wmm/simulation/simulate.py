@@ -48,10 +48,11 @@ from wmm.control.controller import (
     controller_after_step,
     controller_recorders,
 )
-from wmm.dynamics.kkt import lateral_force, multiplier_kernel
+from wmm.dynamics.kkt import lateral_force, multiplier, multiplier_kernel
 from wmm.dynamics.reduced import state_derivative
 from wmm.errors import InputError, shown
 from wmm.files.tomlfile import check_positive
+from wmm.model.base import AxleGeometry
 from wmm.model.robot import Robot, Terms
 from wmm.simulation.budget import (
     check_adaptive_evaluations,
@@ -136,18 +137,69 @@ def constraint_residual(robot: Robot, terms: Terms) -> float:
                                                     terms.qdot))
 
 
-def _standard_records(loop: ClosedLoop) -> dict[str, Recorder]:
-    """The readable loop's standard records, in their order: X, τ, V, detJ, residual,
-    wheel_speed."""
-    controller = loop.controller
-    return {
-        "X": lambda robot, terms, tau, t: terms.X,
-        "tau": lambda robot, terms, tau, t: tau,
-        "V": lambda robot, terms, tau, t: controller.lyapunov(terms),
-        "detJ": lambda robot, terms, tau, t: task_jacobian_measure(terms.J),
-        "residual": lambda robot, terms, tau, t: constraint_residual(robot, terms),
-        "wheel_speed": lambda robot, terms, tau, t: robot.wheel_speeds(terms.q, terms.v),
-    }
+class _StandardRow:
+    """The readable loop's standard records of a row, in their order: X, τ, V, detJ, residual,
+    wheel_speed, then λ (``lam``) where the run records it by wmm.dynamics.kkt.lateral_force
+    (``with_lam``), at offsets fixed by the first row (X: 4, τ, V, detJ, residual: one each,
+    the wheel speeds, λ: one for m = 1, else m). On an axle (wmm.model.base.AxleGeometry) all
+    but V and detJ come from one compiled call on the robot's A, B and the Terms
+    (wmm.simulation.row_kernel: their numbers), else each from its function."""
+
+    def __init__(self, loop: ClosedLoop, with_lam: bool):
+        robot = loop.robot
+        self.robot, self.with_lam = robot, with_lam
+        self.lyapunov = loop.controller.lyapunov
+        self._offsets = (0, 0, 0)
+        """Where τ ends, the wheel speeds end and the row's standard records end."""
+        self._axle_row: Callable[..., int] | None = None
+        if type(robot.axle) is AxleGeometry:
+            from wmm.dynamics.multiplier_kernel import DPOSV
+            from wmm.simulation.row_kernel import axle_row
+
+            self._axle_row, self._dposv = axle_row, DPOSV
+            self._axle = (float(robot.axle.wheel_radius), float(robot.axle.half_track))
+
+    def lay_out(self, terms: Terms, tau: np.ndarray) -> list[tuple[str, tuple[int, ...]]]:
+        """(name, shape) of each record, in row order, at the first row; sets the offsets."""
+        robot = self.robot
+        wheels = np.shape(robot.wheel_speeds(terms.q, terms.v))
+        m = robot.n_constraints
+        layout = [("X", np.shape(terms.X)), ("tau", np.shape(tau)), ("V", ()), ("detJ", ()),
+                  ("residual", ()), ("wheel_speed", wheels)]
+        if self.with_lam:
+            layout.append(("lam", () if m == 1 else (m,)))
+        tau_end = len(terms.X) + len(tau)
+        wheels_end = tau_end + 3 + math.prod(wheels)
+        self._offsets = (tau_end, wheels_end, wheels_end + (m if self.with_lam else 0))
+        return layout
+
+    @property
+    def width(self) -> int:
+        """The standard records' numbers in a row (laid out)."""
+        return self._offsets[2]
+
+    def fill(self, row: np.ndarray, terms: Terms, tau: np.ndarray) -> None:
+        """The standard records at this state into row[:width] (laid out); LinAlgError where λ
+        has no solution (kkt.multiplier's)."""
+        robot, (tau_end, wheels_end, end) = self.robot, self._offsets
+        row[tau_end] = self.lyapunov(terms)
+        row[tau_end + 1] = task_jacobian_measure(terms.J)
+        if self._axle_row is not None:
+            info = self._axle_row(row, tau_end, self.with_lam, terms.X,
+                                  np.asarray(tau, dtype=float),
+                                  *robot.constraint_and_input(terms.q), terms.qdot, terms.v,
+                                  *self._axle, self._dposv, terms.S, terms.M, terms.h,
+                                  terms.reduced_mass, terms.reduced_bias, robot.reduced_input)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"matrix not positive definite (dposv info={info})")
+            return
+        x_end = len(terms.X)
+        row[:x_end] = terms.X
+        row[x_end:tau_end] = tau
+        row[tau_end + 2] = constraint_residual(robot, terms)
+        row[tau_end + 3:wheels_end] = robot.wheel_speeds(terms.q, terms.v)
+        if self.with_lam:
+            row[wheels_end:end] = multiplier(robot, terms, tau)
 
 
 class ClosedLoop:
@@ -228,9 +280,9 @@ class _Recorder:
     t and y = [q, v] go into arrays grown as needed. On the compiled loop one kernel call per
     sample gives the standard records and λ, as one row of a table (CompiledLoop.record); only
     other recorders (a controller's ``clearance``, the caller's) get the readable Terms. On the
-    readable loop every record (the standard ones too: X, τ, V, detJ, residual, wheel_speed)
-    is a Recorder. The Recorders' values of a sample are written straight into one row of
-    ``records``, laid out by the first sample (``layout``)."""
+    readable loop the standard records (X, τ, V, detJ, residual, wheel_speed, and λ: _StandardRow)
+    head each row of ``records``, the other Recorders' values after them, laid out by the first
+    sample (``layout``)."""
 
     def __init__(self, loop: ClosedLoop | CompiledLoop, extra: Mapping[str, Recorder],
                  on_sample: Callable[[float, np.ndarray], None] | None):
@@ -238,21 +290,24 @@ class _Recorder:
         self.extra = dict(extra)
         self.fast = cast("CompiledLoop", loop) if loop.path == "compiled" else None
         self.readable = cast(ClosedLoop, loop)
-        if self.fast and self.extra.get("lam") is lateral_force:
-            del self.extra["lam"]  # the kernel's λ
-        self.recorders = self.extra if self.fast else {**_standard_records(self.readable),
-                                                       **self.extra}
+        compiled_lam = self.extra.get("lam") is lateral_force and (
+            self.fast is not None or next(iter(self.extra)) == "lam")
+        if compiled_lam:
+            del self.extra["lam"]  # the kernel's λ (the compiled loop's, or the standard row's)
+        self.standard = None if self.fast else _StandardRow(self.readable, compiled_lam)
+        """The readable loop's standard records (λ with them where kkt.lateral_force records
+        it as the first of ``extra``: its place in the row)."""
         self.count = 0
         self.n_reduced = loop.robot.n_reduced
         size = loop.robot.nq + self.n_reduced
         self.t, self.y = np.zeros(0), np.zeros((0, size))
         self.table = np.zeros((0, self.fast.record_width if self.fast else 0))
         self.records = np.zeros((0, 0))
-        """The Recorders' rows (``layout``)."""
+        """The records' rows (``layout``)."""
         self.layout: list[tuple[str, tuple[int, ...]]] = []
         """(name, shape) of each record of ``records``' rows, in row order."""
         self._slots: list[tuple[Recorder, int, int, bool]] | None = None
-        """Each Recorder, where its values go in a row: [start, stop), stop −1 a scalar, and
+        """Each extra Recorder, where its values go in a row: [start, stop), stop −1 a scalar, and
         whether they are raveled first (more than one axis) (None: not laid out yet)."""
         self._row = np.zeros(0)
         """flat_row's row (t, y, the records)."""
@@ -296,21 +351,29 @@ class _Recorder:
                 self.on_sample(t, y[:loop.robot.nq])
 
     def _write(self, terms: Terms, tau: np.ndarray, t: float, sample: int) -> None:
-        """The Recorders' values at this state into records[sample]; the first sample's lay
-        the row out."""
-        if self._slots is None:
-            robot = self.loop.robot
-            values = [np.asarray(record(robot, terms, tau, t), dtype=float)
-                      for record in self.recorders.values()]
-            self._lay_out(values)
-            self.records[sample] = np.concatenate([value.ravel() for value in values])
-        else:
+        """The records' values at this state into records[sample]; the first sample's lay the
+        row out."""
+        if self._slots is not None:
             self._fill(self.records[sample], terms, tau, t)
+            return
+        standard = self.standard
+        if standard is not None:
+            self.layout = standard.lay_out(terms, tau)
+            head = np.empty(standard.width)
+            standard.fill(head, terms, tau)
+        else:
+            head = np.zeros(0)
+        robot = self.loop.robot
+        values = [np.asarray(record(robot, terms, tau, t), dtype=float)
+                  for record in self.extra.values()]
+        self._lay_out(len(head), values)
+        self.records[sample] = np.concatenate([head, *(value.ravel() for value in values)])
 
-    def _lay_out(self, values: list[np.ndarray]) -> None:
-        """``layout`` and the row's slots from the first sample's values, ``records`` as wide."""
-        self._slots, start = [], 0
-        for (name, record), value in zip(self.recorders.items(), values, strict=True):
+    def _lay_out(self, start: int, values: list[np.ndarray]) -> None:
+        """The extra records' ``layout`` and slots from the first sample's values, after the
+        standard ones' ``start`` numbers; ``records`` as wide."""
+        self._slots = []
+        for (name, record), value in zip(self.extra.items(), values, strict=True):
             self.layout.append((name, value.shape))
             self._slots.append((record, start, start + value.size if value.shape else -1,
                                 value.ndim > 1))
@@ -318,7 +381,9 @@ class _Recorder:
         self.records = np.empty((len(self.t), start))
 
     def _fill(self, row: np.ndarray, terms: Terms, tau: np.ndarray, t: float) -> None:
-        """The Recorders' values at this state into ``row``, laid out."""
+        """The records' values at this state into ``row``, laid out."""
+        if self.standard is not None:
+            self.standard.fill(row, terms, tau)
         robot = self.loop.robot
         for record, start, stop, ravel in cast(list[tuple[Recorder, int, int, bool]],
                                                self._slots):
