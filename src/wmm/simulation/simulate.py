@@ -290,11 +290,11 @@ class _Recorder:
         self.extra = dict(extra)
         self.fast = cast("CompiledLoop", loop) if loop.path == "compiled" else None
         self.readable = cast(ClosedLoop, loop)
-        compiled_lam = self.extra.get("lam") is lateral_force and (
+        standard_lam = self.extra.get("lam") is lateral_force and (
             self.fast is not None or next(iter(self.extra)) == "lam")
-        if compiled_lam:
-            del self.extra["lam"]  # the kernel's λ (the compiled loop's, or the standard row's)
-        self.standard = None if self.fast else _StandardRow(self.readable, compiled_lam)
+        if standard_lam:  # λ made with the standard records (the compiled loop's kernel's)
+            del self.extra["lam"]
+        self.standard = None if self.fast else _StandardRow(self.readable, standard_lam)
         """The readable loop's standard records (λ with them where kkt.lateral_force records
         it as the first of ``extra``: its place in the row)."""
         self.count = 0
