@@ -49,3 +49,18 @@ def test_the_kernel_is_the_readable_law() -> None:
             assert np.abs(tau - ROBOT.reduced_input_inverse @ expected).max() <= TOL * max(
                 np.abs(tau).max(), 1.0)
     assert worst <= TOL
+
+
+def test_the_papers_torque_in_one_call_is_the_force_then_the_product() -> None:
+    """The paper's law (no damping, no posture) in one compiled call (apf_kernel.apf_torque)
+    equals np.dot((Sᵀ B)⁻¹, u) of the readable force, and of the kernel's, bit for bit
+    (tolerance 0), at random states of the paper's robot."""
+    rng = np.random.default_rng(19)
+    law = APFController.create(rng.normal(size=4), [20.0, 20.0, 20.0, 2.0],
+                               [80.0, 80.0, 40.0, 5.0])
+    for _ in range(300):
+        terms = ROBOT.terms(ROBOT.random_configuration(rng),
+                            rng.uniform(-0.5, 0.5, ROBOT.n_reduced))
+        tau = law.torque(ROBOT, terms)
+        for force in (_readable_force(law, terms), law.reduced_force(terms)):
+            assert tau.tobytes() == np.dot(ROBOT.reduced_input_inverse, force).tobytes()

@@ -52,11 +52,12 @@ from wmm.model.robot import Robot, Terms
 
 
 @cache
-def _apf_force() -> Callable[..., np.ndarray]:
-    """wmm.control.apf_kernel.apf_force, imported (with numba) where the law first runs."""
-    from wmm.control.apf_kernel import apf_force
+def _kernel(name: str) -> Callable[..., np.ndarray]:
+    """wmm.control.apf_kernel's function ``name``, imported (with numba) where the law first
+    runs."""
+    from wmm.control import apf_kernel
 
-    return cast(Callable[..., np.ndarray], apf_force)
+    return cast(Callable[..., np.ndarray], getattr(apf_kernel, name))
 
 
 def _psd(name: str, matrix: np.ndarray | None) -> np.ndarray | None:
@@ -139,7 +140,7 @@ class APFController:
     def reduced_force(self, terms: Terms) -> np.ndarray:
         """u = Sᵀ G + Jᵀ (K e − K_D Ẋ): the generalized force the law asks of the inputs
         (compiled: wmm.control.apf_kernel)."""
-        u = _apf_force()(terms.J, terms.v, terms.S, terms.G, self.K, self.KD, self.goal,
+        u = _kernel("apf_force")(terms.J, terms.v, terms.S, terms.G, self.K, self.KD, self.goal,
                          terms.X)
         if self.joint_damping is not None:
             u -= self.joint_damping @ terms.v
@@ -153,7 +154,12 @@ class APFController:
         return q[list(self.posture_joints)] - self.posture_reference
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
-        """τ = (Sᵀ B)⁻¹ u — eq. (19) without J⁻¹ (np.dot: BLAS's product, as ``@``'s)."""
+        """τ = (Sᵀ B)⁻¹ u — eq. (19) without J⁻¹ (np.dot: BLAS's product, as ``@``'s); the
+        paper's law (no joint damping, no posture spring) in one compiled call
+        (wmm.control.apf_kernel.apf_torque), the same numbers."""
+        if self.joint_damping is None and self.posture_gain is None:
+            return _kernel("apf_torque")(terms.J, terms.v, terms.S, terms.G, self.K, self.KD,
+                                         self.goal, terms.X, robot.reduced_input_inverse)
         return np.dot(robot.reduced_input_inverse, self.reduced_force(terms))
 
     def paper_torque(self, robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
