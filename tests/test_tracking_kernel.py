@@ -179,6 +179,25 @@ def test_the_torque_is_the_law_at_the_errors_cached_or_not() -> None:
         assert tracking._errors(terms) is cached
 
 
+def test_each_torque_is_a_new_array_and_the_errors_are_those_of_the_last_state() -> None:
+    """Along states that alternate (as RK4's stages and step ends do), every τ that
+    TrackingController.torque returned keeps its numbers (a new array each time, as a limit
+    QP's Solution keeps it), and after each the cached errors are _errors_at's at that state,
+    bit for bit (tolerance 0), the earlier state's recomputed when asked again."""
+    tracking, reference, _ = _tracking_two_references()
+    states = _states_off_the_reference(reference, seed=31, count=60)
+    kept: list[tuple[np.ndarray, bytes]] = []
+    for first, second in zip(states[::2], states[1::2], strict=True):
+        for terms in (first, second, first):
+            tau = tracking.torque(ROBOT, terms)
+            kept.append((tau, tau.tobytes()))
+            expected = tracking._errors_at(terms.q, terms.t)
+            assert all(np.array_equal(a, b)
+                       for a, b in zip(tracking._errors(terms), expected, strict=True))
+    assert all(tau.tobytes() == bits for tau, bits in kept)
+    assert len({id(tau) for tau, _ in kept}) == len(kept)
+
+
 def test_the_monitored_energy_is_the_readable_one() -> None:
     """lyapunov while tracking, W + ½ ė_θᵀ ė_θ + ½ e_θᵀ K_P e_θ, equals its readable numpy
     formulation bit for bit (tolerance 0) at states off the reference."""

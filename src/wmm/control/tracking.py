@@ -73,7 +73,7 @@ from wmm.control.tracking_kernel import (
     reference_errors_at,
     reference_torque,
     tracking_energy,
-    tracking_torque,
+    write_tracking_torque,
 )
 from wmm.control.tracking_kernel import reference_error as compiled_reference_error
 from wmm.model.robot import Robot, Terms
@@ -193,6 +193,13 @@ class TrackingController:
         return np.empty(3), np.empty(joints), np.empty(2 + joints), np.empty(2 + joints)
 
     @cached_property
+    def _torque_errors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``torque``'s arrays for the errors it computes, filled anew at every state it caches
+        them for: the cached errors are read at once (by the torque, the records, ``after_step``
+        and ``lyapunov``), never kept over a later evaluation."""
+        return self._new_errors()
+
+    @cached_property
     def _arm(self) -> np.ndarray:
         """The arm joints' positions in q."""
         return np.array(self.robot.arm_indices, dtype=np.int64)
@@ -247,22 +254,24 @@ class TrackingController:
         return True
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
-        """The APF law's after the hand-over; while tracking, the law at ``_errors``' errors:
-        where they are not cached yet, computed with the torque in one compiled call
-        (wmm.control.tracking_kernel.reference_torque) and cached as ``_errors_once`` does."""
+        """The APF law's after the hand-over; while tracking, the law at ``_errors``' errors
+        (wmm.control.tracking_kernel.write_tracking_torque, into a new τ): where they are not
+        cached yet, computed with the torque in one compiled call (reference_torque, into
+        ``_torque_errors``) and cached as ``_errors_once`` does."""
         if not self._tracking(terms):
             return self.final.torque(robot, terms)
         q, v, clock = terms.q, terms.v, self._clock(terms.t)
-        state = q.tobytes()
-        law = (self.gains.array, terms.reduced_mass, terms.reduced_bias,
-               robot.reduced_input_inverse)
+        state, inverse = q.tobytes(), robot.reduced_input_inverse
+        tau = np.empty(len(inverse))
+        law = (self.gains.array, terms.reduced_mass, terms.reduced_bias, inverse, tau)
         errors = self._known_errors(clock, state)
         if errors is not None:
             base, e_theta, v_ref, a_ref = errors
-            return tracking_torque(base, e_theta, v, v_ref, a_ref, *law)
-        reference, errors = self.reference, self._new_errors()
-        tau = reference_torque(reference.timing, clock, 2.0, reference.q, reference.steps, q,
-                               self._offset, self._arm, v, *law, *errors)
+            write_tracking_torque(base, e_theta, v, v_ref, a_ref, *law)
+            return tau
+        reference, errors = self.reference, self._torque_errors
+        reference_torque(reference.timing, clock, 2.0, reference.q, reference.steps, q,
+                         self._offset, self._arm, v, *law, *errors)
         self._last_errors = (reference, clock, state, errors)
         return tau
 

@@ -151,10 +151,20 @@ def tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_
 
 
 @njit(cache=True)
+def write_tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_bias,
+                          reduced_input_inverse, tau):
+    """``tracking_torque`` written into ``tau`` (an array returned to Python costs a call of
+    numba's unpickler, to box it)."""
+    tau[:] = tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_bias,
+                             reduced_input_inverse)
+
+
+@njit(cache=True)
 def reference_torque(timing, clock, two, knots, steps, q, offset, arm, v, gains, reduced_mass,
-                     reduced_bias, reduced_input_inverse, base, joints, v_ref, a_ref):
-    """``reference_errors_at`` then ``tracking_torque`` at its errors, in one call: τ."""
+                     reduced_bias, reduced_input_inverse, tau, base, joints, v_ref, a_ref):
+    """``reference_errors_at`` then ``write_tracking_torque`` at its errors, in one call: τ
+    into ``tau``."""
     reference_errors_at(timing, clock, two, knots, steps, q, offset, arm, base, joints, v_ref,
                         a_ref)
-    return tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_bias,
-                           reduced_input_inverse)
+    write_tracking_torque(base, joints, v, v_ref, a_ref, gains, reduced_mass, reduced_bias,
+                          reduced_input_inverse, tau)
