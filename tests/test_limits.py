@@ -19,7 +19,15 @@ import pytest
 from wmm import InputError, load_paper_robot
 from wmm.cli import main
 from wmm.control.distance_barrier import DistanceMeasure, distance_barrier
-from wmm.control.limits import SLACK_TOLERANCE, LimitedController, Limits, limit_qp, violations
+from wmm.control.limits import (
+    SLACK_TOLERANCE,
+    LimitedController,
+    Limits,
+    QPStatistics,
+    Solution,
+    limit_qp,
+    violations,
+)
 from wmm.dynamics.reduced import reduced_acceleration, state_derivative
 from wmm.output.results import time_to_goal
 from wmm.scenario.limits import PAPER_LIMITS, parse_limits
@@ -103,6 +111,26 @@ def test_feasible_nominal_torque_is_returned_exactly(paper):
         nominal = paper.apf().torque(ROBOT, terms)
         assert np.array_equal(controller.torque(ROBOT, terms), nominal)
     assert controller.statistics.solves == 0 and controller.statistics.evaluations == 5
+
+
+def test_the_statistics_count_every_solution_as_read(paper):
+    """_record over nominal answers and QP answers (solved or not, slack over and under
+    SLACK_TOLERANCE, a NaN slack) equals each field counted straight from the solutions."""
+    controller = LimitedController(paper.apf(), ROBOT, Limits(np.full(4, 1e3), np.full(4, 10.0),
+                                                              {}, 2.0, (1.0, 1.0), 1e3))
+    tau, none = np.zeros(4), np.zeros(0)
+    solutions = [Solution(tau, none, True, False, 0.0), Solution(tau, none, True, True, 0.0),
+                 Solution(tau, none, False, True, 0.5), Solution(tau, none, True, False, 0.0),
+                 Solution(tau, none, True, True, SLACK_TOLERANCE / 2),
+                 Solution(tau, none, True, True, float("nan")),
+                 Solution(tau, none, True, True, 2.0)]
+    for solution in solutions:
+        controller._record(solution)
+    expected = QPStatistics(len(solutions), sum(s.active for s in solutions),
+                            sum(s.largest_slack > SLACK_TOLERANCE for s in solutions),
+                            max(0.0, *(s.largest_slack for s in solutions)),
+                            sum(not s.solved for s in solutions))
+    assert controller.statistics == expected
 
 
 def test_qp_matches_the_exact_active_set_optimum(paper):

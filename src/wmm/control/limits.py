@@ -380,7 +380,9 @@ class LimitedController:
     def _record(self, solution: Solution) -> None:
         stats = self.statistics
         stats.evaluations += 1
-        stats.solves += solution.active
+        if not solution.active:  # τ_nom: solved, no slack — no other count moves
+            return
+        stats.solves += 1
         worst = solution.largest_slack
         stats.max_slack = max(stats.max_slack, worst)
         stats.slack_evaluations += worst > SLACK_TOLERANCE
