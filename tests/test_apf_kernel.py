@@ -52,7 +52,7 @@ def test_the_kernel_is_the_readable_law() -> None:
 
 
 def test_the_papers_torque_in_one_call_is_the_force_then_the_product() -> None:
-    """The paper's law (no damping, no posture) in one compiled call (apf_kernel.apf_torque)
+    """The paper's law (no damping, no posture) in one compiled call (apf_kernel.write_apf_torque)
     equals np.dot((Sᵀ B)⁻¹, u) of the readable force, and of the kernel's, bit for bit
     (tolerance 0), at random states of the paper's robot."""
     rng = np.random.default_rng(19)

@@ -155,11 +155,14 @@ class APFController:
 
     def torque(self, robot: Robot, terms: Terms) -> np.ndarray:
         """τ = (Sᵀ B)⁻¹ u — eq. (19) without J⁻¹ (np.dot: BLAS's product, as ``@``'s); the
-        paper's law (no joint damping, no posture spring) in one compiled call
-        (wmm.control.apf_kernel.apf_torque), the same numbers."""
+        paper's law (no joint damping, no posture spring) in one compiled call into a new τ
+        (wmm.control.apf_kernel.write_apf_torque), the same numbers."""
         if self.joint_damping is None and self.posture_gain is None:
-            return _kernel("apf_torque")(terms.J, terms.v, terms.S, terms.G, self.K, self.KD,
-                                         self.goal, terms.X, robot.reduced_input_inverse)
+            inverse = robot.reduced_input_inverse
+            tau = np.empty(len(inverse))
+            _kernel("write_apf_torque")(terms.J, terms.v, terms.S, terms.G, self.K, self.KD,
+                                        self.goal, terms.X, inverse, tau)
+            return tau
         return np.dot(robot.reduced_input_inverse, self.reduced_force(terms))
 
     def paper_torque(self, robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:

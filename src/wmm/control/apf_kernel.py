@@ -21,6 +21,7 @@ def apf_force(J, v, S, G, K, KD, goal, X):
 
 
 @njit(cache=True)
-def apf_torque(J, v, S, G, K, KD, goal, X, reduced_input_inverse):
-    """τ = (Sᵀ B)⁻¹ u with u = ``apf_force``'s, in one call."""
-    return np.dot(reduced_input_inverse, apf_force(J, v, S, G, K, KD, goal, X))
+def write_apf_torque(J, v, S, G, K, KD, goal, X, reduced_input_inverse, tau):
+    """τ = (Sᵀ B)⁻¹ u with u = ``apf_force``'s, in one call, into ``tau`` (an array returned
+    to Python costs a call of numba's unpickler, to box it)."""
+    tau[:] = np.dot(reduced_input_inverse, apf_force(J, v, S, G, K, KD, goal, X))
