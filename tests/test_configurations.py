@@ -85,7 +85,7 @@ def test_legs_and_turns_are_the_configurations_made_one_at_a_time(name: str) -> 
     rng = np.random.default_rng(3)
     template = robot.random_configuration(rng)
     arm = list(robot.arm_indices)
-    cutter = Shortcutter(lambda q, order: True,
+    cutter = Shortcutter(lambda q, order: len(order),
                          Configurations(base_motion(robot), template, arm), 0.7, 0.01)
     for _ in range(200):
         a, b = rng.uniform(-5.0, 5.0, (2, 2))

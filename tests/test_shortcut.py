@@ -1,12 +1,14 @@
 """The shortcutter's polyline check (wmm.planning.shortcut.Shortcutter.polyline_clear) against
 the formulation it replaces: each leg and turn keyed by its kind and its numbers' bytes joined
 one part at a time (ndarray.tobytes, struct.pack of a heading), checked the first time met; a
-polyline's headings (compiled) against the Python floats' formulation they replace.
+polyline's headings (compiled) against the Python floats' formulation they replace; the
+shortcuts' check (Shortcutter.polyline_valid) against that formulation's "no bad leg".
 
 Asserted exactly: the same bad legs, and the same validity calls (the configurations' bytes and
 the order, in sequence: the planner's reference answers may depend on the states it was asked
 before, wmm.planning.validity) over polylines that share legs and turns, as the shortcuts'
-candidates do.
+candidates do; the same answers of polyline_valid where each state's validity is a function of
+the state, the shortcuts' candidates sharing their first legs with a valid polyline.
 """
 
 from __future__ import annotations
@@ -27,14 +29,27 @@ from wmm.planning.shortcut import Polyline, Shortcutter
 ROBOT = wmm.Robot.from_config("paper")
 
 
-def _recording(calls: list[tuple[bytes, bytes]]) -> Callable[[np.ndarray, np.ndarray], bool]:
+def _recording(calls: list[tuple[bytes, bytes]]) -> Callable[[np.ndarray, np.ndarray], int]:
     """A validity of batches that records each call and answers by the states' bytes (about
-    one batch in five invalid)."""
-    def all_valid(q: np.ndarray, order: np.ndarray) -> bool:
+    one batch in five invalid: at its first state)."""
+    def first_invalid(q: np.ndarray, order: np.ndarray) -> int:
         calls.append((q.tobytes(), order.tobytes()))
-        return zlib.crc32(q.tobytes()) % 5 != 0
+        return 0 if zlib.crc32(q.tobytes()) % 5 == 0 else len(order)
 
-    return all_valid
+    return first_invalid
+
+
+def _by_state(asked: list[int]) -> Callable[[np.ndarray, np.ndarray], int]:
+    """A validity of states, a function of each state's bytes (about one in 150 invalid),
+    checked in the order given up to the first invalid one; each call's count of states
+    checked is appended to ``asked``."""
+    def first_invalid(q: np.ndarray, order: np.ndarray) -> int:
+        position = next((p for p, k in enumerate(order.tolist())
+                         if zlib.crc32(q[k].tobytes()) % 150 == 0), len(order))
+        asked.append(min(position + 1, len(order)))
+        return position
+
+    return first_invalid
 
 
 def _former_polyline_clear(cutter: Shortcutter, line: Polyline,
@@ -81,6 +96,39 @@ def test_a_polylines_check_is_the_former_one_call_for_call() -> None:
                     == _former_polyline_clear(cutters[1], candidate, cache))
             assert calls[0] == calls[1]
     assert len(calls[0]) > 500
+
+
+def test_a_shortcuts_check_answers_as_the_former_polyline_check() -> None:
+    """40 random polylines and 10 candidates of each (subsets; and, of a polyline with no bad
+    leg, its vertices i and j > i + 1 joined, its first i legs shared): polyline_valid is
+    ``not`` the former polyline_clear (its own cache, the same validity of states), in one
+    validity call at most, and checks fewer states over all of them."""
+    rng = np.random.default_rng(7)
+    arm = list(ROBOT.arm_indices)
+    configurations = Configurations(base_motion(ROBOT), ROBOT.random_configuration(rng), arm)
+    asked: list[list[int]] = [[], []]
+    cutters = [Shortcutter(_by_state(a), configurations, 0.7, 0.05) for a in asked]
+    cache: dict[tuple[str, bytes], bool] = {}
+    answers, joined = [], 0
+    for _ in range(40):
+        n = int(rng.integers(3, 10))
+        line = Polyline(rng.uniform(-1.0, 1.0, (n, 2)), rng.uniform(-1.0, 1.0, (n, len(arm))),
+                        rng.uniform(-7.0, 7.0, n), *rng.uniform(-7.0, 7.0, 2).tolist())
+        for _ in range(10):
+            calls = len(asked[0])
+            i, j = sorted(rng.choice(n, size=2, replace=False).tolist())
+            if j - i > 1 and not _former_polyline_clear(cutters[1], line, cache):
+                candidate, shared = line.subset(np.r_[0:i + 1, j:n]), i
+                joined += 1
+            else:
+                keep = np.flatnonzero(rng.uniform(size=n) < 0.7)
+                candidate, shared = line if len(keep) < 2 else line.subset(keep), 0
+            expected = not _former_polyline_clear(cutters[1], candidate, cache)
+            assert cutters[0].polyline_valid(candidate, shared) == expected
+            assert len(asked[0]) - calls <= 1
+            answers.append(expected)
+    assert joined > 20 and 50 < sum(answers) < len(answers) - 50
+    assert sum(asked[0]) < sum(asked[1])
 
 
 def _former_headings(line: Polyline) -> list[float]:

@@ -146,12 +146,13 @@ def _asking(check, states: np.ndarray, asked: list[int]):
 
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_a_batch_answers_as_the_states_checked_one_at_a_time(name: str) -> None:
-    """all_valid(states, order, undecided) is all(check(q) for q in the states in order), the
-    reference asked (``undecided``) exactly at the states the compiled check leaves to it, in
-    order, up to the first invalid one; planned_test at a planned state (P_x, P_y, φ, θ) is
-    check at its configuration (wmm.planning.configurations, bit for bit), the reference asked
-    there exactly where the compiled check leaves it. States at tip bounds equal to
-    some states' own margins make the reference decide some of them."""
+    """first_invalid(states, order, undecided) is the first position of the order whose state
+    check(q) finds invalid (len(order) if none), the reference asked (``undecided``) exactly
+    at the states the compiled check leaves to it, in order, up to the first invalid one;
+    planned_test at a planned state (P_x, P_y, φ, θ) is check at its configuration
+    (wmm.planning.configurations, bit for bit), the reference asked there exactly where the
+    compiled check leaves it. States at tip bounds equal to some states' own margins make the
+    reference decide some of them."""
     robot = ROBOTS[name]
     distances = ObstacleDistances(robot, WORLD)
     states = np.array(_states(robot, 120, seed=9))
@@ -167,10 +168,10 @@ def test_a_batch_answers_as_the_states_checked_one_at_a_time(name: str) -> None:
         for _ in range(30):
             order = rng.permutation(len(states))[:rng.integers(1, len(states))]
             asked: list[int] = []
-            expected = all(answers[k] for k in order.tolist())
-            assert check.all_valid(states, order, _asking(check, states, asked)) == expected
-            reached = order.tolist()[:next((i + 1 for i, k in enumerate(order.tolist())
-                                            if not answers[k]), len(order))]
+            expected = next((i for i, k in enumerate(order.tolist()) if not answers[k]),
+                            len(order))
+            assert check.first_invalid(states, order, _asking(check, states, asked)) == expected
+            reached = order.tolist()[:expected + 1]
             assert asked == [k for k in reached if outcomes[k] >= validity.ASK_STANDING]
             asked_somewhere |= bool(asked)
         values = np.column_stack((np.array([base_motion(robot).point(q) for q in states]),

@@ -56,7 +56,7 @@ from wmm.model.robot import Robot
 from wmm.planning.base_motion import base_motion
 from wmm.planning.configurations import Configurations
 from wmm.planning.reference import reduced_steps
-from wmm.planning.shortcut import AllValid, Rates, Shortcutter, polyline_from_path, shortcut
+from wmm.planning.shortcut import FirstInvalid, Rates, Shortcutter, polyline_from_path, shortcut
 from wmm.planning.validity import validity_test
 from wmm.world.obstacles import World
 from wmm.world.proximity import ObstacleDistances
@@ -133,7 +133,7 @@ class _Search:
         starts from its previous call's guess), so the answer is kept for q's exact values
         (OMPL's motion checks and the shortcuts' legs and turns meet the same states again:
         10–20 % of the checks), up to ANSWERS_KEPT configurations: a state met again answers
-        as it did first. With the compiled check the planners ask ``all_valid`` and
+        as it did first. With the compiled check the planners ask ``first_invalid`` and
         ``planned_test``, which decide most states at once (functions of q: asked again,
         they answer alike) and come here with the rest."""
         key = q.tobytes()
@@ -145,13 +145,15 @@ class _Search:
             answer = answers[key] = self.test(q)
         return answer
 
-    def all_valid(self, states: np.ndarray, order: np.ndarray) -> bool:
-        """Whether every states[k] (rows q), k in ``order``, stands (``stands``' answer, in
-        that order up to the first that does not); with the compiled check, in one call but
-        where it asks the reference (``stands`` then: the answers kept are those)."""
+    def first_invalid(self, states: np.ndarray, order: np.ndarray) -> int:
+        """The first position p of ``order`` whose states[order[p]] (rows q) does not stand
+        (``stands``' answer, asked in that order up to it), len(order) if every one does; with
+        the compiled check, in one call but where it asks the reference (``stands`` then: the
+        answers kept are those)."""
         if self.compiled is None:
-            return all(self.stands(states[k]) for k in order.tolist())
-        return self.compiled.all_valid(states, order, self.stands)
+            return next((p for p, k in enumerate(order.tolist()) if not self.stands(states[k])),
+                        len(order))
+        return self.compiled.first_invalid(states, order, self.stands)
 
     def planned_test(self, values: np.ndarray,
                      configurations: Configurations) -> Callable[[], bool]:
@@ -330,7 +332,7 @@ def plan_path(robot: Robot, world: World, q_start: np.ndarray, q_goal: np.ndarra
         shortcut_plans = [(_full_speed_time(robot, q, rates), None, q, kept)
                           for q, kept in finalists]
     else:
-        shortcut_plans = [(*_turn_drive_turn(robot, q, search.all_valid, search.distances,
+        shortcut_plans = [(*_turn_drive_turn(robot, q, search.first_invalid, search.distances,
                                              resolution, rates, shortcuts, rng), kept)
                           for q, kept in finalists]
     _, legs, dense, kept_stowed = min(shortcut_plans, key=lambda plan: plan[0])
@@ -382,7 +384,7 @@ def _reach(distances: ObstacleDistances | None, robot: Robot) -> Callable[[np.nd
     return reach
 
 
-def _turn_drive_turn(robot: Robot, q: np.ndarray, all_valid: AllValid,
+def _turn_drive_turn(robot: Robot, q: np.ndarray, first_invalid: FirstInvalid,
                      distances: ObstacleDistances | None, resolution: float, rates: Rates,
                      shortcuts: int, rng: np.random.Generator
                      ) -> tuple[float, int | None, np.ndarray]:
@@ -394,7 +396,7 @@ def _turn_drive_turn(robot: Robot, q: np.ndarray, all_valid: AllValid,
     reach_at = _reach(distances, robot)
     reach = max(reach_at(state) for state in q[::max(1, len(q) // 20)])
     configurations = Configurations(motion, q[0], arm)
-    cutter = Shortcutter(all_valid, configurations, reach, resolution)
+    cutter = Shortcutter(first_invalid, configurations, reach, resolution)
     points = configurations.points(q)
     try:
         line = polyline_from_path(cutter, points, q[:, arm], q[:, 2], spacing=0.25)

@@ -38,9 +38,10 @@ from numba import njit
 from wmm.planning.base_motion import wrap_angle
 from wmm.planning.configurations import Configurations
 
-AllValid = Callable[[np.ndarray, np.ndarray], bool]
-"""Whether every configuration q_k (rows of the plan's layout), k in the order given, is
-collision-free with the margin (checked in that order up to the first that is not)."""
+FirstInvalid = Callable[[np.ndarray, np.ndarray], int]
+"""The first position p of the order given whose configuration q_order[p] (rows of the plan's
+layout) is not collision-free with the margin, the order's length if every one is (checked in
+that order up to it)."""
 
 
 @dataclass(frozen=True)
@@ -117,9 +118,9 @@ class Polyline:
 class Shortcutter:
     """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
 
-    def __init__(self, all_valid: AllValid, configurations: Configurations, body_radius: float,
-                 resolution: float):
-        self.all_valid, self.configurations = all_valid, configurations
+    def __init__(self, first_invalid: FirstInvalid, configurations: Configurations,
+                 body_radius: float, resolution: float):
+        self.first_invalid, self.configurations = first_invalid, configurations
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
         self._legs: dict[bytes, bool] = {}
@@ -128,8 +129,9 @@ class Shortcutter:
         """Each turn's validity, by its numbers (p, start, end, θ: their doubles' bytes)."""
         self._fractions: dict[int, np.ndarray] = {}
         """np.linspace(0, 1, n), by n (legs of the same count share it)."""
-        self._orders: dict[int, np.ndarray] = {}
-        """The coarse-to-fine order of n states, by n."""
+        self._orders: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        """The coarse and the fine states of n states (every 8th, the others) and both in
+        that order, by n."""
 
     def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
             jb: np.ndarray) -> np.ndarray:
@@ -148,15 +150,20 @@ class Shortcutter:
         steps = max(1, math.ceil(abs(end - start) / self.angle_step))
         return self.configurations.turn(p, start, end, joints, steps + 1)
 
+    def _coarse_to_fine(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The indices of every 8th of n states (0, 8, ...), of the others, and both."""
+        split = self._orders.get(n)
+        if split is None:
+            coarse = np.arange(n) % 8 == 0
+            split = self._orders[n] = (np.flatnonzero(coarse), np.flatnonzero(~coarse),
+                                       np.r_[np.flatnonzero(coarse), np.flatnonzero(~coarse)])
+        return split
+
     def valid(self, q: np.ndarray) -> bool:
         """Whether every configuration of a leg or a turn (rows q) is valid: coarse to fine
         (every 8th first, then the others)."""
-        order = self._orders.get(len(q))
-        if order is None:
-            coarse = np.arange(len(q)) % 8 == 0
-            order = self._orders[len(q)] = np.r_[np.flatnonzero(coarse),
-                                                 np.flatnonzero(~coarse)]
-        return self.all_valid(q, order)
+        order = self._coarse_to_fine(len(q))[2]
+        return self.first_invalid(q, order) == len(order)
 
     def polyline_clear(self, line: Polyline) -> list[int]:
         """Indices k of the legs k → k+1 that are not valid, with the turns at their ends: leg
@@ -183,6 +190,51 @@ class Shortcutter:
             if not ok:
                 bad.append(k)
         return bad
+
+    def polyline_valid(self, line: Polyline, shared: int = 0) -> bool:
+        """Whether every leg and turn of the line is valid, those of its first ``shared`` legs
+        and the turns at their first vertices known to be (a valid polyline's, which it
+        shares: not looked at). A leg or turn met before answers from its cache (one invalid:
+        the line is not); the others are checked at once, coarse to fine over all of them
+        (every 8th state of each, in the line's order: leg k, the turns at k and k + 1; then
+        the others, in that order) up to the first invalid state, whose leg or turn is cached
+        invalid (all of them valid if none is). The same answer as ``not polyline_clear``
+        where each state's validity is a function of the state."""
+        headings, turns, points, joints = line.headings, line.turns, line.points, line.joints
+        leg_tags = _row_bytes(np.column_stack((points[shared:-1], points[shared + 1:],
+                                               headings[shared:], joints[shared:-1],
+                                               joints[shared + 1:])))
+        turn_tags = _row_bytes(np.column_stack((points[shared:], turns[shared:],
+                                                joints[shared:])))
+        met = [(self._turns, turn_tags[0], shared)] if leg_tags else []
+        for k in range(shared, len(headings)):
+            met += [(self._legs, leg_tags[k - shared], k),
+                    (self._turns, turn_tags[k + 1 - shared], k + 1)]
+        unknown: dict[bytes, tuple[dict[bytes, bool], int]] = {}
+        for cache, tag, index in met:
+            ok = cache.get(tag)
+            if ok is False:
+                return False
+            if ok is None:
+                unknown[tag] = cache, index
+        if not unknown:
+            return True
+        parts = [self.leg(points[index], points[index + 1], headings[index], joints[index],
+                          joints[index + 1]) if cache is self._legs
+                 else self.turn(points[index], *turns[index], joints[index])
+                 for cache, index in unknown.values()]
+        starts = np.cumsum([0] + [len(states) for states in parts])[:-1]
+        splits = [self._coarse_to_fine(len(states)) for states in parts]
+        order = np.concatenate(
+            [split[0] + start for split, start in zip(splits, starts, strict=True)]
+            + [split[1] + start for split, start in zip(splits, starts, strict=True)])
+        position = self.first_invalid(np.vstack(parts), order)
+        valid = position == len(order)
+        known = (list(unknown.items()) if valid else
+                 [list(unknown.items())[np.searchsorted(starts, order[position], "right") - 1]])
+        for tag, (cache, _) in known:
+            cache[tag] = valid
+        return valid
 
     def dense(self, line: Polyline) -> np.ndarray:
         """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
@@ -288,6 +340,6 @@ def shortcut(shortcutter: Shortcutter, line: Polyline, rates: Rates, attempts: i
                 continue
             candidate = line.subset(np.r_[0:i + 1, j:n])
         time = candidate.duration(rates)
-        if time < best - 1e-9 and not shortcutter.polyline_clear(candidate):
+        if time < best - 1e-9 and shortcutter.polyline_valid(candidate, shared=i):
             line, best = candidate, time
     return line

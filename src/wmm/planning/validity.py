@@ -28,7 +28,7 @@ asked as before, and its answer may depend on which states it was asked before. 
 joints revolute or prismatic about any axis (one coordinate each) and primitive bodies
 (ObstacleDistances.compiled); ``validity_test`` is None otherwise.
 
-The planners' states come many at a time: ``all_valid`` checks a batch (a leg's or a turn's
+The planners' states come many at a time: ``first_invalid`` checks a batch (legs' and turns'
 configurations, wmm.planning.shortcut) in a given order up to the first invalid state in one
 compiled call, ``planned_test`` an OMPL state from its doubles (P, φ, θ), its configuration
 made in the same call (wmm.planning.configurations); both hand the caller's reference the
@@ -297,19 +297,18 @@ class _Validity:
 
         return test
 
-    def all_valid(self, states: np.ndarray, order: np.ndarray,
-                  undecided: Callable[[np.ndarray], bool]) -> bool:
-        """Whether every state states[k] (rows q), k in ``order``, is valid, checked in that
-        order up to the first that is not: one compiled call for the states it decides, and
-        ``undecided`` (the reference, as ``__call__`` asks it) at each state it leaves to it."""
+    def first_invalid(self, states: np.ndarray, order: np.ndarray,
+                      undecided: Callable[[np.ndarray], bool]) -> int:
+        """The first position p of ``order`` whose state states[order[p]] (rows q) is not
+        valid, len(order) if every one is, checked in that order up to it: one compiled call
+        for the states it decides, and ``undecided`` (the reference, as ``__call__`` asks it)
+        at each state it leaves to it."""
         position = 0
         while True:
             position, outcome = _first_not_valid(states, order, position, self.matrices,
                                                  self.rows, self.indices, self.simplex)
-            if outcome == VALID:
-                return True
-            if outcome == INVALID or not undecided(states[order[position]]):
-                return False
+            if outcome == VALID or outcome == INVALID or not undecided(states[order[position]]):
+                return position
             position += 1
 
 
