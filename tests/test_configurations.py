@@ -16,7 +16,7 @@ import pytest
 
 import wmm
 from wmm.planning.base_motion import base_motion
-from wmm.planning.configurations import Configurations
+from wmm.planning.configurations import LEG, TURN, Configurations
 from wmm.planning.shortcut import Shortcutter
 
 ROBOTS = {name: wmm.Robot.from_config(name) for name in ("paper", "skid_ur5", "omni_ur5",
@@ -79,27 +79,42 @@ def test_the_planned_points_of_configurations_are_base_motions_points(name: str)
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_legs_and_turns_are_the_configurations_made_one_at_a_time(name: str) -> None:
     """A leg's states are P = a + w (b − a), θ = θ_a + w (θ_b − θ_a) at w of np.linspace(0, 1),
-    a turn's P and θ fixed at np.linspace(start, end) (and turns of none): the configurations
-    of 200 random ones (Python floats), bit for bit."""
+    a turn's P and θ fixed at np.linspace(start, end) (and turns of none), as many as the
+    former formulas give (n = max(1, ⌈max(|b − a| / resolution, max |θ_b − θ_a| /
+    angle_step)⌉) + 1 by numpy, n = max(1, ⌈|end − start| / angle_step⌉) + 1): the
+    configurations of 200 random ones (Python floats; one leg that does not move), bit for
+    bit, three parts at a time and all 600 in one batch."""
     robot = ROBOTS[name]
     rng = np.random.default_rng(3)
     template = robot.random_configuration(rng)
     arm = list(robot.arm_indices)
     cutter = Shortcutter(lambda q, order: len(order),
                          Configurations(base_motion(robot), template, arm), 0.7, 0.01)
-    for _ in range(200):
+    everything, expected = [], []
+    for trial in range(200):
         a, b = rng.uniform(-5.0, 5.0, (2, 2))
         ja, jb = rng.uniform(-2.0, 2.0, (2, len(arm)))
+        if trial == 0:
+            b, jb = a, ja
         heading, start, end = rng.uniform(-7.0, 7.0, 3).tolist()
-        q = cutter.leg(a, b, heading, ja, jb)
-        fractions = np.linspace(0.0, 1.0, len(q)).tolist()
+        parts = np.array([np.r_[LEG, a, b, heading, heading, ja, jb],
+                          np.r_[TURN, a, a, start, end, ja, ja],  # a turn
+                          np.r_[TURN, a, a, start, start, ja, ja]])  # none: linspace's step 0
+        leg_count = max(1, math.ceil(max(np.hypot(*(b - a)) / cutter.resolution,
+                                         np.abs(jb - ja).max(initial=0.0) / cutter.angle_step)))
+        turn_count = max(1, math.ceil(abs(end - start) / cutter.angle_step))
+        fractions = np.linspace(0.0, 1.0, leg_count + 1).tolist()
         (ax, ay), (tx, ty) = a.tolist(), (b - a).tolist()
-        assert _bits(q) == _bits(np.array([_one_at_a_time(
+        made = [np.array([_one_at_a_time(
             robot, template, ax + tx * w, ay + ty * w, heading,
             [j + d * w for j, d in zip(ja.tolist(), (jb - ja).tolist(), strict=True)])
-            for w in fractions]))
-        for stop in (end, start):  # a turn, and none (np.linspace's step 0)
-            q = cutter.turn(a, start, stop, ja)
-            headings = np.linspace(start, stop, len(q)).tolist()
-            assert _bits(q) == _bits(np.array([_one_at_a_time(robot, template, ax, ay, phi,
-                                                              ja.tolist()) for phi in headings]))
+            for w in fractions])]
+        for stop, count in ((end, turn_count + 1), (start, 2)):
+            made.append(np.array([_one_at_a_time(robot, template, ax, ay, phi, ja.tolist())
+                                  for phi in np.linspace(start, stop, count).tolist()]))
+        q, counts = cutter.states(parts)
+        assert counts.tolist() == [len(states) for states in made]
+        assert _bits(q) == _bits(np.vstack(made))
+        everything.append(parts)
+        expected += made
+    assert _bits(cutter.states(np.vstack(everything))[0]) == _bits(np.vstack(expected))

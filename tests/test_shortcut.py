@@ -23,7 +23,7 @@ import numpy as np
 
 import wmm
 from wmm.planning.base_motion import base_motion, wrap_angle
-from wmm.planning.configurations import Configurations
+from wmm.planning.configurations import LEG, TURN, Configurations
 from wmm.planning.shortcut import Polyline, Shortcutter
 
 ROBOT = wmm.Robot.from_config("paper")
@@ -62,12 +62,19 @@ def _former_polyline_clear(cutter: Shortcutter, line: Polyline,
             cache[tag] = cutter.valid(states(*motion))
         return cache[tag]
 
+    def leg(a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
+            jb: np.ndarray) -> np.ndarray:
+        return cutter.states(np.r_[LEG, a, b, heading, heading, ja, jb][None])[0]
+
+    def turn(p: np.ndarray, start: float, end: float, joints: np.ndarray) -> np.ndarray:
+        return cutter.states(np.r_[TURN, p, p, start, end, joints, joints][None])[0]
+
     bad = []
     headings, turns = line.headings, line.turns
     for k, heading in enumerate(headings):
         a, b, ja, jb = line.points[k], line.points[k + 1], line.joints[k], line.joints[k + 1]
-        ok = clear(cutter.leg, a, b, heading, ja, jb) and all(
-            clear(cutter.turn, line.points[v], *turns[v], line.joints[v]) for v in (k, k + 1))
+        ok = clear(leg, a, b, heading, ja, jb) and all(
+            clear(turn, line.points[v], *turns[v], line.joints[v]) for v in (k, k + 1))
         if not ok:
             bad.append(k)
     return bad

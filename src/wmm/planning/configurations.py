@@ -25,6 +25,9 @@ from numba import njit
 
 from wmm.planning.base_motion import AxleMotion, BaseMotion
 
+LEG, TURN = 0.0, 1.0
+"""The kinds of the parts of ``Configurations.legs_and_turns``."""
+
 
 @njit(cache=True)
 def configure(out, px, py, phi, joints, template, arm, offset, axle):
@@ -90,6 +93,31 @@ def _turn(p, start, end, joints, template, arm, offset, axle, out):
 
 
 @njit(cache=True)
+def _legs_and_turns(parts, counts, template, arm, offset, axle, out):
+    """out = the configurations of the parts (rows: ``Configurations.legs_and_turns``), the
+    counts[m] of part m after those of the parts before it: a leg's at the fractions of
+    np.linspace(0, 1, counts[m]) (its operations: k · (1/(n − 1)) + 0, the last 1), a turn's
+    at counts[m] headings (``_turn``)."""
+    driven = (parts.shape[1] - 7) // 2
+    start = 0
+    for m in range(len(parts)):
+        count, row = counts[m], parts[m]
+        states = out[start:start + count]
+        if row[0] == LEG:
+            fractions = np.empty(count)
+            step = 1.0 / (count - 1)
+            for k in range(count - 1):
+                fractions[k] = k * step + 0.0
+            fractions[count - 1] = 1.0
+            _leg(row[1:3], row[3:5], row[5], row[7:7 + driven], row[7 + driven:], fractions,
+                 template, arm, offset, axle, states)
+        else:
+            _turn(row[1:3], row[5], row[6], row[7:7 + driven], template, arm, offset, axle,
+                  states)
+        start += count
+
+
+@njit(cache=True)
 def _points(q, offset, axle, out):
     """out[k] = the planned point of q[k]: P = C + R(φ) o (AxleMotion.point's arithmetic in
     its order) for an axle, else C."""
@@ -123,26 +151,17 @@ class Configurations:
                         self.offset, self.axle, out)
         return out
 
-    def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
-            jb: np.ndarray, fractions: np.ndarray) -> np.ndarray:
-        """q_k (rows) along a leg at the fractions w_k: P_k = a + w_k (b − a) at the heading,
-        θ_k = θ_a + w_k (θ_b − θ_a) (a × 2, ja and jb × driven), bit for bit the configurations
-        of those states made by numpy."""
-        out = np.empty((len(fractions), len(self.template)))
-        _leg(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float),
-             float(heading), np.ascontiguousarray(ja, dtype=float),
-             np.ascontiguousarray(jb, dtype=float), fractions, self.template, self.arm,
-             self.offset, self.axle, out)
-        return out
-
-    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray,
-             count: int) -> np.ndarray:
-        """q_k (rows) of a turn in place at P = p with θ = joints, at ``count`` ≥ 2 headings
-        from ``start`` to ``end`` (np.linspace's, bit for bit)."""
-        out = np.empty((count, len(self.template)))
-        _turn(np.ascontiguousarray(p, dtype=float), float(start), float(end),
-              np.ascontiguousarray(joints, dtype=float), self.template, self.arm, self.offset,
-              self.axle, out)
+    def legs_and_turns(self, parts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+        """The configurations (rows q) of legs and turns, counts[m] ≥ 2 of part m after those
+        of the parts before it, in one compiled call. A part is a row (kind, x_a, y_a, x_b,
+        y_b, φ_a, φ_b, θ_a, θ_b): a leg (kind LEG) from P = a to b at the heading φ_a, θ_a → θ_b,
+        at the fractions w_k of np.linspace(0, 1, counts[m]), P_k = a + w_k (b − a), θ_k = θ_a
+        + w_k (θ_b − θ_a); a turn (TURN) in place at P = a with θ = θ_a, at np.linspace(φ_a,
+        φ_b, counts[m]) (b and θ_b unread): bit for bit the configurations of those states
+        made by numpy."""
+        out = np.empty((int(counts.sum()), len(self.template)))
+        _legs_and_turns(np.ascontiguousarray(parts, dtype=float), counts, self.template,
+                        self.arm, self.offset, self.axle, out)
         return out
 
     def points(self, q: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from wmm.planning.base_motion import wrap_angle
-from wmm.planning.configurations import Configurations
+from wmm.planning.configurations import LEG, TURN, Configurations
 
 FirstInvalid = Callable[[np.ndarray, np.ndarray], int]
 """The first position p of the order given whose configuration q_order[p] (rows of the plan's
@@ -116,7 +116,13 @@ class Polyline:
 
 
 class Shortcutter:
-    """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
+    """Validity of legs and turns at a resolution, with a cache (a leg is checked once).
+
+    Legs and turns are parts, rows (kind, x_a, y_a, x_b, y_b, φ_a, φ_b, θ_a, θ_b) of
+    wmm.planning.configurations (``Configurations.legs_and_turns``): a leg from (P_a, θ_a) to
+    (P_b, θ_b) at the heading φ_a (= φ_b), a turn at (P_a, θ_a) (= (P_b, θ_b)) from φ_a to φ_b.
+    Each one's cache key is the bytes of its numbers (a leg's a, b, heading, θ_a, θ_b; a
+    turn's p, start, end, θ)."""
 
     def __init__(self, first_invalid: FirstInvalid, configurations: Configurations,
                  body_radius: float, resolution: float):
@@ -124,45 +130,26 @@ class Shortcutter:
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
         self._legs: dict[bytes, bool] = {}
-        """Each leg's validity, by its numbers (a, b, heading, θ_a, θ_b: their doubles' bytes)."""
+        """Each leg's validity, by its numbers' bytes."""
         self._turns: dict[bytes, bool] = {}
-        """Each turn's validity, by its numbers (p, start, end, θ: their doubles' bytes)."""
-        self._fractions: dict[int, np.ndarray] = {}
-        """np.linspace(0, 1, n), by n (legs of the same count share it)."""
-        self._orders: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        """The coarse and the fine states of n states (every 8th, the others) and both in
-        that order, by n."""
+        """Each turn's validity, by its numbers' bytes."""
 
-    def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
-            jb: np.ndarray) -> np.ndarray:
-        """The configurations along a leg (rows q): P from a to b at a fixed heading, joints
-        ja → jb, at the fractions w ∈ [0, 1] of the leg (np.linspace)."""
-        steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
-                                     np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
-        w = self._fractions.get(steps + 1)
-        if w is None:
-            w = self._fractions[steps + 1] = np.linspace(0.0, 1.0, steps + 1)
-        return self.configurations.leg(a, b, heading, ja, jb, w)
-
-    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> np.ndarray:
-        """The configurations along a turn in place at P = p (rows q), from heading ``start``
-        to ``end`` (np.linspace)."""
-        steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return self.configurations.turn(p, start, end, joints, steps + 1)
-
-    def _coarse_to_fine(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The indices of every 8th of n states (0, 8, ...), of the others, and both."""
-        split = self._orders.get(n)
-        if split is None:
-            coarse = np.arange(n) % 8 == 0
-            split = self._orders[n] = (np.flatnonzero(coarse), np.flatnonzero(~coarse),
-                                       np.r_[np.flatnonzero(coarse), np.flatnonzero(~coarse)])
-        return split
+    def states(self, parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The configurations along the parts (rows q, each part's after those before it)
+        and each part's count: a leg's steps of at most ``resolution`` in metres of travel
+        and ``angle_step`` in each joint's rad, a turn's of at most ``angle_step`` (the angle
+        that moves the farthest body point ``resolution``): n = max(1, ⌈max(|P_b − P_a| /
+        resolution, max_i |θ_b,i − θ_a,i| / angle_step)⌉) + 1, n = max(1, ⌈|φ_b − φ_a| /
+        angle_step⌉) + 1 (compiled: ``_counts``)."""
+        parts = np.ascontiguousarray(parts, dtype=float)
+        counts = np.empty(len(parts), dtype=np.int64)
+        _counts(parts, self.resolution, self.angle_step, counts)
+        return self.configurations.legs_and_turns(parts, counts), counts
 
     def valid(self, q: np.ndarray) -> bool:
         """Whether every configuration of a leg or a turn (rows q) is valid: coarse to fine
         (every 8th first, then the others)."""
-        order = self._coarse_to_fine(len(q))[2]
+        order = _coarse_to_fine(np.array([len(q)]))
         return self.first_invalid(q, order) == len(order)
 
     def polyline_clear(self, line: Polyline) -> list[int]:
@@ -170,23 +157,19 @@ class Shortcutter:
         k, then (if valid) the turns at k and k + 1, each checked (``valid``) the first time
         its numbers are met and then answered from its cache."""
         bad = []
-        headings, turns = line.headings, line.turns
-        points, joints, legs, stops = line.points, line.joints, self._legs, self._turns
-        leg_tags = _row_bytes(np.column_stack((points[:-1], points[1:], headings, joints[:-1],
-                                               joints[1:])))
-        turn_tags = _row_bytes(np.column_stack((points, turns, joints)))
-        for k, heading in enumerate(headings):
-            ok = legs.get(leg_tags[k])
+        legs, turns = _leg_parts(line, 0), _turn_parts(line, 0)
+        leg_tags, turn_tags = _leg_tags(legs), _turn_tags(turns)
+        for k in range(len(legs)):
+            ok = self._legs.get(leg_tags[k])
             if ok is None:
-                ok = legs[leg_tags[k]] = self.valid(self.leg(points[k], points[k + 1], heading,
-                                                             joints[k], joints[k + 1]))
+                ok = self._legs[leg_tags[k]] = self.valid(self.states(legs[k:k + 1])[0])
             for v in (k, k + 1):
                 if not ok:
                     break
-                ok = stops.get(turn_tags[v])
+                ok = self._turns.get(turn_tags[v])
                 if ok is None:
-                    ok = stops[turn_tags[v]] = self.valid(self.turn(points[v], *turns[v],
-                                                                    joints[v]))
+                    ok = self._turns[turn_tags[v]] = self.valid(
+                        self.states(turns[v:v + 1])[0])
             if not ok:
                 bad.append(k)
         return bad
@@ -200,53 +183,92 @@ class Shortcutter:
         the others, in that order) up to the first invalid state, whose leg or turn is cached
         invalid (all of them valid if none is). The same answer as ``not polyline_clear``
         where each state's validity is a function of the state."""
-        headings, turns, points, joints = line.headings, line.turns, line.points, line.joints
-        leg_tags = _row_bytes(np.column_stack((points[shared:-1], points[shared + 1:],
-                                               headings[shared:], joints[shared:-1],
-                                               joints[shared + 1:])))
-        turn_tags = _row_bytes(np.column_stack((points[shared:], turns[shared:],
-                                                joints[shared:])))
-        met = [(self._turns, turn_tags[0], shared)] if leg_tags else []
-        for k in range(shared, len(headings)):
-            met += [(self._legs, leg_tags[k - shared], k),
-                    (self._turns, turn_tags[k + 1 - shared], k + 1)]
-        unknown: dict[bytes, tuple[dict[bytes, bool], int]] = {}
-        for cache, tag, index in met:
+        legs, turns = _leg_parts(line, shared), _turn_parts(line, shared)
+        leg_tags, turn_tags = _leg_tags(legs), _turn_tags(turns)
+        met = [(self._turns, turn_tags[0], turns[0])] if len(legs) else []
+        for k in range(len(legs)):
+            met += [(self._legs, leg_tags[k], legs[k]), (self._turns, turn_tags[k + 1],
+                                                         turns[k + 1])]
+        unknown: dict[bytes, tuple[dict[bytes, bool], np.ndarray]] = {}
+        for cache, tag, part in met:
             ok = cache.get(tag)
             if ok is False:
                 return False
             if ok is None:
-                unknown[tag] = cache, index
+                unknown[tag] = cache, part
         if not unknown:
             return True
-        parts = [self.leg(points[index], points[index + 1], headings[index], joints[index],
-                          joints[index + 1]) if cache is self._legs
-                 else self.turn(points[index], *turns[index], joints[index])
-                 for cache, index in unknown.values()]
-        starts = np.cumsum([0] + [len(states) for states in parts])[:-1]
-        splits = [self._coarse_to_fine(len(states)) for states in parts]
-        order = np.concatenate(
-            [split[0] + start for split, start in zip(splits, starts, strict=True)]
-            + [split[1] + start for split, start in zip(splits, starts, strict=True)])
-        position = self.first_invalid(np.vstack(parts), order)
+        states, counts = self.states(np.array([part for _, part in unknown.values()]))
+        order = _coarse_to_fine(counts)
+        position = self.first_invalid(states, order)
         valid = position == len(order)
-        known = (list(unknown.items()) if valid else
-                 [list(unknown.items())[np.searchsorted(starts, order[position], "right") - 1]])
+        known = list(unknown.items())
+        if not valid:
+            starts = np.cumsum(counts) - counts
+            known = [known[int(np.searchsorted(starts, order[position], "right")) - 1]]
         for tag, (cache, _) in known:
             cache[tag] = valid
         return valid
 
     def dense(self, line: Polyline) -> np.ndarray:
         """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
-        headings, turns = line.headings, line.turns
-        parts: list[np.ndarray] = []
-        for k in range(len(line.points)):
-            turn = self.turn(line.points[k], *turns[k], line.joints[k])
-            parts.append(turn[1:] if parts else turn)
-            if k < len(headings):
-                parts.append(self.leg(line.points[k], line.points[k + 1], headings[k],
-                                      line.joints[k], line.joints[k + 1])[1:])
-        return np.vstack(parts)
+        legs, turns = _leg_parts(line, 0), _turn_parts(line, 0)
+        parts = np.empty((len(legs) + len(turns), turns.shape[1]))
+        parts[0::2], parts[1::2] = turns, legs
+        states, counts = self.states(parts)
+        firsts = (np.cumsum(counts) - counts)[1:]
+        return np.delete(states, firsts, axis=0)
+
+
+def _leg_parts(line: Polyline, first: int) -> np.ndarray:
+    """The parts (Shortcutter) of the line's legs k ≥ first."""
+    points, joints, headings = line.points[first:], line.joints[first:], line.headings[first:]
+    return np.column_stack((np.full(len(headings), LEG), points[:-1], points[1:], headings,
+                            headings, joints[:-1], joints[1:]))
+
+
+def _turn_parts(line: Polyline, first: int) -> np.ndarray:
+    """The parts (Shortcutter) of the line's turns at its vertices v ≥ first."""
+    points, joints = line.points[first:], line.joints[first:]
+    return np.column_stack((np.full(len(points), TURN), points, points, line.turns[first:],
+                            joints, joints))
+
+
+def _leg_tags(parts: np.ndarray) -> list[bytes]:
+    """The cache keys of legs (parts): their a, b, heading, θ_a, θ_b."""
+    return _row_bytes(np.delete(parts, (0, 6), axis=1))
+
+
+def _turn_tags(parts: np.ndarray) -> list[bytes]:
+    """The cache keys of turns (parts): their p, start, end, θ."""
+    driven = (parts.shape[1] - 7) // 2
+    return _row_bytes(parts[:, np.r_[1:3, 5:7 + driven]])
+
+
+def _coarse_to_fine(counts: np.ndarray) -> np.ndarray:
+    """The order of the states of parts of counts[m] states each, one after the other:
+    every 8th state of each part (its 0th, 8th, ...), part after part, then the others."""
+    local = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    coarse = local % 8 == 0
+    return np.r_[np.flatnonzero(coarse), np.flatnonzero(~coarse)]
+
+
+@njit(cache=True)
+def _counts(parts, resolution, angle_step, out):
+    """out[m] = the number of states of part m (Shortcutter.states), its arithmetic numpy's
+    (libm's hypot, as numpy's)."""
+    driven = (parts.shape[1] - 7) // 2
+    for m in range(len(parts)):
+        row = parts[m]
+        if row[0] == LEG:
+            joint = 0.0
+            for j in range(driven):
+                joint = max(joint, abs(row[7 + driven + j] - row[7 + j]))
+            steps = max(math.hypot(row[3] - row[1], row[4] - row[2]) / resolution,
+                        joint / angle_step)
+        else:
+            steps = abs(row[6] - row[5]) / angle_step
+        out[m] = max(1, math.ceil(steps)) + 1
 
 
 @njit(cache=True)
