@@ -2,7 +2,8 @@
 the formulation it replaces: each leg and turn keyed by its kind and its numbers' bytes joined
 one part at a time (ndarray.tobytes, struct.pack of a heading), checked the first time met; a
 polyline's headings (compiled) against the Python floats' formulation they replace; the
-shortcuts' check (Shortcutter.polyline_valid) against that formulation's "no bad leg".
+shortcuts' check (Shortcutter.polyline_valid) against that formulation's "no bad leg"; a dense
+path (Shortcutter.dense, one batch) against its parts made one at a time.
 
 Asserted exactly: the same bad legs, and the same validity calls (the configurations' bytes and
 the order, in sequence: the planner's reference answers may depend on the states it was asked
@@ -52,6 +53,18 @@ def _by_state(asked: list[int]) -> Callable[[np.ndarray, np.ndarray], int]:
     return first_invalid
 
 
+def _leg(cutter: Shortcutter, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
+         jb: np.ndarray) -> np.ndarray:
+    """A leg's configurations, made alone."""
+    return cutter.states(np.r_[LEG, a, b, heading, heading, ja, jb][None])[0]
+
+
+def _turn(cutter: Shortcutter, p: np.ndarray, start: float, end: float,
+          joints: np.ndarray) -> np.ndarray:
+    """A turn's configurations, made alone."""
+    return cutter.states(np.r_[TURN, p, p, start, end, joints, joints][None])[0]
+
+
 def _former_polyline_clear(cutter: Shortcutter, line: Polyline,
                            cache: dict[tuple[str, bytes], bool]) -> list[int]:
     """The replaced formulation of polyline_clear."""
@@ -64,10 +77,10 @@ def _former_polyline_clear(cutter: Shortcutter, line: Polyline,
 
     def leg(a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
             jb: np.ndarray) -> np.ndarray:
-        return cutter.states(np.r_[LEG, a, b, heading, heading, ja, jb][None])[0]
+        return _leg(cutter, a, b, heading, ja, jb)
 
     def turn(p: np.ndarray, start: float, end: float, joints: np.ndarray) -> np.ndarray:
-        return cutter.states(np.r_[TURN, p, p, start, end, joints, joints][None])[0]
+        return _turn(cutter, p, start, end, joints)
 
     bad = []
     headings, turns = line.headings, line.turns
@@ -136,6 +149,28 @@ def test_a_shortcuts_check_answers_as_the_former_polyline_check() -> None:
             answers.append(expected)
     assert joined > 20 and 50 < sum(answers) < len(answers) - 50
     assert sum(asked[0]) < sum(asked[1])
+
+
+def test_a_dense_path_is_its_turns_and_legs_one_after_the_other() -> None:
+    """Shortcutter.dense of 30 random polylines (1–9 vertices) is the former formulation's:
+    turn, leg, turn, ..., turn, each made alone, all but the first without its first state
+    (the previous one's last), bit for bit."""
+    rng = np.random.default_rng(8)
+    arm = list(ROBOT.arm_indices)
+    configurations = Configurations(base_motion(ROBOT), ROBOT.random_configuration(rng), arm)
+    cutter = Shortcutter(lambda q, order: len(order), configurations, 0.7, 0.05)
+    for _ in range(30):
+        n = int(rng.integers(1, 10))
+        line = Polyline(rng.uniform(-2.0, 2.0, (n, 2)), rng.uniform(-2.0, 2.0, (n, len(arm))),
+                        rng.uniform(-7.0, 7.0, n), *rng.uniform(-7.0, 7.0, 2).tolist())
+        parts: list[np.ndarray] = []
+        for k in range(n):
+            turn = _turn(cutter, line.points[k], *line.turns[k], line.joints[k])
+            parts.append(turn[1:] if parts else turn)
+            if k < n - 1:
+                parts.append(_leg(cutter, line.points[k], line.points[k + 1], line.headings[k],
+                                  line.joints[k], line.joints[k + 1])[1:])
+        assert cutter.dense(line).tobytes() == np.vstack(parts).tobytes()
 
 
 def _former_headings(line: Polyline) -> list[float]:
