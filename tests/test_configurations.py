@@ -83,7 +83,7 @@ def test_legs_and_turns_are_the_configurations_made_one_at_a_time(name: str) -> 
     former formulas give (n = max(1, ⌈max(|b − a| / resolution, max |θ_b − θ_a| /
     angle_step)⌉) + 1 by numpy, n = max(1, ⌈|end − start| / angle_step⌉) + 1): the
     configurations of 200 random ones (Python floats; one leg that does not move), bit for
-    bit, three parts at a time and all 600 in one batch."""
+    bit, three parts at a time, all 600 in one batch, and a tenth of its states alone."""
     robot = ROBOTS[name]
     rng = np.random.default_rng(3)
     template = robot.random_configuration(rng)
@@ -117,4 +117,8 @@ def test_legs_and_turns_are_the_configurations_made_one_at_a_time(name: str) -> 
         assert _bits(q) == _bits(np.vstack(made))
         everything.append(parts)
         expected += made
-    assert _bits(cutter.states(np.vstack(everything))[0]) == _bits(np.vstack(expected))
+    parts = np.vstack(everything)
+    q, counts = cutter.states(parts)
+    assert _bits(q) == _bits(np.vstack(expected))
+    which = np.flatnonzero(rng.uniform(size=len(q)) < 0.1)
+    assert _bits(cutter.configurations.legs_and_turns(parts, counts, which)) == _bits(q[which])

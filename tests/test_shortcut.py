@@ -25,7 +25,7 @@ import numpy as np
 import wmm
 from wmm.planning.base_motion import base_motion, wrap_angle
 from wmm.planning.configurations import LEG, TURN, Configurations
-from wmm.planning.shortcut import Polyline, Shortcutter
+from wmm.planning.shortcut import Polyline, Shortcutter, _coarse_to_fine
 
 ROBOT = wmm.Robot.from_config("paper")
 
@@ -121,8 +121,9 @@ def test_a_polylines_check_is_the_former_one_call_for_call() -> None:
 def test_a_shortcuts_check_answers_as_the_former_polyline_check() -> None:
     """40 random polylines and 10 candidates of each (subsets; and, of a polyline with no bad
     leg, its vertices i and j > i + 1 joined, its first i legs shared): polyline_valid is
-    ``not`` the former polyline_clear (its own cache, the same validity of states), in one
-    validity call at most, and checks fewer states over all of them."""
+    ``not`` the former polyline_clear (its own cache, the same validity of states), in two
+    validity calls at most (the coarse states, then the others), and checks fewer states over
+    all of them."""
     rng = np.random.default_rng(7)
     arm = list(ROBOT.arm_indices)
     configurations = Configurations(base_motion(ROBOT), ROBOT.random_configuration(rng), arm)
@@ -145,10 +146,25 @@ def test_a_shortcuts_check_answers_as_the_former_polyline_check() -> None:
                 candidate, shared = line if len(keep) < 2 else line.subset(keep), 0
             expected = not _former_polyline_clear(cutters[1], candidate, cache)
             assert cutters[0].polyline_valid(candidate, shared) == expected
-            assert len(asked[0]) - calls <= 1
+            assert len(asked[0]) - calls <= 2
             answers.append(expected)
     assert joined > 20 and 50 < sum(answers) < len(answers) - 50
     assert sum(asked[0]) < sum(asked[1])
+
+
+def test_the_coarse_to_fine_order_is_every_8th_state_of_each_part_then_the_others() -> None:
+    """_coarse_to_fine of 50 random part counts (2–40 states, 1–12 parts) is the readable
+    formulation's: each part's own order numbered after the states of the parts before it."""
+    rng = np.random.default_rng(9)
+    for _ in range(50):
+        counts = rng.integers(2, 41, int(rng.integers(1, 13)))
+        starts = np.cumsum(counts) - counts
+        coarse = [start + k for start, n in zip(starts, counts, strict=True)
+                  for k in range(0, n, 8)]
+        fine = [start + k for start, n in zip(starts, counts, strict=True)
+                for k in range(n) if k % 8]
+        order, first = _coarse_to_fine(counts)
+        assert order.tolist() == coarse + fine and first == len(coarse)
 
 
 def test_a_dense_path_is_its_turns_and_legs_one_after_the_other() -> None:

@@ -61,60 +61,55 @@ def _configurations(points, headings, joints, template, arm, offset, axle, out):
 
 
 @njit(cache=True)
-def _leg(a, b, heading, ja, jb, fractions, template, arm, offset, axle, out):
-    """out[k] = the configuration at the fraction w_k of a leg: P = a + w_k (b − a), φ =
-    heading, θ = θ_a + w_k (θ_b − θ_a) (numpy's a + w (b − a): the same operations in order)."""
-    joints = np.empty(len(ja))
-    for k in range(len(out)):
-        w = fractions[k]
-        for j in range(len(ja)):
-            joints[j] = ja[j] + w * (jb[j] - ja[j])
-        configure(out[k], a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), heading, joints,
-                  template, arm, offset, axle)
+def _leg_state(out, k, count, a, b, heading, ja, jb, joints, template, arm, offset, axle):
+    """out = the configuration at the k-th of ``count`` fractions w of a leg (np.linspace(0,
+    1, count)'s: k · (1/(count − 1)) + 0, the last 1): P = a + w (b − a), φ = heading, θ =
+    θ_a + w (θ_b − θ_a) (numpy's a + w (b − a): the same operations in order); ``joints``
+    the scratch of θ."""
+    w = 1.0 if k == count - 1 else k * (1.0 / (count - 1)) + 0.0
+    for j in range(len(ja)):
+        joints[j] = ja[j] + w * (jb[j] - ja[j])
+    configure(out, a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), heading, joints,
+              template, arm, offset, axle)
 
 
 @njit(cache=True)
-def _turn(p, start, end, joints, template, arm, offset, axle, out):
-    """out[k] = the configuration of a turn in place at P = p with θ = joints, at the k-th of
-    len(out) ≥ 2 headings from ``start`` to ``end``: np.linspace's, its operations in order
-    (k · step + start, step = (end − start)/(n − 1); (k/(n − 1)) · (end − start) + start
-    where the step is 0; the last is ``end``)."""
-    div = len(out) - 1
+def _turn_state(out, k, count, p, start, end, joints, template, arm, offset, axle):
+    """out = the configuration of a turn in place at P = p with θ = joints, at the k-th of
+    count ≥ 2 headings from ``start`` to ``end``: np.linspace's, its operations in order
+    (k · step + start, step = (end − start)/(count − 1); (k/(count − 1)) · (end − start) +
+    start where the step is 0; the last is ``end``)."""
+    div = count - 1
     delta = end - start
     step = delta / div
-    for k in range(len(out)):
-        if k == div:
-            heading = end
-        elif step == 0.0:
-            heading = (k / div) * delta + start
-        else:
-            heading = k * step + start
-        configure(out[k], p[0], p[1], heading, joints, template, arm, offset, axle)
+    if k == div:
+        heading = end
+    elif step == 0.0:
+        heading = (k / div) * delta + start
+    else:
+        heading = k * step + start
+    configure(out, p[0], p[1], heading, joints, template, arm, offset, axle)
 
 
 @njit(cache=True)
-def _legs_and_turns(parts, counts, template, arm, offset, axle, out):
-    """out = the configurations of the parts (rows: ``Configurations.legs_and_turns``), the
-    counts[m] of part m after those of the parts before it: a leg's at the fractions of
-    np.linspace(0, 1, counts[m]) (its operations: k · (1/(n − 1)) + 0, the last 1), a turn's
-    at counts[m] headings (``_turn``)."""
+def _legs_and_turns(parts, counts, which, template, arm, offset, axle, out):
+    """out[r] = the configuration of the state which[r] (ascending) of the parts (rows:
+    ``Configurations.legs_and_turns``), the counts[m] states of part m numbered after those of
+    the parts before it: a leg's (``_leg_state``) or a turn's (``_turn_state``)."""
     driven = (parts.shape[1] - 7) // 2
-    start = 0
-    for m in range(len(parts)):
-        count, row = counts[m], parts[m]
-        states = out[start:start + count]
+    joints = np.empty(driven)
+    m, first = 0, 0
+    for r in range(len(which)):
+        while which[r] >= first + counts[m]:
+            first += counts[m]
+            m += 1
+        row, k = parts[m], which[r] - first
         if row[0] == LEG:
-            fractions = np.empty(count)
-            step = 1.0 / (count - 1)
-            for k in range(count - 1):
-                fractions[k] = k * step + 0.0
-            fractions[count - 1] = 1.0
-            _leg(row[1:3], row[3:5], row[5], row[7:7 + driven], row[7 + driven:], fractions,
-                 template, arm, offset, axle, states)
+            _leg_state(out[r], k, counts[m], row[1:3], row[3:5], row[5], row[7:7 + driven],
+                       row[7 + driven:], joints, template, arm, offset, axle)
         else:
-            _turn(row[1:3], row[5], row[6], row[7:7 + driven], template, arm, offset, axle,
-                  states)
-        start += count
+            _turn_state(out[r], k, counts[m], row[1:3], row[5], row[6], row[7:7 + driven],
+                        template, arm, offset, axle)
 
 
 @njit(cache=True)
@@ -151,17 +146,21 @@ class Configurations:
                         self.offset, self.axle, out)
         return out
 
-    def legs_and_turns(self, parts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-        """The configurations (rows q) of legs and turns, counts[m] ≥ 2 of part m after those
-        of the parts before it, in one compiled call. A part is a row (kind, x_a, y_a, x_b,
-        y_b, φ_a, φ_b, θ_a, θ_b): a leg (kind LEG) from P = a to b at the heading φ_a, θ_a → θ_b,
-        at the fractions w_k of np.linspace(0, 1, counts[m]), P_k = a + w_k (b − a), θ_k = θ_a
-        + w_k (θ_b − θ_a); a turn (TURN) in place at P = a with θ = θ_a, at np.linspace(φ_a,
-        φ_b, counts[m]) (b and θ_b unread): bit for bit the configurations of those states
-        made by numpy."""
-        out = np.empty((int(counts.sum()), len(self.template)))
-        _legs_and_turns(np.ascontiguousarray(parts, dtype=float), counts, self.template,
-                        self.arm, self.offset, self.axle, out)
+    def legs_and_turns(self, parts: np.ndarray, counts: np.ndarray,
+                       which: np.ndarray | None = None) -> np.ndarray:
+        """The configurations (rows q) of legs and turns, counts[m] ≥ 2 of part m numbered
+        after those of the parts before it: all of them, or the states ``which`` (ascending
+        numbers), in one compiled call. A part is a row (kind, x_a, y_a, x_b, y_b, φ_a, φ_b,
+        θ_a, θ_b): a leg (kind LEG) from P = a to b at the heading φ_a, θ_a → θ_b, at the
+        fractions w_k of np.linspace(0, 1, counts[m]), P_k = a + w_k (b − a), θ_k = θ_a + w_k
+        (θ_b − θ_a); a turn (TURN) in place at P = a with θ = θ_a, at np.linspace(φ_a, φ_b,
+        counts[m]) (b and θ_b unread): bit for bit the configurations of those states made by
+        numpy."""
+        if which is None:
+            which = np.arange(counts.sum())
+        out = np.empty((len(which), len(self.template)))
+        _legs_and_turns(np.ascontiguousarray(parts, dtype=float), counts, which,
+                        self.template, self.arm, self.offset, self.axle, out)
         return out
 
     def points(self, q: np.ndarray) -> np.ndarray:

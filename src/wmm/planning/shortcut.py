@@ -134,22 +134,27 @@ class Shortcutter:
         self._turns: dict[bytes, bool] = {}
         """Each turn's validity, by its numbers' bytes."""
 
-    def states(self, parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The configurations along the parts (rows q, each part's after those before it)
-        and each part's count: a leg's steps of at most ``resolution`` in metres of travel
-        and ``angle_step`` in each joint's rad, a turn's of at most ``angle_step`` (the angle
-        that moves the farthest body point ``resolution``): n = max(1, ⌈max(|P_b − P_a| /
-        resolution, max_i |θ_b,i − θ_a,i| / angle_step)⌉) + 1, n = max(1, ⌈|φ_b − φ_a| /
+    def counts(self, parts: np.ndarray) -> np.ndarray:
+        """Each part's number of states: a leg's steps of at most ``resolution`` in metres of
+        travel and ``angle_step`` in each joint's rad, a turn's of at most ``angle_step`` (the
+        angle that moves the farthest body point ``resolution``): n = max(1, ⌈max(|P_b − P_a|
+        / resolution, max_i |θ_b,i − θ_a,i| / angle_step)⌉) + 1, n = max(1, ⌈|φ_b − φ_a| /
         angle_step⌉) + 1 (compiled: ``_counts``)."""
-        parts = np.ascontiguousarray(parts, dtype=float)
         counts = np.empty(len(parts), dtype=np.int64)
         _counts(parts, self.resolution, self.angle_step, counts)
+        return counts
+
+    def states(self, parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The configurations along the parts (rows q, each part's after those before it)
+        and each part's number of states (``counts``)."""
+        parts = np.ascontiguousarray(parts, dtype=float)
+        counts = self.counts(parts)
         return self.configurations.legs_and_turns(parts, counts), counts
 
     def valid(self, q: np.ndarray) -> bool:
         """Whether every configuration of a leg or a turn (rows q) is valid: coarse to fine
         (every 8th first, then the others)."""
-        order = _coarse_to_fine(np.array([len(q)]))
+        order, _ = _coarse_to_fine(np.array([len(q)]))
         return self.first_invalid(q, order) == len(order)
 
     def polyline_clear(self, line: Polyline) -> list[int]:
@@ -181,8 +186,9 @@ class Shortcutter:
         the line is not); the others are checked at once, coarse to fine over all of them
         (every 8th state of each, in the line's order: leg k, the turns at k and k + 1; then
         the others, in that order) up to the first invalid state, whose leg or turn is cached
-        invalid (all of them valid if none is). The same answer as ``not polyline_clear``
-        where each state's validity is a function of the state."""
+        invalid (all of them valid if none is); the coarse states are made first, the others
+        only if they are valid. The same answer as ``not polyline_clear`` where each state's
+        validity is a function of the state."""
         legs, turns = _leg_parts(line, shared), _turn_parts(line, shared)
         leg_tags, turn_tags = _leg_tags(legs), _turn_tags(turns)
         met = [(self._turns, turn_tags[0], turns[0])] if len(legs) else []
@@ -198,17 +204,21 @@ class Shortcutter:
                 unknown[tag] = cache, part
         if not unknown:
             return True
-        states, counts = self.states(np.array([part for _, part in unknown.values()]))
-        order = _coarse_to_fine(counts)
-        position = self.first_invalid(states, order)
-        valid = position == len(order)
-        known = list(unknown.items())
-        if not valid:
-            starts = np.cumsum(counts) - counts
-            known = [known[int(np.searchsorted(starts, order[position], "right")) - 1]]
-        for tag, (cache, _) in known:
-            cache[tag] = valid
-        return valid
+        parts = np.array([part for _, part in unknown.values()])
+        counts = self.counts(parts)
+        order, coarse = _coarse_to_fine(counts)
+        for which in (order[:coarse], order[coarse:]):
+            states = self.configurations.legs_and_turns(parts, counts, which)
+            position = self.first_invalid(states, np.arange(len(which)))
+            if position < len(which):
+                starts = np.cumsum(counts) - counts
+                bad = int(np.searchsorted(starts, which[position], "right")) - 1
+                tag, (cache, _) = list(unknown.items())[bad]
+                cache[tag] = False
+                return False
+        for tag, (cache, _) in unknown.items():
+            cache[tag] = True
+        return True
 
     def dense(self, line: Polyline) -> np.ndarray:
         """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
@@ -245,12 +255,32 @@ def _turn_tags(parts: np.ndarray) -> list[bytes]:
     return _row_bytes(parts[:, np.r_[1:3, 5:7 + driven]])
 
 
-def _coarse_to_fine(counts: np.ndarray) -> np.ndarray:
-    """The order of the states of parts of counts[m] states each, one after the other:
-    every 8th state of each part (its 0th, 8th, ...), part after part, then the others."""
-    local = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    coarse = local % 8 == 0
-    return np.r_[np.flatnonzero(coarse), np.flatnonzero(~coarse)]
+def _coarse_to_fine(counts: np.ndarray) -> tuple[np.ndarray, int]:
+    """The order of the states of parts of counts[m] states each, numbered one part after
+    the other: every 8th state of each part (its 0th, 8th, ...), part after part, then the
+    others (each in ascending order); and the number of the first ones (compiled:
+    ``_coarse_then_fine``)."""
+    order = np.empty(int(counts.sum()), dtype=np.int64)
+    return order, _coarse_then_fine(counts, order)
+
+
+@njit(cache=True)
+def _coarse_then_fine(counts, out):
+    """out = the order of ``_coarse_to_fine``; returns the number of coarse states."""
+    r = first = 0
+    for m in range(len(counts)):
+        for k in range(0, counts[m], 8):
+            out[r] = first + k
+            r += 1
+        first += counts[m]
+    coarse, first = r, 0
+    for m in range(len(counts)):
+        for k in range(counts[m]):
+            if k % 8 != 0:
+                out[r] = first + k
+                r += 1
+        first += counts[m]
+    return coarse
 
 
 @njit(cache=True)
