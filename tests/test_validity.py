@@ -176,8 +176,9 @@ def test_a_batch_answers_as_the_states_checked_one_at_a_time(name: str) -> None:
             asked_somewhere |= bool(asked)
         values = np.column_stack((np.array([base_motion(robot).point(q) for q in states]),
                                   states[:, 2], states[:, list(robot.arm_indices)]))
-        state, met = np.empty(values.shape[1]), []
-        test = check.planned_test(state, configurations.template, _meeting(check, met))
+        met: list[np.ndarray] = []
+        state, test = check.planned_test(values.shape[1], configurations.template,
+                                         _meeting(check, met))
         for row in values:
             q = configurations.of_values(row[None])[0]
             state[:] = row

@@ -155,14 +155,15 @@ class _Search:
                         len(order))
         return self.compiled.first_invalid(states, order, self.stands)
 
-    def planned_test(self, values: np.ndarray,
-                     configurations: Configurations) -> Callable[[], bool]:
-        """() ↦ ``stands`` at the configuration of the planned state in ``values`` now (P_x,
-        P_y, φ, θ...: an OMPL state's doubles); with the compiled check, in one call but where
-        it asks the reference (``stands`` then)."""
+    def planned_test(self, width: int, configurations: Configurations
+                     ) -> tuple[np.ndarray, Callable[[], bool]]:
+        """A buffer of ``width`` doubles for a planned state (P_x, P_y, φ, θ...: an OMPL
+        state's) and () ↦ ``stands`` at the configuration of the state in it now; with the
+        compiled check, in one call but where it asks the reference (``stands`` then)."""
         if self.compiled is None:
-            return lambda: self.stands(configurations.of_state(values))
-        return self.compiled.planned_test(values, configurations.template, self.stands)
+            values = np.empty(width)
+            return values, lambda: self.stands(configurations.of_state(values))
+        return self.compiled.planned_test(width, configurations.template, self.stands)
 
     def reference_test(self, q: np.ndarray) -> bool:
         """The tip margin by standing_test, then coal's obstacle test."""
@@ -197,8 +198,9 @@ class _Search:
             space.addSubspace(joints, 1.0)
         configurations = Configurations(self.motion, np.asarray(q_a, dtype=float), arm)
         serialize = space.serialize
-        values = np.empty(space.getSerializationLength() // 8)  # (P_x, P_y, φ, the joints)
-        handle, planned_stands = _handle(values), self.planned_test(values, configurations)
+        values, planned_stands = self.planned_test(  # (P_x, P_y, φ, the joints)
+            space.getSerializationLength() // 8, configurations)
+        handle = _handle(values)
 
         def fill(state: Any, q: np.ndarray) -> None:
             pose = state[0] if arm_free else state

@@ -203,6 +203,25 @@ def _check_planned(values, q, matrices, rows, indices, simplex):
 
 
 @njit(cache=True)
+def _check_stored(store, indices):
+    """``_check_planned`` of arguments laid out in one array ``store``: the numbers of the
+    planned state's doubles, of q's coordinates, of the matrices and of the rows, then the
+    planned state, q, the matrices, the rows and GJK's scratch (3 × 4 × 3), each flattened."""
+    width, size, count, height = int(store[0]), int(store[1]), int(store[2]), int(store[3])
+    at = 4
+    values = store[at:at + width]
+    at += width
+    q = store[at:at + size]
+    at += size
+    matrices = store[at:at + 16 * count].reshape((count, 4, 4))
+    at += 16 * count
+    rows = store[at:at + 7 * height].reshape((height, 7))
+    at += 7 * height
+    simplex = store[at:at + 36].reshape((3, 4, 3))
+    return _check_planned(values, q, matrices, rows, indices, simplex)
+
+
+@njit(cache=True)
 def _first_not_valid(states, order, start, matrices, rows, indices, simplex):
     """(position, outcome): the first position ≥ ``start`` of ``order`` whose state (a row of
     ``states``) ``_check`` does not find VALID, and that outcome; (len(order), VALID) if none."""
@@ -272,30 +291,35 @@ class _Validity:
             return False
         return self.distances.clear(q, self.time, self.margin)
 
-    def planned_test(self, values: np.ndarray, template: np.ndarray,
-                     undecided: Callable[[np.ndarray], bool]) -> Callable[[], bool]:
-        """() ↦ whether the configuration of the planned state in ``values`` = (P_x, P_y, φ,
-        θ...) now is valid (its other coordinates the template's: wmm.planning.configurations):
-        one compiled call, and ``undecided`` (the reference, as ``__call__`` asks it) at a copy
-        of the configuration where it does not decide. The buffers are bound once: the call
-        passes no attribute, and the configuration is written in place (only the planned
-        coordinates change), and the compiled call is made without numba's type dispatch
-        (wmm.compiled_call.entry_point: its overload for these very buffers; found by a
+    def planned_test(self, width: int, template: np.ndarray,
+                     undecided: Callable[[np.ndarray], bool]
+                     ) -> tuple[np.ndarray, Callable[[], bool]]:
+        """A buffer of ``width`` doubles for a planned state (P_x, P_y, φ, θ...) and () ↦
+        whether the configuration of the state in it now is valid (its other coordinates the
+        template's: wmm.planning.configurations): one compiled call, and ``undecided`` (the
+        reference, as ``__call__`` asks it) at a copy of the configuration where it does not
+        decide. The call passes two arrays, bound once (a call's cost grows with its
+        arguments): the buffer, the configuration (written in place: only the planned
+        coordinates change), the tables and GJK's scratch laid out in one (``_check_stored``),
+        and the indices; and it is made without numba's type dispatch
+        (wmm.compiled_call.entry_point: its overload for these very arrays' types; found by a
         call at copies of them, harmless: a check keeps nothing from one call to the next)."""
         from wmm.compiled_call import entry_point
 
-        q = np.array(template, dtype=float)
-        matrices, rows, indices, simplex = self.matrices, self.rows, self.indices, self.simplex
-        check = entry_point(_check_planned, np.zeros_like(values), q.copy(), matrices, rows,
-                            indices, simplex)
+        size, indices = len(template), self.indices
+        store = np.concatenate(([width, size, len(self.matrices), len(self.rows)],
+                                np.zeros(width), np.asarray(template, dtype=float),
+                                self.matrices.ravel(), self.rows.ravel(), self.simplex.ravel()))
+        values, q = store[4:4 + width], store[4 + width:4 + width + size]
+        check = entry_point(_check_stored, store.copy(), indices)
 
         def test() -> bool:
-            outcome = check(values, q, matrices, rows, indices, simplex)
+            outcome = check(store, indices)
             if outcome == VALID or outcome == INVALID:
                 return outcome == VALID
             return undecided(q.copy())
 
-        return test
+        return values, test
 
     def first_invalid(self, states: np.ndarray, order: np.ndarray,
                       undecided: Callable[[np.ndarray], bool]) -> int:
