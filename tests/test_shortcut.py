@@ -3,7 +3,8 @@ the formulation it replaces: each leg and turn keyed by its kind and its numbers
 one part at a time (ndarray.tobytes, struct.pack of a heading), checked the first time met; a
 polyline's headings (compiled) against the Python floats' formulation they replace; the
 shortcuts' check (Shortcutter.polyline_valid) against that formulation's "no bad leg"; a dense
-path (Shortcutter.dense, one batch) against its parts made one at a time.
+path (Shortcutter.dense, one batch) against its parts made one at a time; a polyline's
+estimated time (compiled) against the numpy formulation it replaces, bit for bit.
 
 Asserted exactly: the same bad legs, and the same validity calls (the configurations' bytes and
 the order, in sequence: the planner's reference answers may depend on the states it was asked
@@ -25,7 +26,7 @@ import numpy as np
 import wmm
 from wmm.planning.base_motion import base_motion, wrap_angle
 from wmm.planning.configurations import LEG, TURN, Configurations
-from wmm.planning.shortcut import Polyline, Shortcutter, _coarse_to_fine
+from wmm.planning.shortcut import Polyline, Rates, Shortcutter, _coarse_to_fine, _numpy_sum
 
 ROBOT = wmm.Robot.from_config("paper")
 
@@ -165,6 +166,37 @@ def test_the_coarse_to_fine_order_is_every_8th_state_of_each_part_then_the_other
                 for k in range(n) if k % 8]
         order, first = _coarse_to_fine(counts)
         assert order.tolist() == coarse + fine and first == len(coarse)
+
+
+def _former_duration(line: Polyline, rates: Rates) -> float:
+    """The replaced formulation of Polyline.duration (numpy)."""
+    lengths = np.hypot(*np.diff(line.points, axis=0).T)
+    joint = np.abs(np.diff(line.joints, axis=0)) / rates.joints
+    legs = np.maximum(lengths / rates.forward, joint.max(axis=1, initial=0.0))
+    turning = np.array([abs(b - a) for a, b in line.turns])
+    stops = np.count_nonzero(turning > 1e-6) + len(lengths)
+    return float(legs.sum() + turning.sum() / rates.turn + stops * rates.stop)
+
+
+def test_a_polylines_duration_is_the_former_one_bit_for_bit() -> None:
+    """Polyline.duration of 1500 random polylines (1–300 vertices, some repeated: legs and
+    turns of none) is the former numpy formulation's, bit for bit; the compiled sum is
+    numpy's over 0–2000 terms and a few longer (to 50 000) of magnitudes over 6 decades."""
+    rng = np.random.default_rng(10)
+    rates = Rates(0.4, 0.8, np.array([0.7, 0.9]), 0.5)
+    for trial in range(1500):
+        n = int(rng.integers(1, 300)) if trial % 3 == 0 else int(rng.integers(1, 12))
+        points = rng.uniform(-3.0, 3.0, (n, 2))
+        joints = rng.uniform(-2.0, 2.0, (n, 2))
+        if n > 2 and trial % 2 == 0:
+            points[2], joints[2] = points[1], joints[1]
+        line = Polyline(points, joints, rng.uniform(-7.0, 7.0, n),
+                        *rng.uniform(-7.0, 7.0, 2).tolist())
+        assert struct.pack("d", line.duration(rates)) == struct.pack(
+            "d", _former_duration(line, rates))
+    for n in [*range(2001), 8191, 8192, 8193, 20000, 50000]:
+        values = rng.uniform(0.0, 1.0, n) * 10.0 ** rng.uniform(-3.0, 3.0, n)
+        assert struct.pack("d", _numpy_sum(values, 0, n)) == struct.pack("d", values.sum())
 
 
 def test_a_dense_path_is_its_turns_and_legs_one_after_the_other() -> None:

@@ -106,13 +106,12 @@ class Polyline:
         return list(zip(before, after, strict=True))
 
     def duration(self, rates: Rates) -> float:
-        """The estimate T of the module docstring."""
-        lengths = np.hypot(*np.diff(self.points, axis=0).T)
-        joint = np.abs(np.diff(self.joints, axis=0)) / rates.joints
-        legs = np.maximum(lengths / rates.forward, joint.max(axis=1, initial=0.0))
-        turning = np.array([abs(b - a) for a, b in self.turns])
-        stops = np.count_nonzero(turning > 1e-6) + len(lengths)
-        return float(legs.sum() + turning.sum() / rates.turn + stops * rates.stop)
+        """The estimate T of the module docstring, a stop at every leg and at every turn of
+        more than 1e-6 rad (compiled: ``_duration``)."""
+        return float(_duration(np.ascontiguousarray(self.points, dtype=float),
+                               np.ascontiguousarray(self.joints, dtype=float),
+                               np.array(self.turns, dtype=float), rates.forward,
+                               np.asarray(rates.joints, dtype=float), rates.turn, rates.stop))
 
 
 class Shortcutter:
@@ -252,7 +251,7 @@ def _leg_tags(parts: np.ndarray) -> list[bytes]:
 def _turn_tags(parts: np.ndarray) -> list[bytes]:
     """The cache keys of turns (parts): their p, start, end, θ."""
     driven = (parts.shape[1] - 7) // 2
-    return _row_bytes(parts[:, np.r_[1:3, 5:7 + driven]])
+    return _row_bytes(np.delete(parts[:, :7 + driven], (0, 3, 4), axis=1))
 
 
 def _coarse_to_fine(counts: np.ndarray) -> tuple[np.ndarray, int]:
@@ -322,6 +321,84 @@ def _headings(points, hints, start, out):
         out[k] = previous
 
 
+@njit(cache=True)
+def _duration(points, joints, turns, forward, joint_rates, turn, stop):
+    """Polyline.duration, its arithmetic numpy's: per leg max(|ΔP|/V, max_i |Δθ_i|/Θ_i)
+    (libm's hypot, as numpy's), per turn |Δφ|, their sums numpy's (``_numpy_sum``)."""
+    legs = np.empty(len(points) - 1)
+    for k in range(len(legs)):
+        joint = 0.0
+        for i in range(joints.shape[1]):
+            joint = max(joint, abs(joints[k + 1, i] - joints[k, i]) / joint_rates[i])
+        legs[k] = max(math.hypot(points[k + 1, 0] - points[k, 0],
+                                 points[k + 1, 1] - points[k, 1]) / forward, joint)
+    turning = np.empty(len(turns))
+    stops = len(legs)
+    for v in range(len(turns)):
+        turning[v] = abs(turns[v, 1] - turns[v, 0])
+        if turning[v] > 1e-6:
+            stops += 1
+    return _numpy_sum(legs, 0, len(legs)) + _numpy_sum(turning, 0, len(turning)) / turn \
+        + stops * stop
+
+
+@njit(cache=True)
+def _numpy_sum(values, first, count):
+    """values[first:first + count].sum() as numpy sums a contiguous float64 array, bit for
+    bit: 0 + its pairwise sum (fewer than 8 terms in order from −0; up to 128 in 8 running
+    sums, added ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)), then the rest in order;
+    more split in two halves, the first a multiple of 8 long)."""
+    return 0.0 + _pairwise(values, first, count)
+
+
+@njit(cache=True)
+def _pairwise(values, first, count):
+    """numpy's pairwise sum of values[first:first + count] (``_numpy_sum``): its recursion
+    over halves walked with a stack (numba's cache cannot load a recursive function)."""
+    firsts, counts = np.empty(64, np.int64), np.empty(64, np.int64)
+    lefts, second = np.empty(64), np.zeros(64, np.bool_)
+    firsts[0], counts[0], top = first, count, 1
+    while True:
+        start, size = firsts[top - 1], counts[top - 1]
+        if size > 128:  # its first half
+            half = size // 2 - (size // 2) % 8
+            firsts[top], counts[top], second[top] = start, half, False
+            top += 1
+            continue
+        total = _block_sum(values, start, size)
+        top -= 1
+        while top > 0 and second[top - 1]:  # a second half: the sum of its parent
+            total = lefts[top - 1] + total
+            top -= 1
+        if top == 0:
+            return total
+        parent = top - 1  # a first half: its parent's second half next
+        half = counts[parent] // 2 - (counts[parent] // 2) % 8
+        lefts[parent], second[parent] = total, True
+        firsts[top], counts[top], second[top] = firsts[parent] + half, counts[parent] - half, False
+        top += 1
+
+
+@njit(cache=True)
+def _block_sum(values, first, count):
+    """numpy's sum of at most 128 terms values[first:first + count] (``_numpy_sum``)."""
+    if count < 8:
+        total = -0.0
+        for i in range(first, first + count):
+            total += values[i]
+        return total
+    sums = values[first:first + 8].copy()
+    end = first + count - count % 8
+    for i in range(first + 8, end, 8):
+        for j in range(8):
+            sums[j] += values[i + j]
+    total = ((sums[0] + sums[1]) + (sums[2] + sums[3])) + ((sums[4] + sums[5])
+                                                           + (sums[6] + sums[7]))
+    for i in range(end, first + count):
+        total += values[i]
+    return total
+
+
 def _row_bytes(rows: np.ndarray) -> list[bytes]:
     """Each row's doubles' bytes (a leg's or a turn's numbers in order: its cache key)."""
     data, width = rows.tobytes(), rows.shape[1] * rows.itemsize
@@ -382,15 +459,15 @@ def shortcut(shortcutter: Shortcutter, line: Polyline, rates: Rates, attempts: i
             if j <= i:
                 continue
             u, w = rng.uniform(0.0, 1.0, 2)
-            candidate = _join(line.subset(np.r_[0:i + 1]), _point_on(line, i, u),
-                              _point_on(line, j, w), line.subset(np.r_[j + 1:n]))
+            candidate = _join(line.subset(np.arange(i + 1)), _point_on(line, i, u),
+                              _point_on(line, j, w), line.subset(np.arange(j + 1, n)))
         else:  # between two vertices i < j − 1
             if n <= 2:
                 continue
             i, j = sorted(rng.choice(n, size=2, replace=False))
             if j - i < 2:
                 continue
-            candidate = line.subset(np.r_[0:i + 1, j:n])
+            candidate = line.subset(np.concatenate((np.arange(i + 1), np.arange(j, n))))
         time = candidate.duration(rates)
         if time < best - 1e-9 and shortcutter.polyline_valid(candidate, shared=i):
             line, best = candidate, time
