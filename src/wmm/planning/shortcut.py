@@ -22,7 +22,8 @@ or turns that are not valid are split at the original path's points in between, 
 (the original path is, so this ends). Then random shortcuts: vertices i < j are joined by one
 leg when the polyline's estimated time decreases and every new leg and turn is valid, checked
 densely (``resolution`` in metres of travel for a leg; for a turn, the angle that moves the
-farthest body point ``resolution``). The result is densified for the timing pass.
+farthest body point ``resolution``): a candidate's new legs and turns at once, every 8th state
+of each first, up to the first invalid state. The result is densified for the timing pass.
 """
 
 from __future__ import annotations
