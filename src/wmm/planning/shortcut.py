@@ -22,7 +22,8 @@ or turns that are not valid are split at the original path's points in between, 
 (the original path is, so this ends). Then random shortcuts: vertices i < j are joined by one
 leg when the polyline's estimated time decreases and every new leg and turn is valid, checked
 densely (``resolution`` in metres of travel for a leg; for a turn, the angle that moves the
-farthest body point ``resolution``). The result is densified for the timing pass.
+farthest body point ``resolution``): a candidate's new legs and turns at once, every 8th state
+of each first, up to the first invalid state. The result is densified for the timing pass.
 """
 
 from __future__ import annotations
@@ -36,11 +37,12 @@ import numpy as np
 from numba import njit
 
 from wmm.planning.base_motion import wrap_angle
-from wmm.planning.configurations import Configurations
+from wmm.planning.configurations import LEG, TURN, Configurations
 
-AllValid = Callable[[np.ndarray, np.ndarray], bool]
-"""Whether every configuration q_k (rows of the plan's layout), k in the order given, is
-collision-free with the margin (checked in that order up to the first that is not)."""
+FirstInvalid = Callable[[np.ndarray, np.ndarray], int]
+"""The first position p of the order given whose configuration q_order[p] (rows of the plan's
+layout) is not collision-free with the margin, the order's length if every one is (checked in
+that order up to it)."""
 
 
 @dataclass(frozen=True)
@@ -105,96 +107,198 @@ class Polyline:
         return list(zip(before, after, strict=True))
 
     def duration(self, rates: Rates) -> float:
-        """The estimate T of the module docstring."""
-        lengths = np.hypot(*np.diff(self.points, axis=0).T)
-        joint = np.abs(np.diff(self.joints, axis=0)) / rates.joints
-        legs = np.maximum(lengths / rates.forward, joint.max(axis=1, initial=0.0))
-        turning = np.array([abs(b - a) for a, b in self.turns])
-        stops = np.count_nonzero(turning > 1e-6) + len(lengths)
-        return float(legs.sum() + turning.sum() / rates.turn + stops * rates.stop)
+        """The estimate T of the module docstring, a stop at every leg and at every turn of
+        more than 1e-6 rad (compiled: ``_duration``)."""
+        return float(_duration(np.ascontiguousarray(self.points, dtype=float),
+                               np.ascontiguousarray(self.joints, dtype=float),
+                               np.array(self.turns, dtype=float), rates.forward,
+                               np.asarray(rates.joints, dtype=float), rates.turn, rates.stop))
 
 
 class Shortcutter:
-    """Validity of legs and turns at a resolution, with a cache (a leg is checked once)."""
+    """Validity of legs and turns at a resolution, with a cache (a leg is checked once).
 
-    def __init__(self, all_valid: AllValid, configurations: Configurations, body_radius: float,
-                 resolution: float):
-        self.all_valid, self.configurations = all_valid, configurations
+    Legs and turns are parts, rows (kind, x_a, y_a, x_b, y_b, φ_a, φ_b, θ_a, θ_b) of
+    wmm.planning.configurations (``Configurations.legs_and_turns``): a leg from (P_a, θ_a) to
+    (P_b, θ_b) at the heading φ_a (= φ_b), a turn at (P_a, θ_a) (= (P_b, θ_b)) from φ_a to φ_b.
+    Each one's cache key is the bytes of its numbers (a leg's a, b, heading, θ_a, θ_b; a
+    turn's p, start, end, θ)."""
+
+    def __init__(self, first_invalid: FirstInvalid, configurations: Configurations,
+                 body_radius: float, resolution: float):
+        self.first_invalid, self.configurations = first_invalid, configurations
         self.angle_step = resolution / max(body_radius, resolution)
         self.resolution = resolution
         self._legs: dict[bytes, bool] = {}
-        """Each leg's validity, by its numbers (a, b, heading, θ_a, θ_b: their doubles' bytes)."""
+        """Each leg's validity, by its numbers' bytes."""
         self._turns: dict[bytes, bool] = {}
-        """Each turn's validity, by its numbers (p, start, end, θ: their doubles' bytes)."""
-        self._fractions: dict[int, np.ndarray] = {}
-        """np.linspace(0, 1, n), by n (legs of the same count share it)."""
-        self._orders: dict[int, np.ndarray] = {}
-        """The coarse-to-fine order of n states, by n."""
+        """Each turn's validity, by its numbers' bytes."""
 
-    def leg(self, a: np.ndarray, b: np.ndarray, heading: float, ja: np.ndarray,
-            jb: np.ndarray) -> np.ndarray:
-        """The configurations along a leg (rows q): P from a to b at a fixed heading, joints
-        ja → jb, at the fractions w ∈ [0, 1] of the leg (np.linspace)."""
-        steps = max(1, math.ceil(max(np.hypot(*(b - a)) / self.resolution,
-                                     np.abs(jb - ja).max(initial=0.0) / self.angle_step)))
-        w = self._fractions.get(steps + 1)
-        if w is None:
-            w = self._fractions[steps + 1] = np.linspace(0.0, 1.0, steps + 1)
-        return self.configurations.leg(a, b, heading, ja, jb, w)
+    def counts(self, parts: np.ndarray) -> np.ndarray:
+        """Each part's number of states: a leg's steps of at most ``resolution`` in metres of
+        travel and ``angle_step`` in each joint's rad, a turn's of at most ``angle_step`` (the
+        angle that moves the farthest body point ``resolution``): n = max(1, ⌈max(|P_b − P_a|
+        / resolution, max_i |θ_b,i − θ_a,i| / angle_step)⌉) + 1, n = max(1, ⌈|φ_b − φ_a| /
+        angle_step⌉) + 1 (compiled: ``_counts``)."""
+        counts = np.empty(len(parts), dtype=np.int64)
+        _counts(parts, self.resolution, self.angle_step, counts)
+        return counts
 
-    def turn(self, p: np.ndarray, start: float, end: float, joints: np.ndarray) -> np.ndarray:
-        """The configurations along a turn in place at P = p (rows q), from heading ``start``
-        to ``end`` (np.linspace)."""
-        steps = max(1, math.ceil(abs(end - start) / self.angle_step))
-        return self.configurations.turn(p, start, end, joints, steps + 1)
+    def states(self, parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The configurations along the parts (rows q, each part's after those before it)
+        and each part's number of states (``counts``)."""
+        parts = np.ascontiguousarray(parts, dtype=float)
+        counts = self.counts(parts)
+        return self.configurations.legs_and_turns(parts, counts), counts
 
     def valid(self, q: np.ndarray) -> bool:
         """Whether every configuration of a leg or a turn (rows q) is valid: coarse to fine
         (every 8th first, then the others)."""
-        order = self._orders.get(len(q))
-        if order is None:
-            coarse = np.arange(len(q)) % 8 == 0
-            order = self._orders[len(q)] = np.r_[np.flatnonzero(coarse),
-                                                 np.flatnonzero(~coarse)]
-        return self.all_valid(q, order)
+        order, _ = _coarse_to_fine(np.array([len(q)]))
+        return self.first_invalid(q, order) == len(order)
 
     def polyline_clear(self, line: Polyline) -> list[int]:
         """Indices k of the legs k → k+1 that are not valid, with the turns at their ends: leg
         k, then (if valid) the turns at k and k + 1, each checked (``valid``) the first time
         its numbers are met and then answered from its cache."""
         bad = []
-        headings, turns = line.headings, line.turns
-        points, joints, legs, stops = line.points, line.joints, self._legs, self._turns
-        leg_tags = _row_bytes(np.column_stack((points[:-1], points[1:], headings, joints[:-1],
-                                               joints[1:])))
-        turn_tags = _row_bytes(np.column_stack((points, turns, joints)))
-        for k, heading in enumerate(headings):
-            ok = legs.get(leg_tags[k])
+        legs, turns = _leg_parts(line, 0), _turn_parts(line, 0)
+        leg_tags, turn_tags = _leg_tags(legs), _turn_tags(turns)
+        for k in range(len(legs)):
+            ok = self._legs.get(leg_tags[k])
             if ok is None:
-                ok = legs[leg_tags[k]] = self.valid(self.leg(points[k], points[k + 1], heading,
-                                                             joints[k], joints[k + 1]))
+                ok = self._legs[leg_tags[k]] = self.valid(self.states(legs[k:k + 1])[0])
             for v in (k, k + 1):
                 if not ok:
                     break
-                ok = stops.get(turn_tags[v])
+                ok = self._turns.get(turn_tags[v])
                 if ok is None:
-                    ok = stops[turn_tags[v]] = self.valid(self.turn(points[v], *turns[v],
-                                                                    joints[v]))
+                    ok = self._turns[turn_tags[v]] = self.valid(
+                        self.states(turns[v:v + 1])[0])
             if not ok:
                 bad.append(k)
         return bad
 
+    def polyline_valid(self, line: Polyline, shared: int = 0) -> bool:
+        """Whether every leg and turn of the line is valid, those of its first ``shared`` legs
+        and the turns at their first vertices known to be (a valid polyline's, which it
+        shares: not looked at). A leg or turn met before answers from its cache (one invalid:
+        the line is not); the others are checked at once, coarse to fine over all of them
+        (every 8th state of each, in the line's order: leg k, the turns at k and k + 1; then
+        the others, in that order) up to the first invalid state, whose leg or turn is cached
+        invalid (all of them valid if none is); the coarse states are made first, the others
+        only if they are valid. The same answer as ``not polyline_clear`` where each state's
+        validity is a function of the state."""
+        legs, turns = _leg_parts(line, shared), _turn_parts(line, shared)
+        leg_tags, turn_tags = _leg_tags(legs), _turn_tags(turns)
+        met = [(self._turns, turn_tags[0], turns[0])] if len(legs) else []
+        for k in range(len(legs)):
+            met += [(self._legs, leg_tags[k], legs[k]), (self._turns, turn_tags[k + 1],
+                                                         turns[k + 1])]
+        unknown: dict[bytes, tuple[dict[bytes, bool], np.ndarray]] = {}
+        for cache, tag, part in met:
+            ok = cache.get(tag)
+            if ok is False:
+                return False
+            if ok is None:
+                unknown[tag] = cache, part
+        if not unknown:
+            return True
+        parts = np.array([part for _, part in unknown.values()])
+        counts = self.counts(parts)
+        order, coarse = _coarse_to_fine(counts)
+        for which in (order[:coarse], order[coarse:]):
+            states = self.configurations.legs_and_turns(parts, counts, which)
+            position = self.first_invalid(states, np.arange(len(which)))
+            if position < len(which):
+                starts = np.cumsum(counts) - counts
+                bad = int(np.searchsorted(starts, which[position], "right")) - 1
+                tag, (cache, _) = list(unknown.items())[bad]
+                cache[tag] = False
+                return False
+        for tag, (cache, _) in unknown.items():
+            cache[tag] = True
+        return True
+
     def dense(self, line: Polyline) -> np.ndarray:
         """The whole path, densely (rows q): turn, leg, turn, ..., turn."""
-        headings, turns = line.headings, line.turns
-        parts: list[np.ndarray] = []
-        for k in range(len(line.points)):
-            turn = self.turn(line.points[k], *turns[k], line.joints[k])
-            parts.append(turn[1:] if parts else turn)
-            if k < len(headings):
-                parts.append(self.leg(line.points[k], line.points[k + 1], headings[k],
-                                      line.joints[k], line.joints[k + 1])[1:])
-        return np.vstack(parts)
+        legs, turns = _leg_parts(line, 0), _turn_parts(line, 0)
+        parts = np.empty((len(legs) + len(turns), turns.shape[1]))
+        parts[0::2], parts[1::2] = turns, legs
+        states, counts = self.states(parts)
+        firsts = (np.cumsum(counts) - counts)[1:]
+        return np.delete(states, firsts, axis=0)
+
+
+def _leg_parts(line: Polyline, first: int) -> np.ndarray:
+    """The parts (Shortcutter) of the line's legs k ≥ first."""
+    points, joints, headings = line.points[first:], line.joints[first:], line.headings[first:]
+    return np.column_stack((np.full(len(headings), LEG), points[:-1], points[1:], headings,
+                            headings, joints[:-1], joints[1:]))
+
+
+def _turn_parts(line: Polyline, first: int) -> np.ndarray:
+    """The parts (Shortcutter) of the line's turns at its vertices v ≥ first."""
+    points, joints = line.points[first:], line.joints[first:]
+    return np.column_stack((np.full(len(points), TURN), points, points, line.turns[first:],
+                            joints, joints))
+
+
+def _leg_tags(parts: np.ndarray) -> list[bytes]:
+    """The cache keys of legs (parts): their a, b, heading, θ_a, θ_b."""
+    return _row_bytes(np.delete(parts, (0, 6), axis=1))
+
+
+def _turn_tags(parts: np.ndarray) -> list[bytes]:
+    """The cache keys of turns (parts): their p, start, end, θ."""
+    driven = (parts.shape[1] - 7) // 2
+    return _row_bytes(np.delete(parts[:, :7 + driven], (0, 3, 4), axis=1))
+
+
+def _coarse_to_fine(counts: np.ndarray) -> tuple[np.ndarray, int]:
+    """The order of the states of parts of counts[m] states each, numbered one part after
+    the other: every 8th state of each part (its 0th, 8th, ...), part after part, then the
+    others (each in ascending order); and the number of the first ones (compiled:
+    ``_coarse_then_fine``)."""
+    order = np.empty(int(counts.sum()), dtype=np.int64)
+    return order, _coarse_then_fine(counts, order)
+
+
+@njit(cache=True)
+def _coarse_then_fine(counts, out):
+    """out = the order of ``_coarse_to_fine``; returns the number of coarse states."""
+    r = first = 0
+    for m in range(len(counts)):
+        for k in range(0, counts[m], 8):
+            out[r] = first + k
+            r += 1
+        first += counts[m]
+    coarse, first = r, 0
+    for m in range(len(counts)):
+        for k in range(counts[m]):
+            if k % 8 != 0:
+                out[r] = first + k
+                r += 1
+        first += counts[m]
+    return coarse
+
+
+@njit(cache=True)
+def _counts(parts, resolution, angle_step, out):
+    """out[m] = the number of states of part m (Shortcutter.states), its arithmetic numpy's
+    (libm's hypot, as numpy's)."""
+    driven = (parts.shape[1] - 7) // 2
+    for m in range(len(parts)):
+        row = parts[m]
+        if row[0] == LEG:
+            joint = 0.0
+            for j in range(driven):
+                joint = max(joint, abs(row[7 + driven + j] - row[7 + j]))
+            steps = max(math.hypot(row[3] - row[1], row[4] - row[2]) / resolution,
+                        joint / angle_step)
+        else:
+            steps = abs(row[6] - row[5]) / angle_step
+        out[m] = max(1, math.ceil(steps)) + 1
 
 
 @njit(cache=True)
@@ -216,6 +320,84 @@ def _headings(points, hints, start, out):
             facing = ahead if abs(_wrap(ahead - hints[k])) <= math.pi / 2 else ahead + math.pi
             previous = previous + _wrap(facing - previous)
         out[k] = previous
+
+
+@njit(cache=True)
+def _duration(points, joints, turns, forward, joint_rates, turn, stop):
+    """Polyline.duration, its arithmetic numpy's: per leg max(|ΔP|/V, max_i |Δθ_i|/Θ_i)
+    (libm's hypot, as numpy's), per turn |Δφ|, their sums numpy's (``_numpy_sum``)."""
+    legs = np.empty(len(points) - 1)
+    for k in range(len(legs)):
+        joint = 0.0
+        for i in range(joints.shape[1]):
+            joint = max(joint, abs(joints[k + 1, i] - joints[k, i]) / joint_rates[i])
+        legs[k] = max(math.hypot(points[k + 1, 0] - points[k, 0],
+                                 points[k + 1, 1] - points[k, 1]) / forward, joint)
+    turning = np.empty(len(turns))
+    stops = len(legs)
+    for v in range(len(turns)):
+        turning[v] = abs(turns[v, 1] - turns[v, 0])
+        if turning[v] > 1e-6:
+            stops += 1
+    return _numpy_sum(legs, 0, len(legs)) + _numpy_sum(turning, 0, len(turning)) / turn \
+        + stops * stop
+
+
+@njit(cache=True)
+def _numpy_sum(values, first, count):
+    """values[first:first + count].sum() as numpy sums a contiguous float64 array, bit for
+    bit: 0 + its pairwise sum (fewer than 8 terms in order from −0; up to 128 in 8 running
+    sums, added ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)), then the rest in order;
+    more split in two halves, the first a multiple of 8 long)."""
+    return 0.0 + _pairwise(values, first, count)
+
+
+@njit(cache=True)
+def _pairwise(values, first, count):
+    """numpy's pairwise sum of values[first:first + count] (``_numpy_sum``): its recursion
+    over halves walked with a stack (numba's cache cannot load a recursive function)."""
+    firsts, counts = np.empty(64, np.int64), np.empty(64, np.int64)
+    lefts, second = np.empty(64), np.zeros(64, np.bool_)
+    firsts[0], counts[0], top = first, count, 1
+    while True:
+        start, size = firsts[top - 1], counts[top - 1]
+        if size > 128:  # its first half
+            half = size // 2 - (size // 2) % 8
+            firsts[top], counts[top], second[top] = start, half, False
+            top += 1
+            continue
+        total = _block_sum(values, start, size)
+        top -= 1
+        while top > 0 and second[top - 1]:  # a second half: the sum of its parent
+            total = lefts[top - 1] + total
+            top -= 1
+        if top == 0:
+            return total
+        parent = top - 1  # a first half: its parent's second half next
+        half = counts[parent] // 2 - (counts[parent] // 2) % 8
+        lefts[parent], second[parent] = total, True
+        firsts[top], counts[top], second[top] = firsts[parent] + half, counts[parent] - half, False
+        top += 1
+
+
+@njit(cache=True)
+def _block_sum(values, first, count):
+    """numpy's sum of at most 128 terms values[first:first + count] (``_numpy_sum``)."""
+    if count < 8:
+        total = -0.0
+        for i in range(first, first + count):
+            total += values[i]
+        return total
+    sums = values[first:first + 8].copy()
+    end = first + count - count % 8
+    for i in range(first + 8, end, 8):
+        for j in range(8):
+            sums[j] += values[i + j]
+    total = ((sums[0] + sums[1]) + (sums[2] + sums[3])) + ((sums[4] + sums[5])
+                                                           + (sums[6] + sums[7]))
+    for i in range(end, first + count):
+        total += values[i]
+    return total
 
 
 def _row_bytes(rows: np.ndarray) -> list[bytes]:
@@ -278,16 +460,16 @@ def shortcut(shortcutter: Shortcutter, line: Polyline, rates: Rates, attempts: i
             if j <= i:
                 continue
             u, w = rng.uniform(0.0, 1.0, 2)
-            candidate = _join(line.subset(np.r_[0:i + 1]), _point_on(line, i, u),
-                              _point_on(line, j, w), line.subset(np.r_[j + 1:n]))
+            candidate = _join(line.subset(np.arange(i + 1)), _point_on(line, i, u),
+                              _point_on(line, j, w), line.subset(np.arange(j + 1, n)))
         else:  # between two vertices i < j − 1
             if n <= 2:
                 continue
             i, j = sorted(rng.choice(n, size=2, replace=False))
             if j - i < 2:
                 continue
-            candidate = line.subset(np.r_[0:i + 1, j:n])
+            candidate = line.subset(np.concatenate((np.arange(i + 1), np.arange(j, n))))
         time = candidate.duration(rates)
-        if time < best - 1e-9 and not shortcutter.polyline_clear(candidate):
+        if time < best - 1e-9 and shortcutter.polyline_valid(candidate, shared=i):
             line, best = candidate, time
     return line
