@@ -44,9 +44,10 @@ def test_packed_blocks_are_views_of_their_buffers_with_the_arrays_numbers_and_sh
 
 
 def test_the_packed_screen_is_distance_screen_bit_for_bit():
-    """screen against distance_screen with the same arrays, with and without a reference, with
-    drifting obstacles (the positions it sets) and without moving ones: reach, the answer, the
-    positions, and h = reach − margin as numpy's subtraction."""
+    """screen against distance_screen with the same arrays, with and without a reference (its
+    blocks NaN where there is none: not read), with drifting obstacles (the positions it sets)
+    and without moving ones: reach, the answer, the positions, and h = reach − margin as
+    numpy's subtraction."""
     rng = np.random.default_rng(5)
     answers = set()
     for case in range(40):
@@ -64,29 +65,32 @@ def test_the_packed_screen_is_distance_screen_bit_for_bit():
             obstacle_of_pair=rng.integers(0, obstacles, pairs).astype(np.int64),
             moving=moving, drifting=drifting, speed=rng.uniform(0.0, 0.4, obstacles),
             positions=rng.normal(size=(len(moving), 3)))
-        ints, floats, work, views = pack_blocks(
-            [arrays[k] for k in ("radius", "starts", "drifts", "constants")],
-            [arrays[k] for k in ("joints", "joint_of_pair", "obstacle_of_pair", "moving",
-                                 "drifting")],
-            [arrays[k] for k in ("speed", "positions")])
         positions = arrays["positions"].copy()
         reference = (case % 2 == 0)
         before = placements + rng.normal(0.0, 0.01, placements.shape) if reference else placements
         distances = rng.uniform(0.5, 8.0, pairs) if reference else np.zeros(0)
         then = positions + rng.normal(0.0, 0.01, positions.shape) if reference else positions
-        t, reach, expected_reach = float(rng.uniform(0, 10)), np.empty(pairs), np.empty(pairs)
+        ints, floats, work, views = pack_blocks(
+            [arrays[k] for k in ("radius", "starts", "drifts", "constants")],
+            [*[arrays[k] for k in ("joints", "joint_of_pair", "obstacle_of_pair", "moving",
+                                   "drifting")], np.array([int(reference)])],
+            [*[arrays[k] for k in ("speed", "positions")], np.full(pairs, np.nan),
+             np.full(pairs, np.nan), before if reference else np.full_like(before, np.nan),
+             then if reference else np.full_like(then, np.nan),
+             distances if reference else np.full(pairs, np.nan), np.zeros((pairs, 3)),
+             np.zeros(pairs)])
+        t, expected_reach = float(rng.uniform(0, 10)), np.empty(pairs)
         margin, alpha, buffer, sure = arrays["constants"]
         expected = distance_screen(velocities, placements, arrays["joints"], arrays["speed"],
                                    joint_of_pair, arrays["obstacle_of_pair"], arrays["radius"],
                                    margin, alpha, buffer, before, distances, moving, drifting,
                                    arrays["starts"], arrays["drifts"], t, positions,
                                    then if reference else positions, sure, expected_reach)
-        h = np.empty(pairs)
-        answer = screen(velocities, placements, ints, floats, work, before, distances,
-                        then if reference else views[-1], t, reach, h)
+        answer = screen(velocities, placements, ints, floats, work, t)
         answers.add(answer)
+        reach, h = views[-7], views[-6]
         assert answer == expected
-        assert _same(reach, expected_reach) and _same(views[-1], positions)
+        assert _same(reach, expected_reach) and _same(views[-8], positions)
         assert _same(h, expected_reach - margin)
     assert answers == {True, False}
 

@@ -48,7 +48,6 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import cast
 
 import coal
@@ -144,25 +143,32 @@ class DistanceMeasure:
         self._positions = self._drift_starts.copy()
         """The moving obstacles' centres (rows) at the last call's t (the screen sets those
         without waypoints)."""
-        self._no_distances, self._no_pairs = np.zeros(0), np.zeros(0, dtype=np.int64)
-        self._no_gradient = np.zeros((self.size, distances.robot.n_reduced))
-        self._no_drift = np.zeros(self.size)
-        self._no_gradient.flags.writeable = self._no_drift.flags.writeable = False
+        self._no_pairs = np.zeros(0, dtype=np.int64)
         self._obstacle_speed = np.array([math.hypot(*o.drift) for o in obstacles])
         """‖ṗ_o‖, constant but for obstacles with waypoints (updated at each state)."""
-        self._reference: _Reference | None = None
-        self._since_reference = 0
+        self._since_reference, self._reference_near = 0, False
+        """Calls since the reference state was measured; whether some pair was within its
+        reach (+ SURE) there."""
         from wmm.control.distance_kernel import distance_rows, screen  # numba
 
+        size, joints_placed = self.size, len(self._placements)
         self._screen_ints, self._screen_floats, self._screen_work, views = pack_blocks(
             [self._radius, self._drift_starts, self._drift_velocities,
              np.array([margin, alpha, buffer, SURE], dtype=float)],
             [self._moving_joints, self._joint_of_pair, self._obstacle_of_pair, self._moving,
-             self._drifting],
-            [self._obstacle_speed, self._positions])
-        """``screen``'s buffers, in the order of its blocks (wmm.control.distance_kernel);
-        ``_obstacle_speed`` and ``_positions``, which Python writes, become views of them."""
-        self._obstacle_speed, self._positions = views[-2:]
+             self._drifting, np.zeros(1, dtype=np.int64)],
+            [self._obstacle_speed, self._positions, np.empty(size), np.empty(size),
+             np.zeros((joints_placed, 12)), np.zeros_like(self._positions), np.zeros(size),
+             np.zeros((size, distances.robot.n_reduced)), np.zeros(size)])
+        """``screen``'s buffers, in the order of its blocks (wmm.control.distance_kernel); the
+        arrays Python reads or writes are views of them."""
+        (self._referenced, self._obstacle_speed, self._positions, self._reach, self._lower,
+         self._reference_placements, self._reference_positions, self._reference_distances,
+         self._no_gradient, self._no_drift) = views[-10:]
+        self._no_gradient.flags.writeable = self._no_drift.flags.writeable = False
+        self.screen_arguments = (self._velocities, self._placements, self._screen_ints,
+                                 self._screen_floats, self._screen_work)
+        """``screen``'s arguments but t (wmm.control.stack_qp calls it inside its own)."""
         self._screen = screen
         self._rows = cast(Callable[..., None], distance_rows)  # called with row_arguments' *
         self.rows_computed = 0
@@ -172,38 +178,35 @@ class DistanceMeasure:
         """Every pair's reach (margin + c/α₁ + δ) and the pairs closer than it by coal's
         collision test (``closer_than``), coal asked only where the bound of the module
         docstring does not rule every pair out (after the forward kinematics)."""
-        reach, _, ask = self._screened(terms)
+        self._obstacles_at(terms.t)
+        ask = not self._screen(*self.screen_arguments, terms.t) and self._still_near(terms)
+        reach = self._reach.copy()
         return reach, self.distances.closer_than(terms.q, terms.t, reach) if ask else []
 
-    def _screened(self, terms: Terms) -> tuple[np.ndarray, np.ndarray, bool]:
-        """Every pair's reach, reach − margin (the pairs' h where beyond reach) and whether
-        coal's test must find the pairs within it (False: the bound of the module docstring,
-        or the reference's distances, rule every pair out)."""
-        placements = self._placements  # live views: the forward kinematics' own buffers
+    def _obstacles_at(self, t: float) -> None:
+        """The speeds and centres of the obstacles with waypoints at t (``screen`` sets the
+        others')."""
         obstacles, positions = self.distances.world.obstacles, self._positions
         for k in self._waypoint_obstacles:
-            self._obstacle_speed[k] = math.hypot(*obstacles[k].velocity(terms.t))
+            self._obstacle_speed[k] = math.hypot(*obstacles[k].velocity(t))
         for i, k in self._waypoint_rows:
-            positions[i] = obstacles[k].position(terms.t)
-        reference, reach, h = self._reference, np.empty(self.size), np.empty(self.size)
-        if reference is None:
-            before, measured, then = placements, self._no_distances, positions
-        else:
-            before, measured, then = (reference.placements, reference.distances,
-                                      reference.obstacles)
-        if self._screen(self._velocities, placements, self._screen_ints, self._screen_floats,
-                        self._screen_work, before, measured, then, terms.t, reach, h):
-            return reach, h, False
+            positions[i] = obstacles[k].position(t)
+
+    def _still_near(self, terms: Terms) -> bool:
+        """After a screen that did not rule every pair out: whether coal's test must find the
+        pairs within reach (False: the reference state, measured anew here unless some pair
+        was near there and it is less than REFRESH_CALLS calls old, rules every pair out)."""
         self._since_reference += 1
-        if reference is None or not reference.near or self._since_reference >= REFRESH_CALLS:
+        if (not self._referenced[0] or not self._reference_near
+                or self._since_reference >= REFRESH_CALLS):
             distances = self.distances.distances(terms.q, terms.t)
-            reference = self._reference = _Reference(
-                placements.copy(), positions.copy(), distances,
-                bool(np.any(distances < reach + SURE)))
+            self._reference_placements[:] = self._placements
+            self._reference_positions[:] = self._positions
+            self._reference_distances[:] = distances
+            self._referenced[0] = 1
+            self._reference_near = bool(np.any(distances < self._reach + SURE))
             self._since_reference = 0
-            if not reference.near:
-                return reach, h, False
-        return reach, h, True
+        return self._reference_near
 
     def __call__(self, robot: Robot, terms: Terms
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -214,23 +217,41 @@ class DistanceMeasure:
         """The Data whose forward kinematics (placements, velocities, accelerations of the
         joints) the rows read: the distances' own (ObstacleDistances.kinematics_at), so one
         pass at (q, q̇, Ṡ v) serves the rows and the pairs' placements. A caller's pass there
-        is followed by ``at(…, moved=True)`` at its state (which tells the distances)."""
+        is followed by ``at(…, moved=True)`` or ``place(…, moved=True)`` at its state (which
+        tell the distances)."""
         return self._data
+
+    def place(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False
+              ) -> None:
+        """What ``screen`` reads at this state: the forward kinematics at (q, q̇, Ṡ v) on
+        ``data`` (Ṡ v = ``drift_q``, robot.null_space_rate), told to the distances, unless
+        ``moved`` (``data`` holds them already: Pinocchio's centerOfMass at them,
+        wmm.control.stack_qp), and the obstacles with waypoints at t."""
+        if not moved:
+            pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
+        self.distances.kinematics_at(terms.q)
+        self._obstacles_at(terms.t)
 
     def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The measure, given Ṡ v = ``drift_q`` (robot.null_space_rate); ``moved``: ``data``
-        holds the forward kinematics at (q, q̇, Ṡ v) already (Pinocchio's centerOfMass at them:
-        wmm.control.stack_qp). The pairs within reach: their measurements as arrays
-        (ObstacleDistances.within_reach), their rows in one compiled call from their
-        measurements (``distance_rows``; a sphere's point its centre: module docstring)."""
-        if not moved:
-            pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
-        distances = self.distances
-        distances.kinematics_at(terms.q)
-        reach, h, ask = self._screened(terms)
-        near = distances.within_reach(terms.q, terms.t, reach) if ask else self._no_pairs
-        if len(near) == 0:  # every row left out: zero rows (read-only, shared by the calls)
+        """The measure (``place``'s arguments), new arrays but the shared zero rows: ``place``,
+        the compiled screen, ``screened_rows``."""
+        self.place(robot, terms, drift_q, moved)
+        h, dh, drift, rate = self.screened_rows(
+            terms, self._screen(*self.screen_arguments, terms.t))
+        return h.copy(), dh, drift, rate
+
+    def screened_rows(self, terms: Terms, ruled_out: bool
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The measure after ``place`` and the screen at this state (``ruled_out``: the
+        screen's answer), h the buffer the next call overwrites. The pairs within reach: their
+        measurements as arrays (ObstacleDistances.within_reach), their rows in one compiled
+        call from their measurements (``distance_rows``; a sphere's point its centre: module
+        docstring); the others' rows zero (read-only, shared by the calls)."""
+        distances, h = self.distances, self._lower
+        near = (self._no_pairs if ruled_out or not self._still_near(terms)
+                else distances.within_reach(terms.q, terms.t, self._reach))
+        if len(near) == 0:
             return h, self._no_gradient, self._no_drift, self._no_drift
         self.rows_computed += len(near)
         size, columns = self.size, len(terms.v)
@@ -241,19 +262,6 @@ class DistanceMeasure:
                    distances.body_positions(), self._joint_of_pair, self._placements,
                    self._velocities, self._accelerations, self.margin, h, dh, drift, rate)
         return h, dh, drift, rate
-
-
-@dataclass(frozen=True)
-class _Reference:
-    """Every pair's distance at a reference state, with the placements motion is bounded from."""
-
-    placements: np.ndarray
-    """The joints' placements (rows: R column by column, then o; ``_joint_buffers``)."""
-    obstacles: np.ndarray
-    """The moving obstacles' centres (rows)."""
-    distances: np.ndarray
-    near: bool
-    """Whether some pair was within its reach (+ SURE) there."""
 
 
 def distance_barrier(distances: ObstacleDistances, limits: Limits) -> PositionBarrier:

@@ -18,29 +18,39 @@ from wmm.flat_buffers import block
 from wmm.world.proximity import gather_pair_rows
 
 RADIUS, STARTS, DRIFTS, CONSTANTS, JOINTS, JOINT_OF_PAIR, OBSTACLE_OF_PAIR, MOVING, DRIFTING, \
-    OBSTACLE_SPEED, POSITIONS = range(11)
+    REFERENCED, OBSTACLE_SPEED, POSITIONS, REACH, LOWER, REFERENCE_PLACEMENTS, \
+    REFERENCE_POSITIONS, REFERENCE_DISTANCES, NO_GRADIENT, NO_RATE = range(19)
 """``screen``'s blocks (pack_blocks: floats, ints, work): R_b per pair, p_0 and w of the moving
 obstacles (rows), [margin, α₁, δ, sure]; the pairs' joints, each pair's joint and obstacle,
-the moving obstacles, the drifting rows; ‖ṗ_o‖ per obstacle and the moving obstacles' centres
-(rows), written by the caller and by the screen (``distance_screen``'s arguments)."""
+the moving obstacles, the drifting rows, [1 if there is a reference state, else 0]; ‖ṗ_o‖ per
+obstacle and the moving obstacles' centres (rows), written by the caller and by the screen
+(``distance_screen``'s arguments), the screen's outputs reach and h = reach − margin, the
+reference state (the joints' placements, the moving obstacles' centres, every pair's
+distance: written by the caller), and the zero rows ∂h/∂q·S (pairs × reduced velocities) and
+drift = rate (pairs) of the pairs left out (never written)."""
 
 
 @njit(cache=True)
-def screen(velocities, placements, ints, floats, work, reference_placements,
-           reference_distances, reference_positions, t, reach, h):
-    """``distance_screen`` with its fixed arrays read from the blocks of ``ints``, ``floats``,
-    ``work`` (RADIUS … POSITIONS), and h = reach − margin (the lower bound of each pair's h:
-    wmm.control.distance_barrier); ``velocities`` and ``placements`` are Pinocchio's live
-    views, the reference's arrays, ``reach`` and ``h`` the call's."""
+def screen(velocities, placements, ints, floats, work, t):
+    """``distance_screen`` with its fixed arrays, the reference state and the outputs in the
+    blocks of ``ints``, ``floats``, ``work`` (RADIUS … REFERENCE_DISTANCES; no reference
+    distances where REFERENCED is 0), and h = reach − margin into LOWER (the lower bound of
+    each pair's h: wmm.control.distance_barrier); ``velocities`` and ``placements`` are
+    Pinocchio's live views."""
     constants = block(floats, ints, CONSTANTS)[0, 0]
+    reach, h = block(work, ints, REACH)[0, 0], block(work, ints, LOWER)[0, 0]
+    distances = block(work, ints, REFERENCE_DISTANCES)[0, 0]
+    if block(ints, ints, REFERENCED)[0, 0, 0] == 0:
+        distances = distances[:0]
     answer = distance_screen(
         velocities, placements, block(ints, ints, JOINTS)[0, 0],
         block(work, ints, OBSTACLE_SPEED)[0, 0], block(ints, ints, JOINT_OF_PAIR)[0, 0],
         block(ints, ints, OBSTACLE_OF_PAIR)[0, 0], block(floats, ints, RADIUS)[0, 0],
-        constants[0], constants[1], constants[2], reference_placements, reference_distances,
-        block(ints, ints, MOVING)[0, 0], block(ints, ints, DRIFTING)[0, 0],
+        constants[0], constants[1], constants[2], block(work, ints, REFERENCE_PLACEMENTS)[0],
+        distances, block(ints, ints, MOVING)[0, 0], block(ints, ints, DRIFTING)[0, 0],
         block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t,
-        block(work, ints, POSITIONS)[0], reference_positions, constants[3], reach)
+        block(work, ints, POSITIONS)[0], block(work, ints, REFERENCE_POSITIONS)[0],
+        constants[3], reach)
     for k in range(len(reach)):
         h[k] = reach[k] - constants[0]
     return answer

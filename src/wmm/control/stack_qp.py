@@ -10,9 +10,11 @@ once and in that order (Limits.barriers' order, the distances after it), :class:
 makes the same QP with Ṡ v and Sᵀ h read from the Terms (computed once per state), Pinocchio's
 two centre-of-mass calls on the distance measure's Data (centerOfMass's forward kinematics at
 (q, q̇, Ṡ v) are the distance rows' own, bit for bit, so one pass serves both), the distance
-measure's call (its broad phase, coal where a pair may be within reach), and one compiled call
-for every row and the assembly (wmm.control.qp_assembly.packed_stack: assemble_stack, its
-fixed arrays in three flat buffers, wmm.flat_buffers). The arithmetic is the barriers' own in
+measure's compiled screen (its broad phase) and one compiled call for every row and the
+assembly (wmm.control.qp_assembly.packed_stack: assemble_stack, its fixed arrays in three flat
+buffers, wmm.flat_buffers): one call for both where the screen rules every pair out
+(wmm.control.stack_kernel.screened_stack), else the pairs' rows in between (coal where a pair
+may be within reach: DistanceMeasure.screened_rows). The arithmetic is the barriers' own in
 the same order, so the QP is bit-identical to ``limit_qp``'s (tests/test_stack_qp.py). Any
 other barrier (friction, ZMP, a user's) or order makes :func:`stack_qp` return None, and
 ``limit_qp`` runs.
@@ -30,11 +32,14 @@ from wmm.control.barriers import Barrier, JointRangeMeasure, PositionBarrier, Sp
 from wmm.control.com_barrier import CentreOfMassMeasure, CentreOfMassMotion
 from wmm.control.limits import LimitQP
 from wmm.control.qp_assembly import packed_stack
+from wmm.control.stack_kernel import ASSEMBLED, NOT_DEFINITE, screened_stack
 from wmm.flat_buffers import pack_blocks
 from wmm.model.robot import Robot, Terms
 
 if TYPE_CHECKING:
     from wmm.control.distance_barrier import DistanceMeasure
+
+NOT_DEFINITE_MESSAGE = "matrix not positive definite (the reduced mass matrix)"
 
 SPEED, RANGES, COM, DISTANCES = range(4)
 """The kinds of barrier StackQP knows, in the order its rows take."""
@@ -99,6 +104,7 @@ class StackQP:
         rows' fixed arrays, the scratch a, b, direct = 0 and the outputs W, Â, b̂."""
         self._problem = LimitQP(*views[-3:])
         self._assemble = cast(Callable[..., bool], packed_stack)
+        self._screened_stack = cast(Callable[..., int], screened_stack)
 
     def _speed_rows(self, speed: Barrier | None) -> None:
         """The bounded coordinates and their bounds (none without a speed barrier)."""
@@ -132,18 +138,30 @@ class StackQP:
             self._alphas[3:5] = _hocbf_gains(com)
 
     def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
-        """The QP at this state (``limit_qp``'s, bit for bit)."""
+        """The QP at this state (``limit_qp``'s, bit for bit): with distances, their screen
+        and, where it rules every pair out, the assembly in one compiled call
+        (wmm.control.stack_kernel.screened_stack), else the pairs' rows then the assembly."""
         q, v = terms.q, terms.v
         drift_q = terms.drift  # Ṡ v, once for every measure
         distances, motion = self._distances, self._motion
         com = self._no_com if motion is None else motion(terms, drift_q)
-        # one forward kinematics for both: the centre of mass's, on the distances' Data
-        given = (self._no_rows if distances is None
-                 else distances.at(robot, terms, drift_q, moved=motion is not None))
+        if distances is None:
+            given = self._no_rows
+        else:  # one forward kinematics for both: the centre of mass's, on the distances' Data
+            distances.place(robot, terms, drift_q, moved=motion is not None)
+            answer = self._screened_stack(*distances.screen_arguments, terms.t, v, q, terms.S,
+                                          terms.qdot, drift_q, *com, terms.reduced_mass,
+                                          terms.reduced_bias, self._ints, self._floats,
+                                          self._work)
+            if answer == ASSEMBLED:
+                return self._problem
+            if answer == NOT_DEFINITE:
+                raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
+            given = distances.screened_rows(terms, False)
         if not self._assemble(v, q, terms.S, terms.qdot, drift_q, *com, *given,
                               terms.reduced_mass, terms.reduced_bias, self._ints, self._floats,
                               self._work):
-            raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
+            raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
         return self._problem
 
 
