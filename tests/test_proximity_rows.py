@@ -115,6 +115,47 @@ def test_within_reach_is_closer_than_with_those_pairs_measured(compiled: bool) -
                 np.testing.assert_array_equal(mine, theirs)
 
 
+def test_jacobian_center_of_mass_leaves_computejointjacobians_data_j() -> None:
+    """After centerOfMass at (q, q̇, a) and jacobianCenterOfMass, data.J is (bit for bit)
+    computeJointJacobians' at q, from forwardKinematics(q) or with q: what
+    ``kinematics_at(q, jacobians=True)`` takes it for."""
+    model = ROBOT.model
+    centre, kinematics, own = model.createData(), model.createData(), model.createData()
+    for terms in _states(200, 31):
+        pin.centerOfMass(model, centre, terms.q, terms.qdot, terms.drift)
+        pin.jacobianCenterOfMass(model, centre, True)
+        pin.forwardKinematics(model, kinematics, terms.q)
+        pin.computeJointJacobians(model, kinematics)
+        pin.computeJointJacobians(model, own, terms.q)
+        assert np.array_equal(centre.J, kinematics.J) and np.array_equal(centre.J, own.J)
+        assert np.any(centre.J != 0.0)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_callers_jacobians_are_its_own(compiled: bool) -> None:
+    """With the centre of mass's two calls on ``data`` and ``kinematics_at(q, jacobians=True)``
+    the rows at q are those of an instance computing its own data.J (no computeJointJacobians
+    of its own); a caller's pass at another q without ``jacobians`` makes it compute them."""
+    borrowing = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    own = ObstacleDistances(ROBOT, WORLD, compiled=compiled)
+    model, pairs = ROBOT.model, list(range(len(WORLD.obstacles) * 2))
+    states = list(_states(12, 13))
+    for terms, other in zip(states, states[1:] + states[:1], strict=True):
+        pin.centerOfMass(model, borrowing.data, terms.q, terms.qdot, terms.drift)
+        pin.jacobianCenterOfMass(model, borrowing.data, True)
+        borrowing.kinematics_at(terms.q, jacobians=True)
+        for mine, theirs in zip(vars(borrowing.pair_rows(terms.q, terms.t, pairs)).values(),
+                                vars(own.pair_rows(terms.q, terms.t, pairs)).values(),
+                                strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+        pin.centerOfMass(model, borrowing.data, other.q, other.qdot, other.drift)
+        borrowing.kinematics_at(other.q)  # data.J unknown: computed anew from the placements
+        for mine, theirs in zip(vars(borrowing.pair_rows(other.q, other.t, pairs)).values(),
+                                vars(own.pair_rows(other.q, other.t, pairs)).values(),
+                                strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+
+
 @pytest.mark.parametrize("compiled", [True, False])
 def test_a_callers_kinematics_are_its_own(compiled: bool) -> None:
     """After centerOfMass at (q, q̇, a) on ``data`` and ``kinematics_at(q)`` the distances,

@@ -221,15 +221,17 @@ class DistanceMeasure:
         tell the distances)."""
         return self._data
 
-    def place(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False
-              ) -> None:
+    def place(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False,
+              jacobians: bool = False) -> None:
         """What ``screen`` reads at this state: the forward kinematics at (q, q̇, Ṡ v) on
         ``data`` (Ṡ v = ``drift_q``, robot.null_space_rate), told to the distances, unless
         ``moved`` (``data`` holds them already: Pinocchio's centerOfMass at them,
-        wmm.control.stack_qp), and the obstacles with waypoints at t."""
+        wmm.control.stack_qp; ``jacobians``: and jacobianCenterOfMass after it, whose data.J
+        the rows read: ObstacleDistances.kinematics_at), and the obstacles with waypoints at
+        t."""
         if not moved:
             pin.forwardKinematics(robot.model, self._data, terms.q, terms.qdot, drift_q)
-        self.distances.kinematics_at(terms.q)
+        self.distances.kinematics_at(terms.q, moved and jacobians)
         self._obstacles_at(terms.t)
 
     def at(self, robot: Robot, terms: Terms, drift_q: np.ndarray, moved: bool = False

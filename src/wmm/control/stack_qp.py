@@ -9,7 +9,8 @@ assembles W, Â, b̂ in a second compiled call. For a stack of these kinds only,
 once and in that order (Limits.barriers' order, the distances after it), :class:`StackQP`
 makes the same QP with Ṡ v and Sᵀ h read from the Terms (computed once per state), Pinocchio's
 two centre-of-mass calls on the distance measure's Data (centerOfMass's forward kinematics at
-(q, q̇, Ṡ v) are the distance rows' own, bit for bit, so one pass serves both), the distance
+(q, q̇, Ṡ v) are the distance rows' own, bit for bit, so one pass serves both, and
+jacobianCenterOfMass's data.J the pairs' joint Jacobians: no computeJointJacobians), the distance
 measure's compiled screen (its broad phase) and one compiled call for every row and the
 assembly (wmm.control.qp_assembly.packed_stack: assemble_stack, its fixed arrays in three flat
 buffers, wmm.flat_buffers): one call for both where the screen rules every pair out
@@ -148,7 +149,8 @@ class StackQP:
         if distances is None:
             given = self._no_rows
         else:  # one forward kinematics for both: the centre of mass's, on the distances' Data
-            distances.place(robot, terms, drift_q, moved=motion is not None)
+            moved = motion is not None  # centerOfMass, then jacobianCenterOfMass
+            distances.place(robot, terms, drift_q, moved=moved, jacobians=moved)
             answer = self._screened_stack(*distances.screen_arguments, terms.t, v, q, terms.S,
                                           terms.qdot, drift_q, *com, terms.reduced_mass,
                                           terms.reduced_bias, self._ints, self._floats,

@@ -40,8 +40,10 @@ One forward kinematics per state. A caller that has run Pinocchio's kinematics a
 ``data`` (the distance barriers: centerOfMass at (q, q̇, Ṡ v), whose joint placements are
 forwardKinematics(q)'s bit for bit) says so (``kinematics_at``); the measurements at q then
 read those placements, and data.J comes from them by computeJointJacobians without q (the
-same products as with q). ``_kinematics`` tracks which q data.oMi holds, so a state measured
-earlier is placed anew where data.oMi is read (coal's unsolved pairs, ``body_placement``).
+same products as with q), or is the caller's where its jacobianCenterOfMass followed (the
+distance barriers' centre of mass: the same products again). ``_kinematics`` tracks which q
+data.oMi holds, so a state measured earlier is placed anew where data.oMi is read (coal's
+unsolved pairs, ``body_placement``).
 
 ``ObstacleDistances.proximities(q, t)`` is the interface for constraint-based controllers
 (e.g. a CBF ρ̇ + α ρ ≥ 0 is linear in v through ``gradient``).
@@ -444,8 +446,9 @@ class ObstacleDistances:
         """The time of the obstacles' poses in the GeometryModel (coal's copy)."""
         self._time: float | None = None
         self._state: tuple[float, bytes] | None = None
-        self._jacobians: tuple[float, bytes] | None = None
-        """The state of data.J (computeJointJacobians: proximities alone read it)."""
+        self._jacobians: bytes | None = None
+        """q (its bytes) of the joint Jacobians in data.J, None when unknown: ours
+        (computeJointJacobians: the rows alone read it) or a caller's (``kinematics_at``)."""
         self._kinematics: bytes | None = None
         """q (its bytes) of the joint placements in data.oMi, None when unknown: ours or a
         caller's forward kinematics on ``data`` (``kinematics_at``)."""
@@ -486,12 +489,16 @@ class ObstacleDistances:
         placed = self.geometry.geometryObjects[body]
         return self.data.oMi[placed.parentJoint] * placed.placement
 
-    def kinematics_at(self, q: np.ndarray) -> None:
+    def kinematics_at(self, q: np.ndarray, jacobians: bool = False) -> None:
         """A caller has just run a forward kinematics at q on ``data`` (e.g. Pinocchio's
-        centerOfMass at (q, q̇, a): the joint placements of forwardKinematics(q), bit for bit;
-        data.J, which jacobianCenterOfMass rewrites, is taken as unknown): the measurements at
-        q use them instead of their own pass."""
-        self._kinematics, self._jacobians = q.tobytes(), None
+        centerOfMass at (q, q̇, a): the joint placements of forwardKinematics(q), bit for bit):
+        the measurements at q use them instead of their own pass. data.J, which
+        jacobianCenterOfMass rewrites, is taken as unknown unless ``jacobians``: the caller's
+        jacobianCenterOfMass followed that pass (its backward pass writes every joint's
+        columns oMi.act(S), computeJointJacobians' own products: tests/test_proximity_rows.py),
+        and the rows at q read it as it is."""
+        key = q.tobytes()
+        self._kinematics, self._jacobians = key, key if jacobians else None
 
     def _forward(self, q: np.ndarray, key: bytes) -> None:
         """data.oMi at q (its bytes ``key``): Pinocchio's forward kinematics unless there."""
@@ -717,14 +724,14 @@ class ObstacleDistances:
         """``gather_pair_rows``' arguments for the measured pairs ``chosen`` at the last state
         placed (q), from data.J (computed once per state): for a compiled caller that goes on from
         their rows (wmm.control.distance_kernel); ``null_space``: S(q) if the caller has it."""
-        if self._jacobians != self._state:
-            key = q.tobytes()
+        key = q.tobytes()
+        if self._jacobians != key:
             if self._kinematics == key:  # data.J from the placements there (bit for bit)
                 pin.computeJointJacobians(self.model, self.data)
             else:
                 pin.computeJointJacobians(self.model, self.data, q)
                 self._kinematics = key
-            self._jacobians = self._state
+            self._jacobians = key
         if null_space is None:
             null_space = self.robot.null_space(q)
         return (self._carried, self._world_jacobian, null_space, self._slot, chosen,
