@@ -12,7 +12,7 @@ import numpy as np
 from wmm.control.barrier_kernels import distance_screen
 from wmm.control.distance_kernel import screen
 from wmm.control.qp_assembly import assemble_stack, limit_step, packed_limit_step, packed_stack
-from wmm.flat_buffers import block, pack_blocks
+from wmm.flat_buffers import block, pack_blocks, vector
 
 
 def _same(ours: np.ndarray, theirs: np.ndarray) -> bool:
@@ -22,7 +22,8 @@ def _same(ours: np.ndarray, theirs: np.ndarray) -> bool:
 
 def test_packed_blocks_are_views_of_their_buffers_with_the_arrays_numbers_and_shapes():
     """pack_blocks' views hold the arrays (their shapes, dtypes, numbers); a write through a
-    view is the buffer's; ``block`` (compiled) reads each block, shape padded to three axes."""
+    view is the buffer's; ``block`` (compiled) reads each block, shape padded to three axes,
+    ``vector`` those of at most one axis."""
     from numba import njit
 
     rng = np.random.default_rng(3)
@@ -41,6 +42,10 @@ def test_packed_blocks_are_views_of_their_buffers_with_the_arrays_numbers_and_sh
                               array.reshape((1,) * (3 - array.ndim) + array.shape))
     views[-1][1, 0, 1] = 7.0
     assert read(work_buffer, ints_buffer, 5)[1, 0, 1] == 7.0
+    read_vector = njit(lambda buffer, ints, number: vector(buffer, ints, number).copy())
+    for number in (2, 3, 4):  # the blocks of at most one axis: block's [0, 0]
+        expected = read(buffers[number], ints_buffer, number)[0, 0]
+        assert np.array_equal(read_vector(buffers[number], ints_buffer, number), expected)
 
 
 def test_the_packed_screen_is_distance_screen_bit_for_bit():

@@ -5,7 +5,8 @@ or not: a call that takes its fixed arrays as three flat buffers (ints, floats, 
 three unboxings, not one per array. ``pack_blocks`` builds the buffers, a header
 at the start of ``ints`` (per block its start in its buffer and its shape padded to three
 dimensions) and each array as a view of its buffer, so that Python reads and writes the
-arrays in place; ``block`` is the compiled side's view of a block. The blocks are the same
+arrays in place; ``block`` is the compiled side's view of a block (``vector`` that of a block
+of at most one axis, cheaper). The blocks are the same
 memory in the same layout (C order) as the arrays they replace: a kernel reads the same
 numbers.
 """
@@ -52,3 +53,12 @@ def block(buffer, ints, number):
     start, a, b, c = ints[4 * number], ints[4 * number + 1], ints[4 * number + 2], \
         ints[4 * number + 3]
     return buffer[start:start + a * b * c].reshape((a, b, c))
+
+
+@njit(cache=True, inline="always")
+def vector(buffer, ints, number):
+    """Block ``number`` of ``buffer`` as a 1-d view, for a block of at most one axis (``block``'s
+    [0, 0], the same memory): a slice, without numba's reshape (~40 ns a call, most of a small
+    kernel's reads)."""
+    start = ints[4 * number]
+    return buffer[start:start + ints[4 * number + 3]]

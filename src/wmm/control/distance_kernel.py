@@ -14,7 +14,7 @@ from __future__ import annotations
 from numba import njit
 
 from wmm.control.barrier_kernels import distance_screen, near_rows
-from wmm.flat_buffers import block
+from wmm.flat_buffers import block, vector
 from wmm.world.proximity import gather_pair_rows
 
 RADIUS, STARTS, DRIFTS, CONSTANTS, JOINTS, JOINT_OF_PAIR, OBSTACLE_OF_PAIR, MOVING, DRIFTING, \
@@ -37,20 +37,19 @@ def screen(velocities, placements, ints, floats, work, t):
     distances where REFERENCED is 0), and h = reach − margin into LOWER (the lower bound of
     each pair's h: wmm.control.distance_barrier); ``velocities`` and ``placements`` are
     Pinocchio's live views."""
-    constants = block(floats, ints, CONSTANTS)[0, 0]
-    reach, h = block(work, ints, REACH)[0, 0], block(work, ints, LOWER)[0, 0]
-    distances = block(work, ints, REFERENCE_DISTANCES)[0, 0]
-    if block(ints, ints, REFERENCED)[0, 0, 0] == 0:
+    constants = vector(floats, ints, CONSTANTS)
+    reach, h = vector(work, ints, REACH), vector(work, ints, LOWER)
+    distances = vector(work, ints, REFERENCE_DISTANCES)
+    if vector(ints, ints, REFERENCED)[0] == 0:
         distances = distances[:0]
     answer = distance_screen(
-        velocities, placements, block(ints, ints, JOINTS)[0, 0],
-        block(work, ints, OBSTACLE_SPEED)[0, 0], block(ints, ints, JOINT_OF_PAIR)[0, 0],
-        block(ints, ints, OBSTACLE_OF_PAIR)[0, 0], block(floats, ints, RADIUS)[0, 0],
-        constants[0], constants[1], constants[2], block(work, ints, REFERENCE_PLACEMENTS)[0],
-        distances, block(ints, ints, MOVING)[0, 0], block(ints, ints, DRIFTING)[0, 0],
-        block(floats, ints, STARTS)[0], block(floats, ints, DRIFTS)[0], t,
-        block(work, ints, POSITIONS)[0], block(work, ints, REFERENCE_POSITIONS)[0],
-        constants[3], reach)
+        velocities, placements, vector(ints, ints, JOINTS), vector(work, ints, OBSTACLE_SPEED),
+        vector(ints, ints, JOINT_OF_PAIR), vector(ints, ints, OBSTACLE_OF_PAIR),
+        vector(floats, ints, RADIUS), constants[0], constants[1], constants[2],
+        block(work, ints, REFERENCE_PLACEMENTS)[0], distances, vector(ints, ints, MOVING),
+        vector(ints, ints, DRIFTING), block(floats, ints, STARTS)[0],
+        block(floats, ints, DRIFTS)[0], t, block(work, ints, POSITIONS)[0],
+        block(work, ints, REFERENCE_POSITIONS)[0], constants[3], reach)
     for k in range(len(reach)):
         h[k] = reach[k] - constants[0]
     return answer

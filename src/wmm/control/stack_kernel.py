@@ -16,7 +16,7 @@ from numba import njit
 
 from wmm.control.distance_kernel import LOWER, NO_GRADIENT, NO_RATE, screen
 from wmm.control.qp_assembly import packed_stack
-from wmm.flat_buffers import block
+from wmm.flat_buffers import block, vector
 
 NOT_RULED_OUT, ASSEMBLED, NOT_DEFINITE = range(3)
 """``screened_stack``'s answers: some pair may be within reach (nothing assembled); the QP
@@ -33,9 +33,9 @@ def screened_stack(velocities, placements, screen_ints, screen_floats, screen_wo
     NOT_RULED_OUT, ASSEMBLED or NOT_DEFINITE."""
     if not screen(velocities, placements, screen_ints, screen_floats, screen_work, t):
         return NOT_RULED_OUT
-    no_rate = block(screen_work, screen_ints, NO_RATE)[0, 0]
+    no_rate = vector(screen_work, screen_ints, NO_RATE)
     if packed_stack(v, q, S, qdot, drift_q, com, com_rate, com_accel, com_jacobian,
-                    block(screen_work, screen_ints, LOWER)[0, 0],
+                    vector(screen_work, screen_ints, LOWER),
                     block(screen_work, screen_ints, NO_GRADIENT)[0], no_rate, no_rate,
                     reduced_mass, generalized, ints, floats, work):
         return ASSEMBLED
