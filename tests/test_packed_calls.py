@@ -78,12 +78,13 @@ def test_the_packed_screen_is_distance_screen_bit_for_bit():
         ints, floats, work, views = pack_blocks(
             [arrays[k] for k in ("radius", "starts", "drifts", "constants")],
             [*[arrays[k] for k in ("joints", "joint_of_pair", "obstacle_of_pair", "moving",
-                                   "drifting")], np.array([int(reference)])],
+                                   "drifting")], np.array([int(reference)]),
+             np.full(pairs, -1, dtype=np.int64)],
             [*[arrays[k] for k in ("speed", "positions")], np.full(pairs, np.nan),
              np.full(pairs, np.nan), before if reference else np.full_like(before, np.nan),
              then if reference else np.full_like(then, np.nan),
-             distances if reference else np.full(pairs, np.nan), np.zeros((pairs, 3)),
-             np.zeros(pairs)])
+             distances if reference else np.full(pairs, np.nan),
+             *[np.zeros((pairs, 3)), np.zeros(pairs)] * 2, np.zeros(pairs)])
         t, expected_reach = float(rng.uniform(0, 10)), np.empty(pairs)
         margin, alpha, buffer, sure = arrays["constants"]
         expected = distance_screen(velocities, placements, arrays["joints"], arrays["speed"],
@@ -93,9 +94,9 @@ def test_the_packed_screen_is_distance_screen_bit_for_bit():
                                    then if reference else positions, sure, expected_reach)
         answer = screen(velocities, placements, ints, floats, work, t)
         answers.add(answer)
-        reach, h = views[-7], views[-6]
+        reach, h = views[-10], views[-9]
         assert answer == expected
-        assert _same(reach, expected_reach) and _same(views[-8], positions)
+        assert _same(reach, expected_reach) and _same(views[-11], positions)
         assert _same(h, expected_reach - margin)
     assert answers == {True, False}
 

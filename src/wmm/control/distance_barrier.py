@@ -156,19 +156,23 @@ class DistanceMeasure:
             [self._radius, self._drift_starts, self._drift_velocities,
              np.array([margin, alpha, buffer, SURE], dtype=float)],
             [self._moving_joints, self._joint_of_pair, self._obstacle_of_pair, self._moving,
-             self._drifting, np.zeros(1, dtype=np.int64)],
+             self._drifting, np.zeros(1, dtype=np.int64), self._sphere],
             [self._obstacle_speed, self._positions, np.empty(size), np.empty(size),
              np.zeros((joints_placed, 12)), np.zeros_like(self._positions), np.zeros(size),
-             np.zeros((size, distances.robot.n_reduced)), np.zeros(size)])
+             *[np.zeros((size, distances.robot.n_reduced)), np.zeros(size)] * 2,
+             np.zeros(size)])
         """``screen``'s buffers, in the order of its blocks (wmm.control.distance_kernel); the
         arrays Python reads or writes are views of them."""
-        (self._referenced, self._obstacle_speed, self._positions, self._reach, self._lower,
+        self._referenced = views[-14]
+        (self._obstacle_speed, self._positions, self._reach, self._lower,
          self._reference_placements, self._reference_positions, self._reference_distances,
-         self._no_gradient, self._no_drift) = views[-10:]
+         self._no_gradient, self._no_drift) = views[-12:-3]
         self._no_gradient.flags.writeable = self._no_drift.flags.writeable = False
         self.screen_arguments = (self._velocities, self._placements, self._screen_ints,
                                  self._screen_floats, self._screen_work)
         """``screen``'s arguments but t (wmm.control.stack_qp calls it inside its own)."""
+        self.near_arguments = (*self.screen_arguments, self._accelerations)
+        """The measure's arguments of wmm.control.stack_kernel.near_stack."""
         self._screen = screen
         self._rows = cast(Callable[..., None], distance_rows)  # called with row_arguments' *
         self.rows_computed = 0
@@ -246,24 +250,32 @@ class DistanceMeasure:
     def screened_rows(self, terms: Terms, ruled_out: bool
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The measure after ``place`` and the screen at this state (``ruled_out``: the
-        screen's answer), h the buffer the next call overwrites. The pairs within reach: their
-        measurements as arrays (ObstacleDistances.within_reach), their rows in one compiled
-        call from their measurements (``distance_rows``; a sphere's point its centre: module
-        docstring); the others' rows zero (read-only, shared by the calls)."""
-        distances, h = self.distances, self._lower
-        near = (self._no_pairs if ruled_out or not self._still_near(terms)
-                else distances.within_reach(terms.q, terms.t, self._reach))
+        screen's answer), h the buffer the next call overwrites: the pairs within reach
+        (``near_pairs``), their rows in one compiled call from their measurements
+        (``distance_rows``; a sphere's point its centre: module docstring); the others' rows
+        zero (read-only, shared by the calls)."""
+        near, h = self.near_pairs(terms, ruled_out), self._lower
         if len(near) == 0:
             return h, self._no_gradient, self._no_drift, self._no_drift
-        self.rows_computed += len(near)
         size, columns = self.size, len(terms.v)
         rows_out = np.zeros(size * (columns + 2))  # dh, drift, rate: one allocation
         dh = rows_out[:size * columns].reshape(size, columns)
         drift, rate = rows_out[size * columns:size * (columns + 1)], rows_out[-size:]
+        distances = self.distances
         self._rows(*distances.row_arguments(terms.q, near, terms.S), self._sphere,
                    distances.body_positions(), self._joint_of_pair, self._placements,
                    self._velocities, self._accelerations, self.margin, h, dh, drift, rate)
         return h, dh, drift, rate
+
+    def near_pairs(self, terms: Terms, ruled_out: bool) -> np.ndarray:
+        """After ``place`` and the screen at this state (``ruled_out``: its answer): the pairs
+        within reach, measured (ObstacleDistances.within_reach; none where the screen or the
+        reference state rules every pair out), counted in ``rows_computed``."""
+        if ruled_out or not self._still_near(terms):
+            return self._no_pairs
+        near = self.distances.within_reach(terms.q, terms.t, self._reach)
+        self.rows_computed += len(near)
+        return near
 
 
 def distance_barrier(distances: ObstacleDistances, limits: Limits) -> PositionBarrier:

@@ -18,16 +18,19 @@ from wmm.flat_buffers import block, vector
 from wmm.world.proximity import gather_pair_rows
 
 RADIUS, STARTS, DRIFTS, CONSTANTS, JOINTS, JOINT_OF_PAIR, OBSTACLE_OF_PAIR, MOVING, DRIFTING, \
-    REFERENCED, OBSTACLE_SPEED, POSITIONS, REACH, LOWER, REFERENCE_PLACEMENTS, \
-    REFERENCE_POSITIONS, REFERENCE_DISTANCES, NO_GRADIENT, NO_RATE = range(19)
+    REFERENCED, SPHERE, OBSTACLE_SPEED, POSITIONS, REACH, LOWER, REFERENCE_PLACEMENTS, \
+    REFERENCE_POSITIONS, REFERENCE_DISTANCES, NO_GRADIENT, NO_RATE, GRADIENT, DRIFT, \
+    RATE = range(23)
 """``screen``'s blocks (pack_blocks: floats, ints, work): R_b per pair, p_0 and w of the moving
 obstacles (rows), [margin, α₁, δ, sure]; the pairs' joints, each pair's joint and obstacle,
-the moving obstacles, the drifting rows, [1 if there is a reference state, else 0]; ‖ṗ_o‖ per
-obstacle and the moving obstacles' centres (rows), written by the caller and by the screen
-(``distance_screen``'s arguments), the screen's outputs reach and h = reach − margin, the
-reference state (the joints' placements, the moving obstacles' centres, every pair's
-distance: written by the caller), and the zero rows ∂h/∂q·S (pairs × reduced velocities) and
-drift = rate (pairs) of the pairs left out (never written)."""
+the moving obstacles, the drifting rows, [1 if there is a reference state, else 0], per pair
+its body if that is a sphere, else −1; ‖ṗ_o‖ per obstacle and the moving obstacles' centres
+(rows), written by the caller and by the screen (``distance_screen``'s arguments), the
+screen's outputs reach and h = reach − margin, the reference state (the joints' placements,
+the moving obstacles' centres, every pair's distance: written by the caller), the zero rows
+∂h/∂q·S (pairs × reduced velocities) and drift = rate (pairs) of the pairs left out (never
+written), and the rows ∂h/∂q·S, drift and rate of a state with pairs within reach
+(wmm.control.stack_kernel.near_stack)."""
 
 
 @njit(cache=True)

@@ -14,8 +14,9 @@ jacobianCenterOfMass's data.J the pairs' joint Jacobians: no computeJointJacobia
 measure's compiled screen (its broad phase) and one compiled call for every row and the
 assembly (wmm.control.qp_assembly.packed_stack: assemble_stack, its fixed arrays in three flat
 buffers, wmm.flat_buffers): one call for both where the screen rules every pair out
-(wmm.control.stack_kernel.screened_stack), else the pairs' rows in between (coal where a pair
-may be within reach: DistanceMeasure.screened_rows). The arithmetic is the barriers' own in
+(wmm.control.stack_kernel.screened_stack), else the pairs within reach (coal where a pair
+may be: DistanceMeasure.near_pairs), then their rows and the assembly in one call
+(stack_kernel.near_stack). The arithmetic is the barriers' own in
 the same order, so the QP is bit-identical to ``limit_qp``'s (tests/test_stack_qp.py). Any
 other barrier (friction, ZMP, a user's) or order makes :func:`stack_qp` return None, and
 ``limit_qp`` runs.
@@ -33,7 +34,7 @@ from wmm.control.barriers import Barrier, JointRangeMeasure, PositionBarrier, Sp
 from wmm.control.com_barrier import CentreOfMassMeasure, CentreOfMassMotion
 from wmm.control.limits import LimitQP
 from wmm.control.qp_assembly import packed_stack
-from wmm.control.stack_kernel import ASSEMBLED, NOT_DEFINITE, screened_stack
+from wmm.control.stack_kernel import ASSEMBLED, NOT_DEFINITE, near_stack, screened_stack
 from wmm.flat_buffers import pack_blocks
 from wmm.model.robot import Robot, Terms
 
@@ -106,6 +107,7 @@ class StackQP:
         self._problem = LimitQP(*views[-3:])
         self._assemble = cast(Callable[..., bool], packed_stack)
         self._screened_stack = cast(Callable[..., int], screened_stack)
+        self._near_stack = cast(Callable[..., bool], near_stack)
 
     def _speed_rows(self, speed: Barrier | None) -> None:
         """The bounded coordinates and their bounds (none without a speed barrier)."""
@@ -141,17 +143,18 @@ class StackQP:
     def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
         """The QP at this state (``limit_qp``'s, bit for bit): with distances, their screen
         and, where it rules every pair out, the assembly in one compiled call
-        (wmm.control.stack_kernel.screened_stack), else the pairs' rows then the assembly."""
+        (wmm.control.stack_kernel.screened_stack), else the pairs within reach, then their rows
+        and the assembly in one call (near_stack)."""
         q, v = terms.q, terms.v
         drift_q = terms.drift  # Ṡ v, once for every measure
-        distances, motion = self._distances, self._motion
+        measure, motion = self._distances, self._motion
         com = self._no_com if motion is None else motion(terms, drift_q)
-        if distances is None:
+        if measure is None:
             given = self._no_rows
         else:  # one forward kinematics for both: the centre of mass's, on the distances' Data
             moved = motion is not None  # centerOfMass, then jacobianCenterOfMass
-            distances.place(robot, terms, drift_q, moved=moved, jacobians=moved)
-            answer = self._screened_stack(*distances.screen_arguments, terms.t, v, q, terms.S,
+            measure.place(robot, terms, drift_q, moved=moved, jacobians=moved)
+            answer = self._screened_stack(*measure.screen_arguments, terms.t, v, q, terms.S,
                                           terms.qdot, drift_q, *com, terms.reduced_mass,
                                           terms.reduced_bias, self._ints, self._floats,
                                           self._work)
@@ -159,7 +162,17 @@ class StackQP:
                 return self._problem
             if answer == NOT_DEFINITE:
                 raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
-            given = distances.screened_rows(terms, False)
+            near = measure.near_pairs(terms, False)
+            if len(near):
+                distances = measure.distances
+                if not self._near_stack(*distances.row_arguments(q, near, terms.S),
+                                        distances.body_positions(), *measure.near_arguments, v,
+                                        q, terms.qdot, drift_q, *com, terms.reduced_mass,
+                                        terms.reduced_bias, self._ints, self._floats,
+                                        self._work):
+                    raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
+                return self._problem
+            given = measure.screened_rows(terms, True)  # every row left out
         if not self._assemble(v, q, terms.S, terms.qdot, drift_q, *com, *given,
                               terms.reduced_mass, terms.reduced_bias, self._ints, self._floats,
                               self._work):
