@@ -34,7 +34,6 @@ from wmm.control.barriers import Barrier, JointRangeMeasure, PositionBarrier, Sp
 from wmm.control.com_barrier import CentreOfMassMeasure, CentreOfMassMotion
 from wmm.control.limits import LimitQP
 from wmm.control.qp_assembly import packed_stack
-from wmm.control.stack_kernel import ASSEMBLED, NOT_DEFINITE, near_stack, screened_stack
 from wmm.flat_buffers import pack_blocks
 from wmm.model.robot import Robot, Terms
 
@@ -106,8 +105,10 @@ class StackQP:
         rows' fixed arrays, the scratch a, b, direct = 0 and the outputs W, Â, b̂."""
         self._problem = LimitQP(*views[-3:])
         self._assemble = cast(Callable[..., bool], packed_stack)
-        self._screened_stack = cast(Callable[..., int], screened_stack)
-        self._near_stack = cast(Callable[..., bool], near_stack)
+        if self._distances is not None:  # the distances' kernels (with wmm.world.proximity)
+            from wmm.control import stack_kernel
+
+            self._kernel = stack_kernel
 
     def _speed_rows(self, speed: Barrier | None) -> None:
         """The bounded coordinates and their bounds (none without a speed barrier)."""
@@ -154,22 +155,23 @@ class StackQP:
         else:  # one forward kinematics for both: the centre of mass's, on the distances' Data
             moved = motion is not None  # centerOfMass, then jacobianCenterOfMass
             measure.place(robot, terms, drift_q, moved=moved, jacobians=moved)
-            answer = self._screened_stack(*measure.screen_arguments, terms.t, v, q, terms.S,
-                                          terms.qdot, drift_q, *com, terms.reduced_mass,
-                                          terms.reduced_bias, self._ints, self._floats,
-                                          self._work)
-            if answer == ASSEMBLED:
+            kernel = self._kernel
+            answer = kernel.screened_stack(*measure.screen_arguments, terms.t, v, q, terms.S,
+                                           terms.qdot, drift_q, *com, terms.reduced_mass,
+                                           terms.reduced_bias, self._ints, self._floats,
+                                           self._work)
+            if answer == kernel.ASSEMBLED:
                 return self._problem
-            if answer == NOT_DEFINITE:
+            if answer == kernel.NOT_DEFINITE:
                 raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
             near = measure.near_pairs(terms, False)
             if len(near):
                 distances = measure.distances
-                if not self._near_stack(*distances.row_arguments(q, near, terms.S),
-                                        distances.body_positions(), *measure.near_arguments, v,
-                                        q, terms.qdot, drift_q, *com, terms.reduced_mass,
-                                        terms.reduced_bias, self._ints, self._floats,
-                                        self._work):
+                if not kernel.near_stack(*distances.row_arguments(q, near, terms.S),
+                                         distances.body_positions(), *measure.near_arguments, v,
+                                         q, terms.qdot, drift_q, *com, terms.reduced_mass,
+                                         terms.reduced_bias, self._ints, self._floats,
+                                         self._work):
                     raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
                 return self._problem
             given = measure.screened_rows(terms, True)  # every row left out
