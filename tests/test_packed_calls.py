@@ -12,7 +12,7 @@ import numpy as np
 from wmm.control.barrier_kernels import distance_screen
 from wmm.control.distance_kernel import screen
 from wmm.control.qp_assembly import assemble_stack, limit_step, packed_limit_step, packed_stack
-from wmm.flat_buffers import block, pack_blocks
+from wmm.flat_buffers import block, pack_blocks, vector
 
 
 def _same(ours: np.ndarray, theirs: np.ndarray) -> bool:
@@ -22,7 +22,8 @@ def _same(ours: np.ndarray, theirs: np.ndarray) -> bool:
 
 def test_packed_blocks_are_views_of_their_buffers_with_the_arrays_numbers_and_shapes():
     """pack_blocks' views hold the arrays (their shapes, dtypes, numbers); a write through a
-    view is the buffer's; ``block`` (compiled) reads each block, shape padded to three axes."""
+    view is the buffer's; ``block`` (compiled) reads each block, shape padded to three axes,
+    ``vector`` those of at most one axis."""
     from numba import njit
 
     rng = np.random.default_rng(3)
@@ -41,12 +42,17 @@ def test_packed_blocks_are_views_of_their_buffers_with_the_arrays_numbers_and_sh
                               array.reshape((1,) * (3 - array.ndim) + array.shape))
     views[-1][1, 0, 1] = 7.0
     assert read(work_buffer, ints_buffer, 5)[1, 0, 1] == 7.0
+    read_vector = njit(lambda buffer, ints, number: vector(buffer, ints, number).copy())
+    for number in (2, 3, 4):  # the blocks of at most one axis: block's [0, 0]
+        expected = read(buffers[number], ints_buffer, number)[0, 0]
+        assert np.array_equal(read_vector(buffers[number], ints_buffer, number), expected)
 
 
 def test_the_packed_screen_is_distance_screen_bit_for_bit():
-    """screen against distance_screen with the same arrays, with and without a reference, with
-    drifting obstacles (the positions it sets) and without moving ones: reach, the answer, the
-    positions, and h = reach − margin as numpy's subtraction."""
+    """screen against distance_screen with the same arrays, with and without a reference (its
+    blocks NaN where there is none: not read), with drifting obstacles (the positions it sets)
+    and without moving ones: reach, the answer, the positions, and h = reach − margin as
+    numpy's subtraction."""
     rng = np.random.default_rng(5)
     answers = set()
     for case in range(40):
@@ -64,29 +70,33 @@ def test_the_packed_screen_is_distance_screen_bit_for_bit():
             obstacle_of_pair=rng.integers(0, obstacles, pairs).astype(np.int64),
             moving=moving, drifting=drifting, speed=rng.uniform(0.0, 0.4, obstacles),
             positions=rng.normal(size=(len(moving), 3)))
-        ints, floats, work, views = pack_blocks(
-            [arrays[k] for k in ("radius", "starts", "drifts", "constants")],
-            [arrays[k] for k in ("joints", "joint_of_pair", "obstacle_of_pair", "moving",
-                                 "drifting")],
-            [arrays[k] for k in ("speed", "positions")])
         positions = arrays["positions"].copy()
         reference = (case % 2 == 0)
         before = placements + rng.normal(0.0, 0.01, placements.shape) if reference else placements
         distances = rng.uniform(0.5, 8.0, pairs) if reference else np.zeros(0)
         then = positions + rng.normal(0.0, 0.01, positions.shape) if reference else positions
-        t, reach, expected_reach = float(rng.uniform(0, 10)), np.empty(pairs), np.empty(pairs)
+        ints, floats, work, views = pack_blocks(
+            [arrays[k] for k in ("radius", "starts", "drifts", "constants")],
+            [*[arrays[k] for k in ("joints", "joint_of_pair", "obstacle_of_pair", "moving",
+                                   "drifting")], np.array([int(reference)]),
+             np.full(pairs, -1, dtype=np.int64)],
+            [*[arrays[k] for k in ("speed", "positions")], np.full(pairs, np.nan),
+             np.full(pairs, np.nan), before if reference else np.full_like(before, np.nan),
+             then if reference else np.full_like(then, np.nan),
+             distances if reference else np.full(pairs, np.nan),
+             *[np.zeros((pairs, 3)), np.zeros(pairs)] * 2, np.zeros(pairs)])
+        t, expected_reach = float(rng.uniform(0, 10)), np.empty(pairs)
         margin, alpha, buffer, sure = arrays["constants"]
         expected = distance_screen(velocities, placements, arrays["joints"], arrays["speed"],
                                    joint_of_pair, arrays["obstacle_of_pair"], arrays["radius"],
                                    margin, alpha, buffer, before, distances, moving, drifting,
                                    arrays["starts"], arrays["drifts"], t, positions,
                                    then if reference else positions, sure, expected_reach)
-        h = np.empty(pairs)
-        answer = screen(velocities, placements, ints, floats, work, before, distances,
-                        then if reference else views[-1], t, reach, h)
+        answer = screen(velocities, placements, ints, floats, work, t)
         answers.add(answer)
+        reach, h = views[-10], views[-9]
         assert answer == expected
-        assert _same(reach, expected_reach) and _same(views[-1], positions)
+        assert _same(reach, expected_reach) and _same(views[-11], positions)
         assert _same(h, expected_reach - margin)
     assert answers == {True, False}
 

@@ -9,10 +9,14 @@ assembles W, Â, b̂ in a second compiled call. For a stack of these kinds only,
 once and in that order (Limits.barriers' order, the distances after it), :class:`StackQP`
 makes the same QP with Ṡ v and Sᵀ h read from the Terms (computed once per state), Pinocchio's
 two centre-of-mass calls on the distance measure's Data (centerOfMass's forward kinematics at
-(q, q̇, Ṡ v) are the distance rows' own, bit for bit, so one pass serves both), the distance
-measure's call (its broad phase, coal where a pair may be within reach), and one compiled call
-for every row and the assembly (wmm.control.qp_assembly.packed_stack: assemble_stack, its
-fixed arrays in three flat buffers, wmm.flat_buffers). The arithmetic is the barriers' own in
+(q, q̇, Ṡ v) are the distance rows' own, bit for bit, so one pass serves both, and
+jacobianCenterOfMass's data.J the pairs' joint Jacobians: no computeJointJacobians), the distance
+measure's compiled screen (its broad phase) and one compiled call for every row and the
+assembly (wmm.control.qp_assembly.packed_stack: assemble_stack, its fixed arrays in three flat
+buffers, wmm.flat_buffers): one call for both where the screen rules every pair out
+(wmm.control.stack_kernel.screened_stack), else the pairs within reach (coal where a pair
+may be: DistanceMeasure.near_pairs), then their rows and the assembly in one call
+(stack_kernel.near_stack). The arithmetic is the barriers' own in
 the same order, so the QP is bit-identical to ``limit_qp``'s (tests/test_stack_qp.py). Any
 other barrier (friction, ZMP, a user's) or order makes :func:`stack_qp` return None, and
 ``limit_qp`` runs.
@@ -35,6 +39,8 @@ from wmm.model.robot import Robot, Terms
 
 if TYPE_CHECKING:
     from wmm.control.distance_barrier import DistanceMeasure
+
+NOT_DEFINITE_MESSAGE = "matrix not positive definite (the reduced mass matrix)"
 
 SPEED, RANGES, COM, DISTANCES = range(4)
 """The kinds of barrier StackQP knows, in the order its rows take."""
@@ -99,6 +105,10 @@ class StackQP:
         rows' fixed arrays, the scratch a, b, direct = 0 and the outputs W, Â, b̂."""
         self._problem = LimitQP(*views[-3:])
         self._assemble = cast(Callable[..., bool], packed_stack)
+        if self._distances is not None:  # the distances' kernels (with wmm.world.proximity)
+            from wmm.control import stack_kernel
+
+            self._kernel = stack_kernel
 
     def _speed_rows(self, speed: Barrier | None) -> None:
         """The bounded coordinates and their bounds (none without a speed barrier)."""
@@ -132,18 +142,43 @@ class StackQP:
             self._alphas[3:5] = _hocbf_gains(com)
 
     def __call__(self, robot: Robot, terms: Terms) -> LimitQP:
-        """The QP at this state (``limit_qp``'s, bit for bit)."""
+        """The QP at this state (``limit_qp``'s, bit for bit): with distances, their screen
+        and, where it rules every pair out, the assembly in one compiled call
+        (wmm.control.stack_kernel.screened_stack), else the pairs within reach, then their rows
+        and the assembly in one call (near_stack)."""
         q, v = terms.q, terms.v
         drift_q = terms.drift  # Ṡ v, once for every measure
-        distances, motion = self._distances, self._motion
+        measure, motion = self._distances, self._motion
         com = self._no_com if motion is None else motion(terms, drift_q)
-        # one forward kinematics for both: the centre of mass's, on the distances' Data
-        given = (self._no_rows if distances is None
-                 else distances.at(robot, terms, drift_q, moved=motion is not None))
+        if measure is None:
+            given = self._no_rows
+        else:  # one forward kinematics for both: the centre of mass's, on the distances' Data
+            moved = motion is not None  # centerOfMass, then jacobianCenterOfMass
+            measure.place(robot, terms, drift_q, moved=moved, jacobians=moved)
+            kernel = self._kernel
+            answer = kernel.screened_stack(*measure.screen_arguments, terms.t, v, q, terms.S,
+                                           terms.qdot, drift_q, *com, terms.reduced_mass,
+                                           terms.reduced_bias, self._ints, self._floats,
+                                           self._work)
+            if answer == kernel.ASSEMBLED:
+                return self._problem
+            if answer == kernel.NOT_DEFINITE:
+                raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
+            near = measure.near_pairs(terms, False)
+            if len(near):
+                distances = measure.distances
+                if not kernel.near_stack(*distances.row_arguments(q, near, terms.S),
+                                         distances.body_positions(), *measure.near_arguments, v,
+                                         q, terms.qdot, drift_q, *com, terms.reduced_mass,
+                                         terms.reduced_bias, self._ints, self._floats,
+                                         self._work):
+                    raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
+                return self._problem
+            given = measure.screened_rows(terms, True)  # every row left out
         if not self._assemble(v, q, terms.S, terms.qdot, drift_q, *com, *given,
                               terms.reduced_mass, terms.reduced_bias, self._ints, self._floats,
                               self._work):
-            raise np.linalg.LinAlgError("matrix not positive definite (the reduced mass matrix)")
+            raise np.linalg.LinAlgError(NOT_DEFINITE_MESSAGE)
         return self._problem
 
 
