@@ -12,6 +12,7 @@ import pytest
 
 from wmm import load_paper_robot
 from wmm.control.distance_barrier import DistanceMeasure
+from wmm.model.robot import Terms
 from wmm.scenario.scenario import parse_scenario
 from wmm.world.proximity import ObstacleDistances, _joint_jacobians, _supporting_columns
 
@@ -131,6 +132,14 @@ def test_jacobian_center_of_mass_leaves_computejointjacobians_data_j() -> None:
         assert np.any(centre.J != 0.0)
 
 
+def _assert_same_rows(borrowing: ObstacleDistances, own: ObstacleDistances, terms: Terms,
+                      pairs: list[int]) -> None:
+    """The pairs' rows at the state of ``terms`` by both instances, bit for bit."""
+    for mine, theirs in zip(vars(borrowing.pair_rows(terms.q, terms.t, pairs)).values(),
+                            vars(own.pair_rows(terms.q, terms.t, pairs)).values(), strict=True):
+        np.testing.assert_array_equal(mine, theirs)
+
+
 @pytest.mark.parametrize("compiled", [True, False])
 def test_a_callers_jacobians_are_its_own(compiled: bool) -> None:
     """With the centre of mass's two calls on ``data`` and ``kinematics_at(q, jacobians=True)``
@@ -144,16 +153,10 @@ def test_a_callers_jacobians_are_its_own(compiled: bool) -> None:
         pin.centerOfMass(model, borrowing.data, terms.q, terms.qdot, terms.drift)
         pin.jacobianCenterOfMass(model, borrowing.data, True)
         borrowing.kinematics_at(terms.q, jacobians=True)
-        for mine, theirs in zip(vars(borrowing.pair_rows(terms.q, terms.t, pairs)).values(),
-                                vars(own.pair_rows(terms.q, terms.t, pairs)).values(),
-                                strict=True):
-            np.testing.assert_array_equal(mine, theirs)
+        _assert_same_rows(borrowing, own, terms, pairs)
         pin.centerOfMass(model, borrowing.data, other.q, other.qdot, other.drift)
         borrowing.kinematics_at(other.q)  # data.J unknown: computed anew from the placements
-        for mine, theirs in zip(vars(borrowing.pair_rows(other.q, other.t, pairs)).values(),
-                                vars(own.pair_rows(other.q, other.t, pairs)).values(),
-                                strict=True):
-            np.testing.assert_array_equal(mine, theirs)
+        _assert_same_rows(borrowing, own, other, pairs)
 
 
 @pytest.mark.parametrize("compiled", [True, False])
@@ -172,10 +175,7 @@ def test_a_callers_kinematics_are_its_own(compiled: bool) -> None:
                                       own.distances(terms.q, terms.t))
         pin.centerOfMass(model, borrowing.data, other.q, other.qdot, other.drift)
         borrowing.kinematics_at(other.q)  # a caller's pass elsewhere, then q asked again
-        for mine, theirs in zip(vars(borrowing.pair_rows(terms.q, terms.t, pairs)).values(),
-                                vars(own.pair_rows(terms.q, terms.t, pairs)).values(),
-                                strict=True):
-            np.testing.assert_array_equal(mine, theirs)
+        _assert_same_rows(borrowing, own, terms, pairs)
         for body in range(len(own.body_names)):
             np.testing.assert_array_equal(borrowing.body_placement(body).homogeneous,
                                           own.body_placement(body).homogeneous)

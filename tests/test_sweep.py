@@ -389,6 +389,13 @@ def test_sweep_command_writes_table_and_plots(tmp_path: Path, capsys) -> None:
                                               "time_to_goal.png", "heat_map.png"}
 
 
+def _last_line_printed(code: str) -> str:
+    """The last line ``code`` prints, run by a new Python (its imports its own)."""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return run.stdout.split("\n")[-2]
+
+
 def test_simulate_and_the_sweep_modules_do_not_import_dask(tmp_path: Path) -> None:
     scenario = tmp_path / "short.toml"
     scenario.write_text("[simulation]\nt_final = 1.0\nsample_dt = 0.5\n")
@@ -397,9 +404,7 @@ def test_simulate_and_the_sweep_modules_do_not_import_dask(tmp_path: Path) -> No
             "'--no-replay', '-q']); "
             "print(rc, [m for m in ('dask', 'distributed', 'pandas', 'pyarrow') "
             "if m in sys.modules])")
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
-    assert run.stdout.split("\n")[-2] == "0 []"
+    assert _last_line_printed(code) == "0 []"
 
 
 def test_a_sweep_run_without_its_folder_does_not_import_matplotlib() -> None:
@@ -410,6 +415,4 @@ def test_a_sweep_run_without_its_folder_does_not_import_matplotlib() -> None:
             "'sample_dt': 0.1}}, {}, 'inline')); before = 'matplotlib' in sys.modules; "
             "from wmm.output.plots import _pyplot; _pyplot(); "
             "print(row['error'], row['outcome'] != '', before, 'matplotlib.pyplot' in sys.modules)")
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
-    assert run.stdout.split("\n")[-2] == "None True False True"
+    assert _last_line_printed(code) == "None True False True"

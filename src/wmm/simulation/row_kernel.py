@@ -12,7 +12,7 @@ one compiled call:
   floats in the same order (no fused multiply-add: numba's default);
 * λ = (A Aᵀ)⁻¹ A (B τ − M S v̇ − h) (multiplier_kernel.multiplier_values: kkt.multiplier's).
 
-So the numbers are those of the records made one by one (tests/test_row_kernel.py, bit for
+So the numbers are those of the records made one by one (tests/test_simulate_rows.py, bit for
 bit).
 """
 
